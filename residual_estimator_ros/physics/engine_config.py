@@ -99,7 +99,7 @@ def _wrap180(x: float) -> float:
     return (x + 360.0) % 720.0 - 360.0
 
 
-def _valveset(d: dict[str, Any], side: str, threshold: float) -> ValveSet:
+def _valveset(d: dict[str, Any], side: str, threshold: float, reference: str = "valve") -> ValveSet:
     cd = d["cd"]
     cams = {}
     for name, c in d["cams"].items():
@@ -107,7 +107,8 @@ def _valveset(d: dict[str, Any], side: str, threshold: float) -> ValveSet:
                                 max_lift_m=float(c["max_lift_m"]), centre_deg=float(c["centre_deg"]),
                                 ramp_height_m=float(c.get("ramp_height_m", 0.3e-3)),
                                 ramp_deg=float(c.get("ramp_deg", 25.0)),
-                                lash_m=float(c.get("lash_m", 0.08e-3)), threshold_m=threshold)
+                                lash_m=float(c.get("lash_m", 0.08e-3)), threshold_m=threshold,
+                                event_reference=reference)
     default = d.get("default_cam", next(iter(cams)))
     if default not in cams:
         raise ValueError(f"{side}: default_cam {default!r} not among {sorted(cams)}")
@@ -135,6 +136,7 @@ def load_engine(name_or_path: str | Path) -> EngineConfig:
                                 float(g["compression_ratio"]), float(g.get("pin_offset_m", 0.0)),
                                 float(g.get("head_area_factor", 1.0)), float(g.get("piston_area_factor", 1.0)))
         thr = float(d.get("valve_event_threshold_m", 1e-4))
+        ref = str(d.get("valve_event_reference", "valve"))
         pipes = d["imaginary_pipes"]
         tc = ThermocoupleSpec(**{k: float(v) for k, v in d.get("thermocouple", {}).items()})
         comb = d.get("combustion_defaults", {})
@@ -146,8 +148,8 @@ def load_engine(name_or_path: str | Path) -> EngineConfig:
         return EngineConfig(
             name=d.get("name", p.stem), n_cylinders=int(d["n_cylinders"]),
             firing_order=tuple(int(x) for x in d["firing_order"]), fuel=fuel, injection=injection,
-            geometry=geom, intake=_valveset(d["intake"], "intake", thr),
-            exhaust=_valveset(d["exhaust"], "exhaust", thr), valve_event_threshold_m=thr,
+            geometry=geom, intake=_valveset(d["intake"], "intake", thr, ref),
+            exhaust=_valveset(d["exhaust"], "exhaust", thr, ref), valve_event_threshold_m=thr,
             thermal={k: float(v) for k, v in d["thermal"].items()},
             intake_pipe_volume_m3=float(pipes["intake_volume_m3"]),
             exhaust_pipe_volume_m3=float(pipes["exhaust_volume_m3"]),

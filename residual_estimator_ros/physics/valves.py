@@ -9,6 +9,13 @@ event threshold (``threshold_m``, e.g. 0.1 mm) exactly ``duration_deg`` apart:
 "duration" and the quoted IVO/IVC/EVO/EVC are threshold events. A lash
 perturbation then moves the events, as on a real engine.
 
+``event_reference`` says which lift the threshold applies to: ``"valve"`` (valve
+lift, i.e. cam lift minus lash, the usual test-bench convention) or ``"cam"``
+(cam lift before lash, the convention of 1-D simulation lift arrays such as
+GT-Power's, where a threshold of 0 puts the event at the start of the opening
+ramp and the valve leaves its seat a little later, once the ramp has taken up
+the lash).
+
 Flow area: ``A_eff = Cd(L/D) * n_valves * pi * D * L`` (curtain area), Cd from
 tables vs L/D, separate for forward (port -> cylinder for intake,
 cylinder -> port for exhaust) and reverse flow.
@@ -30,7 +37,8 @@ class CamProfile:
     max_lift_m: peak valve lift at the nominal lash.
     centre_deg: angle of peak lift with the phaser parked, in [0, 720).
     ramp_height_m, ramp_deg: constant-velocity ramp (cam side).
-    lash_m: nominal effective lash; threshold_m: valve-event lift threshold.
+    lash_m: nominal effective lash; threshold_m: valve-event lift threshold (m).
+    event_reference: "valve" (threshold on valve lift) or "cam" (on cam lift, before lash).
     """
 
     name: str
@@ -41,12 +49,20 @@ class CamProfile:
     ramp_deg: float = 25.0
     lash_m: float = 0.08e-3
     threshold_m: float = 0.1e-3
+    event_reference: str = "valve"
 
     def __post_init__(self) -> None:
         if not (0.0 < self.duration_deg < 400.0):
             raise ValueError(f"cam {self.name}: duration {self.duration_deg} deg out of range")
-        if not (self.max_lift_m > self.threshold_m > 0.0):
-            raise ValueError(f"cam {self.name}: max lift must exceed the threshold")
+        if self.event_reference not in ("valve", "cam"):
+            raise ValueError(f"cam {self.name}: event_reference must be 'valve' or 'cam', "
+                             f"got {self.event_reference!r}")
+        # a valve-lift threshold of 0 has no defined crossing; a cam-lift threshold of 0 is the
+        # ramp start
+        lo_ok = self.threshold_m >= 0.0 if self.event_reference == "cam" else self.threshold_m > 0.0
+        if not (self.max_lift_m > self.threshold_m and lo_ok):
+            raise ValueError(f"cam {self.name}: threshold {self.threshold_m} m must be in "
+                             f"{'[0' if self.event_reference == 'cam' else '(0'}, max lift)")
         if self.ramp_height_m < 0 or self.ramp_deg <= 0:
             raise ValueError(f"cam {self.name}: ramp height/angle invalid")
 
@@ -54,7 +70,8 @@ class CamProfile:
     def half_width_deg(self) -> float:
         """Cam-side half-width (crank deg) from centre to the start of the ramp."""
         lc = self.max_lift_m + self.lash_m
-        target = self.lash_m + self.threshold_m
+        # cam lift at the event
+        target = self.threshold_m if self.event_reference == "cam" else self.lash_m + self.threshold_m
         half = 0.5 * self.duration_deg
         if target <= self.ramp_height_m:
             return half + self.ramp_deg * target / self.ramp_height_m

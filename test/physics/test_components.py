@@ -66,6 +66,25 @@ def test_cam_threshold_events_and_lash():
     assert above2[0] > above[0] + 0.5
 
 
+def test_cam_lift_reference_events_at_ramp_start():
+    # cam-lift reference, threshold 0 (GT-Power lift-array events): the cam ramp starts at the
+    # quoted event, and the valve leaves its seat once the constant-velocity ramp has taken up
+    # the lash, i.e. ramp_deg * lash / ramp_height later (closed form of the ramp)
+    cam = CamProfile("eivc", 210.0, 7.0e-3, 465.0, ramp_height_m=0.3e-3, ramp_deg=36.0,
+                     lash_m=0.08e-3, threshold_m=0.0, event_reference="cam")
+    th = np.arange(300.0, 640.0, 0.005)
+    open_ = th[cam.lift(th) > 0.0]
+    delay = 36.0 * 0.08 / 0.3
+    assert open_[0] == pytest.approx(360.0 + delay, abs=0.01)
+    assert open_[-1] == pytest.approx(570.0 - delay, abs=0.01)
+    assert cam.lift(th).max() == pytest.approx(7.0e-3, rel=1e-6)
+    # a valve-lift threshold of 0 has no crossing: refused
+    with pytest.raises(ValueError):
+        CamProfile("x", 210.0, 7.0e-3, 465.0, threshold_m=0.0, event_reference="valve")
+    with pytest.raises(ValueError):
+        CamProfile("x", 210.0, 7.0e-3, 465.0, event_reference="seat")
+
+
 def test_wiebe_lands_burn_angles():
     w = Wiebe.from_ca50(9.0, 30.0)
     assert w.angle_at(0.5) == pytest.approx(9.0, abs=1e-9)
