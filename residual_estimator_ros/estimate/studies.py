@@ -49,7 +49,12 @@ def _intrinsic_case(args: tuple) -> dict:
     t0 = time.perf_counter()
     eng = load_engine(engine_name)
     rec = None
-    path = os.path.join(record_dir, f"{engine_name}_case{case}.npz") if record_dir else None
+    path = None
+    if record_dir:
+        from residual_estimator_ros.testcell.fingerprint import model_fingerprint
+
+        # keyed by the model: an edited engine/test-cell/case file or physics never reuses a record
+        path = os.path.join(record_dir, f"{engine_name}_case{case}_{model_fingerprint()}.npz")
     if path and os.path.isfile(path):
         from residual_estimator_ros.estimate.testcell_bridge import load_record
         rec = load_record(path)          # cached perfect-sensor record of an earlier run
@@ -79,7 +84,8 @@ def run_intrinsic(engine_name: str, cases: list[str], cfg_kw: dict, cylinder: in
                   workers: int | None = None, record_dir: str | None = None) -> list[dict]:
     """Intrinsic-error study over the given cases with a process pool; rows in case order.
 
-    ``record_dir``: cache of the test-cell records (written on the first run, read after)."""
+    ``record_dir``: cache of the test-cell records (written on the first run, read after by
+    runs of the same model: the file name carries testcell.fingerprint.model_fingerprint())."""
     workers = workers or os.cpu_count() or 1
     rows: list[dict] = []
     jobs = [(engine_name, c, cfg_kw, cylinder, record_dir) for c in cases]

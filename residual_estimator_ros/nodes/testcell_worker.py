@@ -19,6 +19,8 @@ from typing import Any
 
 import numpy as np
 
+from ..testcell.fingerprint import model_fingerprint
+
 CACHE_VERSION = 1
 
 
@@ -87,17 +89,7 @@ def build_point(engine: str, step: StepSpec):
 def code_fingerprint() -> str:
     """Hash of the test-cell and physics sources and of the engine/test-cell/case files: a
     cached point is reused only if it was simulated by exactly this model."""
-    from ..paths import config_dir
-
-    pkg = Path(__file__).resolve().parents[1]
-    h = hashlib.sha256()
-    files = sorted([*(pkg / "testcell").glob("*.py"), *(pkg / "physics").glob("*.py"),
-                    *(config_dir() / "engines").glob("*.yaml"), *(config_dir() / "testcell").glob("*.yaml"),
-                    *(config_dir() / "cases").glob("*.yaml")])
-    for f in files:
-        h.update(f.name.encode())
-        h.update(f.read_bytes())
-    return h.hexdigest()[:16]
+    return model_fingerprint()
 
 
 def cache_path(cache_dir: Path, engine: str, step: StepSpec, n_cycles: int, step_deg: float,
