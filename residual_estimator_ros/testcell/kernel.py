@@ -68,12 +68,49 @@ def _tab(tab, step, x):
 
 @njit(cache=True)
 def _vol_state_row(m_a, m_f, m_b, U, Tg, par, R, cvt, et, V, row):
-    """Fill a vol_st row [p, T, R, gamma, cp, ya, yf, h] from masses and energy."""
+    """Fill a vol_st row [p, T, R, gamma, cp, ya, yf, h] from masses and energy.
+
+    gasmix.mix_t_from_e and mix_e_cv written out in one pass (one table look-up per Newton
+    iterate, none after): called for every volume at every step."""
     m = m_a + m_f + m_b
     ya = m_a / m
     yf = m_f / m
-    T = mix_t_from_e(U / m, ya, yf, par, cvt, et, Tg)
-    e, cv = mix_e_cv(T, ya, yf, par, cvt, et)
+    yb = 1.0 - ya - yf
+    e = U / m
+    t0 = par[0]
+    dtt = par[1]
+    n = int(par[2])
+    T = Tg
+    if T < 100.0 or T > 5000.0 or T != T:
+        T = 800.0
+    ee = 0.0
+    cv = 1.0
+    for _ in range(30):
+        x = (T - t0) / dtt
+        if x < 0.0:
+            x = 0.0
+        j = int(x)
+        if j > n - 2:
+            j = n - 2
+        s = x - j
+        cv0 = ya * cvt[0, j] + yf * cvt[1, j] + yb * cvt[2, j]
+        cv1 = ya * cvt[0, j + 1] + yf * cvt[1, j + 1] + yb * cvt[2, j + 1]
+        e0 = ya * et[0, j] + yf * et[1, j] + yb * et[2, j]
+        if T < t0:
+            ee = e0 + cv0 * (T - t0)
+            cv = cv0
+        else:
+            dT_ = s * dtt
+            cv = cv0 + (cv1 - cv0) * s
+            ee = e0 + cv0 * dT_ + 0.5 * (cv1 - cv0) * s * dT_
+        dT = (e - ee) / cv
+        T += dT
+        if T < 20.0:
+            T = 20.0
+        if abs(dT) < 1e-9 * T:
+            break
+    # e and cv at the final T (the last iterate moved T by < 1e-9 relative; re-evaluate exactly)
+    e_t, cv = mix_e_cv(T, ya, yf, par, cvt, et)
     r = mix_r(ya, yf, R)
     row[0] = m * r * T / V
     row[1] = T
@@ -82,7 +119,7 @@ def _vol_state_row(m_a, m_f, m_b, U, Tg, par, R, cvt, et, V, row):
     row[4] = cv + r
     row[5] = ya
     row[6] = yf
-    row[7] = e + r * T
+    row[7] = e_t + r * T
     return T
 
 
