@@ -33,6 +33,8 @@ from .pipe1d import NW, PipeNetwork, PipeSpec, conserved_from
 
 TESTCELL_DIR = Path(__file__).resolve().parents[2] / "config" / "testcell"
 TABLE_STEP_DEG = 0.1   # crank resolution of valve-area and volume tables
+OVERDRIVE = 0.5       # throttle loop: fraction of the intake's excess gas removed per cycle
+RAMP_CUT = 0.1         # throttled-MAP ramp: jump to the target once this fraction of the span is left
 
 
 def _req(d: dict, *keys: str) -> Any:
@@ -240,6 +242,10 @@ class MultiCylinderEngine:
             pk = e // 2
             a = net.aLc[net.pipe_c0[pk]] if e % 2 == 0 else net.aRc[net.pipe_c0[pk] + net.pipe_n[pk] - 1]
             self.end_aout[e] = self.end_ain[e] = a
+        vcell = net.areac * net.dxc
+        self.v_intake = float(self.vV[self.i_plen] + sum(
+            vcell[net.pipe_c0[j]:net.pipe_c0[j] + net.pipe_n[j]].sum()
+            for j in range(len(pipes)) if pipes[j].name.startswith("int")))
         self.e_throttle = 2 * net.pipe_index("inlet") + 1
         self.e_restr = 2 * net.pipe_index("tail") + 1
         thr = _req(c, "intake", "throttle")
@@ -469,7 +475,6 @@ class MultiCylinderEngine:
             raise ValueError(f"nmep_control must be 'fuel' or 'afr', got {mode!r}")
         nmep_fuel = mode == "fuel"
         afr_band = float(ctl.get("afr_band", 1.25))
-        map_gain = float(ctl.get("map_gain", 3.0))
         afr = float(op.afr if op.afr is not None else comb.get("afr", 14.5))
         if not 5.0 < afr < 100.0:
             raise ValueError(f"AFR {afr} out of range")
@@ -532,12 +537,18 @@ class MultiCylinderEngine:
         ramp = float(ctl.get("map_ramp_cycles", 4.0))
         ramp_from = max(map_t, 0.95 * self.p_amb) if (map_t is not None and fresh and not boosted
                                                      and not load_by_throttle) else None
+        e_prev: float | None = None   # throttle loop: last relative MAP error, step exponent
+        thr_step = 1.0
         for it in range(max_cycles):
             if ramp_from is not None:
                 # approach a throttled MAP from the unthrottled, firmly firing state: a cold start
                 # straight at low MAP can settle on the misfire-like branch (exhaust re-breathing)
-                map_t = map_final + (ramp_from - map_final) * math.exp(-it / ramp)
-                if abs(map_t - map_final) < 0.2 * map_tol:
+                # the ramp's tail is cut (RAMP_CUT of the span left): by then the engine fires at
+                # a MAP near the target and the flow-balance throttle step below closes the rest
+                # in a few cycles, instead of the exponential's ~ramp*ln(span/map_tol) cycles
+                f_ramp = math.exp(-it / ramp)
+                map_t = map_final + (ramp_from - map_final) * f_ramp
+                if abs(map_t - map_final) < 0.2 * map_tol or f_ramp < RAMP_CUT:
                     map_t = map_final
             self.end_aout[self.e_throttle] = self.end_ain[self.e_throttle] = self.a_thr
             self.end_aout[self.e_restr] = self.end_ain[self.e_restr] = self.a_restr_now
@@ -579,22 +590,35 @@ class MultiCylinderEngine:
             # controller updates for the next cycle
             if map_t is not None and valid:
                 if not boosted:
-                    e = (map_t - res.map_pa) / map_t
-                    if len([h for h in history if h.get("rgf") == h.get("rgf")]) <= 2:
-                        # first valid cycles: speed-density feed-forward (engine air ~ k * MAP)
-                        m_eng = float(np.sum(self.done[:, K.INT_IN] - self.done[:, K.INT_OUT])) / res.cycle_time_s
-                        a_new = max(m_eng, 1e-4) / res.map_pa * map_t / max(self._psi(self.p_src, map_t), 1e-9)
-                        a_new = float(np.clip(a_new, 1e-7, self.a_throttle_max))
-                        self.a_thr = float(self.a_thr * (a_new / self.a_thr) ** relax)
-                    else:
-                        # integral action on log(area) scaled by the plant gain: MAP ~ A^s with
-                        # s = 1 / (1 + eps), eps = -dln(psi)/dln(MAP) of the throttle (0 when choked)
-                        r1 = min(res.map_pa, 0.999 * self.p_src)
-                        eps = -(math.log(self._psi(self.p_src, 1.01 * r1) / self._psi(self.p_src, r1 / 1.01))
-                                / math.log(1.01 ** 2)) if r1 * 1.01 < self.p_src else 20.0
-                        gain = map_gain * (1.0 + max(eps, 0.0)) / 5.0
-                        self.a_thr = float(np.clip(self.a_thr * math.exp(gain * e), 1e-7,
-                                                   self.a_throttle_max))
+                    # Newton step on the steady flow balance throttle flow = engine flow, both
+                    # taken as functions of the cycle-mean MAP (so the plenum's filling during
+                    # the cycle does not enter): throttle m = c*A*psi(p_src, MAP) with c
+                    # calibrated on this cycle (duct loss and pulsation), engine m ~ MAP
+                    # (speed-density). A = target throttle area for MAP = map_t.
+                    m_thr = self.eacc[K.E_SRC_M] / res.cycle_time_s
+                    # net flow through the intake valves, less the port-injected fuel it carries:
+                    # equals m_thr at steady state, so the step's fixed point is MAP = map_t
+                    m_eng = float(np.sum(self.done[:, K.INT_IN] - self.done[:, K.INT_OUT])) / res.cycle_time_s
+                    if self.eng.injection == "pfi":
+                        m_eng -= self.eacc[K.E_FUEL] / res.cycle_time_s
+                    p_hi = 0.999 * self.p_src
+                    r_meas, r_tgt = min(res.map_pa, p_hi), min(map_t, p_hi)
+                    if m_thr > 0.0 and m_eng > 0.0:
+                        ratio = (m_eng / m_thr) * (map_t / res.map_pa) * self._psi(self.p_src, r_meas) \
+                            / max(self._psi(self.p_src, r_tgt), 1e-9)
+                        e_now = (map_t - res.map_pa) / map_t
+                        if e_prev is not None and e_now * e_prev < 0.0 and abs(e_now) > 0.5 * abs(e_prev):
+                            thr_step = max(0.25, 0.5 * thr_step)   # overshooting: damp the step
+                        e_prev = e_now
+                        ratio = float(np.clip(ratio, 0.5, 2.0)) ** thr_step
+                        # plus the intake's filling: the gas held downstream of the throttle
+                        # (plenum + runners) relaxes with ~3-5 cycles at a choked throttle; half
+                        # of its excess over the target is moved in the next cycle (overdrive)
+                        m_tgt = m_eng * map_t / res.map_pa
+                        t_plen = max(self.eacc[K.E_TPLEN] / res.cycle_time_s, 200.0)
+                        dm = self.v_intake * (res.map_pa - map_t) / (287.0 * t_plen)
+                        od = float(np.clip(1.0 - OVERDRIVE * thr_step * dm / (m_tgt * res.cycle_time_s), 0.2, 3.0))
+                        self.a_thr = float(np.clip(self.a_thr * ratio * od, 1e-7, self.a_throttle_max))
                     if self.a_thr >= self.a_throttle_max and res.map_pa < map_t - map_tol:
                         self.message = "throttle wide open below target MAP"
                 else:
