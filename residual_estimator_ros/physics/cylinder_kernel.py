@@ -2,11 +2,14 @@
 
 State vector X (float64, NX): the cylinder [m_air, m_fuel, m_burned, m_fresh,
 U], the intake and exhaust imaginary pipes ("slugs") [m_air, m_fuel,
-m_burned, m_fresh, H] and flow/energy accumulators (integrated with the same
+m_burned, m_fresh, H], the intake upstream store (gas pushed beyond the
+intake pipe, same layout) and flow/energy accumulators (integrated with the same
 Heun weights, so every balance closes to round-off by construction of the
 scheme, and the tests check the balances against independently computed
 traces). m_fresh tags gas that came from the intake boundary in the current
-cycle (reset at firing TDC); residual = trapped - fresh.
+cycle (reset at firing TDC); residual = trapped - fresh. Intake supply order
+on forward flow: pipe store, upstream store, boundary; the last two pass the
+port wall (``_port_effectiveness``). See single_cylinder.py for the model.
 
 Reusable njit building blocks for other cylinder models (the multi-cylinder
 test cell): ``cylinder_thermo`` (T, p, R, gamma, h from the conserved state),
@@ -20,27 +23,28 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .gas import BURNED, R_mass, T_cp_from_h, T_cp_from_u, cp_mass, stream_h
-from .heat_transfer import (WOSCHNI_C2_COMBUSTION, cylinder_wall_heat, pipe_h,
-                            woschni_h, woschni_velocity)
+from .gas import BURNED, R_mass, T_cp_from_h, T_cp_from_u, stream_h
+from .heat_transfer import (WOSCHNI_C2_COMBUSTION, cylinder_wall_heat, pipe_h, woschni_bore_factor,
+                            woschni_h_from_factor, woschni_velocity)
 from .valves import valve_mdot
 
 # ---- state layout
-CYL, INT, EXH = 0, 5, 10
-A_W, A_QC, A_QI, A_QE = 15, 16, 17, 18
-A_IB = 19      # 5: drawn from intake boundary into the cylinder (a, f, b, fresh, H)
-A_EB = 24      # 5: drawn from exhaust far field into the cylinder
-A_BB = 29      # 5: blowby out of the cylinder
-A_INJ = 34     # 2: DI fuel in (m, H)
-A_SRC = 36     # 2: burned-gas source (m, H), signed
-A_IVF = 38     # 2: intake valve port -> cylinder (m, H)
-A_IVR = 40     # 2: intake valve cylinder -> port (m, H)
-A_EVF = 42     # 5: exhaust valve cylinder -> port (a, f, b, fresh, H)
-A_EVR = 47     # 2: exhaust valve port -> cylinder (m, H)
-A_BURN = 49    # fuel converted
-A_BBI = 50     # integral of m (p - p_cc)+ dt over the closed period (blowby calibration)
-NX = 51
-NSTATE = 15
+CYL, INT, EXH, UPS = 0, 5, 10, 15   # UPS: intake upstream store (overflow of the intake pipe)
+NSTATE = 20
+A_W, A_QC, A_QI, A_QE = 20, 21, 22, 23
+A_QP = 24      # port wall heat to the gas flowing through the intake pipe (upstream store + boundary)
+A_IB = 25      # 5: drawn from intake boundary into the cylinder (a, f, b, fresh, H)
+A_EB = 30      # 5: drawn from exhaust far field into the cylinder
+A_BB = 35      # 5: blowby out of the cylinder
+A_INJ = 40     # 2: DI fuel in (m, H)
+A_SRC = 42     # 2: burned-gas source (m, H), signed
+A_IVF = 44     # 2: intake valve port -> cylinder (m, H)
+A_IVR = 46     # 2: intake valve cylinder -> port (m, H)
+A_EVF = 48     # 5: exhaust valve cylinder -> port (a, f, b, fresh, H)
+A_EVR = 53     # 2: exhaust valve port -> cylinder (m, H)
+A_BURN = 55    # fuel converted
+A_BBI = 56     # integral of m (p - p_cc)+ dt over the closed period (blowby calibration)
+NX = 57
 
 # ---- point profiles (index = grid point)
 P_V, P_DV, P_AL, P_AIF, P_AIR, P_AEF, P_AER, P_C1, P_C2, P_CLOSED, P_PINT, P_PEXH, P_DPINT, P_DPEXH = range(14)
@@ -54,8 +58,12 @@ NINC = 3
  Q_HTC, Q_HTI, Q_HTE, Q_BORE, Q_SP, Q_VD, Q_AHEAD, Q_APISTON, Q_DI_PORT, Q_DE_PORT, Q_VINT, Q_VEXH,
  Q_HMIN, Q_KBB, Q_PCC, Q_AFR, Q_ETA, Q_MFUEL_REF, Q_MINJ, Q_HFUEL, Q_SRCMODE, Q_SRCKG, Q_YE0, Q_YE1,
  Q_YE2, Q_ZE, Q_TE, Q_IDX_IVC, Q_IDX_TDC, Q_DI, Q_STEP, Q_NSTEP, Q_HFRESH, Q_RFRESH, Q_GFRESH,
- Q_HE) = range(48)
-NPAR = 48
+ Q_HE, Q_CPFRESH, Q_APORT_I, Q_RE, Q_GE, Q_CPE, Q_KPORT, Q_CBORE) = range(55)
+NPAR = 55
+# Q_CPFRESH: cp of the fresh charge at t_int (J/kg/K); Q_APORT_I: wall area of the intake pipe,
+# 4 V / D (m^2); Q_RE/Q_GE/Q_CPE: R, gamma, cp of the exhaust far-field gas (constant over a
+# cycle); Q_KPORT: pipe correlation for the fresh charge, h = Q_KPORT mdot^0.8 (W/m^2/K, mdot kg/s);
+# Q_CBORE: Woschni bore factor 3.26 B^-0.2
 
 SRC_NONE, SRC_INT_BACKFLOW, SRC_NVO, SRC_LATE_EVC = 0, 1, 2, 3
 EPS_M = 1e-13  # kg: a slug lighter than this is empty
@@ -98,19 +106,20 @@ def add_stream_flux(D, i_from, i_to, mdot, y, z, h):
 
 
 @njit(cache=True, inline="always")
-def cylinder_closed_rates(D, i_cyl, y_c, z_c, m, T, p, V, dv_dt, h_c, c1, c2_on, sp_mean, vd, bore,
+def cylinder_closed_rates(D, i_cyl, y_c, z_c, m, T, p, V, dv_dt, h_c, c1, c2_on, sp_mean, vd, c_bore,
                           ref, a_liner, t_liner, a_head, t_head, a_piston, t_piston, ht_mult,
                           conv_rate, afr, bb_rate):
     """Add to D (per second) the piston work, Woschni wall heat, Wiebe
     conversion of fuel+air to burned gas (conv_rate kg fuel/s, at constant U:
     formation enthalpies release the heat) and blowby (bb_rate kg/s) of the
-    cylinder block at i_cyl. ref = [p_ivc, V_ivc, T_ivc, gamma_ivc].
+    cylinder block at i_cyl. ref = [p_ivc, V_ivc, T_ivc, gamma_ivc]; c_bore =
+    woschni_bore_factor(bore).
     Returns (work rate W, wall heat W)."""
     work = p * dv_dt
     D[i_cyl + 4] -= work
     c2 = WOSCHNI_C2_COMBUSTION if c2_on > 0.0 else 0.0
     w = woschni_velocity(c1, c2, sp_mean, vd, ref[2], ref[0], ref[1], ref[3], p, V)
-    hw = ht_mult * woschni_h(bore, p, T, w)
+    hw = ht_mult * woschni_h_from_factor(c_bore, p, T, w)
     q = cylinder_wall_heat(hw, T, a_liner, t_liner, a_head, t_head, a_piston, t_piston)
     D[i_cyl + 4] -= q
     if conv_rate > 0.0:
@@ -152,73 +161,172 @@ def _store_share(m_store, mdot, dt_step):
     return m_store / m_blend
 
 
+@njit(cache=True, inline="always")
+def _port_effectiveness(mdot, t_in, cp_in, par):
+    """Heat-exchanger effectiveness of the intake pipe's wall for gas flowing
+    through it at mdot (kg/s > 0): eps = 1 - exp(-NTU), NTU = h A / (mdot cp),
+    h the pipe correlation x the intake HT multiplier, A = 4 V / D the pipe's
+    wall area. Tends to 1 as the flow stops (h >= h_min), 0 with multiplier 0."""
+    hA = par[Q_HTI] * pipe_h(mdot, par[Q_DI_PORT], t_in, cp_in, par[Q_HMIN]) * par[Q_APORT_I]
+    if hA <= 0.0:
+        return 0.0
+    return -np.expm1(-hA / (mdot * cp_in))
+
+
+@njit(cache=True, inline="always")
+def _fresh_through_port(md_f, par):
+    """(mdot, T_out) of boundary gas alone flowing through the intake pipe into
+    the cylinder; md_f is the valve flow of unheated boundary gas. The pipe
+    correlation at the fixed inlet state is h = K_port mdot^0.8 (>= h_min); the
+    orifice flow scales with 1/sqrt(T_upstream); eps and the flow are made
+    consistent by one fixed-point pass from md_f."""
+    T_tf = par[Q_TINT]
+    if par[Q_HTI] <= 0.0:
+        return md_f, T_tf
+    hq = par[Q_KPORT] * np.exp(0.8 * np.log(md_f))
+    c_ntu = par[Q_HTI] * par[Q_APORT_I] / (md_f * par[Q_CPFRESH])
+    dT = par[Q_TWI] - T_tf
+    T_out = T_tf - np.expm1(-c_ntu * (hq if hq > par[Q_HMIN] else par[Q_HMIN])) * dT
+    r = np.sqrt(T_tf / T_out)          # flow ratio heated / unheated
+    # h at the heated flow: hq r^0.8, with r^0.8 to third order in (r - 1)
+    e = r - 1.0
+    h2 = hq * (1.0 + e * (0.8 - 0.08 * e))
+    T_out = T_tf - np.expm1(-c_ntu / r * (h2 if h2 > par[Q_HMIN] else par[Q_HMIN])) * dT
+    return md_f * np.sqrt(T_tf / T_out), T_out
+
+
 @njit(cache=True)
-def _rhs(X, pc, conv_deg, inj_deg, src_deg, C, par, ref, tg, D, aux, ys):
-    """dX/dtheta (per deg) for the profile column pc (NPROF values at the
-    evaluation angle) with the interval rates given."""
+def _intake_from_stores(X, D, pc, p_c, T_c, R_c, g_c, md_f, ms_i, T_si, h_si, z_si, R_si, g_si, C, par, tg,
+                        y_i, yb_i, y_u, y_p):
+    """Forward intake flow while a store holds gas (not inlined: off the hot
+    path). Supply order: intake-pipe store (share w), then the stream through
+    the pipe from the upstream store (share s of the rest) and the boundary,
+    heated by the port wall. Adds the fluxes to D; returns (mdot, T at the valve)."""
+    om = par[Q_OMEGA]
+    p_i = pc[P_PINT]
+    T_tf = par[Q_TINT]
+    dt_step = par[Q_STEP] / om
+    w = _store_share(ms_i, md_f, dt_step)
+    if w >= 1.0:
+        md_i = valve_mdot(p_i, T_si, R_si, g_si, p_c, T_c, R_c, g_c, pc[P_AIF], pc[P_AIR], True)
+        add_stream_flux(D, INT, CYL, md_i, y_i, z_si, h_si)
+        D[A_IVF] += md_i
+        D[A_IVF + 1] += md_i * h_si
+        return md_i, T_si
+    ms_u, T_su, h_su, z_su, R_su, g_su, cp_su = _slug_state(X, UPS, C, tg, 3, y_u)
+    s = _store_share(ms_u, (1.0 - w) * md_f, dt_step)
+    # the stream entering the pipe: upstream store share s, boundary 1 - s
+    y_in = yb_i
+    h_in = par[Q_HFRESH]
+    T_in = T_tf
+    cp_in = par[Q_CPFRESH]
+    R_in = par[Q_RFRESH]
+    g_in = par[Q_GFRESH]
+    z_in = 1.0
+    if s > 0.0:
+        for j in range(3):
+            y_p[j] = s * y_u[j] + (1.0 - s) * yb_i[j]
+        y_in = y_p
+        h_in = s * h_su + (1.0 - s) * h_in
+        T_in = s * T_su + (1.0 - s) * T_in
+        cp_in = s * cp_su + (1.0 - s) * cp_in
+        R_in = s * R_su + (1.0 - s) * R_in
+        g_in = s * g_su + (1.0 - s) * g_in
+        z_in = s * z_su + (1.0 - s)
+    # outlet of a pipe at uniform wall temperature, cp at the inlet; eps from the
+    # unheated flow, then once more from the flow of the heated mixture
+    eps = _port_effectiveness((1.0 - w) * md_f, T_in, cp_in, par)
+    T_out = T_in + eps * (par[Q_TWI] - T_in)
+    T_ui = w * T_si + (1.0 - w) * T_out
+    md_i = valve_mdot(p_i, T_ui, w * R_si + (1.0 - w) * R_in, w * g_si + (1.0 - w) * g_in,
+                      p_c, T_c, R_c, g_c, pc[P_AIF], pc[P_AIR], True)
+    if eps > 0.0 and md_i > 0.0:
+        eps = _port_effectiveness((1.0 - w) * md_i, T_in, cp_in, par)
+        T_out = T_in + eps * (par[Q_TWI] - T_in)
+        # the orifice flow at the refined upstream temperature (same R, gamma): 1/sqrt(T) scaling
+        T_u2 = w * T_si + (1.0 - w) * T_out
+        md_i *= np.sqrt(T_ui / T_u2)
+        T_ui = T_u2
+    h_out = h_in + cp_in * (T_out - T_in)
+    if w > 0.0:
+        add_stream_flux(D, INT, CYL, w * md_i, y_i, z_si, h_si)
+    q = (1.0 - w) * md_i
+    if s > 0.0:
+        add_stream_flux(D, UPS, -1, s * q, y_u, z_su, h_su)
+    if s < 1.0:
+        add_stream_flux(D, -1, A_IB, (1.0 - s) * q, yb_i, 1.0, par[Q_HFRESH])
+    add_stream_flux(D, -1, CYL, q, y_in, z_in, h_out)
+    D[A_QP] += q * (h_out - h_in)
+    D[A_IVF] += md_i
+    D[A_IVF + 1] += w * md_i * h_si + q * h_out
+    return md_i, T_ui
+
+
+@njit(cache=True)
+def _rhs(X, pc, conv_deg, inj_deg, src_deg, C, par, ref, tg, D, aux, y_c, y_i, y_e, yb_i, yb_e, y_u, y_p):
+    """dX/dt (per second; run_cycle scales by dt/dtheta) for the profile column
+    pc (NPROF values at the evaluation angle) with the interval rates given. y_*: mass-fraction scratch
+    (3 each; separate arrays, not views of one, so the hot loop creates none)
+    of the cylinder, the intake pipe, the exhaust pipe, the upstream store and
+    the stream through the intake pipe; yb_i / yb_e hold the (per-cycle
+    constant) fresh charge and exhaust far-field compositions."""
     for k in range(NX):
         D[k] = 0.0
     om = par[Q_OMEGA]
-    y_c = ys[0]
-    y_i = ys[1]
-    y_e = ys[2]
     m = X[0] + X[1] + X[2]
     V = pc[P_V]
     T_c, p_c, R_c, g_c, h_c = cylinder_thermo(X[0], X[1], X[2], X[4], V, C, tg[0], y_c)
     tg[0] = T_c
     z_c = X[3] / m
     # ---------------- intake side. Gas flowing into the cylinder comes from the
-    # stored backflow gas first; as the store runs empty (less than about two
-    # steps of flow) the supply blends smoothly into boundary gas, so the
-    # store never overshoots below zero and the switch is continuous.
-    yb_i = ys[3]
-    yb_i[0] = par[Q_YF0]
-    yb_i[1] = par[Q_YF1]
-    yb_i[2] = par[Q_YF2]
+    # intake pipe's store of backflow first, then from the upstream store (gas
+    # that overflowed the pipe), then from the boundary; as a store runs empty
+    # (less than about two steps of flow) the supply blends smoothly into the
+    # next source, so no store overshoots below zero and the switch is
+    # continuous. Gas from the upstream store and the boundary flows through
+    # the pipe and exchanges heat with its wall (effectiveness eps).
     ms_i, T_si, h_si, z_si, R_si, g_si, cp_si = _slug_state(X, INT, C, tg, 1, y_i)
-    if ms_i > 0.0:
-        T_ui, R_ui, g_ui = T_si, R_si, g_si
+    m_u = X[UPS] + X[UPS + 1] + X[UPS + 2]
+    p_i = pc[P_PINT]
+    T_tf = par[Q_TINT]
+    T_ui = T_si if ms_i > 0.0 else T_tf
+    md_i = 0.0
+    if p_i >= p_c:
+        # store shares and port effectiveness from the flow of boundary gas (continuous
+        # in the pressures whatever the stores hold); the flow itself from the state
+        # arriving at the valve
+        md_f = valve_mdot(p_i, T_tf, par[Q_RFRESH], par[Q_GFRESH], p_c, T_c, R_c, g_c, pc[P_AIF], pc[P_AIR], True)
+        if md_f > 0.0:
+            if ms_i > 0.0 or m_u > EPS_M:
+                md_i, T_ui = _intake_from_stores(X, D, pc, p_c, T_c, R_c, g_c, md_f, ms_i, T_si, h_si, z_si, R_si,
+                                                 g_si, C, par, tg, y_i, yb_i, y_u, y_p)
+            else:
+                # boundary gas alone (most of the intake event)
+                md_i, T_out = _fresh_through_port(md_f, par)
+                T_ui = T_out
+                h_out = par[Q_HFRESH] + par[Q_CPFRESH] * (T_out - T_tf)
+                add_stream_flux(D, -1, A_IB, md_i, yb_i, 1.0, par[Q_HFRESH])
+                add_stream_flux(D, -1, CYL, md_i, yb_i, 1.0, h_out)
+                D[A_QP] += md_i * (h_out - par[Q_HFRESH])
+                D[A_IVF] += md_i
+                D[A_IVF + 1] += md_i * h_out
     else:
-        T_ui, R_ui, g_ui = par[Q_TINT], par[Q_RFRESH], par[Q_GFRESH]
-    md_i = valve_mdot(pc[P_PINT], T_ui, R_ui, g_ui, p_c, T_c, R_c, g_c, pc[P_AIF], pc[P_AIR], True)
-    if md_i >= 0.0:
-        w = _store_share(ms_i, md_i, par[Q_STEP] / om)
-        if 0.0 < w < 1.0:   # continuous hand-over of the upstream state
-            md_i = valve_mdot(pc[P_PINT], w * T_si + (1.0 - w) * par[Q_TINT], w * R_si + (1.0 - w) * par[Q_RFRESH],
-                              w * g_si + (1.0 - w) * par[Q_GFRESH], p_c, T_c, R_c, g_c, pc[P_AIF], pc[P_AIR], True)
-        if w > 0.0:
-            add_stream_flux(D, INT, CYL, w * md_i, y_i, z_si, h_si)
-        if w < 1.0:
-            q = (1.0 - w) * md_i
-            add_stream_flux(D, -1, CYL, q, yb_i, 1.0, par[Q_HFRESH])
-            add_stream_flux(D, -1, A_IB, q, yb_i, 1.0, par[Q_HFRESH])
-        D[A_IVF] += md_i
-        D[A_IVF + 1] += md_i * (w * h_si + (1.0 - w) * par[Q_HFRESH])
-    else:
+        md_i = valve_mdot(p_i, T_tf, par[Q_RFRESH], par[Q_GFRESH], p_c, T_c, R_c, g_c, pc[P_AIF], pc[P_AIR], True)
         add_stream_flux(D, CYL, INT, -md_i, y_c, z_c, h_c)
         D[A_IVR] -= md_i
         D[A_IVR + 1] -= md_i * h_c
     # ---------------- exhaust side (far field = last cycle's mean exhaust gas)
-    yb_e = ys[4]
-    yb_e[0] = par[Q_YE0]
-    yb_e[1] = par[Q_YE1]
-    yb_e[2] = par[Q_YE2]
     ms_e, T_se, h_se, z_se, R_se, g_se, cp_se = _slug_state(X, EXH, C, tg, 2, y_e)
     if ms_e > 0.0:
         T_ue, R_ue, g_ue = T_se, R_se, g_se
     else:
-        T_ue = par[Q_TE]
-        R_ue = R_mass(yb_e, C)
-        cpe = cp_mass(T_ue, yb_e, C)
-        g_ue = cpe / (cpe - R_ue)
+        T_ue, R_ue, g_ue = par[Q_TE], par[Q_RE], par[Q_GE]
     md_e = valve_mdot(pc[P_PEXH], T_ue, R_ue, g_ue, p_c, T_c, R_c, g_c, pc[P_AEF], pc[P_AER], False)
     if md_e >= 0.0:
         w = _store_share(ms_e, md_e, par[Q_STEP] / om)
         if 0.0 < w < 1.0:
-            R_fe = R_mass(yb_e, C)
-            cpf = cp_mass(par[Q_TE], yb_e, C)
-            md_e = valve_mdot(pc[P_PEXH], w * T_se + (1.0 - w) * par[Q_TE], w * R_se + (1.0 - w) * R_fe,
-                              w * g_se + (1.0 - w) * cpf / (cpf - R_fe), p_c, T_c, R_c, g_c, pc[P_AEF],
+            md_e = valve_mdot(pc[P_PEXH], w * T_se + (1.0 - w) * par[Q_TE], w * R_se + (1.0 - w) * par[Q_RE],
+                              w * g_se + (1.0 - w) * par[Q_GE], p_c, T_c, R_c, g_c, pc[P_AEF],
                               pc[P_AER], False)
         if w > 0.0:
             add_stream_flux(D, EXH, CYL, w * md_e, y_e, z_se, h_se)
@@ -247,7 +355,7 @@ def _rhs(X, pc, conv_deg, inj_deg, src_deg, C, par, ref, tg, D, aux, ys):
         conv = conv_deg * om * f_f * f_a
     a_l = pc[P_AL]
     work, q = cylinder_closed_rates(D, CYL, y_c, z_c, m, T_c, p_c, V, pc[P_DV] * om, h_c,
-                                    pc[P_C1], pc[P_C2], par[Q_SP], par[Q_VD], par[Q_BORE], ref,
+                                    pc[P_C1], pc[P_C2], par[Q_SP], par[Q_VD], par[Q_CBORE], ref,
                                     a_l, par[Q_TLINER], par[Q_AHEAD], par[Q_THEAD], par[Q_APISTON],
                                     par[Q_TPISTON], par[Q_HTC], conv, par[Q_AFR], bb)
     D[A_W] += work
@@ -295,15 +403,16 @@ def _rhs(X, pc, conv_deg, inj_deg, src_deg, C, par, ref, tg, D, aux, ys):
         # dH = dQ + V dp + h dm for a volume at the (possibly varying) boundary pressure
         D[INT + 4] += qi + vs * pc[P_DPINT] * om
         D[A_QI] += qi
+    if m_u > EPS_M and pc[P_DPINT] != 0.0:
+        # the upstream store is adiabatic (runner gas away from the port wall): V dp only
+        ms_u, T_su, h_su, z_su, R_su, g_su, cp_su = _slug_state(X, UPS, C, tg, 3, y_u)
+        D[UPS + 4] += ms_u * R_su * T_su / pc[P_PINT] * pc[P_DPINT] * om
     if ms_e > 0.0:
         vs = ms_e * R_se * T_se / pc[P_PEXH]
         hp = par[Q_HTE] * pipe_h(abs(md_e), par[Q_DE_PORT], T_se, cp_se, par[Q_HMIN])
         qe = hp * 4.0 * vs / par[Q_DE_PORT] * (par[Q_TWE] - T_se)
         D[EXH + 4] += qe + vs * pc[P_DPEXH] * om
         D[A_QE] += qe
-    inv = 1.0 / om
-    for k in range(NX):
-        D[k] *= inv
     aux[T_P] = p_c
     aux[T_T] = T_c
     aux[T_M] = m
@@ -311,7 +420,7 @@ def _rhs(X, pc, conv_deg, inj_deg, src_deg, C, par, ref, tg, D, aux, ys):
     aux[T_MDE] = md_e
     aux[T_TEP] = T_ue
     aux[T_RHOEP] = pc[P_PEXH] / (R_ue * T_ue)
-    aux[T_CPEP] = cp_se if ms_e > 0.0 else cp_mass(T_ue, yb_e, C)
+    aux[T_CPEP] = cp_se if ms_e > 0.0 else par[Q_CPE]
     aux[T_TIP] = T_ui
     aux[T_MSI] = ms_i
     aux[T_MSE] = ms_e
@@ -320,10 +429,9 @@ def _rhs(X, pc, conv_deg, inj_deg, src_deg, C, par, ref, tg, D, aux, ys):
 
 
 @njit(cache=True, inline="always")
-def _project_slug(X, i0, acc_in, ovf, cap_p, cap_v, C, tg, k):
-    """Keep a slug physical after a full step: negative stream masses are
-    re-booked as drawn from the boundary (acc_in block of X); mass above the
-    pipe capacity p V / (R T) overflows to the far field (ovf[0:5])."""
+def _clip_negative(X, i0, acc_in):
+    """Negative stream masses of a store (a store emptied within a step) are
+    re-booked as drawn from the boundary (acc_in block of X)."""
     neg = False
     for j in range(3):
         if X[i0 + j] < 0.0:
@@ -339,10 +447,19 @@ def _project_slug(X, i0, acc_in, ovf, cap_p, cap_v, C, tg, k):
             if X[i0 + j] < 0.0:
                 X[acc_in + j] -= X[i0 + j]
                 X[i0 + j] = 0.0
+
+
+@njit(cache=True, inline="always")
+def _project_slug(X, i0, acc_in, ovf, dest, cap_p, cap_v, C, tg, k, y):
+    """Keep a slug physical after a full step: negative stream masses are
+    re-booked as drawn from the boundary; mass above the pipe capacity
+    p V / (R T) overflows (ovf[0:5] counts it) into block dest of X (the
+    intake upstream store), or out of the system if dest < 0 (exhaust far
+    field). y: scratch (3)."""
+    _clip_negative(X, i0, acc_in)
     m = X[i0] + X[i0 + 1] + X[i0 + 2]
     if m <= EPS_M:
         return
-    y = np.empty(3)
     for j in range(3):
         y[j] = X[i0 + j] / m
     # capacity at the slug temperature of the last rhs evaluation (saves a
@@ -355,6 +472,8 @@ def _project_slug(X, i0, acc_in, ovf, cap_p, cap_v, C, tg, k):
             d = f * X[i0 + j]
             ovf[j] += d
             X[i0 + j] -= d
+            if dest >= 0:
+                X[dest + j] += d
 
 
 @njit(cache=True, inline="always")
@@ -408,7 +527,9 @@ def run_cycle(X, prof, inc, C, par, tr, ivc_out, ovf_int, ovf_exh, nsub_arr):
     X: state at the cycle start (accumulators are zeroed here), updated in
     place to the state at the cycle end. tr[NTRACE, n+1] receives the traces;
     ivc_out[9] = [m_a, m_f, m_b, m_fresh, U, T, p, V, m_inj_so_far] at IVC;
-    ovf_int/ovf_exh[5] the gas overflowing the imaginary pipes; nsub_arr (int64,
+    ovf_int[5] the gas overflowing the intake pipe into the upstream store
+    (it stays in the system), ovf_exh[5] the gas overflowing the exhaust pipe
+    to the far field; nsub_arr (int64,
     n) the substep counts per step (0 = not yet set; updated in place)."""
     n = int(par[Q_NSTEP])
     h = par[Q_STEP]
@@ -417,7 +538,7 @@ def run_cycle(X, prof, inc, C, par, tr, ivc_out, ovf_int, ovf_exh, nsub_arr):
     for k in range(5):
         ovf_int[k] = 0.0
         ovf_exh[k] = 0.0
-    tg = np.array([800.0, 350.0, 800.0])
+    tg = np.array([800.0, 350.0, 800.0, 400.0])
     ref = np.array([1e5, 1e-4, 300.0, 1.35])
     D1 = np.empty(NX)
     D2 = np.empty(NX)
@@ -425,7 +546,9 @@ def run_cycle(X, prof, inc, C, par, tr, ivc_out, ovf_int, ovf_exh, nsub_arr):
     aux = np.empty(NTRACE)
     aux2 = np.empty(NTRACE)
     c0 = np.empty(NPROF)
-    ys = np.empty((5, 3))
+    y_c, y_i, y_e, y_u, y_p = np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3)
+    yb_i = np.array([par[Q_YF0], par[Q_YF1], par[Q_YF2]])
+    yb_e = np.array([par[Q_YE0], par[Q_YE1], par[Q_YE2]])
     c1 = np.empty(NPROF)
     y = np.empty(3)
     idx_ivc = int(par[Q_IDX_IVC])
@@ -456,28 +579,29 @@ def run_cycle(X, prof, inc, C, par, tr, ivc_out, ovf_int, ovf_exh, nsub_arr):
         src = par[Q_SRCKG] * inc[I_SRC, i] / h
         for k in range(NPROF):
             c0[k] = prof[k, i]
-        _rhs(X, c0, conv, inj, src, C, par, ref, tg, D1, aux, ys)
+        _rhs(X, c0, conv, inj, src, C, par, ref, tg, D1, aux, y_c, y_i, y_e, yb_i, yb_e, y_u, y_p)
         for k in range(NTRACE):
             tr[k, i] = aux[k]
         nsub = _substeps(_n_substeps(aux, c0, par, h), nsub_arr, i)
-        hs = h / nsub
+        hs = h / nsub / par[Q_OMEGA]     # substep in seconds (the rhs is per second)
         for j in range(nsub):
             f1 = (j + 1.0) / nsub
             for k in range(NPROF):
                 c1[k] = prof[k, i] + f1 * (prof[k, i + 1] - prof[k, i])
             if j > 0:
-                _rhs(X, c0, conv, inj, src, C, par, ref, tg, D1, aux2, ys)
+                _rhs(X, c0, conv, inj, src, C, par, ref, tg, D1, aux2, y_c, y_i, y_e, yb_i, yb_e, y_u, y_p)
             for k in range(NX):
                 Xp[k] = X[k] + hs * D1[k]
-            _rhs(Xp, c1, conv, inj, src, C, par, ref, tg, D2, aux2, ys)
+            _rhs(Xp, c1, conv, inj, src, C, par, ref, tg, D2, aux2, y_c, y_i, y_e, yb_i, yb_e, y_u, y_p)
             for k in range(NX):
                 X[k] += 0.5 * hs * (D1[k] + D2[k])
-            _project_slug(X, INT, A_IB, ovf_int, c1[P_PINT], par[Q_VINT], C, tg, 1)
-            _project_slug(X, EXH, A_EB, ovf_exh, c1[P_PEXH], par[Q_VEXH], C, tg, 2)
+            _project_slug(X, INT, A_IB, ovf_int, UPS, c1[P_PINT], par[Q_VINT], C, tg, 1, y)
+            _clip_negative(X, UPS, A_IB)
+            _project_slug(X, EXH, A_EB, ovf_exh, -1, c1[P_PEXH], par[Q_VEXH], C, tg, 2, y)
             for k in range(NPROF):
                 c0[k] = c1[k]
     for k in range(NPROF):
         c0[k] = prof[k, n]
-    _rhs(X, c0, 0.0, 0.0, 0.0, C, par, ref, tg, D1, aux, ys)
+    _rhs(X, c0, 0.0, 0.0, 0.0, C, par, ref, tg, D1, aux, y_c, y_i, y_e, yb_i, yb_e, y_u, y_p)
     for k in range(NTRACE):
         tr[k, n] = aux[k]

@@ -39,6 +39,18 @@ def woschni_h(bore, p, t, w):
 
 
 @njit(cache=True)
+def woschni_bore_factor(bore):
+    """3.26 B^-0.2 of the Woschni correlation (B in m), for woschni_h_from_factor."""
+    return 3.26 * bore ** -0.2
+
+
+@njit(cache=True)
+def woschni_h_from_factor(c_bore, p, t, w):
+    """woschni_h with the bore factor 3.26 B^-0.2 computed once (hot loop), W/m^2/K."""
+    return c_bore * np.exp(0.8 * np.log(p * 1e-3 * w) - 0.55 * np.log(t))
+
+
+@njit(cache=True)
 def cylinder_wall_heat(h, t_gas, a_liner, t_liner, a_head, t_head, a_piston, t_piston):
     """Heat flow from gas to the walls, W (positive = loss from the gas)."""
     return h * (a_liner * (t_gas - t_liner) + a_head * (t_gas - t_head) + a_piston * (t_gas - t_piston))

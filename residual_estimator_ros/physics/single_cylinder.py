@@ -7,7 +7,31 @@ flows out of the cylinder with its composition and temperature and exchanges
 heat with the port wall (pipe correlation x multiplier). Gas flowing back into
 the cylinder comes from that store first, then from the boundary (intake:
 fresh charge at t_int_k; exhaust: last cycle's mean gas delivered downstream).
-Gas beyond the pipe's capacity p V / (R T) is pushed out to the boundary.
+
+Intake port heat: gas that flows through the intake pipe into the cylinder
+(from the boundary or the upstream store, below) exchanges heat with the port
+wall (t_wall_int_port_k) as in a pipe at uniform wall temperature:
+T_out = T_in + eps (T_wall - T_in), eps = 1 - exp(-h A / (mdot cp)), h the
+pipe correlation at the through-flow x ht_mult_int_pipe, A = 4 V / D the
+pipe's wall area, cp at the inlet; the valve flow sees the heated gas. The
+heat is booked (balance["q_int_port_flow_j"]); stored backflow keeps its own
+volume-based wall heat (q_int_pipe_j).
+
+Overflow: intake backflow beyond the intake pipe's capacity p V / (R T) is not
+lost. A real runner holds its backflow and re-inducts it before fresh air (in a
+multi-cylinder manifold the plenum shares it out, which comes to the same per
+cylinder in steady running), so the overflow goes into an adiabatic upstream
+store (mass, streams, fresh tag, enthalpy, at P_int) that empties into the
+cylinder, through the port, before any boundary gas. Nothing leaves the
+system at the intake boundary, so the boundary draw (airflow_kg_s) is the
+fresh-air flux a meter reads and every kg of it is trapped or blown through.
+(Before, the overflow left through the boundary: with large backflow the
+core inducted more fresh air than its net airflow said, and lost residual.)
+Exhaust side: gas beyond the exhaust pipe's capacity leaves to the far
+field, and exhaust backflow beyond the pipe's store comes from the far field
+with the mean composition, fresh tag and mixing-cup temperature of what left
+it in the last cycle; at convergence that is the manifold's burned gas (plus
+any blown-through charge), so nothing is lost or invented there either.
 
 Cylinder: slider-crank volume, compressible valve flow both ways, Woschni,
 Wiebe, blowby, streams air / fuel vapour / burned gas, PFI (fuel vapour with
@@ -37,6 +61,7 @@ import numpy as np
 from . import cylinder_kernel as K
 from .combustion import Wiebe
 from .engine_config import EngineConfig, load_engine
+from .heat_transfer import pipe_h, woschni_bore_factor
 from .gas import AIR, BURNED, FUEL, GasModel, R_mass, T_from_h, cp_mass, h_mass, stream_h
 from .polytropic import polytropic_exponent
 from .thermocouple import thermocouple_reading
@@ -320,10 +345,12 @@ class SingleCylinderSim:
         par[K.Q_RFRESH] = R_mass(yf, C)
         cpf = cp_mass(inp.t_int_k, yf, C)
         par[K.Q_GFRESH] = cpf / (cpf - par[K.Q_RFRESH])
+        par[K.Q_CPFRESH] = cpf
         par[K.Q_TLINER], par[K.Q_THEAD], par[K.Q_TPISTON] = inp.t_wall_cyl_k, inp.t_wall_head_k, inp.t_wall_piston_k
         par[K.Q_TWI], par[K.Q_TWE] = inp.t_wall_int_port_k, inp.t_wall_exh_port_k
         par[K.Q_HTC], par[K.Q_HTI], par[K.Q_HTE] = inp.ht_mult_cyl, inp.ht_mult_int_pipe, inp.ht_mult_exh_pipe
         par[K.Q_BORE] = geo.bore_m
+        par[K.Q_CBORE] = woschni_bore_factor(geo.bore_m)
         par[K.Q_SP] = 2.0 * geo.stroke_m * inp.rpm / 60.0
         par[K.Q_VD] = geo.displacement_m3
         par[K.Q_AHEAD], par[K.Q_APISTON] = geo.fixed_wall_area_m2
@@ -331,6 +358,8 @@ class SingleCylinderSim:
         par[K.Q_DE_PORT] = inp.exh_port_diameter_m or e.exhaust.port_diameter_m
         par[K.Q_VINT] = inp.int_pipe_volume_m3 or e.intake_pipe_volume_m3
         par[K.Q_VEXH] = inp.exh_pipe_volume_m3 or e.exhaust_pipe_volume_m3
+        par[K.Q_APORT_I] = 4.0 * par[K.Q_VINT] / par[K.Q_DI_PORT]   # lateral wall of a pipe of volume V, diameter D
+        par[K.Q_KPORT] = pipe_h(1.0, par[K.Q_DI_PORT], inp.t_int_k, par[K.Q_CPFRESH], 0.0)
         par[K.Q_HMIN] = e.pipe_h_min_w_m2k
         par[K.Q_KBB] = st.k_blowby
         par[K.Q_PCC] = e.crankcase_pressure_pa
@@ -344,7 +373,11 @@ class SingleCylinderSim:
         fe = st.far_exh
         par[K.Q_YE0:K.Q_YE2 + 1] = fe[:3]
         par[K.Q_ZE], par[K.Q_TE] = fe[3], fe[4]
-        par[K.Q_HE] = h_mass(fe[4], np.ascontiguousarray(fe[:3]), C)
+        ye = np.ascontiguousarray(fe[:3])
+        par[K.Q_HE] = h_mass(fe[4], ye, C)
+        par[K.Q_RE] = R_mass(ye, C)
+        par[K.Q_CPE] = cp_mass(fe[4], ye, C)
+        par[K.Q_GE] = par[K.Q_CPE] / (par[K.Q_CPE] - par[K.Q_RE])
         par[K.Q_IDX_IVC] = info["idx_ivc"]
         par[K.Q_IDX_TDC] = self.n // 2
         par[K.Q_DI] = 1.0 if info["di"] else 0.0
@@ -409,7 +442,8 @@ class SingleCylinderSim:
                 raise FloatingPointError(f"simulation diverged in cycle {cycles} (non-finite state); "
                                          f"check inputs: {inp}")
             m_trap = ivc[0] + ivc[1] + ivc[2]
-            cur = np.array([m_trap, m_trap - ivc[3], ivc[5], X[K.INT:K.INT + 3].sum(), X[K.EXH:K.EXH + 3].sum()])
+            cur = np.array([m_trap, m_trap - ivc[3], ivc[5], X[K.INT:K.INT + 3].sum(), X[K.EXH:K.EXH + 3].sum(),
+                            X[K.UPS:K.UPS + 3].sum()])
             # update the cycle-to-cycle carried quantities
             new_k = st.k_blowby
             if inp.blowby_fraction > 0 and X[K.A_BBI] > 0:
@@ -425,7 +459,7 @@ class SingleCylinderSim:
                 m_inj_new = max(fresh_gas * yf[AIR], 0.0) / inp.afr
             m_fuel_ref = X[K.A_BURN] / inp.combustion_efficiency if info["di"] else ivc[1]
             if prev is not None:
-                scale = np.array([m_trap, m_trap, ivc[5], m_trap, m_trap])
+                scale = np.array([m_trap, m_trap, ivc[5], m_trap, m_trap, m_trap])
                 resid = float(np.max(np.abs(cur - prev) / scale))
                 rel_k = abs(new_k - st.k_blowby) / max(new_k, 1e-300) if inp.blowby_fraction > 0 else 0.0
                 resid = max(resid, 0.1 * rel_k)
@@ -457,8 +491,10 @@ class SingleCylinderSim:
         m_fuel = fresh_gas * yf[FUEL] + (X[K.A_INJ] if info["di"] else 0.0)
         m_trap = m_air + m_egr + m_resid + m_fuel
         cyc_s = 120.0 / inp.rpm
-        air_in = X[K.A_IB + AIR] - ovf_i[AIR]
-        fuel_in = X[K.A_IB + FUEL] - ovf_i[FUEL] + X[K.A_INJ]
+        # nothing leaves at the intake boundary (the pipe overflows into the upstream
+        # store), so the boundary draw is the fresh-air flux the meter sees
+        air_in = X[K.A_IB + AIR]
+        fuel_in = X[K.A_IB + FUEL] + X[K.A_INJ]
         V = prof[K.P_V]
         p = tr[K.T_P].copy()
         imep_g = _cyc_int(p, V, th, -180.0, 180.0) / geo.displacement_m3
@@ -486,10 +522,25 @@ class SingleCylinderSim:
         rho_ref = inp.p_int_pa / (R_mass(yf, C) * inp.t_int_k)
         ve = (air_in / yf[AIR] if yf[AIR] > 0 else 0.0) / (rho_ref * geo.displacement_m3)
         # balances over the last cycle
-        m0_sys = x0[0:3].sum() + x0[5:8].sum() + x0[10:13].sum()
-        m1_sys = X[0:3].sum() + X[5:8].sum() + X[10:13].sum()
+        blocks = (K.CYL, K.INT, K.EXH, K.UPS)
+        m0_sys = sum(x0[b:b + 3].sum() for b in blocks)
+        m1_sys = sum(X[b:b + 3].sum() for b in blocks)
         m_in = X[K.A_IB:K.A_IB + 3].sum() + X[K.A_EB:K.A_EB + 3].sum() + X[K.A_INJ] + X[K.A_SRC]
-        m_out = X[K.A_BB:K.A_BB + 3].sum() + ovf_i[:3].sum() + ovf_e[:3].sum()
+        m_out = X[K.A_BB:K.A_BB + 3].sum() + ovf_e[:3].sum()
+        # per stream: in from the boundaries (intake, exhaust far field, DI, burned-gas
+        # source), out through the exhaust far field and blowby (nothing leaves at the
+        # intake boundary), formed (< 0: consumed) by the conversion, change in the system
+        species: dict[str, float] = {}
+        formed = (-inp.afr * X[K.A_BURN], -X[K.A_BURN], (1.0 + inp.afr) * X[K.A_BURN])
+        for nm, j in (("air", AIR), ("fuel", FUEL), ("burned", BURNED)):
+            species[f"{nm}_in_kg"] = (X[K.A_IB + j] + X[K.A_EB + j] + (X[K.A_INJ] if j == FUEL else 0.0)
+                                      + (X[K.A_SRC] if j == BURNED else 0.0))
+            species[f"{nm}_out_kg"] = X[K.A_BB + j] + ovf_e[j]
+            species[f"{nm}_formed_kg"] = formed[j]
+            species[f"{nm}_change_kg"] = sum(X[b + j] - x0[b + j] for b in blocks)
+        # intake side (pipe store + upstream store + flow through the pipe); exact with
+        # constant boundary pressure (a pressure trace adds V dp)
+        dh_int = X[K.INT + 4] + X[K.UPS + 4] - x0[K.INT + 4] - x0[K.UPS + 4]
         h_cyl_in = X[K.A_IVF + 1] + X[K.A_EVR + 1] + X[K.A_INJ + 1] + (
             X[K.A_SRC + 1] if info["srcmode"] != K.SRC_INT_BACKFLOW else 0.0)
         h_cyl_out = X[K.A_IVR + 1] + X[K.A_EVF + 4] + X[K.A_BB + 4]
@@ -500,7 +551,11 @@ class SingleCylinderSim:
             mass_residual_rel=(m1_sys - m0_sys - (m_in - m_out)) / m_trap_ivc,
             mass_in_out_rel=(m_in - m_out) / m_trap_ivc,
             work_j=X[K.A_W], work_trace_j=float(np.trapezoid(p, V)), q_wall_cyl_j=X[K.A_QC],
-            q_int_pipe_j=X[K.A_QI], q_exh_pipe_j=X[K.A_QE], h_cyl_in_j=h_cyl_in, h_cyl_out_j=h_cyl_out,
+            q_int_pipe_j=X[K.A_QI], q_int_port_flow_j=X[K.A_QP], q_exh_pipe_j=X[K.A_QE],
+            h_int_boundary_in_j=X[K.A_IB + 4], h_int_valve_fwd_j=X[K.A_IVF + 1], h_int_valve_rev_j=X[K.A_IVR + 1],
+            dh_int_stores_j=dh_int, m_int_valve_fwd_kg=X[K.A_IVF], m_int_valve_rev_kg=X[K.A_IVR],
+            m_int_overflow_kg=ovf_i[:3].sum(), m_int_upstream_store_kg=X[K.UPS:K.UPS + 3].sum(),
+            **species, h_cyl_in_j=h_cyl_in, h_cyl_out_j=h_cyl_out,
             du_cyl_j=dU, fuel_energy_j=fuel_energy, fuel_burned_kg=X[K.A_BURN],
             energy_residual_rel=(dU - (h_cyl_in - h_cyl_out - X[K.A_W] - X[K.A_QC])) / fuel_energy
             if fuel_energy > 0 else float("nan"),

@@ -93,3 +93,14 @@ def test_wiebe_lands_burn_angles():
     for x, ca in ((0.1, -5.0), (0.5, 8.0), (0.9, 28.0)):
         assert w3.angle_at(x) == pytest.approx(ca, abs=1e-8)
         assert w3.fraction(np.array([ca]))[0] == pytest.approx(x, abs=1e-9)
+
+
+def test_woschni_coefficient_textbook_form():
+    """Woschni (1967): h = 3.26 B^-0.2 p^0.8 T^-0.55 w^0.8 (p kPa), evaluated
+    directly, against both the plain and the hot-loop (bore factor precomputed) forms."""
+    from residual_estimator_ros.physics.heat_transfer import (woschni_bore_factor, woschni_h,
+                                                              woschni_h_from_factor)
+    for bore, p, t, w in ((0.093, 35e5, 1800.0, 9.0), (0.082, 1.0e5, 330.0, 4.5)):
+        ref = 3.26 * bore ** -0.2 * (p / 1e3) ** 0.8 * t ** -0.55 * w ** 0.8
+        assert woschni_h(bore, p, t, w) == pytest.approx(ref, rel=1e-12)
+        assert woschni_h_from_factor(woschni_bore_factor(bore), p, t, w) == pytest.approx(ref, rel=1e-12)

@@ -43,16 +43,27 @@ def case6(sim, eng):
 
 
 def test_mass_balance_converged_cycle(case8):
-    _, r = case8
+    inp, r = case8
     assert r.converged
     b = r.balance
-    # bookkeeping inside the cycle (system = cylinder + both imaginary pipes)
+    # bookkeeping inside the cycle (system = cylinder + both imaginary pipes + intake upstream store)
     assert abs(b["mass_residual_rel"]) < 1e-12
     # converged cycle: what enters leaves (fresh charge + fuel = exhaust + blowby)
     assert abs(b["mass_in_out_rel"]) < 1e-6
-    # blowby calibrated to its fraction of the trapped mass
-    from residual_estimator_ros.physics.cylinder_kernel import A_BB  # noqa: F401
     assert b["mass_out_kg"] > 0
+    m = r.m_trap_kg
+    for sp in ("air", "fuel", "burned"):
+        # each stream closes: in + formed = out + change, with no outflow at the intake boundary
+        res = b[f"{sp}_in_kg"] + b[f"{sp}_formed_kg"] - b[f"{sp}_out_kg"] - b[f"{sp}_change_kg"]
+        assert abs(res) < 1e-12 * m, sp
+        assert abs(b[f"{sp}_change_kg"]) < 1e-6 * m, sp           # cyclically converged
+    # conversion at the cycle's AFR: burned gas formed = (1 + AFR) x fuel burned
+    assert b["burned_formed_kg"] == pytest.approx((1.0 + inp.afr) * b["fuel_burned_kg"], rel=1e-12)
+    # converged: the burned gas that leaves through the exhaust (net of what comes back from its far
+    # field) and the blowby is what the combustion formed
+    assert b["burned_out_kg"] - b["burned_in_kg"] == pytest.approx(b["burned_formed_kg"], rel=1e-5)
+    # all fresh air drawn at the intake boundary (the metered air) is trapped: none is lost
+    assert r.m_air_kg == pytest.approx(r.airflow_kg_s * 120.0 / inp.rpm, rel=1e-6)
 
 
 def test_energy_balance_with_trace_work(case8):
@@ -68,6 +79,46 @@ def test_energy_balance_with_trace_work(case8):
     assert abs(res) < 1e-3 * b["fuel_energy_j"]
     # fuel energy (LHV x burned fuel) is of the size of work + wall heat + exhaust loss
     assert 0.2 < (w_trace + b["q_wall_cyl_j"]) / b["fuel_energy_j"] < 0.8
+    # intake side (pipe store, upstream store, flow through the pipe) at constant boundary pressure:
+    # boundary enthalpy + port wall heat (through-flow and stored gas) + backflow from the cylinder
+    # = enthalpy into the cylinder + change of the stores
+    res_i = (b["h_int_boundary_in_j"] + b["q_int_port_flow_j"] + b["q_int_pipe_j"] + b["h_int_valve_rev_j"]
+             - b["h_int_valve_fwd_j"] - b["dh_int_stores_j"])
+    assert abs(res_i) < 1e-9 * b["fuel_energy_j"]
+    assert b["q_int_port_flow_j"] > 0.0      # the 393 K port wall heats the 298 K charge
+
+
+def test_port_heat_against_the_intake_flow_trace(case6, sim, eng):
+    """The port heat booked over a converged cycle against an estimate from the
+    output intake-flow trace alone: each instant's forward flow heated with the
+    closed-form effectiveness 1 - exp(-h A / (mdot cp)) (Colburn h, A = 4 V / D)
+    from T_int towards the wall. The estimate assumes all forward flow comes from
+    the boundary; at case 6 the intake backflow that returns from the pipe's store
+    is < 2 % of the charge, so the two agree to a few %."""
+    import dataclasses
+    from residual_estimator_ros.physics.gas import cp_mass
+    from residual_estimator_ros.physics.single_cylinder import _fresh_y
+    inp, r = case6
+    b = r.balance
+    assert b["m_int_valve_rev_kg"] < 0.02 * (r.m_air_kg + r.m_fuel_kg)
+    inp_r = sim._resolve(inp)
+    cp = float(cp_mass(inp_r.t_int_k, _fresh_y(inp_r), sim.gas(inp_r.fuel, inp_r.afr).C))
+    d = eng.intake.port_diameter_m
+    area = 4.0 * eng.intake_pipe_volume_m3 / d
+    md = np.clip(r.mdot_int_kg_s, 0.0, None)
+    mu = 1.716e-5 * (inp_r.t_int_k / 273.15) ** 0.7
+    fwd = md > 0
+    h = np.full(md.shape, eng.pipe_h_min_w_m2k)
+    h[fwd] = np.maximum(0.023 * (4.0 * md[fwd] / (np.pi * d * mu)) ** 0.8 * 0.7 ** (1.0 / 3.0)
+                        * (mu * cp / 0.7) / d, eng.pipe_h_min_w_m2k)
+    eps = np.zeros(md.shape)
+    eps[fwd] = 1.0 - np.exp(-h[fwd] * area / (md[fwd] * cp))
+    q_est = float(np.trapezoid(md * cp * eps * (inp_r.t_wall_int_port_k - inp_r.t_int_k),
+                               dx=sim.step_deg / (6.0 * inp_r.rpm)))
+    assert b["q_int_port_flow_j"] == pytest.approx(q_est, rel=0.03)
+    cold = sim.run(dataclasses.replace(inp, ht_mult_int_pipe=0.0))
+    assert cold.balance["q_int_port_flow_j"] == 0.0
+    assert cold.t_ivc_k < r.t_ivc_k
 
 
 def test_motored_adiabatic_closed_matches_cantera(sim):

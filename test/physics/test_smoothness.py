@@ -25,15 +25,21 @@ NOISE_AIR_REL = 5e-4
 NOISE_VS_STEP = 0.05
 
 
-@pytest.fixture(scope="module")
-def setup():
+@pytest.fixture(scope="module", params=["nominal", "overflowing intake pipe"])
+def setup(request):
     eng = load_engine("gm42_l6")
     sim = SingleCylinderSim(eng, step_deg=0.5)
     ip, ep = eng.phases_from_events(308, 443)   # SPEC §3 case 8 (EIVC+DICP, 1400 rpm, MAP 0.90 bar)
     base = dict(rpm=1400.0, p_int_pa=0.90e5, p_exh_pa=1.01e5, intake_phase_deg=ip, exhaust_phase_deg=ep,
                 intake_cam="eivc", afr=14.6, ht_mult_exh_pipe=1.6)
+    if request.param != "nominal":
+        # a pipe far smaller than the backflow: the overflow into the upstream store and its
+        # return must not add noise
+        base["int_pipe_volume_m3"] = 0.03e-3
     r0 = sim.run(sim.default_inputs(**base))
     assert r0.converged
+    if request.param != "nominal":
+        assert r0.balance["m_int_overflow_kg"] > 0.1 * r0.balance["m_int_valve_rev_kg"]
     return sim, base, r0
 
 

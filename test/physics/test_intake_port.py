@@ -1,0 +1,236 @@
+"""Intake port of SingleCylinderSim: wall heat to the gas flowing through the
+intake imaginary pipe, and conservation of the backflow that overflows it.
+
+References independent of the code under test: the closed-form heat-exchanger
+effectiveness of a pipe at uniform wall temperature (eps = 1 - exp(-h A /
+(mdot cp)), h from the textbook Colburn correlation, air cp from Cantera when
+installed) for a steady through-flow; the textbook orifice equation for the
+flow the valve passes with the heated gas upstream; linearity of the port heat
+in the wall-to-gas temperature difference; and invariance of a converged cycle
+to the pipe volume once no gas is lost at the intake boundary.
+"""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from residual_estimator_ros.physics import cylinder_kernel as K
+from residual_estimator_ros.physics.engine_config import load_engine
+from residual_estimator_ros.physics.gas import AIR, R_mass, cp_mass, u_mass
+from residual_estimator_ros.physics.single_cylinder import SimInputs, SingleCylinderSim
+from residual_estimator_ros.physics.valves import orifice_mdot_closed_form
+
+
+@pytest.fixture(scope="module")
+def eng():
+    return load_engine("gm42_l6")
+
+
+@pytest.fixture(scope="module")
+def sim(eng):
+    return SingleCylinderSim(eng, step_deg=0.5)
+
+
+def _air_cp(T: float, C: np.ndarray) -> float:
+    ct = None
+    try:
+        import cantera as ct
+    except ImportError:
+        pass
+    if ct is None:
+        return float(cp_mass(T, np.array([1.0, 0.0, 0.0]), C))
+    from residual_estimator_ros.physics.gas import AIR_X
+    sol = ct.Solution("gri30.yaml")
+    sol.TPX = T, 1e5, AIR_X
+    return float(sol.cp_mass)
+
+
+def _steady_through_flow(sim, ht_mult, t_wall, area=1.5e-4, p_int=1.0e5, p_exh=0.9e5, cycles=10):
+    """Cylinder at fixed volume, adiabatic, no burn, both valves held open at
+    `area`: fresh air flows from the intake boundary through the intake pipe
+    and the cylinder to the exhaust. Returns (T_cyl, T at the intake valve,
+    mdot_int, p_cyl) at the end, once steady, and the gas coefficients."""
+    inp = sim._resolve(SimInputs(rpm=1500, p_int_pa=p_int, t_int_k=298.15, p_exh_pa=p_exh, ht_mult_cyl=0.0,
+                                 ht_mult_exh_pipe=0.0, ht_mult_int_pipe=ht_mult, t_wall_int_port_k=t_wall,
+                                 injection="di", injection_start_deg=-300.0, injection_duration_deg=10.0))
+    g = sim.gas(inp.fuel, inp.afr)
+    prof, inc, info = sim._setup(inp)
+    v0 = prof[K.P_V].max()
+    prof[K.P_V] = v0
+    prof[K.P_DV] = 0.0
+    for row in (K.P_AIF, K.P_AIR, K.P_AEF, K.P_AER):
+        prof[row] = area
+    prof[K.P_CLOSED] = 0.0
+    inc[:] = 0.0
+    st = sim._cold_state(inp, g, info)
+    st.x[:] = 0.0
+    y = np.array([1.0, 0.0, 0.0])
+    T0 = 298.15
+    m = 0.5 * (p_int + p_exh) * v0 / (R_mass(y, g.C) * T0)
+    st.x[K.CYL + AIR] = m
+    st.x[K.CYL + 4] = m * u_mass(T0, y, g.C)
+    X = np.zeros(K.NX)
+    X[:K.NSTATE] = st.x
+    tr = np.zeros((K.NTRACE, sim.n + 1))
+    nsub = np.zeros(sim.n, np.int64)
+    for _ in range(cycles):
+        par = sim._params(inp, g, info, st)
+        K.run_cycle(X, prof, inc, g.C, par, tr, np.zeros(9), np.zeros(5), np.zeros(5), nsub)
+        st.x[:] = X[:K.NSTATE]
+    # steady: the cylinder state no longer moves
+    assert np.ptp(tr[K.T_T][-100:]) < 1e-6 * tr[K.T_T][-1]
+    assert X[K.INT:K.INT + 3].sum() == 0.0 and X[K.UPS:K.UPS + 3].sum() == 0.0   # no backflow stored
+    return tr[K.T_T][-1], tr[K.T_TIP][-1], tr[K.T_MDI][-1], tr[K.T_P][-1], g.C
+
+
+@pytest.mark.parametrize("ht_mult", [1.0, 25.0])
+def test_steady_through_flow_matches_closed_form_effectiveness(eng, sim, ht_mult):
+    t_in, t_wall = 298.15, 393.15
+    T_cyl, T_valve, mdot, p_cyl, C = _steady_through_flow(sim, ht_mult, t_wall)
+    # Colburn: Nu = 0.023 Re^0.8 Pr^(1/3), Pr = 0.7, mu = 1.716e-5 (T/273.15)^0.7 (the model's stated
+    # property assumptions), gas properties at the inlet temperature
+    d = eng.intake.port_diameter_m
+    area_wall = 4.0 * eng.intake_pipe_volume_m3 / d          # lateral wall of the pipe
+    cp = _air_cp(t_in, C)
+    mu = 1.716e-5 * (t_in / 273.15) ** 0.7
+    re = 4.0 * mdot / (np.pi * d * mu)
+    h = 0.023 * re ** 0.8 * 0.7 ** (1.0 / 3.0) * (mu * cp / 0.7) / d
+    assert re > 1e4 and h > eng.pipe_h_min_w_m2k               # in the correlation's turbulent range
+    eps = 1.0 - np.exp(-ht_mult * h * area_wall / (mdot * cp))
+    t_out = t_wall - (t_wall - t_in) * (1.0 - eps)
+    # the adiabatic cylinder in steady through-flow holds gas of the inflow's enthalpy
+    assert T_cyl - t_in == pytest.approx(t_out - t_in, rel=0.01)
+    # the gas at the valve (from the outlet temperature) and in the cylinder (from its energy)
+    # agree up to the variation of cp over the rise
+    assert T_valve - t_in == pytest.approx(T_cyl - t_in, rel=5e-3)
+    assert T_valve - t_in == pytest.approx(t_out - t_in, rel=1e-3)
+    if ht_mult > 10:
+        # far from the linear (small-NTU) limit: the exponential form is what is tested
+        assert eps < 0.8 * ht_mult * h * area_wall / (mdot * cp)
+    # the valve passes the heated gas: textbook orifice flow at the outlet temperature
+    a_eff = 1.5e-4
+    ref = orifice_mdot_closed_form(1.0e5, T_cyl, R_mass(np.array([1.0, 0.0, 0.0]), C),
+                                   cp / (cp - R_mass(np.array([1.0, 0.0, 0.0]), C)), p_cyl, a_eff)
+    assert mdot == pytest.approx(ref, rel=3e-3)
+
+
+def test_steady_through_flow_without_port_heat_keeps_inlet_temperature(sim):
+    T_cyl, T_valve, _, _, _ = _steady_through_flow(sim, 0.0, 393.15)
+    assert T_cyl == pytest.approx(298.15, abs=1e-6)
+    assert T_valve == pytest.approx(298.15, abs=1e-9)
+
+
+def _case(sim, eng, ivo, evc, map_bar, rpm, cam="eivc", **kw):
+    ip, ep = eng.phases_from_events(ivo, evc, intake_cam=cam)
+    return sim.default_inputs(rpm=rpm, p_int_pa=map_bar * 1e5, p_exh_pa=1.0e5, intake_phase_deg=ip,
+                              exhaust_phase_deg=ep, intake_cam=cam, **kw)
+
+
+@pytest.mark.parametrize("case", [(350, 406, 0.89, 1400), (315, 456, 0.91, 4000)])   # SPEC §3 cases 6, 12
+def test_port_wall_temperature_heats_the_charge(sim, eng, case):
+    inp = _case(sim, eng, *case)
+    tw = inp.t_wall_int_port_k
+    runs = {dt: sim.run(dataclasses.replace(inp, t_wall_int_port_k=tw + dt), tol=1e-8, max_cycles=80)
+            for dt in (-40.0, 0.0, 40.0)}
+    assert all(r.converged for r in runs.values())
+    t_ivc = [runs[dt].t_ivc_k for dt in (-40.0, 0.0, 40.0)]
+    assert t_ivc[0] < t_ivc[1] < t_ivc[2]
+    # the fresh charge gains heat in the port; the wall heat to the through-flow is linear in
+    # (T_wall - T_int) for a given flow (the flow itself changes a little with the charge density)
+    q = {dt: r.balance["q_int_port_flow_j"] for dt, r in runs.items()}
+    assert q[0.0] > 0.0
+    d_in = tw - inp.t_int_k
+    for dt in (-40.0, 40.0):
+        assert q[dt] / q[0.0] == pytest.approx((d_in + dt) / d_in, rel=0.03)
+    # the charge's temperature rise is of the size of that heat on the trapped mass
+    r0 = runs[0.0]
+    cp = 1.05e3
+    dT_heat = (q[40.0] - q[-40.0]) / (r0.m_trap_kg * cp)
+    assert 0.3 * dT_heat < t_ivc[2] - t_ivc[0] < 2.0 * dT_heat
+
+
+def test_no_port_heat_no_wall_temperature_effect(sim, eng):
+    inp = _case(sim, eng, 350, 406, 0.89, 1400, ht_mult_int_pipe=0.0)
+    a = sim.run(inp, tol=1e-8, max_cycles=80)
+    b = sim.run(dataclasses.replace(inp, t_wall_int_port_k=inp.t_wall_int_port_k + 60.0), tol=1e-8, max_cycles=80)
+    assert a.balance["q_int_port_flow_j"] == 0.0 and a.balance["q_int_pipe_j"] == 0.0
+    assert b.t_ivc_k == a.t_ivc_k and b.rgf == a.rgf
+
+
+@pytest.mark.parametrize("case", [(308, 443, 0.90, 1400, "eivc"),            # case 8: 135 deg overlap
+                                  (340, 406, 0.40, 1600, "conventional")])   # case 14: MAP 0.40 bar
+def test_backflow_overflowing_the_pipe_is_reinducted(sim, eng, case):
+    """A pipe too small for the backflow must not lose it: without port heat
+    (so the pipe's wall area plays no part) the converged cycle is the same for
+    a pipe that overflows and one that holds everything, and all fresh air
+    drawn at the boundary is trapped."""
+    base = _case(sim, eng, *case, ht_mult_int_pipe=0.0)
+    small = sim.run(dataclasses.replace(base, int_pipe_volume_m3=0.03e-3), tol=1e-8, max_cycles=100)
+    large = sim.run(dataclasses.replace(base, int_pipe_volume_m3=0.67e-3), tol=1e-8, max_cycles=100)
+    assert small.converged and large.converged
+    bs = small.balance
+    assert bs["m_int_overflow_kg"] > 0.3 * bs["m_int_valve_rev_kg"] > 0.0      # the small pipe overflows
+    assert large.balance["m_int_overflow_kg"] == 0.0
+    assert small.rgf == pytest.approx(large.rgf, abs=2e-4)
+    assert small.airflow_kg_s == pytest.approx(large.airflow_kg_s, rel=1e-3)
+    assert small.t_ivc_k == pytest.approx(large.t_ivc_k, abs=0.2)
+    cyc_s = 120.0 / base.rpm
+    for r in (small, large):
+        # metered air (net air across the intake boundary) = fresh air trapped at IVC
+        assert r.m_air_kg == pytest.approx(r.airflow_kg_s * cyc_s, rel=1e-6)
+
+
+def test_step_halving_with_overflow(sim, eng):
+    """< 0.05 % RGF between 0.5 and 0.25 deg when the intake pipe overflows."""
+    inp = _case(sim, eng, 308, 443, 0.90, 1400, int_pipe_volume_m3=0.03e-3)
+    a = sim.run(inp, tol=1e-8, max_cycles=80)
+    b = SingleCylinderSim(eng, step_deg=0.25).run(inp, tol=1e-7, max_cycles=80)
+    assert a.balance["m_int_overflow_kg"] > 0.0
+    assert abs(b.rgf - a.rgf) < 0.0005
+    assert b.airflow_kg_s == pytest.approx(a.airflow_kg_s, rel=2e-3)
+
+
+def test_port_heating_matches_the_test_cell_runner(tmp_path, eng, sim):
+    """Independent reference: the test cell's own 1-D runner (its pipe friction and
+    wall heat transfer, exact valve boundary), cut to the core's intake pipe (105 mm x
+    47 mm) with a plenum large enough to hold MAP, at case 6 (little backflow). Raising
+    both runner walls from T_int to the 393 K port temperature warms the charge at
+    IVC by the same amount in both codes (within 40 %; measured 2026-12-12: test
+    cell +3.1 K, core +2.6 K; before the core heated the through-flow: +0 K)."""
+    import yaml
+    from residual_estimator_ros.testcell.cases import load_cases
+    from residual_estimator_ros.testcell.engine import TESTCELL_DIR, MultiCylinderEngine
+
+    def cell(t_wall):
+        c = yaml.safe_load((TESTCELL_DIR / "gm42_l6.yaml").read_text())
+        c["intake"]["runner"].update(length_m=0.105, d_in_m=0.047, d_out_m=0.047, t_wall_in_k=t_wall,
+                                     t_wall_out_k=t_wall)
+        c["exhaust"]["runner"].update(length_m=0.075, d_in_m=0.040, d_out_m=0.040)
+        c["intake"].update(transducer_from_valve_m=0.1, injector_from_valve_m=0.05)
+        c["exhaust"].update(transducer_from_valve_m=0.07, thermocouple_from_valve_m=0.07)
+        c["intake"]["plenum"].update(volume_m3=30 * c["intake"]["plenum"]["volume_m3"], h_a_w_k=0.0)
+        c["exhaust"]["collector"]["volume_m3"] *= 100.0
+        c["exhaust"]["restriction_area_m2"] *= 5.0
+        p = tmp_path / f"cell_{t_wall:.0f}.yaml"
+        p.write_text(yaml.safe_dump(c))
+        return MultiCylinderEngine.from_config("gm42_l6", testcell=p, single_cylinder=True)
+
+    op = load_cases("gm42_l6")["6"]
+    ip, ep = op.phases(eng)
+    t_int = 298.15
+    d_tc, d_core = [], []
+    runs = []
+    for tw in (t_int, 393.15):
+        r = cell(tw).run_to_convergence(op, max_cycles=60)
+        L = r.last
+        assert float(np.mean(L.t_int_k)) == pytest.approx(t_int, abs=1.0)
+        inp = dataclasses.replace(sim.default_inputs(), rpm=op.rpm, p_int_pa=L.map_pa, p_exh_pa=L.pexh_pa,
+                                  t_int_k=t_int, intake_phase_deg=ip, exhaust_phase_deg=ep,
+                                  intake_cam=op.intake_cam, exhaust_cam=op.exhaust_cam, afr=14.5,
+                                  t_wall_int_port_k=tw)
+        runs.append((float(np.mean(L.t_ivc_k)), sim.run(inp, tol=1e-7, max_cycles=80).t_ivc_k))
+    d_tc = runs[1][0] - runs[0][0]
+    d_core = runs[1][1] - runs[0][1]
+    assert d_tc > 1.0
+    assert 0.6 < d_core / d_tc < 1.4, (d_core, d_tc)
