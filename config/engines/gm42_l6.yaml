@@ -16,7 +16,17 @@ geometry:
   pin_offset_m: 0.0            # EC
   head_area_factor: 1.15       # EC: pent-roof fire deck area / bore area
   piston_area_factor: 1.05     # EC: flat-top piston with valve reliefs
-valve_event_threshold_m: 1.0e-4  # valve lift (m) that defines IVO/IVC/EVO/EVC and cam durations
+valve_event_threshold_m: 0.0     # lift (m) that defines IVO/IVC/EVO/EVC and cam durations ...
+valve_event_reference: cam       # ... on the cam lift before lash, so 0 = start of the opening ramp.
+# EC, calibrated (2026-12-12): the SPEC table's events are read as GT-Power lift-array events
+# (zero cam lift), and the ramps are 0.30 mm over 36 crank deg (18 cam deg, a typical quietening
+# ramp). Chosen among three conventions by the simulated test cell's NMEP at the SPEC table's MAP
+# for cases 2, 6, 8, 10, 12, 14, 16, 23 (paper NMEP is an outcome of its calibrated GT-Power model
+# at that MAP): RMS log-ratio of NMEP 0.19 with this choice; 0.30 with 24-deg ramps; 0.25 with
+# 48-deg ramps; about 0.6 with the earlier 0.1 mm valve-lift threshold and 24-deg ramps, which
+# re-breathed so much exhaust at the large-overlap EIVC cases that case 8 ran at RGF 0.79 and
+# NMEP 0.9 bar (paper 3.5 bar; paper RGF range 4-44 %). Case 12 (4000 rpm) stays 55 % above the
+# paper's NMEP with every choice (docs/findings/cam_convention.md).
 intake:
   n_valves: 2                  # source (4 valves per cylinder)
   diameter_m: 0.035            # EC: inner seat diameter (reference for L/D and curtain area)
@@ -34,14 +44,14 @@ intake:
       max_lift_m: 7.0e-3
       centre_deg: 465.0        # EC: parked IVO = 360 (phase 0), mapping grid IVO 280-360 = 0-80 advance
       ramp_height_m: 0.30e-3   # EC
-      ramp_deg: 24.0           # EC (crank deg)
+      ramp_deg: 36.0           # EC (crank deg), see valve_event_reference
       lash_m: 0.08e-3          # source: nominal effective lash 0.08 mm
     conventional:              # EC: production-like cam for cases 14-15 and beyond
       duration_deg: 250.0
       max_lift_m: 10.0e-3
       centre_deg: 485.0        # parked IVO 360, IVC 610
       ramp_height_m: 0.30e-3
-      ramp_deg: 24.0
+      ramp_deg: 36.0
       lash_m: 0.08e-3
 exhaust:
   n_valves: 2                  # source
@@ -61,7 +71,7 @@ exhaust:
       max_lift_m: 10.0e-3      # EC
       centre_deg: 236.0        # EC: parked EVO 90, EVC 382
       ramp_height_m: 0.30e-3
-      ramp_deg: 24.0
+      ramp_deg: 36.0
       lash_m: 0.08e-3
 thermal:                       # defaults of the SimInputs thermal fields
   t_wall_cyl_k: 423.15         # source: cylinder wall 150 C nominal

@@ -6,14 +6,9 @@
 # Plausibility (audit 2026-12, against the GM Atlas LL8 4.2 L I6 class): intake runners
 # 350-450 mm / plenum several litres, exhaust primaries 250-450 mm at 35-40 mm bore,
 # 0.5-1.5 L collector per bank; the values below sit inside those ranges, so they were
-# kept. They are not what makes the large-overlap EIVC cases (1-5, 7-9, 13, 15) run at
-# RGF 0.5-0.98: at case 8 the exhaust port swings only 94-105 kPa (mean 100) and the
-# intake port 87-94 kPa; the backflow masses per cycle (intake ~150 mg, exhaust ~220 mg,
-# trapped ~340 mg) match physics.SingleCylinderSim at constant 0.90 / 1.00 bar within
-# ~15 %. The difference to the core is that a runner re-inducts all of its intake
-# backflow (conservation), while the core drops what overflows its 0.18 L imaginary
-# pipe to the fresh-air boundary; the core with a 0.4-0.7 L intake pipe gives case-8
-# RGF 0.88 (see test/benchmarks/bench_testcell_cases.py).
+# kept. The large-overlap EIVC cases once ran at RGF 0.5-0.98 (case 8: 0.79, NMEP 0.9 bar); that
+# came from the valve-event convention of the engine file, not from these manifolds, and was
+# settled there (docs/findings/cam_convention.md: case 8 now RGF 0.30, NMEP 3.58 bar).
 engine: gm42_l6
 ambient:
   p_pa: 100000.0              # EC: test-cell ambient (SPEC sensitivity nominal P_exh 100 kPa)
