@@ -34,7 +34,7 @@ from .pipe1d import NW, PipeNetwork, PipeSpec, conserved_from
 TESTCELL_DIR = Path(__file__).resolve().parents[2] / "config" / "testcell"
 TABLE_STEP_DEG = 0.1   # crank resolution of valve-area and volume tables
 OVERDRIVE = 0.5       # throttle loop: fraction of the intake's excess gas removed per cycle
-RAMP_CUT = 0.1         # throttled-MAP ramp: jump to the target once this fraction of the span is left
+RAMP_CUT = 0.25        # throttled-MAP ramp: jump to the target once this fraction of the span is left
 
 
 def _req(d: dict, *keys: str) -> Any:
@@ -543,7 +543,7 @@ class MultiCylinderEngine:
             if ramp_from is not None:
                 # approach a throttled MAP from the unthrottled, firmly firing state: a cold start
                 # straight at low MAP can settle on the misfire-like branch (exhaust re-breathing)
-                # the ramp's tail is cut (RAMP_CUT of the span left): by then the engine fires at
+                # the ramp is cut once RAMP_CUT of the span is left: by then the engine fires at
                 # a MAP near the target and the flow-balance throttle step below closes the rest
                 # in a few cycles, instead of the exponential's ~ramp*ln(span/map_tol) cycles
                 f_ramp = math.exp(-it / ramp)

@@ -282,8 +282,11 @@ def _illinois_out(a, b, fa, fb, rk, uk, pk, ak, g, r, cp, Ap, aout, pv):
         if fb == fa:
             c = 0.5 * (a + b)
             break
+        c_old = c
         c = (a * fb - b * fa) / (fb - fa)
         c = min(max(c, min(a, b)), max(a, b))
+        if abs(c - c_old) < 1e-12 * c:
+            break   # the iterate no longer moves: converged (saves the bracket's last sweeps)
         fc = _g_out(c, rk, uk, pk, ak, g, r, cp, Ap, aout, pv)
         if abs(b - a) < 1e-10 * c or fc == 0.0:
             break
@@ -307,8 +310,11 @@ def _illinois_in(a, b, fa, fb, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv):
         if fb == fa:
             c = 0.5 * (a + b)
             break
+        c_old = c
         c = (a * fb - b * fa) / (fb - fa)
         c = min(max(c, min(a, b)), max(a, b))
+        if abs(c - c_old) < 1e-12 * c:
+            break   # the iterate no longer moves: converged (saves the bracket's last sweeps)
         fc = _g_in(c, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv)
         if abs(b - a) < 1e-10 * c or fc == 0.0:
             break
