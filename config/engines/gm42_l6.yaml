@@ -80,8 +80,14 @@ thermal:                       # defaults of the SimInputs thermal fields
   t_wall_int_port_k: 393.15    # source: intake port surface 120 C nominal
   t_wall_exh_port_k: 673.15    # EC
 imaginary_pipes:
-  intake_volume_m3: 0.182e-3   # from SPEC §4 (transducer-to-valve pipe 105 mm x 47 mm dia); RGF is
-                               # sensitive to it at large overlap (blow-through fills it with burned gas)
+  intake_volume_m3: 0.67e-3    # EC: the intake runner, plenum to valve (0.42 m, 48 -> 42 mm, as the
+                               # test cell's): the cylinder-pressure method's boundary is where MAP
+                               # and T_int are measured, the manifold, so the pipe between it and the
+                               # valve is the runner; its wall heats the fresh charge. (The
+                               # port-pressure method uses its own transducer-to-valve pipes, SPEC §4:
+                               # estimate.EstimatorConfig.port_pipe_length_*). Measured on the
+                               # intrinsic study (9 cases, 2026-12-12): error +1.3..+1.9 % RGF with
+                               # the 0.18 L transducer-to-valve pipe, +0.55..+1.64 % with the runner.
   exhaust_volume_m3: 0.094e-3  # SPEC §4 transducer-to-valve pipe: 75 mm x 40 mm dia
   h_min_w_m2k: 20.0            # EC: floor of the pipe HT coefficient when the flow stops
 blowby:

@@ -58,7 +58,11 @@ def test_single_cylinder_subconfig_matches_core_at_constant_boundaries(tmp_path)
     eng = load_engine("gm42_l6")
     sim = SingleCylinderSim(eng, step_deg=0.5)
     ip, ep = op.phases(eng)
-    inp = dataclasses.replace(sim.default_inputs(), rpm=op.rpm, p_int_pa=L.map_pa, p_exh_pa=L.pexh_pa,
+    # the core's imaginary pipes sized as the cut runners (the engine file's intake pipe is the
+    # full 0.67 L runner)
+    inp = dataclasses.replace(sim.default_inputs(), int_pipe_volume_m3=0.25 * np.pi * 0.047 ** 2 * 0.105,
+                              exh_pipe_volume_m3=0.25 * np.pi * 0.040 ** 2 * 0.075,
+                              rpm=op.rpm, p_int_pa=L.map_pa, p_exh_pa=L.pexh_pa,
                               intake_phase_deg=ip, exhaust_phase_deg=ep, intake_cam=op.intake_cam,
                               exhaust_cam=op.exhaust_cam, afr=14.5, blowby_fraction=0.02)
     c = sim.run(inp, max_cycles=80)
