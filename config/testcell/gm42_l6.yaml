@@ -86,7 +86,6 @@ controllers:
   nmep_tol_rel: 0.01          # issue: NMEP within 1 %
   pexh_tol_pa: 500.0
   relax: 0.7                  # EC: under-relaxation of the cycle-to-cycle updates
-  map_gain: 3.0               # EC: integral gain of the throttle loop (per unit plant gain, /5)
   map_ramp_cycles: 4.0        # EC: throttled targets are approached from 0.95 ambient with this time constant
 convergence:
   max_cycles: 60
