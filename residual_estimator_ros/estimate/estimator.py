@@ -97,6 +97,9 @@ class EstimatorConfig:
     pressure_window_min_deg: float = 15.0         # shortest usable window, deg
     exhaust_window_deg: tuple[float, float] = (270.0, 330.0)  # classic exhaust-stroke pegging window
     fit_exhaust_ht: bool = True
+    # range of the fitted exhaust imaginary-pipe HT multiplier; at a bound the multiplier is
+    # held and the thermocouple miss reported (up to t_exh_unmatched_max_k)
+    ht_exh_mult_bounds: tuple[float, float] = (math.exp(-3.5), math.exp(3.5))
     burn_closure: bool = True
     burn_closure_tol_deg: float = 0.3
     burn_closure_tol_warm_deg: float = 1.5
@@ -184,6 +187,10 @@ class Estimate:
     rgf_last_iterate: float = float("nan")   # diagnostic only when not converged
     max_mismatch_ratio: float = float("nan")  # largest |target mismatch| / tolerance
     sigma_reused: bool = False                # sensitivities taken from the warm-start estimate
+    # residual as burned species at IVC (less EGR) / trapped mass: what CO2 sampling (SPEC §5)
+    # and the test cell count; ``rgf`` counts unburned mixture carried over from the previous
+    # cycle as residual too ("not fresh this cycle"), 0.1-0.5 % RGF more at 2 % unburned
+    rgf_burned: float = float("nan")
     solver_state: Any = field(default=None, repr=False, compare=False)
 
     def as_dict(self) -> dict:
@@ -278,9 +285,10 @@ class _Problem:
         self.layout = tuple(layout)
         self.scale = np.array([{"p_int": 1e3, "resid": self._resid_scale(), "ln_ht_exh": 0.1,
                                 "peg": 200.0}[k] for k in layout])
-        self.lo = np.array([{"p_int": 0.2 * w.map_pa, "resid": self._resid_bounds()[0], "ln_ht_exh": -3.5,
+        ln_ht_lo, ln_ht_hi = (math.log(b) for b in cfg.ht_exh_mult_bounds)
+        self.lo = np.array([{"p_int": 0.2 * w.map_pa, "resid": self._resid_bounds()[0], "ln_ht_exh": ln_ht_lo,
                              "peg": -2e6}[k] for k in layout])
-        self.hi = np.array([{"p_int": 3.0 * w.map_pa + 2e4, "resid": self._resid_bounds()[1], "ln_ht_exh": 3.5,
+        self.hi = np.array([{"p_int": 3.0 * w.map_pa + 2e4, "resid": self._resid_bounds()[1], "ln_ht_exh": ln_ht_hi,
                              "peg": 2e6}[k] for k in layout])
         self.tol = np.array([{"p_int": cfg.tol_airflow, "resid": cfg.tol_pressure_pa, "ln_ht_exh": cfg.tol_t_exh_k,
                               "peg": cfg.tol_polyc}[k] for k in layout])
@@ -482,9 +490,11 @@ class ResidualEstimator:
                     iters += iters2
                 except (_Failure, ValueError, ArithmeticError, RuntimeError, IndexError) as exc:
                     return self._failed(window, f"simulation failed: {exc}", t0)
-        if "ln_ht_exh" in prob.layout and not np.all(np.abs(r) <= self.config.accept_factor):
+        if "ln_ht_exh" in prob.layout and not np.all(np.abs(r) <= 1.0):
             k = prob.layout.index("ln_ht_exh")
             at_b = u[k] <= prob.lo[k] + 1e-6 or u[k] >= prob.hi[k] - 1e-6
+            # at either bound, also when the miss is inside the acceptance band: a
+            # multiplier clipped at its bound cannot be reported as a converged unknown
             if at_b and int(np.argmax(np.abs(r))) == k:
                 # the thermocouple target is out of the imaginary pipe's reach (it can only
                 # remove heat): hold the multiplier at its bound, solve the other targets
@@ -493,7 +503,19 @@ class ResidualEstimator:
                     st2 = _SolverState(np.delete(u, k), None, out.state, prob.burn_corr, p2.layout)
                     u2, r2, info2, out2, jac2, it2 = self._solve_with_burn_closure(p2, st2)
                     iters += it2
-                    miss = abs(info2["exhaust_temperature_mismatch_k"])
+                    miss_s = info2["exhaust_temperature_mismatch_k"]
+                    miss = abs(miss_s)
+                    at_hi = u[k] >= prob.hi[k] - 1e-6
+                    if not (miss_s > 0 if at_hi else miss_s < 0):
+                        # with the other unknowns re-solved the bound no longer binds (the miss
+                        # points inside the range): free the multiplier again from there
+                        u3 = np.insert(u2, k, u[k] + (-0.05 if at_hi else 0.05))
+                        st3 = _SolverState(u3, None, out2.state, p2.burn_corr, prob.layout)
+                        u3, r3, info3, out3, jac3, it3 = self._solve_with_burn_closure(prob, st3)
+                        iters += it3
+                        if np.all(np.abs(r3) <= 1.0) or np.linalg.norm(r3) < np.linalg.norm(r):
+                            u, r, info, out, jac = u3, r3, info3, out3, jac3
+                        miss = math.inf     # do not hold
                     if np.all(np.abs(r2) <= self.config.accept_factor) and miss <= self.config.t_exh_unmatched_max_k:
                         ht_note = (f"; exhaust temperature not matched ({info2['exhaust_temperature_mismatch_k']:+.1f} K,"
                                    f" HT multiplier held at its bound {math.exp(u[k]):.3g})")
@@ -515,8 +537,10 @@ class ResidualEstimator:
         elif not out.cyclic_converged:
             converged, status = False, "simulation not cyclically converged at the solution"
         else:
-            at_bound = [k for k, x, lo, hi in zip(prob.layout, u, prob.lo, prob.hi)
-                        if x <= lo + 1e-9 * abs(lo) or x >= hi - 1e-9 * abs(hi)]
+            at_bound = [k for k, x, lo, hi, rk in zip(prob.layout, u, prob.lo, prob.hi, r)
+                        if (x <= lo + 1e-9 * abs(lo) or x >= hi - 1e-9 * abs(hi))
+                        # a multiplier that meets its target exactly at the bound is fine
+                        and not (k == "ln_ht_exh" and abs(rk) <= 1.0)]
             if at_bound:
                 converged, status = False, f"unknown(s) {at_bound} at their bounds: inputs inconsistent"
         if converged and ht_note:
@@ -539,6 +563,7 @@ class ResidualEstimator:
             frame_id=window.frame_id, ca50_deg=prob.hr_meas[0], burn_10_90_deg=prob.hr_meas[1],
             backflow_area_scale=c["area_scale"], resid_source_kg=c["source_kg"],
             rgf_last_iterate=out.rgf, max_mismatch_ratio=worst_ratio,
+            rgf_burned=out.rgf_burned if converged else float("nan"),
             solver_state=_SolverState(u.copy(), None if jac is None else jac.copy(), out.state,
                                       prob.burn_corr, prob.layout,
                                       held_ln_ht=prob.fixed_ln_ht if (self.config.fit_exhaust_ht and

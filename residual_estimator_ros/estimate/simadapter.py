@@ -41,6 +41,9 @@ class SimOutput:
     cyclic_converged: bool
     cyc_residual: float
     state: Any
+    # burned-stream definition (CO2 sampling, test-cell truth): burned species at IVC less
+    # the EGR share / everything in the cylinder at IVC
+    rgf_burned: float = float("nan")
 
 
 def _wrap180(theta: np.ndarray) -> np.ndarray:
@@ -160,4 +163,6 @@ class SimAdapter:
             # (the core's adaptive sub-steps can keep it from settling exactly)
             cyclic_converged=bool(res.converged) or float(res.cyc_residual) <= 10.0 * float(res.tolerance),
             cyc_residual=float(res.cyc_residual), state=res.state,
+            # same denominator as rgf (trapped mass incl. fuel injected after IVC)
+            rgf_burned=(float(res.m_burned_ivc_kg) - m_egr) / float(res.m_trap_kg),
         )

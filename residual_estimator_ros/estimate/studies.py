@@ -72,7 +72,10 @@ def _intrinsic_case(args: tuple) -> dict:
         progress(f"case {case}: Fox correlation unavailable: {exc}")
     return {
         "case": case, "mode": (truth.extra or {}).get("mode", ""),
-        "rgf_true": truth.rgf, "rgf_est": est.rgf, "error": est.rgf - truth.rgf,
+        # the truth is burned species at IVC: compare like with like (error); the
+        # estimator's "not fresh this cycle" RGF also counts carried-over unburned mixture
+        "rgf_true": truth.rgf, "rgf_est": est.rgf_burned, "error": est.rgf_burned - truth.rgf,
+        "rgf_est_not_fresh": est.rgf, "error_not_fresh": est.rgf - truth.rgf,
         "converged": est.converged, "status": est.status, "rgf_sigma": est.rgf_sigma,
         "rgf_fox": fox, "fox_error": fox - truth.rgf, "pegging_offset_pa": est.pegging_offset_pa,
         "pegging_offset_true_pa": truth.pegging_offset_pa, "iterations": est.iterations,

@@ -182,6 +182,10 @@ class SimResult:
     balance: dict[str, float] = field(default_factory=dict)
     wall_time_s: float = 0.0
     diagnostics: list[str] = field(default_factory=list)
+    # burned-stream (species) mass and total mass in the cylinder at IVC: the residual
+    # as CO2 sampling and the test cell count it (carried-over unburned mixture is air/fuel)
+    m_burned_ivc_kg: float = float("nan")
+    m_trap_ivc_kg: float = float("nan")
 
 
 def _window_mask(theta: np.ndarray, a: float, b: float) -> np.ndarray:
@@ -578,7 +582,7 @@ class SingleCylinderSim:
             t_exh_gas_k=t_exh_gas, t_exh_valve_k=t_exh_valve, t_exh_tc_k=t_tc, polyc=polyc,
             imep_gross_pa=imep_g, imep_net_pa=imep_n, volumetric_efficiency=ve, converged=converged,
             cycles=cycles, cyc_residual=resid, tolerance=tol, state=st, balance=balance, wall_time_s=wall,
-            diagnostics=diag)
+            diagnostics=diag, m_burned_ivc_kg=float(ivc[2]), m_trap_ivc_kg=float(m_trap_ivc))
 
 
 def _common_lash(e: EngineConfig) -> float | None:

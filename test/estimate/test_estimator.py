@@ -126,3 +126,32 @@ def test_classic_pegging_methods(engine, windows, method):
     # the RGF follows the pegging error, unlike auto-pegging
     auto = ResidualEstimator(engine, EstimatorConfig(compute_sigma=False)).estimate(w)
     assert abs(auto.rgf - truth.rgf) <= abs(est.rgf - truth.rgf) + 1e-3
+
+
+def test_rgf_burned_species_definition(engine, truth_sim):
+    """The burned-species RGF (CO2 sampling's and the test cell's) is recovered too, and lies
+    below the not-fresh RGF by the carried-over unburned mixture (combustion efficiency < 1)."""
+    w, truth = make_window(engine, truth_sim, "eivc6")
+    est = ResidualEstimator(engine, EstimatorConfig(compute_sigma=False)).estimate(w)
+    assert est.converged, est.status
+    rgf_b_true = (truth.m_burned_ivc_kg - truth.m_egr_kg) / truth.m_trap_kg
+    assert est.rgf_burned == pytest.approx(rgf_b_true, abs=0.003)
+    eta = engine.combustion_efficiency
+    assert eta < 1.0
+    # residual mass times the unburned share of the exhaust gas, to first order
+    assert est.rgf - est.rgf_burned == pytest.approx((1.0 - eta) * est.rgf, rel=0.3)
+
+
+@pytest.mark.parametrize("bounds", [(2.2, 5.0), (0.3, 1.15)])
+def test_ht_multiplier_held_at_either_bound(engine, truth_sim, bounds):
+    """Truth made with multiplier 1.6: a range that excludes it holds the multiplier at the near
+    bound (lower or upper) and reports the thermocouple miss with the sign of that bound."""
+    w, truth = make_window(engine, truth_sim, "eivc6")
+    est = ResidualEstimator(engine, EstimatorConfig(compute_sigma=False, fallbacks=(), ht_exh_mult_bounds=bounds,
+                                                    t_exh_unmatched_max_k=50.0)).estimate(w)
+    assert est.converged, est.status
+    near = bounds[0] if bounds[0] > 1.6 else bounds[1]
+    assert est.exhaust_ht_multiplier == pytest.approx(near, rel=1e-6)
+    assert "held at its bound" in est.status
+    # more pipe heat transfer than the truth's: the simulated thermocouple reads cold, and hot with less
+    assert (est.exhaust_temperature_mismatch_k < 0) == (near > 1.6)

@@ -343,3 +343,15 @@ def test_plot_writes_png(case6, tmp_path):
     out = tmp_path / "sim.png"
     plot_sim(r, str(out), "case 6")
     assert out.stat().st_size > 10_000
+
+
+@pytest.mark.parametrize("eta", [1.0, 0.9])
+def test_burned_species_residual_vs_not_fresh(sim, eng, eta):
+    """Burned species at IVC vs trapped-minus-fresh: at stoichiometric AFR the exhaust is
+    burned gas plus the unburned share 1 - eta of the charge (mass balance of the conversion),
+    so the carried-over residual is that share unburned: m_burned = eta * m_resid."""
+    from residual_estimator_ros.physics.gas import stoich_afr
+    inp = case_inputs(sim, eng, 335, 385, 0.89, 1400, afr=stoich_afr("gasoline"), combustion_efficiency=eta)
+    res = sim.run(inp, tol=1e-8, max_cycles=80)
+    assert res.m_trap_ivc_kg == pytest.approx(res.m_air_kg + res.m_fuel_kg + res.m_resid_kg, rel=1e-6)
+    assert res.m_burned_ivc_kg == pytest.approx(eta * res.m_resid_kg, rel=0.01)
