@@ -22,11 +22,37 @@ from __future__ import annotations
 
 import numpy as np
 from numba import njit
+from numba.core import cgutils
+from numba.extending import intrinsic
 
 from .gas import BURNED, R_mass, T_cp_from_h, T_cp_from_u, stream_h
 from .heat_transfer import (WOSCHNI_C2_COMBUSTION, cylinder_wall_heat, pipe_h, woschni_bore_factor,
                             woschni_h_from_factor, woschni_velocity)
 from .valves import valve_mdot
+
+
+
+@intrinsic
+def _borrow(typingctx, arr):
+    """A view of ``arr`` (same data, shape, strides) without a memory-info
+    pointer, i.e. not reference-counted. numba increfs/decrefs every array
+    argument of a non-inlined njit call with an atomic add; in the crank loop
+    (15 arrays per ``_rhs`` call, plus the gas-property calls) those atomics
+    took ~2/3 of the kernel time. A borrowed view's incref is a null check.
+    Only for views that do not outlive ``arr`` (locals of the calling kernel)."""
+    def codegen(context, builder, sig, args):
+        src = context.make_array(sig.args[0])(context, builder, value=args[0])
+        dst = context.make_array(sig.return_type)(context, builder)
+        dst.meminfo = cgutils.get_null_value(dst.meminfo.type)
+        dst.parent = cgutils.get_null_value(dst.parent.type)
+        dst.nitems = src.nitems
+        dst.itemsize = src.itemsize
+        dst.data = src.data
+        dst.shape = src.shape
+        dst.strides = src.strides
+        return dst._getvalue()
+    return arr(arr), codegen
+
 
 # ---- state layout
 CYL, INT, EXH, UPS = 0, 5, 10, 15   # UPS: intake upstream store (overflow of the intake pipe)
@@ -538,19 +564,39 @@ def run_cycle(X, prof, inc, C, par, tr, ivc_out, ovf_int, ovf_exh, nsub_arr):
     for k in range(5):
         ovf_int[k] = 0.0
         ovf_exh[k] = 0.0
-    tg = np.array([800.0, 350.0, 800.0, 400.0])
-    ref = np.array([1e5, 1e-4, 300.0, 1.35])
-    D1 = np.empty(NX)
-    D2 = np.empty(NX)
-    Xp = np.empty(NX)
-    aux = np.empty(NTRACE)
-    aux2 = np.empty(NTRACE)
-    c0 = np.empty(NPROF)
-    y_c, y_i, y_e, y_u, y_p = np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3)
-    yb_i = np.array([par[Q_YF0], par[Q_YF1], par[Q_YF2]])
-    yb_e = np.array([par[Q_YE0], par[Q_YE1], par[Q_YE2]])
-    c1 = np.empty(NPROF)
-    y = np.empty(3)
+    # all scratch in one owned buffer; the loop works on borrowed
+    # (not reference-counted) views of it and of the arguments (see _borrow)
+    o_tg = 3 * NX + 2 * NTRACE + 2 * NPROF
+    work = np.zeros(o_tg + 8 + 24)
+    wb = _borrow(work)
+    D1 = wb[0:NX]
+    D2 = wb[NX:2 * NX]
+    Xp = wb[2 * NX:3 * NX]
+    o = 3 * NX
+    aux = wb[o:o + NTRACE]
+    aux2 = wb[o + NTRACE:o + 2 * NTRACE]
+    o += 2 * NTRACE
+    c0 = wb[o:o + NPROF]
+    c1 = wb[o + NPROF:o + 2 * NPROF]
+    tg = wb[o_tg:o_tg + 4]
+    ref = wb[o_tg + 4:o_tg + 8]
+    o = o_tg + 8
+    y_c, y_i, y_e, y_u = wb[o:o + 3], wb[o + 3:o + 6], wb[o + 6:o + 9], wb[o + 9:o + 12]
+    y_p, y, yb_i, yb_e = wb[o + 12:o + 15], wb[o + 15:o + 18], wb[o + 18:o + 21], wb[o + 21:o + 24]
+    tg[0], tg[1], tg[2], tg[3] = 800.0, 350.0, 800.0, 400.0
+    ref[0], ref[1], ref[2], ref[3] = 1e5, 1e-4, 300.0, 1.35
+    yb_i[0], yb_i[1], yb_i[2] = par[Q_YF0], par[Q_YF1], par[Q_YF2]
+    yb_e[0], yb_e[1], yb_e[2] = par[Q_YE0], par[Q_YE1], par[Q_YE2]
+    X = _borrow(X)
+    prof = _borrow(prof)
+    inc = _borrow(inc)
+    C = _borrow(C)
+    par = _borrow(par)
+    tr = _borrow(tr)
+    ivc_out = _borrow(ivc_out)
+    ovf_int = _borrow(ovf_int)
+    ovf_exh = _borrow(ovf_exh)
+    nsub_arr = _borrow(nsub_arr)
     idx_ivc = int(par[Q_IDX_IVC])
     idx_tdc = int(par[Q_IDX_TDC])
     m_fuel_ref = par[Q_MFUEL_REF]
