@@ -251,6 +251,9 @@ class MultiCylinderEngine:
         thr = _req(c, "intake", "throttle")
         self.a_throttle_max = thr["cd"] * 0.25 * math.pi * thr["bore_m"] ** 2
         self.a_restr = float(_req(c, "exhaust", "restriction_area_m2"))
+        # the back-pressure controller can open the restriction no further than the tailpipe's
+        # own exit: below the back pressure of the open exhaust a P_exh target is unreachable
+        self.a_restr_max = 0.25 * math.pi * float(_req(c, "exhaust", "tailpipe", "d_out_m")) ** 2
         # geometry tables (cylinder-local crank angle)
         g = self.eng.geometry
         self.theta_tab = np.arange(0.0, 720.0 + 0.5 * TABLE_STEP_DEG, TABLE_STEP_DEG)
@@ -525,6 +528,7 @@ class MultiCylinderEngine:
             else:
                 self.a_thr = self.a_throttle_max
             self.a_restr_now = self.a_restr
+        pexh_floor = False      # P_exh target below what the fully open exhaust gives
         par, R, cvt, et = self.gpack
         ef, _ = mix_e_cv(self.eng.t_fuel_k, 0.0, 1.0, par, cvt, et)
         self.cpar[:, K.C_HFUEL] = ef + R[1] * self.eng.t_fuel_k
@@ -581,7 +585,9 @@ class MultiCylinderEngine:
                 print(f"[testcell] {op.name} cycle {self.cycle}: MAP {res.map_pa / 1e3:.2f} kPa "
                       f"NMEP {nmep / 1e5:.3f} bar Pexh {res.pexh_pa / 1e3:.2f} kPa RGF {measure['rgf']:.4f} "
                       f"air {res.airflow_kg_s * 1e3:.2f} g/s", file=sys.stderr, flush=True)
-            ok_targets = abs(e_map) <= map_tol and abs(e_nmep) <= nmep_tol and abs(e_pexh) <= pexh_tol
+            # a P_exh target below the open exhaust's back pressure is met by the open exhaust
+            ok_pexh = abs(e_pexh) <= pexh_tol or (pexh_floor and e_pexh > 0.0)
+            ok_targets = abs(e_map) <= map_tol and abs(e_nmep) <= nmep_tol and ok_pexh
             ok_conv = ("d_rgf" in measure and measure["d_rgf"] <= rgf_tol and measure["d_mtrap_rel"] <= mtol
                        and measure["d_airflow_rel"] <= 5 * mtol and measure["d_balance_rel"] <= bal_tol)
             if ok_targets and ok_conv and it + 1 >= min_cycles:
@@ -653,10 +659,15 @@ class MultiCylinderEngine:
                 m_snk = self.eacc[K.E_SNK_M] / res.cycle_time_s
                 # what the restriction must pass at steady state: air + fuel - blowby
                 m_eng = (self.eacc[K.E_SRC_M] + self.eacc[K.E_FUEL] - self.eacc[K.E_BB]) / res.cycle_time_s
-                if f_tgt > 0 and m_snk > 0:
+                if f_tgt <= 0.0:
+                    # a target at or below ambient passes no flow: only the open exhaust comes close
+                    self.a_restr_now, pexh_floor = self.a_restr_max, True
+                elif m_snk > 0:
                     # steady state: the restriction passes what the engine delivers (the exhaust
                     # tank's filling is taken out with the measured sink flow)
                     self.a_restr_now = float(self.a_restr_now * (m_eng / m_snk) ** relax * (f_now / f_tgt) ** 2.0)
+                    pexh_floor = self.a_restr_now >= self.a_restr_max
+                    self.a_restr_now = min(self.a_restr_now, self.a_restr_max)
             prev = res if valid else None
         assert last is not None
         theta = np.arange(self.nrec) * self.rec_step - 360.0
@@ -679,6 +690,9 @@ class MultiCylinderEngine:
                             "holds the intake above the target")
             elif self.a_thr >= self.a_throttle_max:
                 diag.append("MAP target not reached with the throttle wide open")
+        if op.pexh_pa is not None and pexh_floor and last.pexh_pa > op.pexh_pa + pexh_tol:
+            diag.append(f"exhaust pressure target {op.pexh_pa / 1e3:.2f} kPa is below the back pressure of "
+                        f"the fully open exhaust: P_exh {last.pexh_pa / 1e3:.2f} kPa")
         nm = float(np.mean(last.nmep_pa))
         if nm <= 0.0:
             diag.append(f"NMEP {nm / 1e5:.2f} bar <= 0: the engine does not produce work")
