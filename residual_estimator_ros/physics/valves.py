@@ -209,10 +209,14 @@ def orifice_mdot(p_up, t_up, r_up, gamma_up, p_down, a_eff):
         # sqrt law at dp -> 0 (stiffness of explicit integration)
         lin = (1.0 - pr) / PR_LINEAR
         pr = 1.0 - PR_LINEAR
-    pr_crit = (2.0 / (g + 1.0)) ** (g / (g - 1.0))
-    if pr < pr_crit:
-        pr = pr_crit
-    q = pr ** (1.0 / g)
+    # choked below pr_crit = (2/(g+1))^(g/(g-1)), which falls with g (0.585 at
+    # g = 1.1, 0.607 as g -> 1): its pow is skipped at the usual subsonic ratios
+    # (hot loop; exp/log also cost less than pow)
+    if pr < 0.6 or g < 1.1:
+        pr_crit = (2.0 / (g + 1.0)) ** (g / (g - 1.0))
+        if pr < pr_crit:
+            pr = pr_crit
+    q = np.exp(np.log(pr) / g)
     psi2 = 2.0 * g / (g - 1.0) * (q * q - pr * q)
     if psi2 < 0.0:
         psi2 = 0.0
