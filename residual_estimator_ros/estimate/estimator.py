@@ -513,9 +513,11 @@ class ResidualEstimator:
                         st3 = _SolverState(u3, None, out2.state, p2.burn_corr, prob.layout)
                         u3, r3, info3, out3, jac3, it3 = self._solve_with_burn_closure(prob, st3)
                         iters += it3
-                        if np.all(np.abs(r3) <= 1.0) or np.linalg.norm(r3) < np.linalg.norm(r):
+                        if np.all(np.abs(r3) <= 1.0):
                             u, r, info, out, jac = u3, r3, info3, out3, jac3
-                        miss = math.inf     # do not hold
+                            miss = math.inf     # solved inside the range: do not hold
+                        # else: the clipped Newton keeps returning to the bound; the held
+                        # solution stands if its miss is within the limit (reported)
                     if np.all(np.abs(r2) <= self.config.accept_factor) and miss <= self.config.t_exh_unmatched_max_k:
                         ht_note = (f"; exhaust temperature not matched ({info2['exhaust_temperature_mismatch_k']:+.1f} K,"
                                    f" HT multiplier held at its bound {math.exp(u[k]):.3g})")

@@ -33,6 +33,12 @@ with the mean composition, fresh tag and mixing-cup temperature of what left
 it in the last cycle; at convergence that is the manifold's burned gas (plus
 any blown-through charge), so nothing is lost or invented there either.
 
+Exhaust thermocouple: the bead model (physics/thermocouple.py) sees the exhaust pipe gas;
+between pulses, when the pipe's store is empty, that is runner gas at rest, which cools to
+the port wall at the pipe's h_min (x ht_mult_exh_pipe) from its state when the flow stopped,
+not the far field's uncooled mixing-cup state (test cell, GM case 8: the runner gas at the
+thermocouple cools from ~1020 to ~900 K between pulses; without this the core read +43 K).
+
 Cylinder: slider-crank volume, compressible valve flow both ways, Woschni,
 Wiebe, blowby, streams air / fuel vapour / burned gas, PFI (fuel vapour with
 the air) or DI (fuel vapour added over the injection window). Burned-gas
@@ -520,7 +526,12 @@ class SingleCylinderSim:
         a_port = 0.25 * np.pi * e.exhaust.port_diameter_m ** 2
         u = np.abs(tr[K.T_MDE]) / (tr[K.T_RHOEP] * a_port)
         dt = self.step_deg / (6.0 * inp.rpm)
-        t_tc = thermocouple_reading(dt, tr[K.T_TEP], u, tr[K.T_RHOEP], tr[K.T_CPEP], inp.t_wall_exh_port_k,
+        # between pulses (pipe store empty) the gas at the bead is runner gas at rest, not the
+        # far field's mixing-cup state: it cools to the wall as the stored pipe gas would
+        t_tc_gas = _tc_gas_between_pulses(tr[K.T_TEP], tr[K.T_MSE] <= 0.0, tr[K.T_RHOEP], tr[K.T_CPEP],
+                                          inp.t_wall_exh_port_k, inp.ht_mult_exh_pipe * par[K.Q_HMIN],
+                                          par[K.Q_DE_PORT], dt)
+        t_tc = thermocouple_reading(dt, t_tc_gas, u, tr[K.T_RHOEP], tr[K.T_CPEP], inp.t_wall_exh_port_k,
                                     e.thermocouple)
         polyc = polytropic_exponent(th, p, V, e.polyc_start_deg, e.polyc_length_deg)
         rho_ref = inp.p_int_pa / (R_mass(yf, C) * inp.t_int_k)
@@ -589,6 +600,29 @@ def _common_lash(e: EngineConfig) -> float | None:
     """The nominal lash shared by every cam of the engine (m), else None."""
     lashes = {c.lash_m for vs in (e.intake, e.exhaust) for c in vs.cams.values()}
     return lashes.pop() if len(lashes) == 1 else None
+
+
+def _tc_gas_between_pulses(t_gas: np.ndarray, empty: np.ndarray, rho: np.ndarray, cp: np.ndarray,
+                           t_wall: float, h: float, d: float, dt: float) -> np.ndarray:
+    """Gas temperature at the exhaust thermocouple over the cycle: where the imaginary pipe's
+    store is empty (``empty``) the gas there is at rest and loses heat to the wall at h
+    (W/m^2/K; pipe of diameter d, so 4 h / (rho cp d) per second), starting from the state
+    it had when the flow stopped; elsewhere ``t_gas``. Periodic over the cycle."""
+    out = np.asarray(t_gas, dtype=float).copy()
+    n = out.size
+    if h <= 0.0 or not np.any(empty) or np.all(empty):
+        return out
+    start = int(np.argmin(empty))          # a sample with a stored (flowing) pipe gas
+    t_now = out[start]
+    for j in range(1, n + 1):
+        i = (start + j) % n
+        if empty[i]:
+            k = 4.0 * h / (rho[i] * cp[i] * d)
+            t_now = t_wall + (t_now - t_wall) * np.exp(-k * dt)
+            out[i] = t_now
+        else:
+            t_now = out[i]
+    return out
 
 
 def _periodic_trace(theta_src: np.ndarray | None, values: np.ndarray, theta: np.ndarray) -> np.ndarray:

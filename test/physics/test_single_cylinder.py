@@ -355,3 +355,25 @@ def test_burned_species_residual_vs_not_fresh(sim, eng, eta):
     res = sim.run(inp, tol=1e-8, max_cycles=80)
     assert res.m_trap_ivc_kg == pytest.approx(res.m_air_kg + res.m_fuel_kg + res.m_resid_kg, rel=1e-6)
     assert res.m_burned_ivc_kg == pytest.approx(eta * res.m_resid_kg, rel=0.01)
+
+
+def test_thermocouple_gas_cools_to_the_wall_between_pulses():
+    """Gas at rest in a pipe of diameter d: dT/dt = -4 h (T - T_w) / (rho cp d), so over an
+    empty-store interval T - T_w decays as exp(-4 h t / (rho cp d)) from the last flowing
+    sample; flowing samples are untouched; the interval may wrap round the cycle end."""
+    from residual_estimator_ros.physics.single_cylinder import _tc_gas_between_pulses
+    n, dt, h, d, tw = 720, 1e-4, 25.0, 0.04, 673.0
+    rho, cp = np.full(n, 0.37), np.full(n, 1200.0)
+    t_gas = np.full(n, 1050.0)
+    t_gas[100:200] = np.linspace(1200.0, 980.0, 100)
+    empty = np.ones(n, bool)
+    empty[100:200] = False
+    out = _tc_gas_between_pulses(t_gas, empty, rho, cp, tw, h, d, dt)
+    np.testing.assert_array_equal(out[100:200], t_gas[100:200])
+    k = 4.0 * h / (0.37 * 1200.0 * d)
+    j = np.arange(1, n - 100 + 1)                    # samples after the last flowing one (199), wrapping
+    idx = (199 + j) % n
+    np.testing.assert_allclose(out[idx], tw + (980.0 - tw) * np.exp(-k * dt * j), rtol=1e-12)
+    # no heat transfer or no empty store: unchanged
+    np.testing.assert_array_equal(_tc_gas_between_pulses(t_gas, empty, rho, cp, tw, 0.0, d, dt), t_gas)
+    np.testing.assert_array_equal(_tc_gas_between_pulses(t_gas, np.zeros(n, bool), rho, cp, tw, h, d, dt), t_gas)
