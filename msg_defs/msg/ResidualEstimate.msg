@@ -13,6 +13,7 @@ uint8 method                  # one of METHOD_*
 float64 rgf                   # residual gas fraction M_resid / M_trap at IVC, fraction 0..1
 float64 rgf_sigma             # 1-sigma uncertainty of rgf from input uncertainties, fraction
 float64 rgf_no_fuel           # RGF with M_trap = M_air + M_resid (late-injection definition), fraction
+float64 rgf_burned            # burned gas at IVC (less EGR) / M_trap: residual as CO2 sampling counts it; rgf also counts unburned mixture carried over, fraction
 float64 burned_gas_fraction   # total burned gas (residual + EGR) / M_trap, fraction
 float64 trapped_air_kg        # trapped fresh air at IVC, kg
 float64 trapped_fuel_kg       # trapped fuel at IVC, kg

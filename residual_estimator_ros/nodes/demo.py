@@ -81,6 +81,7 @@ class _Monitor:
         ip = rts[-1].intake_cam_phase_deg if rts else math.nan
         truth = self._truth(int(m.last_cycle))
         row = {"first": int(m.first_cycle), "last": int(m.last_cycle), "rt": rt, "rgf": m.rgf,
+               "rgf_burned": m.rgf_burned,
                "sigma": m.rgf_sigma, "converged": bool(m.converged), "truth": truth, "status": m.status,
                "intake": ip}
         self.rows.append(row)
@@ -152,14 +153,15 @@ def run(args: argparse.Namespace) -> int:
         graph = None
         rows = mon.rows
         conv = [r for r in rows if r["converged"]]
-        errs = [r["rgf"] - r["truth"] for r in conv if math.isfinite(r["truth"])]
+        # the test cell's truth counts burned gas at IVC: compare like with like
+        errs = [r["rgf_burned"] - r["truth"] for r in conv if math.isfinite(r["truth"])]
         rt_err = [r["rt"] - r["rgf"] for r in conv if math.isfinite(r["rt"])]
         size = sum(f.stat().st_size for f in Path(bag).glob("*.mcap")) / 1e6 if bag else 0.0
         print(f"rgf demo: bag {bag}")
         summary = (f"rgf demo: {tc.cycles_published} cycles in {time.monotonic() - t_start:.0f} s, "
                    f"{mon.n_rt} real-time RGF, {len(rows)} windows, {len(conv)} converged")
         if errs:
-            summary += (f", estimate - truth {100 * sum(errs) / len(errs):+.2f} % RGF mean, "
+            summary += (f", estimate (burned gas) - truth {100 * sum(errs) / len(errs):+.2f} % RGF mean, "
                         f"{100 * max(abs(e) for e in errs):.2f} max")
         if rt_err:
             summary += f", real-time - estimate {100 * sum(rt_err) / len(rt_err):+.2f} % RGF mean"

@@ -20,7 +20,7 @@ from ..window.builder import EnsembleWindow
 _STATE: dict[str, Any] = {}
 
 # Fields of the Estimate that are averaged for the engine mean (cylinder 0).
-MEAN_FIELDS = ("rgf", "rgf_sigma", "rgf_no_fuel", "burned_gas_fraction", "trapped_air_kg", "trapped_fuel_kg",
+MEAN_FIELDS = ("rgf", "rgf_sigma", "rgf_no_fuel", "rgf_burned", "burned_gas_fraction", "trapped_air_kg", "trapped_fuel_kg",
                "trapped_residual_kg", "temperature_ivc_k", "fitted_intake_pressure_pa",
                "fitted_exhaust_pressure_pa", "exhaust_ht_multiplier", "pegging_offset_pa", "polyc_measured",
                "polyc_simulated", "airflow_mismatch", "pressure_mismatch_pa", "exhaust_temperature_mismatch_k")
