@@ -221,7 +221,7 @@ def _fresh_through_port(md_f, par):
     return md_f * np.sqrt(T_tf / T_out), T_out
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)   # no allocation; no refcounting of its array arguments (see _borrow)
 def _intake_from_stores(X, D, pc, p_c, T_c, R_c, g_c, md_f, ms_i, T_si, h_si, z_si, R_si, g_si, C, par, tg,
                         y_i, yb_i, y_u, y_p):
     """Forward intake flow while a store holds gas (not inlined: off the hot
@@ -288,7 +288,10 @@ def _intake_from_stores(X, D, pc, p_c, T_c, R_c, g_c, md_f, ms_i, T_si, h_si, z_
     return md_i, T_ui
 
 
-@njit(cache=True)
+# _nrt=False: the rhs allocates nothing, so it is compiled without the runtime's
+# reference counting (its 15 array arguments cost a call each way per evaluation
+# otherwise); inline="always" would do the same but triples run_cycle's compile time
+@njit(cache=True, _nrt=False)
 def _rhs(X, pc, conv_deg, inj_deg, src_deg, C, par, ref, tg, D, aux, y_c, y_i, y_e, yb_i, yb_e, y_u, y_p):
     """dX/dt (per second; run_cycle scales by dt/dtheta) for the profile column
     pc (NPROF values at the evaluation angle) with the interval rates given. y_*: mass-fraction scratch

@@ -190,6 +190,8 @@ def build_stream_coeffs(fuel: str = "gasoline", afr: float = 14.6) -> np.ndarray
 
 
 # ---------------------------------------------------------------- njit core
+# The property functions of the crank-angle hot loop are inline="always": a call
+# with array arguments (y, C) costs more than their arithmetic.
 @njit(cache=True, inline="always")
 def _row_cp(T, C, j):
     o = 2 if T < C[j, 0] else 9
@@ -210,7 +212,7 @@ def _row_s0(T, C, j):
             + T * C[j, o + 4] / 4.0)))) + C[j, o + 6]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def R_mass(y, C):
     """Gas constant of the mixture, J/kg/K (y: mass fractions [air, fuel, burned])."""
     return y[0] * C[0, 1] + y[1] * C[1, 1] + y[2] * C[2, 1]
@@ -257,7 +259,7 @@ def s_mass(T, p, y, C):
     return s0 - R_mass(y, C) * np.log(p / P_REF)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def stream_h(T, C, j):
     """Specific enthalpy of stream j alone, J/kg."""
     return _row_h(T, C, j)
@@ -272,7 +274,7 @@ def _row_h_cp(T, C, j):
     return h, cp
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def h_cp_mass(T, y, C):
     """(h J/kg, cp J/kg/K) of the mixture in one pass."""
     h0, c0 = _row_h_cp(T, C, 0)
@@ -320,7 +322,7 @@ def T_from_h(h, y, C, T_guess):
     return T
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def T_cp_from_u(u, y, C, T_guess):
     """(T K, cp J/kg/K) with u_mass(T) = u; cp is that of the last Newton
     evaluation (within the 0.02 K stop of T), saving a polynomial pass."""
@@ -340,7 +342,7 @@ def T_cp_from_u(u, y, C, T_guess):
     return T, cp
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def T_cp_from_h(h, y, C, T_guess):
     """(T K, cp J/kg/K) with h_mass(T) = h (cp as in T_cp_from_u)."""
     T = T_guess
