@@ -1,7 +1,8 @@
 """Benchmark: time per simulated converged-state cycle of SingleCylinderSim.
 
-Prints, for GM 4.2 L case 8 and case 6 at 0.5 deg (and 0.25 deg), the kernel
-time per cycle (the numba crank-angle loop alone, min over repeats) and the
+Prints, for GM 4.2 L cases 8, 6 and 12 at 0.5 deg (and 0.25 deg), the kernel
+time per cycle (the numba crank-angle loop alone, min over repeats; with the
+substep count and the cost per right-hand-side evaluation) and the
 wall time per cycle of a warm-started sim.run() (incl. set-up, thermocouple,
 result assembly). With --smoothness it prints instead, per SPEC §3 case and
 boundary pressure, the noise of RGF and airflow around a quadratic fit over 11
@@ -25,7 +26,7 @@ from residual_estimator_ros.physics.single_cylinder import SingleCylinderSim
 CASES = {"8": (308, 443, 0.90, 1400), "6": (350, 406, 0.89, 1400), "12": (315, 456, 0.91, 4000)}
 
 
-def bench(step: float, case: str, repeats: int = 30) -> tuple[float, float, float, int]:
+def bench(step: float, case: str, repeats: int = 30) -> tuple[float, float, float, int, int]:
     eng = load_engine("gm42_l6")
     sim = SingleCylinderSim(eng, step_deg=step)
     ivo, evc, mapb, rpm = CASES[case]
@@ -59,7 +60,7 @@ def bench(step: float, case: str, repeats: int = 30) -> tuple[float, float, floa
         dt = time.perf_counter() - t
         if dt < wall:
             wall, cyc = dt, w.cycles
-    return best * 1e3, cpu * 1e3, wall * 1e3 / cyc, cyc
+    return best * 1e3, cpu * 1e3, wall * 1e3 / cyc, cyc, int(r.state.nsub.sum())
 
 
 SMOOTH_CASES = {"8": (308, 443, 0.90, 1400, "eivc"), "6": (350, 406, 0.89, 1400, "eivc"),
@@ -110,8 +111,10 @@ def main() -> int:
           f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores", file=sys.stderr)
     for step in (0.5, 0.25):
         for case in CASES:
-            k_ms, c_ms, w_ms, cyc = bench(step, case)
-            print(f"step {step:4.2f} deg  case {case:>2}: kernel {k_ms:6.2f} ms/cycle wall, {c_ms:6.2f} ms CPU; "
+            k_ms, c_ms, w_ms, cyc, nsub = bench(step, case)
+            # Heun: two rhs evaluations per substep
+            print(f"step {step:4.2f} deg  case {case:>2}: kernel {k_ms:6.2f} ms/cycle wall, {c_ms:6.2f} ms CPU "
+                  f"({nsub} substeps, {c_ms * 1e6 / (2 * nsub):.0f} ns per rhs); "
                   f"warm run {w_ms:6.2f} ms/cycle ({cyc} cycles to converge)")
     return 0
 
