@@ -2,10 +2,10 @@ rosbag2_bagfile_information:
   version: 9
   storage_identifier: mcap
   duration:
-    nanoseconds: 48522591627
+    nanoseconds: 34991950445
   starting_time:
-    nanoseconds_since_epoch: 1797110698419990190
-  message_count: 579
+    nanoseconds_since_epoch: 1797116638608071847
+  message_count: 515
   topics_with_message_count:
   - topic_metadata:
       name: /rgf/pressure
@@ -93,7 +93,7 @@ rosbag2_bagfile_information:
           sec: 9223372036
           nsec: 854775807
         avoid_ros_namespace_conventions: false
-      type_description_hash: RIHS01_86f5bf9bf9ecff2a2a97a7c552d12a88b9e2ffcc8856654bc6a51274988edb75
+      type_description_hash: RIHS01_56f7cbc3c6b7489108d57126936cf35cef77f5180e778ea1cdfa6b214cb97e98
     message_count: 12
   - topic_metadata:
       name: /rgf/realtime
@@ -198,7 +198,7 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_5a8a36efb05fb25070fa0fb3810290c0e6cd4862b54a8fb975a1ee8dc55a333e
-    message_count: 243
+    message_count: 179
   compression_format: ''
   compression_mode: ''
   relative_file_paths:
@@ -206,9 +206,9 @@ rosbag2_bagfile_information:
   files:
   - path: case8_steady_0.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797110698419990190
+      nanoseconds_since_epoch: 1797116638608071847
     duration:
-      nanoseconds: 48522591627
-    message_count: 579
+      nanoseconds: 34991950445
+    message_count: 515
   custom_data: {}
   ros_distro: jazzy

@@ -2,10 +2,10 @@ rosbag2_bagfile_information:
   version: 9
   storage_identifier: mcap
   duration:
-    nanoseconds: 93472045795
+    nanoseconds: 37487535504
   starting_time:
-    nanoseconds_since_epoch: 1797110749124304922
-  message_count: 929
+    nanoseconds_since_epoch: 1797116677080702021
+  message_count: 651
   topics_with_message_count:
   - topic_metadata:
       name: /rgf/pressure
@@ -93,7 +93,7 @@ rosbag2_bagfile_information:
           sec: 9223372036
           nsec: 854775807
         avoid_ros_namespace_conventions: false
-      type_description_hash: RIHS01_86f5bf9bf9ecff2a2a97a7c552d12a88b9e2ffcc8856654bc6a51274988edb75
+      type_description_hash: RIHS01_56f7cbc3c6b7489108d57126936cf35cef77f5180e778ea1cdfa6b214cb97e98
     message_count: 15
   - topic_metadata:
       name: /rgf/realtime
@@ -198,7 +198,7 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_5a8a36efb05fb25070fa0fb3810290c0e6cd4862b54a8fb975a1ee8dc55a333e
-    message_count: 469
+    message_count: 191
   compression_format: ''
   compression_mode: ''
   relative_file_paths:
@@ -206,9 +206,9 @@ rosbag2_bagfile_information:
   files:
   - path: intake_sweep_0.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797110749124304922
+      nanoseconds_since_epoch: 1797116677080702021
     duration:
-      nanoseconds: 93472045795
-    message_count: 929
+      nanoseconds: 37487535504
+    message_count: 651
   custom_data: {}
   ros_distro: jazzy
