@@ -529,6 +529,8 @@ class MultiCylinderEngine:
                 self.a_thr = self.a_throttle_max
             self.a_restr_now = self.a_restr
         pexh_floor = False      # P_exh target below what the fully open exhaust gives
+        n_stuck = 0             # cycles with the throttle at a stop short of the MAP target, or no work
+        stopped_early = False
         par, R, cvt, et = self.gpack
         ef, _ = mix_e_cv(self.eng.t_fuel_k, 0.0, 1.0, par, cvt, et)
         self.cpar[:, K.C_HFUEL] = ef + R[1] * self.eng.t_fuel_k
@@ -592,6 +594,20 @@ class MultiCylinderEngine:
                        and measure["d_airflow_rel"] <= 5 * mtol and measure["d_balance_rel"] <= bal_tol)
             if ok_targets and ok_conv and it + 1 >= min_cycles:
                 converged = True
+                break
+            # a MAP target the throttle cannot reach (shut with MAP still high from exhaust
+            # re-breathing, or wide open with MAP low) after the ramp has ended: the stop does
+            # not move, so 12 cycles there decide it; end (not converged, reason reported)
+            thr_stuck = (map_t is not None and map_final is not None and not boosted and not load_by_throttle
+                         and abs(map_t - map_final) < 1.0 and (
+                             (self.a_thr <= 1.01e-7 and e_map > map_tol) or
+                             (self.a_thr >= self.a_throttle_max and e_map < -map_tol)))
+            # likewise a cycle that makes no work (re-breathing so strong that the burn cannot
+            # pay for the pumping) after the ramp: nothing a controller does here revives it
+            dead = (valid and nmep <= 0.0 and (map_t is None or map_final is None or abs(map_t - map_final) < 1.0))
+            n_stuck = n_stuck + 1 if (thr_stuck or dead) else 0
+            if n_stuck >= 12:
+                stopped_early = True
                 break
             # controller updates for the next cycle
             if map_t is not None and valid:
@@ -662,7 +678,7 @@ class MultiCylinderEngine:
                 if f_tgt <= 0.0:
                     # a target at or below ambient passes no flow: only the open exhaust comes close
                     self.a_restr_now, pexh_floor = self.a_restr_max, True
-                elif m_snk > 0:
+                elif m_snk > 0 and m_eng > 0:   # (a misfiring, re-breathing cycle can have m_eng < 0)
                     # steady state: the restriction passes what the engine delivers (the exhaust
                     # tank's filling is taken out with the measured sink flow)
                     self.a_restr_now = float(self.a_restr_now * (m_eng / m_snk) ** relax * (f_now / f_tgt) ** 2.0)
@@ -683,7 +699,9 @@ class MultiCylinderEngine:
         # diagnostics with reasons: a result outside what a real engine would do is flagged
         diag = []
         if not converged:
-            diag.append(f"not converged in {max_cycles} cycles (see convergence)")
+            diag.append(f"not converged: stopped after {self.cycle} cycles, 12 of them at a throttle stop or "
+                        "without work" if stopped_early else
+                        f"not converged in {max_cycles} cycles (see convergence)")
         if map_final is not None and abs(last.map_pa - map_final) > map_tol:
             if self.a_thr <= 1.01e-7:
                 diag.append("MAP target not reached with the throttle closed: exhaust re-breathing alone "
