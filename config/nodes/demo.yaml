@@ -1,10 +1,9 @@
 # `make demo` / `rgf demo`: the whole graph on the simulated GM 4.2 L six at case 8
 # (1400 rpm, MAP 0.90 bar, EIVC, SPEC.md section 3) while the intake cam phaser moves
-# 32 -> 42 -> 32 deg advance (more overlap -> more residual), 10 s each, about 30 s.
-# Engineering choices: the phaser range stays 10-20 deg later than case 8's own 52 deg,
-# where the estimator converges on the present test cell; cylinders 1 and 4 (and their
-# mean) are estimated so that a window (0.86 s) is estimated before the next one arrives
-# on this 2-core machine (warm start about 0.1 s per cylinder, cold 1.5-2.5 s).
+# 52 -> 42 -> 32 deg advance (less overlap -> less residual), 10 s each, about 30 s.
+# Engineering choices: case 8's own 52 deg first, then two steps of less overlap; cylinders
+# 1 and 4 (and their mean) are estimated, so that a window (0.86 s) is estimated long before
+# the next one arrives on this 2-core machine (warm start about 0.02 s per cylinder).
 launch:
   nodes: [testcell, window, estimator, rtmodel, recorder]
   mode: single
@@ -15,7 +14,7 @@ rgf_testcell:
   ros__parameters:
     schedule:
       case: ["8", "8", "8"]
-      intake_phase_deg: [32.0, 42.0, 32.0]   # crank deg advance (case 8's own: 52)
+      intake_phase_deg: [52.0, 42.0, 32.0]   # crank deg advance (case 8's own: 52)
       exhaust_phase_deg: [.nan]
       map_pa: [.nan]
       duration_s: [10.0, 10.0, 10.0]         # s per step

@@ -29,6 +29,11 @@ Candidates (compared on data in docs/rtmodel.md):
     runs forward (scavenging) and g2 = -Psi(Pe/Pi). ``flow`` uses it in RGF
     space (RGF = M_resid / M_trap with M_trap ~ P_int V_ivc / R T_ivc),
     ``flow_ratio`` in the ratio space.
+``flow_log``
+    The same basis with a log link, ln RGF = s: RGF then grows geometrically between
+    table nodes, as it does with overlap (each degree of overlap adds about the same
+    fraction of backflow), where bilinear interpolation of RGF itself lays a chord above the
+    convex RGF(phase) curve.
 
 Pressures are in Pa. The link clips RGF to [0, 1] so a fitted form cannot
 report a negative or super-unity fraction.
@@ -54,7 +59,7 @@ class Form:
     form_id: int
     name: str
     basis_id: int  # 0: Fox basis, 1: trapped + overlap-flow basis
-    link: str  # "rgf": RGF = s; "ratio": RGF = s / (1 + s)
+    link: str  # "rgf": RGF = s; "ratio": RGF = s / (1 + s); "log": RGF = exp(s)
     description: str
 
 
@@ -63,7 +68,10 @@ FORMS: dict[str, Form] = {
     "fox_ratio": Form(1, "fox_ratio", 0, "ratio", "Fox 1993 basis, residual-to-fresh mass ratio space"),
     "flow_ratio": Form(2, "flow_ratio", 1, "ratio", "trapped (Pe/Pi) + compressible overlap flow, ratio space"),
     "flow": Form(3, "flow", 1, "rgf", "trapped (Pe/Pi) + compressible overlap flow, RGF space"),
+    "flow_log": Form(4, "flow_log", 1, "log", "trapped (Pe/Pi) + compressible overlap flow, log-RGF space"),
 }
+LINK_CODE = {"rgf": 0, "ratio": 1, "log": 2}   # as the numba kernels and the C export take it
+RGF_LOG_FLOOR = 1e-4   # smallest RGF the log link is fitted to (ln 0 does not exist)
 FORM_BY_ID: dict[int, Form] = {f.form_id: f for f in FORMS.values()}
 
 
@@ -130,10 +138,13 @@ def basis(form: Form | str, p_int_pa: np.ndarray, p_exh_pa: np.ndarray) -> np.nd
 
 def link_scalar(form_id: int, s: float) -> float:
     """RGF from the fit-space value s (clipped to [0, 1])."""
-    if FORM_BY_ID[form_id].link == "ratio":
+    link = FORM_BY_ID[form_id].link
+    if link == "ratio":
         if s <= 0.0:
             return 0.0
         return s / (1.0 + s)
+    if link == "log":
+        return math.exp(min(s, 0.0))
     return min(max(s, 0.0), 1.0)
 
 
@@ -142,6 +153,8 @@ def to_fit_space(form: Form, rgf: np.ndarray) -> np.ndarray:
     rgf = np.asarray(rgf, dtype=np.float64)
     if form.link == "ratio":
         return rgf / (1.0 - rgf)
+    if form.link == "log":
+        return np.log(np.maximum(rgf, RGF_LOG_FLOOR))
     return rgf.copy()
 
 
@@ -154,4 +167,6 @@ def fit_weights(form: Form, rgf: np.ndarray) -> np.ndarray:
     rgf = np.asarray(rgf, dtype=np.float64)
     if form.link == "ratio":
         return (1.0 - rgf) ** 2
+    if form.link == "log":
+        return np.maximum(rgf, RGF_LOG_FLOOR)      # dRGF/ds = RGF
     return np.ones_like(rgf)

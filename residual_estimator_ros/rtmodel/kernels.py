@@ -55,7 +55,7 @@ def _clamp(x, lo, hi):
 
 
 @njit(cache=True)
-def eval_one(basis_id, link_ratio, rpm_g, ip_g, ep_g, coef, plo, lim, rpm, ip, ep, pi, pe):
+def eval_one(basis_id, link, rpm_g, ip_g, ep_g, coef, plo, lim, rpm, ip, ep, pi, pe):
     """RGF and in-range flag at one point.
 
     coef is flat (n_rpm*n_ip*n_ep*3); plo flat (n_rpm*n_ip*n_ep), the lowest
@@ -116,8 +116,10 @@ def eval_one(basis_id, link_ratio, rpm_g, ip_g, ep_g, coef, plo, lim, rpm, ip, e
                  + w11 * coef[((kidx * ni + i1) * nj + j1) * 3 + c])
             g = 1.0 if c == 0 else (g1 if c == 1 else g2)
             s += a * g
-        if link_ratio:
+        if link == 1:
             r = 0.0 if s <= 0.0 else s / (1.0 + s)
+        elif link == 2:
+            r = math.exp(s if s < 0.0 else 0.0)
         else:
             r = 0.0 if s < 0.0 else (1.0 if s > 1.0 else s)
         out += wk * r
@@ -125,10 +127,10 @@ def eval_one(basis_id, link_ratio, rpm_g, ip_g, ep_g, coef, plo, lim, rpm, ip, e
 
 
 @njit(cache=True)
-def eval_many(basis_id, link_ratio, rpm_g, ip_g, ep_g, coef, plo, lim, rpm, ip, ep, pi, pe, out, ok):
+def eval_many(basis_id, link, rpm_g, ip_g, ep_g, coef, plo, lim, rpm, ip, ep, pi, pe, out, ok):
     """Vectorised evaluation into out (float64) and ok (bool) arrays of the same length as the inputs."""
     for n in range(rpm.shape[0]):
-        r, f = eval_one(basis_id, link_ratio, rpm_g, ip_g, ep_g, coef, plo, lim, rpm[n], ip[n], ep[n], pi[n], pe[n])
+        r, f = eval_one(basis_id, link, rpm_g, ip_g, ep_g, coef, plo, lim, rpm[n], ip[n], ep[n], pi[n], pe[n])
         out[n] = r
         ok[n] = f
 

@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from .forms import FORMS, Form, _psi_norm, get_form, DP_REF_PA, FOX_EXP_OVERLAP, FOX_EXP_TRAPPED, GAMMA_BACKFLOW
+from .forms import FORMS, LINK_CODE, Form, _psi_norm, get_form, DP_REF_PA, FOX_EXP_OVERLAP, FOX_EXP_TRAPPED, GAMMA_BACKFLOW
 
 CALIBRATION_FORMAT = "rgf-rtmodel-calibration"
 CALIBRATION_VERSION = 1
@@ -104,7 +104,7 @@ class RtModel:
         self._plo_l = self.p_int_min_pa.ravel().tolist()
         self._lim = np.array([lo_i, hi_i, lo_e, hi_e])
         self._fid = self._form.basis_id
-        self._ratio = self._form.link == "ratio"
+        self._link = LINK_CODE[self._form.link]
 
     # ------------------------------------------------------------------ evaluation
     def evaluate(self, rpm: float, intake_phase_deg: float, exhaust_phase_deg: float,
@@ -164,8 +164,10 @@ class RtModel:
             s = (w00 * c[b00] + w01 * c[b01] + w10 * c[b10] + w11 * c[b11]
                  + (w00 * c[b00 + 1] + w01 * c[b01 + 1] + w10 * c[b10 + 1] + w11 * c[b11 + 1]) * g1
                  + (w00 * c[b00 + 2] + w01 * c[b01 + 2] + w10 * c[b10 + 2] + w11 * c[b11 + 2]) * g2)
-            if self._ratio:
+            if self._link == 1:
                 r = 0.0 if s <= 0.0 else s / (1.0 + s)
+            elif self._link == 2:
+                r = math.exp(s if s < 0.0 else 0.0)
             else:
                 r = 0.0 if s < 0.0 else (1.0 if s > 1.0 else s)
             out += wk * r
@@ -176,7 +178,7 @@ class RtModel:
         """Same as :meth:`evaluate` through the numba kernel (for comparison and benchmarking)."""
         from .kernels import eval_one
 
-        r, ok = eval_one(self._fid, self._ratio, self.rpm, self.intake_phase_deg, self.exhaust_phase_deg,
+        r, ok = eval_one(self._fid, self._link, self.rpm, self.intake_phase_deg, self.exhaust_phase_deg,
                          self._coef_flat(), self.p_int_min_pa.reshape(-1), self._lim, float(rpm), float(intake_phase_deg),
                          float(exhaust_phase_deg), float(p_int_pa), float(p_exh_pa))
         return float(r), bool(ok)
@@ -195,7 +197,7 @@ class RtModel:
         flat = [np.ascontiguousarray(a).reshape(-1) for a in arrs]
         out = np.empty(flat[0].size)
         ok = np.empty(flat[0].size, dtype=np.bool_)
-        eval_many(self._fid, self._ratio, self.rpm, self.intake_phase_deg, self.exhaust_phase_deg,
+        eval_many(self._fid, self._link, self.rpm, self.intake_phase_deg, self.exhaust_phase_deg,
                   self._coef_flat(), self.p_int_min_pa.reshape(-1), self._lim, *flat, out, ok)
         return out.reshape(shape), ok.reshape(shape)
 

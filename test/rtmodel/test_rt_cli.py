@@ -31,7 +31,7 @@ def test_cli_end_to_end_synthetic(tmp_path, capsys):
     calj = json.loads(cal.read_text())
     prov = calj["provenance"]
     assert prov["data_source"]["name"] == "synthetic_fox" and prov["grid"]["rpm"] == [1000, 2000, 3000]
-    assert set(prov["form_comparison"]["results"]) == {"fox", "fox_ratio", "flow_ratio", "flow"}
+    assert set(prov["form_comparison"]["results"]) == {"fox", "fox_ratio", "flow_ratio", "flow", "flow_log"}
     png = tmp_path / "err.png"
     assert main(["rtmodel", "report", "--calibration", str(cal), "--heldout", str(ho), "--json",
                  "--plot", str(png)]) == 0

@@ -16,7 +16,8 @@ pytestmark = pytest.mark.skipif(CC is None, reason="no C compiler on this machin
 
 
 @pytest.mark.parametrize("form,n", [("fox", (3, 3, 4)), ("fox_ratio", (2, 5, 3)), ("flow_ratio", (4, 3, 3)),
-                                    ("flow_ratio", (1, 1, 2)), ("flow", (2, 2, 2))])
+                                    ("flow_ratio", (1, 1, 2)), ("flow", (2, 2, 2)),
+                                    ("flow_log", (2, 3, 2))])
 def test_compiled_c_matches_python(tmp_path, form, n):
     m = random_model(form, seed=7, n=n, domain=True)
     h, c = export_c(m, tmp_path, prefix="rt_test")

@@ -24,7 +24,7 @@ def data_from_model(m, p_int, p_exh=(1.0e5, 1.08e5), drop=()):
     return FitData(*map(np.array, zip(*rows)))
 
 
-@pytest.mark.parametrize("form", ["fox", "fox_ratio", "flow_ratio", "flow"])
+@pytest.mark.parametrize("form", ["fox", "fox_ratio", "flow_ratio", "flow", "flow_log"])
 def test_exact_data_recover_the_tables(form):
     m = random_model(form, seed=11)
     d = data_from_model(m, [3.5e4, 5e4, 6.5e4, 8e4, 9.5e4])

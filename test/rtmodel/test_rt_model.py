@@ -23,7 +23,7 @@ def _rand_inputs(m: RtModel, n: int, seed: int, margin: float = 0.15):
             u(m.exhaust_phase_deg[0], m.exhaust_phase_deg[-1]), u(*m.p_int_range_pa), u(*m.p_exh_range_pa))
 
 
-@pytest.mark.parametrize("form", ["fox", "fox_ratio", "flow_ratio", "flow"])
+@pytest.mark.parametrize("form", ["fox", "fox_ratio", "flow_ratio", "flow", "flow_log"])
 def test_scalar_compiled_vector_agree(form):
     m = random_model(form, seed=3, domain=True)
     X = _rand_inputs(m, 500, 1)

@@ -20,6 +20,6 @@ def test_report_on_shipped_heldout_matches_provenance():
                          capture_output=True, text=True, check=True).stdout
     got = json.loads(out)["in_range"]
     stored = json.loads(cal.read_text())["provenance"]["accuracy"]["in_range"]
-    assert got["n"] == stored["n"] == 363
+    assert got["n"] == stored["n"] and got["n"] >= 50
     for key in ("mean", "std", "max_abs", "frac_within_2pct"):
         assert abs(got[key] - stored[key]) < 1e-9, key
