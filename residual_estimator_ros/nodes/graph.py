@@ -71,6 +71,25 @@ class Graph:
         except (KeyboardInterrupt, ExternalShutdownException):
             pass
 
+    def drain(self, stop: threading.Event | None = None, min_s: float = 1.5, max_s: float = 20.0) -> None:
+        """Keep spinning after the sources finished, so that the messages still in flight
+        (the last window, its estimate) are processed and recorded: at least ``min_s``, then
+        until every node is idle, at most ``max_s``."""
+        import time
+
+        from rclpy.executors import ExternalShutdownException
+
+        ex = self._executor()
+        t0 = time.monotonic()
+        try:
+            while self.context.ok() and not (stop is not None and stop.is_set()):
+                t = time.monotonic() - t0
+                if t > max_s or (t > min_s and self.idle()):
+                    break
+                ex.spin_once(timeout_sec=0.05)
+        except (KeyboardInterrupt, ExternalShutdownException):
+            pass
+
     def _executor(self):
         if getattr(self, "_ex", None) is None:
             from rclpy.executors import MultiThreadedExecutor

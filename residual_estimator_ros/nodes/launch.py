@@ -103,6 +103,8 @@ def run_single(names: list[str], files: list[Path], duration_s: float) -> int:
             return bool(srcs) and all(getattr(s, "finished", lambda: False)() for s in srcs)
 
         graph.spin(stop, until=sources_done, timeout_s=duration_s or None)
+        if sources_done() and not stop.is_set():
+            graph.drain(stop)      # the last window and its estimate are still on their way
         return 0
     except NodeStartError as exc:
         print(f"rgf launch: {exc}", file=sys.stderr)
