@@ -2,10 +2,10 @@ rosbag2_bagfile_information:
   version: 9
   storage_identifier: mcap
   duration:
-    nanoseconds: 34991950445
+    nanoseconds: 28550640332
   starting_time:
-    nanoseconds_since_epoch: 1797116638608071847
-  message_count: 515
+    nanoseconds_since_epoch: 1797119115238512848
+  message_count: 481
   topics_with_message_count:
   - topic_metadata:
       name: /rgf/pressure
@@ -198,7 +198,7 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_5a8a36efb05fb25070fa0fb3810290c0e6cd4862b54a8fb975a1ee8dc55a333e
-    message_count: 179
+    message_count: 145
   compression_format: ''
   compression_mode: ''
   relative_file_paths:
@@ -206,9 +206,9 @@ rosbag2_bagfile_information:
   files:
   - path: case8_steady_0.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797116638608071847
+      nanoseconds_since_epoch: 1797119115238512848
     duration:
-      nanoseconds: 34991950445
-    message_count: 515
+      nanoseconds: 28550640332
+    message_count: 481
   custom_data: {}
   ros_distro: jazzy

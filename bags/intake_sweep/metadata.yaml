@@ -2,10 +2,10 @@ rosbag2_bagfile_information:
   version: 9
   storage_identifier: mcap
   duration:
-    nanoseconds: 37487535504
+    nanoseconds: 29999737290
   starting_time:
-    nanoseconds_since_epoch: 1797116677080702021
-  message_count: 651
+    nanoseconds_since_epoch: 1797119146337023469
+  message_count: 612
   topics_with_message_count:
   - topic_metadata:
       name: /rgf/pressure
@@ -198,7 +198,7 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_5a8a36efb05fb25070fa0fb3810290c0e6cd4862b54a8fb975a1ee8dc55a333e
-    message_count: 191
+    message_count: 152
   compression_format: ''
   compression_mode: ''
   relative_file_paths:
@@ -206,9 +206,9 @@ rosbag2_bagfile_information:
   files:
   - path: intake_sweep_0.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797116677080702021
+      nanoseconds_since_epoch: 1797119146337023469
     duration:
-      nanoseconds: 37487535504
-    message_count: 651
+      nanoseconds: 29999737290
+    message_count: 612
   custom_data: {}
   ros_distro: jazzy
