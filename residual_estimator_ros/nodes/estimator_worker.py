@@ -9,6 +9,7 @@ window of ``window/`` to the estimator's ``Window`` (``window_for_cylinder``).
 from __future__ import annotations
 
 import math
+import sys
 import time
 from dataclasses import dataclass, field
 from typing import Any
@@ -59,20 +60,33 @@ def init_worker(engine: str, config: dict[str, Any], intake_cam: str = "", exhau
         raise ValueError(f"unknown estimator parameter(s): {unknown}")
     cfg = EstimatorConfig(**config)
     _STATE["est"] = ResidualEstimator(load_engine(engine), cfg)
-    _warm_up(_STATE["est"].adapter.sim)
+    _warm_up(_STATE["est"].adapter.sim, _STATE["est"], engine)
     _STATE["warm"] = {}
     _STATE["engine"] = engine
     _STATE["cams"] = (intake_cam, exhaust_cam)
 
 
-def _warm_up(sim: Any) -> None:
-    """Compile (or load from cache) the simulation's numba kernels now, during start-up.
+def _warm_up(sim: Any, est: Any = None, engine: str = "") -> None:
+    """Compile (or load from cache) the numba kernels now, during start-up.
 
-    Otherwise the first window pays the compilation (a minute on a fresh clone) and every
-    window arriving meanwhile is skipped as 'estimator busy'. Uses the estimator's own
-    simulation object, so nothing extra is built.
-    """
+    Otherwise the first windows pay the compilation (a minute on a fresh clone) and the
+    windows arriving meanwhile are skipped as 'estimator busy'. With ``est`` one whole
+    estimate is run on a synthetic window of the engine's first test-cell case, which
+    compiles every kernel of the estimate path (heat-release analysis, thermocouple,
+    sensitivities), not only the crank-angle loop; if that is not possible (no case file)
+    the simulation alone is run. Uses the estimator's own simulation object."""
     sim.run(sim.default_inputs(), max_cycles=1)
+    if est is None:
+        return
+    try:
+        from ..estimate.synthetic import synthetic_window
+        from ..testcell.cases import load_cases
+
+        cases = load_cases(engine)
+        w, _truth = synthetic_window(est.engine, next(iter(cases.values())))
+        est.estimate(w)
+    except Exception as exc:  # warm-up only: the worker works without it, just slower at first
+        print(f"rgf_estimator worker: full warm-up skipped ({type(exc).__name__}: {exc})", file=sys.stderr)
 
 
 def ping() -> str:
