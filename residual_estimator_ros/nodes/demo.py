@@ -139,11 +139,9 @@ def run(args: argparse.Namespace) -> int:
                 break
             if duration and t_first is not None and time.monotonic() - t_first > duration:
                 break
-        # let the last window reach the estimator and its result come back
-        t_end = time.monotonic() + 20.0
-        est = graph.nodes.get("estimator")
-        while est is not None and not est.idle() and time.monotonic() < t_end and not stop.is_set():
-            ex.spin_once(timeout_sec=0.05)
+        # let the last window reach the estimator and its result come back (to the monitor too:
+        # it is on the graph's executor)
+        graph.drain(stop)
         ex.remove_node(mon_node)
         if tc.error:
             print(f"rgf demo: the test cell failed: {tc.error}", file=sys.stderr)
