@@ -74,19 +74,19 @@ def _warm_up(sim: Any, est: Any = None, engine: str = "") -> None:
     estimate is run on a synthetic window of the engine's first test-cell case, which
     compiles every kernel of the estimate path (heat-release analysis, thermocouple,
     sensitivities), not only the crank-angle loop; if that is not possible (no case file)
-    the simulation alone is run. Uses the estimator's own simulation object."""
-    sim.run(sim.default_inputs(), max_cycles=1)
-    if est is None:
-        return
-    try:
-        from ..estimate.synthetic import synthetic_window
-        from ..testcell.cases import load_cases
+    one cycle of the estimator's own simulation object is run instead."""
+    if est is not None:
+        try:
+            from ..estimate.synthetic import synthetic_window
+            from ..testcell.cases import load_cases
 
-        cases = load_cases(engine)
-        w, _truth = synthetic_window(est.engine, next(iter(cases.values())))
-        est.estimate(w)
-    except Exception as exc:  # warm-up only: the worker works without it, just slower at first
-        print(f"rgf_estimator worker: full warm-up skipped ({type(exc).__name__}: {exc})", file=sys.stderr)
+            cases = load_cases(engine)
+            w, _truth = synthetic_window(est.engine, next(iter(cases.values())))
+            est.estimate(w)
+            return
+        except Exception as exc:  # warm-up only: the worker works without it, just slower at first
+            print(f"rgf_estimator worker: full warm-up skipped ({type(exc).__name__}: {exc})", file=sys.stderr)
+    sim.run(sim.default_inputs(), max_cycles=1)
 
 
 def ping() -> str:
