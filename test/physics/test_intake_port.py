@@ -16,20 +16,9 @@ import numpy as np
 import pytest
 
 from residual_estimator_ros.physics import cylinder_kernel as K
-from residual_estimator_ros.physics.engine_config import load_engine
 from residual_estimator_ros.physics.gas import AIR, R_mass, cp_mass, u_mass
 from residual_estimator_ros.physics.single_cylinder import SimInputs, SingleCylinderSim
 from residual_estimator_ros.physics.valves import orifice_mdot_closed_form
-
-
-@pytest.fixture(scope="module")
-def eng():
-    return load_engine("gm42_l6")
-
-
-@pytest.fixture(scope="module")
-def sim(eng):
-    return SingleCylinderSim(eng, step_deg=0.5)
 
 
 def _air_cp(T: float, C: np.ndarray) -> float:

@@ -14,16 +14,6 @@ from residual_estimator_ros.physics.polytropic import polytropic_exponent
 from residual_estimator_ros.physics.single_cylinder import SimInputs, SingleCylinderSim
 
 
-@pytest.fixture(scope="module")
-def eng():
-    return load_engine("gm42_l6")
-
-
-@pytest.fixture(scope="module")
-def sim(eng):
-    return SingleCylinderSim(eng, step_deg=0.5)
-
-
 def case_inputs(sim, eng, ivo, evc, map_bar, rpm, **kw):
     ip, ep = eng.phases_from_events(ivo, evc)
     return sim.default_inputs(rpm=rpm, p_int_pa=map_bar * 1e5, p_exh_pa=1.0e5, intake_phase_deg=ip,
