@@ -35,16 +35,17 @@ def record_file(engine, truth_sim, tmp_path_factory):
                          theta_step_deg=0.5, fuel="gasoline", afr=14.6, arrays=arrays,
                          meta={"op": {"intake_cam": "eivc", "exhaust_cam": "standard", "mode": "EIVC+DICP"}})
     path = rec.save(tmp_path_factory.mktemp("rec") / "synthetic.npz")
-    return path, res.rgf
+    return path, res.rgf, w.airflow_cyl_kg_s
 
 
 def test_window_from_record(record_file):
     from residual_estimator_ros.estimate.testcell_bridge import load_record, window_from_record
 
-    path, rgf = record_file
+    path, rgf, airflow_cyl_kg_s = record_file
     w, truth = window_from_record(load_record(str(path)), cylinder=3, first=1, last=2)
     assert w.cylinder == 3 and (w.first_cycle, w.last_cycle) == (11, 12)
-    assert w.airflow_cyl_kg_s == pytest.approx(6 * w.airflow_cyl_kg_s / 6)
+    # The record holds the engine's airflow (6 cylinders); the window holds one cylinder's.
+    assert w.airflow_cyl_kg_s == pytest.approx(airflow_cyl_kg_s, rel=1e-12)
     assert truth.rgf == pytest.approx(rgf) and truth.pegging_offset_pa == pytest.approx(OFFSET_PA)
     assert w.afr_value() == pytest.approx(14.6)
     with pytest.raises(ValueError):
@@ -54,7 +55,7 @@ def test_window_from_record(record_file):
 def test_rgf_estimate_cli(record_file, capsys):
     from residual_estimator_ros.cli import main
 
-    path, rgf = record_file
+    path, rgf, _airflow = record_file
     rc = main(["estimate", "--record", str(path), "--no-sigma", "--json"])
     out = json.loads(capsys.readouterr().out)
     assert rc == 0 and out["converged"]

@@ -66,7 +66,7 @@ def test_inconsistent_window_is_reported_failed(engine, windows):
                                                                   w.pressure_pa)))
     assert not nan.converged and "invalid input" in nan.status
     slip = e.estimate(dataclasses.replace(w, map_pa=0.9))   # bar given instead of Pa
-    assert not slip.converged and "map_pa" in slip.status or "range" in slip.status
+    assert not slip.converged and ("map_pa" in slip.status or "range" in slip.status)
 
 
 def test_uncertainty_shrinks_with_input_uncertainty(engine, windows):
@@ -94,7 +94,7 @@ def test_port_pressure_method(engine, truth_sim):
     assert est.converged, est.status
     assert abs(est.rgf - truth.rgf) < 0.003
     assert abs(est.airflow_mismatch) <= 5e-3
-    # with the constant-pressure (cylinder-pressure) method on the same data the answer differs but is close
+    # the same window without its port-pressure traces: the port-pressure method refuses it with the reason
     no_port = dataclasses.replace(w, p_int_port_pa=None, p_exh_port_pa=None)
     bad = ResidualEstimator(engine, EstimatorConfig(method="port-pressure", compute_sigma=False)).estimate(no_port)
     assert not bad.converged and "port pressure" in bad.status

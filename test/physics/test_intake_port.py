@@ -22,13 +22,10 @@ from residual_estimator_ros.physics.valves import orifice_mdot_closed_form
 
 
 def _air_cp(T: float, C: np.ndarray) -> float:
-    ct = None
-    try:
-        import cantera as ct
-    except ImportError:
-        pass
-    if ct is None:
-        return float(cp_mass(T, np.array([1.0, 0.0, 0.0]), C))
+    """Air cp from Cantera: the independent reference (a dev requirement, so never skipped
+    silently; falling back to the code's own cp would make the check circular)."""
+    import cantera as ct   # a dev requirement: missing is a set-up error, not a skip
+
     from residual_estimator_ros.physics.gas import AIR_X
     sol = ct.Solution("gri30.yaml")
     sol.TPX = T, 1e5, AIR_X
