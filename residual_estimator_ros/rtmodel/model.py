@@ -47,6 +47,26 @@ def _bracket(grid: list[float], x: float) -> tuple[int, float]:
 
 
 @dataclass
+class RtResult:
+    """One real-time model evaluation of one cycle (fields mirror msg RealTimeRgf).
+
+    ``rgf`` is NaN unless ``valid``; ``in_range`` false: an input was clamped to the calibration."""
+
+    cycle: int
+    rgf: float = math.nan                     # residual gas fraction, fraction 0..1
+    engine_speed_rpm: float = math.nan        # input: engine speed, rev/min
+    intake_cam_phase_deg: float = math.nan    # input: intake cam advance, crank deg
+    exhaust_cam_phase_deg: float = math.nan   # input: exhaust cam retard, crank deg
+    intake_pressure_pa: float = math.nan      # input: intake manifold pressure, Pa
+    exhaust_pressure_pa: float = math.nan     # input: exhaust manifold pressure, Pa
+    in_range: bool = False
+    valid: bool = False
+    calibration_id: str = ""
+    stamp_ns: int = 0                         # time of publication, ns
+    frame_id: str = ""
+
+
+@dataclass
 class RtModel:
     """Calibrated real-time model.
 
