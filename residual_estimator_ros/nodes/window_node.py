@@ -17,9 +17,9 @@ from rclpy.node import Node
 from ..ingest.checks import IngestConfig
 from ..window.builder import WindowConfig
 from ..window.pipeline import WindowPipeline
-from .common import (AVERAGES, PRESSURE, WINDOW, Diagnostics, RateMeter, RgfNodeMixin, averages_from_msg,
-                     data_qos, guarded, make_node_kwargs, pressure_from_msg, reject_values, run_single_node, sub_dict,
-                     window_to_msg)
+from .common import (AVERAGES, PRESSURE, WINDOW, Diagnostics, RateMeter, RgfNodeMixin, data_qos, guarded,
+                     make_node_kwargs, reject_values, run_single_node, sub_dict)
+from .convert import from_msg, to_msg
 
 _ING = IngestConfig()
 _WIN = WindowConfig()
@@ -59,13 +59,13 @@ class WindowNode(RgfNodeMixin, Node):
                                 hardware_id=str(self.p["frame_id"]))
 
     def _on_pressure(self, msg) -> None:
-        pc = pressure_from_msg(msg)
+        pc = from_msg(msg)
         with self._lock:
             self.rate_p.tick()
             self._handle(self.pipeline.add_pressure(pc))
 
     def _on_averages(self, msg) -> None:
-        av = averages_from_msg(msg)
+        av = from_msg(msg)
         with self._lock:
             self.rate_a.tick()
             self._handle(self.pipeline.add_averages(av))
@@ -75,7 +75,7 @@ class WindowNode(RgfNodeMixin, Node):
             self.get_logger().warning(f"rejected input [{outcome.check.reason}] {outcome.check.detail}",
                                       throttle_duration_sec=float(self.p["log_throttle_s"]))
         for w in outcome.windows:
-            self.pub.publish(window_to_msg(w, str(self.p["frame_id"]), time.time_ns()))
+            self.pub.publish(to_msg(w, frame_id=str(self.p["frame_id"]), stamp_ns=time.time_ns()))
             if w.ok:
                 self.published_ok += 1
             else:
