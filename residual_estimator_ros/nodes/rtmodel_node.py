@@ -21,8 +21,10 @@ from rclpy.node import Node
 from ..ingest.checks import IngestConfig, check_averages
 from ..ingest.records import RejectCounter
 from ..paths import config_dir
+from ..rtmodel.model import RtResult
 from .common import (AVERAGES, REALTIME, Diagnostics, LatencyStats, NodeStartError, RateMeter, RgfNodeMixin,
-                     averages_from_msg, data_qos, guarded, make_node_kwargs, reject_values, run_single_node, stamp_ns)
+                     data_qos, guarded, make_node_kwargs, reject_values, run_single_node)
+from .convert import from_msg, stamp_ns, to_msg
 
 RT_REQUIRED = ["engine_speed_rpm", "intake_manifold_pressure_pa", "exhaust_manifold_pressure_pa",
                "intake_cam_phase_deg", "exhaust_cam_phase_deg"]
@@ -70,7 +72,6 @@ class RtModelNode(RgfNodeMixin, Node):
         self.ingest = IngestConfig(required_averages=tuple(RT_REQUIRED))
         from residual_estimator_msgs.msg import CycleAverages, RealTimeRgf
 
-        self._msg_t = RealTimeRgf
         self.pub = self.create_publisher(RealTimeRgf, REALTIME, data_qos(10))
         self.counter = RejectCounter()
         self.create_subscription(CycleAverages, AVERAGES, guarded(self, self.counter, self._on_averages),
@@ -104,16 +105,11 @@ class RtModelNode(RgfNodeMixin, Node):
             if cyc > self._last_cycle + 1:
                 self.counter.add("gap", f"cycles {self._last_cycle + 1}..{cyc - 1} missing")
         self._last_cycle = cyc
-        av = averages_from_msg(msg)
-        out = self._msg_t()
-        out.header.frame_id = msg.header.frame_id or str(self.p["frame_id"])
-        out.cycle = cyc
-        out.engine_speed_rpm = av.engine_speed_rpm
-        out.intake_cam_phase_deg = av.intake_cam_phase_deg
-        out.exhaust_cam_phase_deg = av.exhaust_cam_phase_deg
-        out.intake_pressure_pa = av.intake_manifold_pressure_pa
-        out.exhaust_pressure_pa = av.exhaust_manifold_pressure_pa
-        out.calibration_id = self.cal_id
+        av = from_msg(msg)
+        out = RtResult(cycle=cyc, engine_speed_rpm=av.engine_speed_rpm, intake_cam_phase_deg=av.intake_cam_phase_deg,
+                       exhaust_cam_phase_deg=av.exhaust_cam_phase_deg, intake_pressure_pa=av.intake_manifold_pressure_pa,
+                       exhaust_pressure_pa=av.exhaust_manifold_pressure_pa, calibration_id=self.cal_id,
+                       frame_id=msg.header.frame_id or str(self.p["frame_id"]))
         chk = check_averages(av, self.ingest)
         if chk.ok:
             rgf, in_range = self.model.evaluate(av.engine_speed_rpm, av.intake_cam_phase_deg,
@@ -130,13 +126,8 @@ class RtModelNode(RgfNodeMixin, Node):
             self.counter.add(chk.reason, chk.detail)
             self.get_logger().warning(f"invalid averages [{chk.reason}] {chk.detail}",
                                       throttle_duration_sec=float(self.p["log_throttle_s"]))
-            out.rgf = math.nan
-            out.in_range = False
-            out.valid = False
-        t_pub = time.time_ns()
-        out.header.stamp.sec = t_pub // 1_000_000_000
-        out.header.stamp.nanosec = t_pub % 1_000_000_000
-        self.pub.publish(out)
+        out.stamp_ns = time.time_ns()
+        self.pub.publish(to_msg(out))
         self.published += 1
         t_done = time.perf_counter()
         self.compute.add(t_done - t_in)
