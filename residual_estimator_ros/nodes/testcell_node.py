@@ -24,10 +24,12 @@ from typing import Any
 
 from rclpy.node import Node
 
+from ..ingest.records import Averages, PressureCycle
 from ..paths import repo_root
 from . import testcell_worker as tw
 from .common import (AVERAGES, PRESSURE, Diagnostics, NodeStartError, RateMeter, RgfNodeMixin, data_qos,
-                     make_node_kwargs, run_single_node, set_stamp)
+                     make_node_kwargs, run_single_node)
+from .convert import to_msg
 
 
 class TestCellNode(RgfNodeMixin, Node):
@@ -88,7 +90,6 @@ class TestCellNode(RgfNodeMixin, Node):
                                                      self.sensors, str(cache)))
         from residual_estimator_msgs.msg import CycleAverages, CylinderPressureCycle
 
-        self._P, self._A = CylinderPressureCycle, CycleAverages
         self.pub_p = self.create_publisher(CylinderPressureCycle, PRESSURE, data_qos(500))
         self.pub_a = self.create_publisher(CycleAverages, AVERAGES, data_qos(100))
         self.rate = RateMeter()
@@ -196,25 +197,13 @@ class TestCellNode(RgfNodeMixin, Node):
         rpm = float(pt.averages["engine_speed_rpm"][j])
         frame = str(self.p["frame_id"])
         for c in range(pt.pressure_pa.shape[1]):
-            m = self._P()
-            m.header.frame_id = frame
-            set_stamp(m.header, now)
-            m.cycle = self.cycle
-            m.cylinder = c + 1
-            m.engine_speed_rpm = rpm
-            m.theta_start_deg = pt.theta_start_deg
-            m.theta_step_deg = pt.theta_step_deg
-            m.pressure_pa = pt.pressure_pa[j, c]
-            m.pegged = False
-            m.sensor_id = f"{self.p['sensor_id_prefix']}{c + 1}"
-            self.pub_p.publish(m)
-        a = self._A()
-        a.header.frame_id = frame
-        set_stamp(a.header, time.time_ns())
-        a.cycle = self.cycle
-        for f, arr in pt.averages.items():
-            setattr(a, f, float(arr[j]))
-        self.pub_a.publish(a)
+            pc = PressureCycle(cycle=self.cycle, cylinder=c + 1, engine_speed_rpm=rpm,
+                               theta_start_deg=pt.theta_start_deg, theta_step_deg=pt.theta_step_deg,
+                               pressure_pa=pt.pressure_pa[j, c], pegged=False,
+                               sensor_id=f"{self.p['sensor_id_prefix']}{c + 1}", stamp_ns=now)
+            self.pub_p.publish(to_msg(pc, frame_id=frame))
+        av = Averages(cycle=self.cycle, stamp_ns=time.time_ns(), **{f: float(arr[j]) for f, arr in pt.averages.items()})
+        self.pub_a.publish(to_msg(av, frame_id=frame))
         self.cycle += 1
         self.cycles_published += 1
         self.rate.tick()
