@@ -25,10 +25,8 @@ from ..ingest.records import RejectCounter
 from ..window.builder import EnsembleWindow
 from . import estimator_worker as worker
 from .common import (ESTIMATE, WINDOW, Diagnostics, LatencyStats, NodeStartError, RateMeter, RgfNodeMixin,
-                     data_qos, guarded, make_node_kwargs, reject_values, run_single_node, set_stamp, sub_dict,
-                     window_from_msg)
-
-_EST_FIELDS = worker.MEAN_FIELDS
+                     data_qos, guarded, make_node_kwargs, reject_values, run_single_node, sub_dict)
+from .convert import from_msg, to_msg
 
 
 class EstimatorNode(RgfNodeMixin, Node):
@@ -79,7 +77,8 @@ class EstimatorNode(RgfNodeMixin, Node):
             raise NodeStartError(f"estimator worker failed to start: {type(cause).__name__}: {cause}") from exc
         from residual_estimator_msgs.msg import CycleWindow, ResidualEstimate
 
-        self._msg_t = ResidualEstimate
+        from ..estimate import estimator  # noqa: F401 - the record of failed estimates, loaded now, not in a callback
+
         self.pub = self.create_publisher(ResidualEstimate, ESTIMATE, data_qos(100))
         self._lock = threading.Lock()
         self._busy = False
@@ -101,7 +100,7 @@ class EstimatorNode(RgfNodeMixin, Node):
     def _on_window(self, msg) -> None:
         t_in = time.monotonic()
         self.rate.tick(t_in)
-        w = window_from_msg(msg)
+        w = from_msg(msg)
         if not w.ok:
             reason = w.status.split(":")[0] or "window_rejected"
             self.counter.add(reason, w.status)
@@ -137,9 +136,9 @@ class EstimatorNode(RgfNodeMixin, Node):
         else:
             self.solve.add(res.elapsed_s)
             results = list(res.results)
-            results.append(worker.engine_mean(res.results))
+            results.append(worker.engine_mean(res.results, res.first_cycle, res.last_cycle))
             for r in results:
-                self._publish(w, r)
+                self._publish(w, r.estimate)
             self.windows_estimated += 1
             self.latency.add(time.monotonic() - t_in)
         with self._lock:
@@ -149,45 +148,28 @@ class EstimatorNode(RgfNodeMixin, Node):
             self._submit(*nxt)
 
     # -- output ---------------------------------------------------------------------------
-    def _base_msg(self, w: EnsembleWindow, cyl: int):
-        m = self._msg_t()
-        m.header.frame_id = str(self.p["frame_id"])
-        set_stamp(m.header, time.time_ns())
-        m.first_cycle = int(w.first_cycle)
-        m.last_cycle = int(w.last_cycle)
-        m.cylinder = int(cyl)
-        m.method = self._msg_t.METHOD_CYLINDER_PRESSURE
-        return m
+    def _to_msg(self, e):
+        return to_msg(e, frame_id=str(self.p["frame_id"]), stamp_ns=time.time_ns())
 
-    def _publish(self, w: EnsembleWindow, r: worker.CylResult) -> None:
-        m = self._base_msg(w, r.cylinder)
-        if r.values.get("method") == "port-pressure":
-            m.method = self._msg_t.METHOD_PORT_PRESSURE
-        for k in _EST_FIELDS:
-            setattr(m, k, float(r.values.get(k, math.nan)))
-        m.iterations = int(r.iterations)
-        m.converged = bool(r.converged) and math.isfinite(m.rgf)
-        m.status = r.status if m.converged else (r.status or "not converged")
+    def _publish(self, w: EnsembleWindow, e) -> None:
+        m = self._to_msg(e)
+        m.converged = bool(e.converged) and math.isfinite(m.rgf)
+        m.status = e.status if m.converged else (e.status or "not converged")
         if not m.converged:
             m.rgf = math.nan  # never a number that is not good
             self.estimates_failed += 1
-            self.counter.add("estimate_failed", f"cycles {w.first_cycle}..{w.last_cycle} cyl {r.cylinder}: {m.status}")
-            self.get_logger().warning(f"estimate failed cycles {w.first_cycle}..{w.last_cycle} cyl {r.cylinder}: "
+            self.counter.add("estimate_failed", f"cycles {w.first_cycle}..{w.last_cycle} cyl {e.cylinder}: {m.status}")
+            self.get_logger().warning(f"estimate failed cycles {w.first_cycle}..{w.last_cycle} cyl {e.cylinder}: "
                                       f"{m.status}", throttle_duration_sec=float(self.p["log_throttle_s"]))
         else:
             self.estimates_converged += 1
-            if r.cylinder == 0:
+            if e.cylinder == 0:
                 self.last_rgf = m.rgf
         self.pub.publish(m)
 
     def _publish_failed(self, w: EnsembleWindow, status: str) -> None:
         for cyl in self.cylinders + [0]:
-            m = self._base_msg(w, cyl)
-            for k in _EST_FIELDS:
-                setattr(m, k, math.nan)
-            m.converged = False
-            m.status = status
-            self.pub.publish(m)
+            self.pub.publish(self._to_msg(worker.failed_estimate(w.first_cycle, w.last_cycle, cyl, status)))
 
     def idle(self) -> bool:
         """No window being estimated or waiting."""

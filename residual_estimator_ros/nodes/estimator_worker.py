@@ -11,32 +11,40 @@ from __future__ import annotations
 import math
 import sys
 import time
+import dataclasses
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 from ..window.builder import EnsembleWindow
+from .convert import ESTIMATE
 
 _STATE: dict[str, Any] = {}
-
-# Fields of the Estimate that are averaged for the engine mean (cylinder 0).
-MEAN_FIELDS = ("rgf", "rgf_sigma", "rgf_no_fuel", "rgf_burned", "burned_gas_fraction", "trapped_air_kg", "trapped_fuel_kg",
-               "trapped_residual_kg", "temperature_ivc_k", "fitted_intake_pressure_pa",
-               "fitted_exhaust_pressure_pa", "exhaust_ht_multiplier", "pegging_offset_pa", "polyc_measured",
-               "polyc_simulated", "airflow_mismatch", "pressure_mismatch_pa", "exhaust_temperature_mismatch_k")
 
 
 @dataclass
 class CylResult:
-    """One estimate as plain values (picklable, no warm-start state)."""
+    """One cylinder's estimate, without its warm-start state (picklable and small)."""
 
-    cylinder: int
-    values: dict[str, Any]
-    converged: bool
-    status: str
-    iterations: int = 0
+    estimate: Any                      # estimate.estimator.Estimate
     elapsed_s: float = 0.0
+
+    @property
+    def cylinder(self) -> int:
+        return int(self.estimate.cylinder)
+
+    @property
+    def converged(self) -> bool:
+        return bool(self.estimate.converged)
+
+    @property
+    def status(self) -> str:
+        return str(self.estimate.status)
+
+    @property
+    def iterations(self) -> int:
+        return int(self.estimate.iterations)
 
 
 @dataclass
@@ -45,6 +53,20 @@ class WindowResult:
     last_cycle: int
     results: list[CylResult] = field(default_factory=list)
     elapsed_s: float = 0.0
+
+
+def failed_estimate(first_cycle: int, last_cycle: int, cylinder: int, status: str,
+                    method: str = "cylinder-pressure"):
+    """An Estimate that no solve produced (rejected window, missing trace, error, engine mean
+    not formed): every float field of the message NaN, so nothing that is not good is published
+    as a number."""
+    from ..estimate.estimator import Estimate
+
+    floats = set(ESTIMATE.float_attrs()) | {f.name for f in dataclasses.fields(Estimate)
+                                             if f.type in ("float", float) and f.default is dataclasses.MISSING}
+    nan = dict.fromkeys(floats, math.nan)
+    return Estimate(first_cycle=int(first_cycle), last_cycle=int(last_cycle), cylinder=int(cylinder), method=method,
+                    iterations=0, converged=False, status=status, **nan)
 
 
 def init_worker(engine: str, config: dict[str, Any], intake_cam: str = "", exhaust_cam: str = "") -> None:
@@ -124,25 +146,24 @@ def estimate_window(w: EnsembleWindow, n_cylinders: int, cylinders: list[int]) -
     out = WindowResult(w.first_cycle, w.last_cycle)
     for cyl in cylinders:
         if cyl not in w.pressure_pa:
-            out.results.append(CylResult(cyl, {}, False, f"no trace for cylinder {cyl} in the window"))
+            out.results.append(CylResult(failed_estimate(w.first_cycle, w.last_cycle, cyl,
+                                                         f"no trace for cylinder {cyl} in the window")))
             continue
         t1 = time.perf_counter()
         try:
             e = est.estimate(window_for_cylinder(w, cyl, n_cylinders, *_STATE["cams"]), warm=_STATE["warm"].get(cyl))
         except Exception as exc:  # the estimator promises not to raise; never let one window kill the worker
-            out.results.append(CylResult(cyl, {}, False, f"estimator error: {type(exc).__name__}: {exc}"))
+            out.results.append(CylResult(failed_estimate(w.first_cycle, w.last_cycle, cyl,
+                                                         f"estimator error: {type(exc).__name__}: {exc}")))
             continue
         if e.converged:
             _STATE["warm"][cyl] = e
-        vals = {k: float(getattr(e, k)) for k in MEAN_FIELDS}
-        vals["method"] = e.method
-        out.results.append(CylResult(cyl, vals, bool(e.converged), str(e.status), int(e.iterations),
-                                     time.perf_counter() - t1))
+        out.results.append(CylResult(dataclasses.replace(e, solver_state=None), time.perf_counter() - t1))
     out.elapsed_s = time.perf_counter() - t0
     return out
 
 
-def engine_mean(results: list[CylResult]) -> CylResult:
+def engine_mean(results: list[CylResult], first_cycle: int, last_cycle: int) -> CylResult:
     """Cylinder 0: the mean of the cylinder estimates, failed when any cylinder failed.
 
     The 1-sigma is the mean of the cylinder sigmas: the dominant input errors
@@ -152,7 +173,9 @@ def engine_mean(results: list[CylResult]) -> CylResult:
     bad = [r for r in results if not r.converged]
     if not results or bad:
         why = "; ".join(f"cyl {r.cylinder}: {r.status}" for r in bad[:3]) or "no cylinders estimated"
-        return CylResult(0, {}, False, f"engine mean not formed: {why}")
-    vals = {k: float(np.mean([r.values[k] for r in results])) for k in MEAN_FIELDS}
-    vals["method"] = results[0].values.get("method", "cylinder-pressure")
-    return CylResult(0, vals, True, "ok", max(r.iterations for r in results), sum(r.elapsed_s for r in results))
+        return CylResult(failed_estimate(first_cycle, last_cycle, 0, f"engine mean not formed: {why}"))
+    # every float field of the message is averaged; the others stay NaN
+    means = {a: float(np.mean([getattr(r.estimate, a) for r in results])) for a in ESTIMATE.float_attrs()}
+    mean = dataclasses.replace(failed_estimate(first_cycle, last_cycle, 0, "ok", results[0].estimate.method),
+                               converged=True, iterations=max(r.iterations for r in results), **means)
+    return CylResult(mean, sum(r.elapsed_s for r in results))

@@ -4,7 +4,8 @@ import math
 
 import pytest
 
-from residual_estimator_ros.nodes.common import DIAGNOSTICS, ESTIMATE, WINDOW, data_qos, window_to_msg
+from residual_estimator_ros.nodes.common import DIAGNOSTICS, ESTIMATE, WINDOW, data_qos
+from residual_estimator_ros.nodes.convert import to_msg
 from residual_estimator_ros.window.builder import EnsembleWindow
 
 from .rosutil import Collector, diag_values, wait_for
@@ -39,8 +40,8 @@ def test_estimator_node(ros_context):
                  what="discovery")
         rejected = EnsembleWindow(first_cycle=11, last_cycle=20, n_cycles=10, ok=False,
                                   status="operating_point_change: cycles 11..20: intake cam phase moved 4.00 deg")
-        pub.publish(window_to_msg(rejected, "cell", 0))
-        pub.publish(window_to_msg(good, "cell", 0))
+        pub.publish(to_msg(rejected, frame_id="cell", stamp_ns=0))
+        pub.publish(to_msg(good, frame_id="cell", stamp_ns=0))
         wait_for(lambda: len(est.msgs) >= 4, spin, timeout_s=120.0, what="estimates")
         by = {(m.first_cycle, m.cylinder): m for m in est.msgs}
         for cyl in (1, 0):
@@ -52,7 +53,7 @@ def test_estimator_node(ros_context):
         assert by[(1, 0)].rgf == pytest.approx(by[(1, 1)].rgf)  # one cylinder: engine mean = that cylinder
         # a second, slightly different window warm-starts from the first
         good2 = EnsembleWindow(**{**good.__dict__, "first_cycle": 21, "last_cycle": 30})
-        pub.publish(window_to_msg(good2, "cell", 0))
+        pub.publish(to_msg(good2, frame_id="cell", stamp_ns=0))
         wait_for(lambda: any(m.first_cycle == 21 for m in est.msgs if m.cylinder == 0), spin, timeout_s=60.0,
                  what="second estimate")
         w2 = next(m for m in est.msgs if m.first_cycle == 21 and m.cylinder == 0)
