@@ -1,4 +1,4 @@
-"""Shared ROS glue: topics and QoS, parameter files, message conversion, diagnostics, spinning.
+"""Shared ROS glue: topics and QoS, parameter files, diagnostics, spinning (messages: ``convert``).
 
 Only this package (``nodes/``) imports rclpy. Everything computed lives in the
 pure layers; this module just moves data between them and ROS.
@@ -20,9 +20,7 @@ from typing import Any, Callable, Iterable, Sequence
 import numpy as np
 import yaml
 
-from ..ingest.records import Averages, PressureCycle
 from ..paths import config_dir
-from ..window.builder import EnsembleWindow
 
 # -- topics --------------------------------------------------------------------------------
 PRESSURE = "/rgf/pressure"       # CylinderPressureCycle, one per cylinder per cycle
@@ -104,106 +102,7 @@ def sub_dict(params: dict[str, Any], prefix: str) -> dict[str, Any]:
     return {k[len(p):]: v for k, v in params.items() if k.startswith(p)}
 
 
-# -- message conversion ----------------------------------------------------------------
-def stamp_ns(header) -> int:
-    return int(header.stamp.sec) * 1_000_000_000 + int(header.stamp.nanosec)
-
-
-def set_stamp(header, t_ns: int) -> None:
-    header.stamp.sec = int(t_ns // 1_000_000_000)
-    header.stamp.nanosec = int(t_ns % 1_000_000_000)
-
-
-def pressure_from_msg(m) -> PressureCycle:
-    return PressureCycle(cycle=int(m.cycle), cylinder=int(m.cylinder), engine_speed_rpm=float(m.engine_speed_rpm),
-                         theta_start_deg=float(m.theta_start_deg), theta_step_deg=float(m.theta_step_deg),
-                         pressure_pa=np.asarray(m.pressure_pa, dtype=np.float64), pegged=bool(m.pegged),
-                         sensor_id=str(m.sensor_id), stamp_ns=stamp_ns(m.header))
-
-
-_AVG_MSG_FIELDS = {
-    "engine_speed_rpm": "engine_speed_rpm",
-    "intake_manifold_pressure_pa": "intake_manifold_pressure_pa",
-    "exhaust_manifold_pressure_pa": "exhaust_manifold_pressure_pa",
-    "intake_air_temperature_k": "intake_air_temperature_k",
-    "exhaust_temperature_k": "exhaust_temperature_k",
-    "air_mass_flow_kg_s": "air_mass_flow_kg_s",
-    "fuel_mass_flow_kg_s": "fuel_mass_flow_kg_s",
-    "egr_fraction": "egr_fraction",
-    "intake_cam_phase_deg": "intake_cam_phase_deg",
-    "exhaust_cam_phase_deg": "exhaust_cam_phase_deg",
-    "nmep_pa": "nmep_pa",
-}
-
-
-def averages_from_msg(m) -> Averages:
-    return Averages(cycle=int(m.cycle), stamp_ns=stamp_ns(m.header),
-                    **{f: float(getattr(m, f)) for f in _AVG_MSG_FIELDS})
-
-
-def averages_to_msg(a: Averages, msg, frame_id: str = ""):
-    msg.header.frame_id = frame_id
-    set_stamp(msg.header, a.stamp_ns)
-    msg.cycle = int(a.cycle)
-    for f in _AVG_MSG_FIELDS:
-        setattr(msg, f, float(getattr(a, f)))
-    return msg
-
-
-def window_to_msg(w: EnsembleWindow, frame_id: str, now_ns: int):
-    from residual_estimator_msgs.msg import CycleWindow
-
-    m = CycleWindow()
-    m.header.frame_id = frame_id
-    set_stamp(m.header, now_ns)
-    m.first_cycle = int(w.first_cycle)
-    m.last_cycle = int(w.last_cycle)
-    m.n_cycles = int(w.n_cycles)
-    m.ok = bool(w.ok)
-    m.status = w.status
-    m.engine_speed_spread_rpm = float(w.speed_spread_rpm)
-    m.intake_cam_phase_spread_deg = float(w.intake_cam_spread_deg)
-    m.exhaust_cam_phase_spread_deg = float(w.exhaust_cam_spread_deg)
-    m.operating_point_changed = bool(w.operating_point_changed)
-    if w.ok:
-        cyls = w.cylinders
-        m.cylinders = cyls
-        m.theta_start_deg = float(w.theta_start_deg)
-        m.theta_step_deg = float(w.theta_step_deg)
-        m.samples_per_trace = int(w.pressure_pa[cyls[0]].size)
-        m.pressure_pa = np.concatenate([w.pressure_pa[c] for c in cyls])
-        m.pressure_cov = [float(w.pressure_cov[c]) for c in cyls]
-        m.pegged = bool(w.pegged)
-        averages_to_msg(w.averages, m.averages, frame_id)
-    else:
-        m.theta_start_deg = math.nan
-        m.theta_step_deg = math.nan
-    return m
-
-
-def window_from_msg(m) -> EnsembleWindow:
-    w = EnsembleWindow(first_cycle=int(m.first_cycle), last_cycle=int(m.last_cycle), n_cycles=int(m.n_cycles),
-                       ok=bool(m.ok), status=str(m.status), speed_spread_rpm=float(m.engine_speed_spread_rpm),
-                       intake_cam_spread_deg=float(m.intake_cam_phase_spread_deg),
-                       exhaust_cam_spread_deg=float(m.exhaust_cam_phase_spread_deg),
-                       operating_point_changed=bool(m.operating_point_changed))
-    if w.ok:
-        n = int(m.samples_per_trace)
-        p = np.asarray(m.pressure_pa, dtype=np.float64)
-        cyls = [int(c) for c in m.cylinders]
-        if n <= 0 or p.size != n * len(cyls):
-            w.ok = False
-            w.status = f"malformed_window: {p.size} samples for {len(cyls)} cylinders x {n}"
-            return w
-        w.pressure_pa = {c: p[i * n:(i + 1) * n] for i, c in enumerate(cyls)}
-        w.pressure_cov = {c: float(v) for c, v in zip(cyls, m.pressure_cov)}
-        w.theta_start_deg = float(m.theta_start_deg)
-        w.theta_step_deg = float(m.theta_step_deg)
-        w.pegged = bool(m.pegged)
-        w.averages = averages_from_msg(m.averages)
-    return w
-
-
+# -- callbacks -------------------------------------------------------------------------
 def guarded(node, counter, fn: Callable) -> Callable:
     """Wrap a subscription callback: an unexpected exception is logged and counted
     (``internal_error``) instead of killing the executor, so one odd message cannot stop a node."""

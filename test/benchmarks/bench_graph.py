@@ -67,7 +67,9 @@ def feeder(seconds: float, rpm: float, n_cyl: int, step_deg: float, domain: int)
     from rclpy.node import Node
     from residual_estimator_msgs.msg import CycleAverages, CylinderPressureCycle
 
-    from residual_estimator_ros.nodes.common import AVERAGES, PRESSURE, data_qos, set_stamp
+    from residual_estimator_ros.ingest.records import Averages, PressureCycle
+    from residual_estimator_ros.nodes.common import AVERAGES, PRESSURE, data_qos
+    from residual_estimator_ros.nodes.convert import to_msg
 
     tr = traces(n_cyl, step_deg)
     ctx = rclpy.Context()
@@ -80,21 +82,10 @@ def feeder(seconds: float, rpm: float, n_cyl: int, step_deg: float, domain: int)
         time.sleep(0.02)
     period = 120.0 / rpm
     n_cycles = int(seconds / period)
-    msgs = []
-    for c in range(n_cyl):  # pre-build the messages; only cycle numbers and stamps change
-        m = CylinderPressureCycle()
-        m.header.frame_id = "bench"
-        m.cylinder = c + 1
-        m.engine_speed_rpm = rpm
-        m.theta_start_deg = -360.0
-        m.theta_step_deg = step_deg
-        msgs.append(m)
-    av = CycleAverages()
-    for f, v in dict(engine_speed_rpm=rpm, intake_manifold_pressure_pa=0.9e5, exhaust_manifold_pressure_pa=1.03e5,
-                     intake_air_temperature_k=298.0, exhaust_temperature_k=900.0, air_mass_flow_kg_s=0.06,
-                     fuel_mass_flow_kg_s=0.004, egr_fraction=0.0, intake_cam_phase_deg=40.0,
-                     exhaust_cam_phase_deg=20.0, nmep_pa=3.5e5).items():
-        setattr(av, f, v)
+    av_vals = dict(engine_speed_rpm=rpm, intake_manifold_pressure_pa=0.9e5, exhaust_manifold_pressure_pa=1.03e5,
+                   intake_air_temperature_k=298.0, exhaust_temperature_k=900.0, air_mass_flow_kg_s=0.06,
+                   fuel_mass_flow_kg_s=0.004, egr_fraction=0.0, intake_cam_phase_deg=40.0,
+                   exhaust_cam_phase_deg=20.0, nmep_pa=3.5e5)
     sent_p = sent_a = 0
     late = 0.0
     t0 = time.monotonic()
@@ -106,15 +97,12 @@ def feeder(seconds: float, rpm: float, n_cyl: int, step_deg: float, domain: int)
         else:
             late = max(late, -w)
         now = time.time_ns()
-        for c, m in enumerate(msgs):
-            m.cycle = k + 1
-            set_stamp(m.header, now)
-            m.pressure_pa = tr[k % tr.shape[0], c]
-            pp.publish(m)
+        for c in range(n_cyl):  # through nodes/convert.py, as the test-cell node publishes
+            pc = PressureCycle(cycle=k + 1, cylinder=c + 1, engine_speed_rpm=rpm, theta_start_deg=-360.0,
+                               theta_step_deg=step_deg, pressure_pa=tr[k % tr.shape[0], c], stamp_ns=now)
+            pp.publish(to_msg(pc, frame_id="bench"))
             sent_p += 1
-        av.cycle = k + 1
-        set_stamp(av.header, time.time_ns())
-        pa.publish(av)
+        pa.publish(to_msg(Averages(cycle=k + 1, stamp_ns=time.time_ns(), **av_vals), frame_id="bench"))
         sent_a += 1
     # let every reliable reader acknowledge before the participant goes away
     pp.wait_for_all_acked(rclpy.duration.Duration(seconds=30))

@@ -17,32 +17,6 @@ def wait_for(pred: Callable[[], bool], spin_once: Callable[[], None], timeout_s:
         spin_once()
 
 
-def pressure_msg(pc, frame_id="cell"):
-    from residual_estimator_msgs.msg import CylinderPressureCycle
-
-    m = CylinderPressureCycle()
-    m.header.frame_id = frame_id
-    t = time.time_ns()
-    m.header.stamp.sec, m.header.stamp.nanosec = t // 10**9, t % 10**9
-    m.cycle = int(pc.cycle)
-    m.cylinder = int(pc.cylinder)
-    m.engine_speed_rpm = float(pc.engine_speed_rpm)
-    m.theta_start_deg = float(pc.theta_start_deg)
-    m.theta_step_deg = float(pc.theta_step_deg)
-    m.pressure_pa = np.asarray(pc.pressure_pa, dtype=np.float64)
-    m.pegged = bool(pc.pegged)
-    return m
-
-
-def averages_msg(av):
-    from residual_estimator_msgs.msg import CycleAverages
-
-    from residual_estimator_ros.nodes.common import averages_to_msg
-
-    av.stamp_ns = time.time_ns()
-    return averages_to_msg(av, CycleAverages(), "cell")
-
-
 class Collector:
     """Subscribes a topic and keeps every message."""
 

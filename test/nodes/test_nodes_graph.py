@@ -1,13 +1,15 @@
 """window + rtmodel + recorder in one process: good data and every bad-input case end to end."""
 
 import math
+import time
 
 import pytest
 
 from residual_estimator_ros.nodes.common import AVERAGES, DIAGNOSTICS, PRESSURE, REALTIME, WINDOW, data_qos
+from residual_estimator_ros.nodes.convert import to_msg
 from residual_estimator_ros.replay import BagReader
 
-from .rosutil import Collector, averages_msg, diag_values, pressure_msg, tiny_rtmodel, wait_for
+from .rosutil import Collector, diag_values, tiny_rtmodel, wait_for
 from .synth import averages, pressure_cycle
 
 pytestmark = pytest.mark.ros
@@ -82,8 +84,7 @@ def test_graph_good_and_bad_inputs(ros_context, tmp_path):
 
         def send(topic, item):
             nonlocal sent
-            (pub_p if topic == PRESSURE else pub_a).publish(
-                pressure_msg(item) if topic == PRESSURE else averages_msg(item))
+            (pub_p if topic == PRESSURE else pub_a).publish(to_msg(item, frame_id="cell", stamp_ns=time.time_ns()))
             sent += 1
 
         wn = g["window"].pipeline
