@@ -25,3 +25,19 @@ def ros_context():
         yield ctx
     finally:
         rclpy.shutdown(context=ctx)
+
+
+@pytest.fixture(scope="session")
+def engine():
+    """The GM 4.2 L6 engine file (config/engines/gm42_l6.yaml); read-only, shared by every test."""
+    from residual_estimator_ros.physics.engine_config import load_engine
+
+    return load_engine("gm42_l6")
+
+
+@pytest.fixture(scope="session")
+def sim(engine):
+    """The core single-cylinder simulation of ``engine`` at 0.5 deg (stateless between runs)."""
+    from residual_estimator_ros.physics.single_cylinder import SingleCylinderSim
+
+    return SingleCylinderSim(engine, step_deg=0.5)

@@ -14,10 +14,10 @@ from truthgen import OFFSET_PA, make_window
 
 
 @pytest.fixture(scope="module")
-def record_file(engine, truth_sim, tmp_path_factory):
+def record_file(engine, sim, tmp_path_factory):
     from residual_estimator_ros.testcell.sensors import RECORD_ARRAYS, TestCellRecord
 
-    w, res = make_window(engine, truth_sim, "eivc6")
+    w, res = make_window(engine, sim, "eivc6")
     nc, ncyl, ns = 3, 6, w.pressure_pa.size
     arrays = {k: np.zeros({"c": (nc,), "cn": (nc, ncyl), "cns": (nc, ncyl, ns), "n": (ncyl,)}[d])
               for k, d in RECORD_ARRAYS.items()}

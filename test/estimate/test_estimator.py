@@ -17,8 +17,8 @@ from truthgen import OFFSET_PA, make_window
 
 
 @pytest.fixture(scope="module")
-def windows(engine, truth_sim):
-    return {k: make_window(engine, truth_sim, k) for k in ("eivc6", "decp19", "nvo24")}
+def windows(engine, sim):
+    return {k: make_window(engine, sim, k) for k in ("eivc6", "decp19", "nvo24")}
 
 
 @pytest.mark.parametrize("point", ["eivc6", "decp19", "nvo24"])
@@ -86,10 +86,10 @@ def test_uncertainty_shrinks_with_input_uncertainty(engine, windows):
     assert abs(plus.rgf - nominal.rgf) == pytest.approx(lin, rel=0.3, abs=5e-4)
 
 
-def test_port_pressure_method(engine, truth_sim):
+def test_port_pressure_method(engine, sim):
     from truthgen import make_port_window
 
-    w, truth = make_port_window(engine, truth_sim, "eivc6")
+    w, truth = make_port_window(engine, sim, "eivc6")
     est = ResidualEstimator(engine, EstimatorConfig(method="port-pressure", compute_sigma=False)).estimate(w)
     assert est.converged, est.status
     assert abs(est.rgf - truth.rgf) < 0.003
@@ -100,8 +100,8 @@ def test_port_pressure_method(engine, truth_sim):
     assert not bad.converged and "port pressure" in bad.status
 
 
-def test_egr_burned_gas_fraction(engine, truth_sim):
-    w, truth = make_window(engine, truth_sim, "eivc6", egr=0.10)
+def test_egr_burned_gas_fraction(engine, sim):
+    w, truth = make_window(engine, sim, "eivc6", egr=0.10)
     est = ResidualEstimator(engine, EstimatorConfig(compute_sigma=False)).estimate(w)
     assert est.converged, est.status
     assert abs(est.rgf - truth.rgf) < 0.003
@@ -128,10 +128,10 @@ def test_classic_pegging_methods(engine, windows, method):
     assert abs(auto.rgf - truth.rgf) <= abs(est.rgf - truth.rgf) + 1e-3
 
 
-def test_rgf_burned_species_definition(engine, truth_sim):
+def test_rgf_burned_species_definition(engine, sim):
     """The burned-species RGF (CO2 sampling's and the test cell's) is recovered too, and lies
     below the not-fresh RGF by the carried-over unburned mixture (combustion efficiency < 1)."""
-    w, truth = make_window(engine, truth_sim, "eivc6")
+    w, truth = make_window(engine, sim, "eivc6")
     est = ResidualEstimator(engine, EstimatorConfig(compute_sigma=False)).estimate(w)
     assert est.converged, est.status
     rgf_b_true = (truth.m_burned_ivc_kg - truth.m_egr_kg) / truth.m_trap_kg
@@ -143,10 +143,10 @@ def test_rgf_burned_species_definition(engine, truth_sim):
 
 
 @pytest.mark.parametrize("bounds", [(2.2, 5.0), (0.3, 1.15)])
-def test_ht_multiplier_held_at_either_bound(engine, truth_sim, bounds):
+def test_ht_multiplier_held_at_either_bound(engine, sim, bounds):
     """Truth made with multiplier 1.6: a range that excludes it holds the multiplier at the near
     bound (lower or upper) and reports the thermocouple miss with the sign of that bound."""
-    w, truth = make_window(engine, truth_sim, "eivc6")
+    w, truth = make_window(engine, sim, "eivc6")
     est = ResidualEstimator(engine, EstimatorConfig(compute_sigma=False, fallbacks=(), ht_exh_mult_bounds=bounds,
                                                     t_exh_unmatched_max_k=50.0)).estimate(w)
     assert est.converged, est.status

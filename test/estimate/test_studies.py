@@ -28,12 +28,12 @@ def test_mode_groups():
     assert mode_group("DICP_low_overlap", "14") == "conventional, low overlap"
 
 
-def test_fox_baseline_trends(engine, truth_sim):
+def test_fox_baseline_trends(engine, sim):
     from truthgen import make_window
 
-    lo, _ = make_window(engine, truth_sim, "eivc6")      # small overlap, high MAP
-    hi, _ = make_window(engine, truth_sim, "eivc8")      # large overlap
-    nvo, _ = make_window(engine, truth_sim, "nvo24")     # no overlap, low MAP
+    lo, _ = make_window(engine, sim, "eivc6")      # small overlap, high MAP
+    hi, _ = make_window(engine, sim, "eivc8")      # large overlap
+    nvo, _ = make_window(engine, sim, "nvo24")     # no overlap, low MAP
     f_lo, f_hi, f_nvo = (fox_for_window(engine, w) for w in (lo, hi, nvo))
     assert 0.02 < f_lo < f_hi < 0.6
     # no overlap: only the clearance term 0.632 (phi/rc) (p_i/p_e)^-0.74

@@ -71,18 +71,18 @@ def _steady_through_flow(sim, ht_mult, t_wall, area=1.5e-4, p_int=1.0e5, p_exh=0
 
 
 @pytest.mark.parametrize("ht_mult", [1.0, 7.0])   # 7: about the NTU of 25 on a 0.18 L pipe
-def test_steady_through_flow_matches_closed_form_effectiveness(eng, sim, ht_mult):
+def test_steady_through_flow_matches_closed_form_effectiveness(engine, sim, ht_mult):
     t_in, t_wall = 298.15, 393.15
     T_cyl, T_valve, mdot, p_cyl, C = _steady_through_flow(sim, ht_mult, t_wall)
     # Colburn: Nu = 0.023 Re^0.8 Pr^(1/3), Pr = 0.7, mu = 1.716e-5 (T/273.15)^0.7 (the model's stated
     # property assumptions), gas properties at the inlet temperature
-    d = eng.intake.port_diameter_m
-    area_wall = 4.0 * eng.intake_pipe_volume_m3 / d          # lateral wall of the pipe
+    d = engine.intake.port_diameter_m
+    area_wall = 4.0 * engine.intake_pipe_volume_m3 / d          # lateral wall of the pipe
     cp = _air_cp(t_in, C)
     mu = 1.716e-5 * (t_in / 273.15) ** 0.7
     re = 4.0 * mdot / (np.pi * d * mu)
     h = 0.023 * re ** 0.8 * 0.7 ** (1.0 / 3.0) * (mu * cp / 0.7) / d
-    assert re > 1e4 and h > eng.pipe_h_min_w_m2k               # in the correlation's turbulent range
+    assert re > 1e4 and h > engine.pipe_h_min_w_m2k               # in the correlation's turbulent range
     eps = 1.0 - np.exp(-ht_mult * h * area_wall / (mdot * cp))
     t_out = t_wall - (t_wall - t_in) * (1.0 - eps)
     # the adiabatic cylinder in steady through-flow holds gas of the inflow's enthalpy
@@ -107,15 +107,15 @@ def test_steady_through_flow_without_port_heat_keeps_inlet_temperature(sim):
     assert T_valve == pytest.approx(298.15, abs=1e-9)
 
 
-def _case(sim, eng, ivo, evc, map_bar, rpm, cam="eivc", **kw):
-    ip, ep = eng.phases_from_events(ivo, evc, intake_cam=cam)
+def _case(sim, engine, ivo, evc, map_bar, rpm, cam="eivc", **kw):
+    ip, ep = engine.phases_from_events(ivo, evc, intake_cam=cam)
     return sim.default_inputs(rpm=rpm, p_int_pa=map_bar * 1e5, p_exh_pa=1.0e5, intake_phase_deg=ip,
                               exhaust_phase_deg=ep, intake_cam=cam, **kw)
 
 
 @pytest.mark.parametrize("case", [(350, 406, 0.89, 1400), (315, 456, 0.91, 4000)])   # SPEC §3 cases 6, 12
-def test_port_wall_temperature_heats_the_charge(sim, eng, case):
-    inp = _case(sim, eng, *case)
+def test_port_wall_temperature_heats_the_charge(sim, engine, case):
+    inp = _case(sim, engine, *case)
     tw = inp.t_wall_int_port_k
     runs = {dt: sim.run(dataclasses.replace(inp, t_wall_int_port_k=tw + dt), tol=1e-8, max_cycles=80)
             for dt in (-40.0, 0.0, 40.0)}
@@ -136,8 +136,8 @@ def test_port_wall_temperature_heats_the_charge(sim, eng, case):
     assert 0.3 * dT_heat < t_ivc[2] - t_ivc[0] < 2.0 * dT_heat
 
 
-def test_no_port_heat_no_wall_temperature_effect(sim, eng):
-    inp = _case(sim, eng, 350, 406, 0.89, 1400, ht_mult_int_pipe=0.0)
+def test_no_port_heat_no_wall_temperature_effect(sim, engine):
+    inp = _case(sim, engine, 350, 406, 0.89, 1400, ht_mult_int_pipe=0.0)
     a = sim.run(inp, tol=1e-8, max_cycles=80)
     b = sim.run(dataclasses.replace(inp, t_wall_int_port_k=inp.t_wall_int_port_k + 60.0), tol=1e-8, max_cycles=80)
     assert a.balance["q_int_port_flow_j"] == 0.0 and a.balance["q_int_pipe_j"] == 0.0
@@ -146,12 +146,12 @@ def test_no_port_heat_no_wall_temperature_effect(sim, eng):
 
 @pytest.mark.parametrize("case", [(308, 443, 0.90, 1400, "eivc"),            # case 8: 135 deg overlap
                                   (340, 406, 0.40, 1600, "conventional")])   # case 14: MAP 0.40 bar
-def test_backflow_overflowing_the_pipe_is_reinducted(sim, eng, case):
+def test_backflow_overflowing_the_pipe_is_reinducted(sim, engine, case):
     """A pipe too small for the backflow must not lose it: without port heat
     (so the pipe's wall area plays no part) the converged cycle is the same for
     a pipe that overflows and one that holds everything, and all fresh air
     drawn at the boundary is trapped."""
-    base = _case(sim, eng, *case, ht_mult_int_pipe=0.0)
+    base = _case(sim, engine, *case, ht_mult_int_pipe=0.0)
     small = sim.run(dataclasses.replace(base, int_pipe_volume_m3=0.03e-3), tol=1e-8, max_cycles=100)
     large = sim.run(dataclasses.replace(base, int_pipe_volume_m3=0.67e-3), tol=1e-8, max_cycles=100)
     assert small.converged and large.converged
@@ -167,17 +167,17 @@ def test_backflow_overflowing_the_pipe_is_reinducted(sim, eng, case):
         assert r.m_air_kg == pytest.approx(r.airflow_kg_s * cyc_s, rel=1e-6)
 
 
-def test_step_halving_with_overflow(sim, eng):
+def test_step_halving_with_overflow(sim, engine):
     """< 0.05 % RGF between 0.5 and 0.25 deg when the intake pipe overflows."""
-    inp = _case(sim, eng, 308, 443, 0.90, 1400, int_pipe_volume_m3=0.03e-3)
+    inp = _case(sim, engine, 308, 443, 0.90, 1400, int_pipe_volume_m3=0.03e-3)
     a = sim.run(inp, tol=1e-8, max_cycles=80)
-    b = SingleCylinderSim(eng, step_deg=0.25).run(inp, tol=1e-7, max_cycles=80)
+    b = SingleCylinderSim(engine, step_deg=0.25).run(inp, tol=1e-7, max_cycles=80)
     assert a.balance["m_int_overflow_kg"] > 0.0
     assert abs(b.rgf - a.rgf) < 0.0005
     assert b.airflow_kg_s == pytest.approx(a.airflow_kg_s, rel=2e-3)
 
 
-def test_port_heating_matches_the_test_cell_runner(tmp_path, eng, sim):
+def test_port_heating_matches_the_test_cell_runner(tmp_path, engine, sim):
     """Independent reference: the test cell's own 1-D runner (its pipe friction and
     wall heat transfer, exact valve boundary), made uniform (0.42 m x 45 mm, the volume
     of the engine file's runner-sized intake pipe, 0.67 L) with a plenum large enough to
@@ -206,7 +206,7 @@ def test_port_heating_matches_the_test_cell_runner(tmp_path, eng, sim):
         return MultiCylinderEngine.from_config("gm42_l6", testcell=p, single_cylinder=True)
 
     op = load_cases("gm42_l6")["6"]
-    ip, ep = op.phases(eng)
+    ip, ep = op.phases(engine)
     t_int = 298.15
     d_tc, d_core = [], []
     runs = []

@@ -14,21 +14,21 @@ from residual_estimator_ros.physics.polytropic import polytropic_exponent
 from residual_estimator_ros.physics.single_cylinder import SimInputs, SingleCylinderSim
 
 
-def case_inputs(sim, eng, ivo, evc, map_bar, rpm, **kw):
-    ip, ep = eng.phases_from_events(ivo, evc)
+def case_inputs(sim, engine, ivo, evc, map_bar, rpm, **kw):
+    ip, ep = engine.phases_from_events(ivo, evc)
     return sim.default_inputs(rpm=rpm, p_int_pa=map_bar * 1e5, p_exh_pa=1.0e5, intake_phase_deg=ip,
                               exhaust_phase_deg=ep, **kw)
 
 
 @pytest.fixture(scope="module")
-def case8(sim, eng):
-    inp = case_inputs(sim, eng, 308, 443, 0.90, 1400, blowby_fraction=0.02)
+def case8(sim, engine):
+    inp = case_inputs(sim, engine, 308, 443, 0.90, 1400, blowby_fraction=0.02)
     return inp, sim.run(inp, tol=1e-8, max_cycles=80)
 
 
 @pytest.fixture(scope="module")
-def case6(sim, eng):
-    inp = case_inputs(sim, eng, 350, 406, 0.89, 1400)
+def case6(sim, engine):
+    inp = case_inputs(sim, engine, 350, 406, 0.89, 1400)
     return inp, sim.run(inp)
 
 
@@ -78,7 +78,7 @@ def test_energy_balance_with_trace_work(case8):
     assert b["q_int_port_flow_j"] > 0.0      # the 393 K port wall heats the 298 K charge
 
 
-def test_port_heat_against_the_intake_flow_trace(case6, sim, eng):
+def test_port_heat_against_the_intake_flow_trace(case6, sim, engine):
     """The port heat booked over a converged cycle against an estimate from the
     output intake-flow trace alone: each instant's forward flow heated with the
     closed-form effectiveness 1 - exp(-h A / (mdot cp)) (Colburn h, A = 4 V / D)
@@ -93,14 +93,14 @@ def test_port_heat_against_the_intake_flow_trace(case6, sim, eng):
     assert b["m_int_valve_rev_kg"] < 0.02 * (r.m_air_kg + r.m_fuel_kg)
     inp_r = sim._resolve(inp)
     cp = float(cp_mass(inp_r.t_int_k, _fresh_y(inp_r), sim.gas(inp_r.fuel, inp_r.afr).C))
-    d = eng.intake.port_diameter_m
-    area = 4.0 * eng.intake_pipe_volume_m3 / d
+    d = engine.intake.port_diameter_m
+    area = 4.0 * engine.intake_pipe_volume_m3 / d
     md = np.clip(r.mdot_int_kg_s, 0.0, None)
     mu = 1.716e-5 * (inp_r.t_int_k / 273.15) ** 0.7
     fwd = md > 0
-    h = np.full(md.shape, eng.pipe_h_min_w_m2k)
+    h = np.full(md.shape, engine.pipe_h_min_w_m2k)
     h[fwd] = np.maximum(0.023 * (4.0 * md[fwd] / (np.pi * d * mu)) ** 0.8 * 0.7 ** (1.0 / 3.0)
-                        * (mu * cp / 0.7) / d, eng.pipe_h_min_w_m2k)
+                        * (mu * cp / 0.7) / d, engine.pipe_h_min_w_m2k)
     eps = np.zeros(md.shape)
     eps[fwd] = 1.0 - np.exp(-h[fwd] * area / (md[fwd] * cp))
     q_est = float(np.trapezoid(md * cp * eps * (inp_r.t_wall_int_port_k - inp_r.t_int_k),
@@ -160,9 +160,9 @@ def test_motored_adiabatic_closed_matches_cantera(sim):
     assert tr[K.T_P][-1] == pytest.approx(p0, rel=1e-5)
 
 
-def test_step_halving_changes_rgf_little(eng, sim, case8):
+def test_step_halving_changes_rgf_little(engine, sim, case8):
     inp, r = case8
-    fine = SingleCylinderSim(eng, step_deg=0.25).run(inp, tol=1e-7, max_cycles=80)
+    fine = SingleCylinderSim(engine, step_deg=0.25).run(inp, tol=1e-7, max_cycles=80)
     assert abs(fine.rgf - r.rgf) < 0.0005           # < 0.05 % RGF
     assert fine.airflow_kg_s == pytest.approx(r.airflow_kg_s, rel=2e-3)
 
@@ -193,10 +193,10 @@ def test_plausibility_case6(case6):
     assert 7e5 < r.imep_net_pa < 12e5
 
 
-def test_trends_overlap_and_map(sim, eng, case6):
+def test_trends_overlap_and_map(sim, engine, case6):
     _, r6 = case6
-    more_overlap = sim.run(case_inputs(sim, eng, 330, 426, 0.89, 1400))
-    lower_map = sim.run(case_inputs(sim, eng, 350, 406, 0.60, 1400))
+    more_overlap = sim.run(case_inputs(sim, engine, 330, 426, 0.89, 1400))
+    lower_map = sim.run(case_inputs(sim, engine, 350, 406, 0.60, 1400))
     assert more_overlap.rgf > r6.rgf
     assert lower_map.rgf > r6.rgf
 
@@ -211,7 +211,7 @@ def test_warm_start_converges_fast(sim, case6):
     assert w2.converged and w2.cycles <= 4
 
 
-def test_residual_modes_move_rgf(sim, eng, case6):
+def test_residual_modes_move_rgf(sim, engine, case6):
     inp, r = case6
     m = r.m_trap_kg
     import dataclasses
@@ -230,8 +230,8 @@ def test_residual_modes_move_rgf(sim, eng, case6):
         sim.run(dataclasses.replace(inp, resid_mode="c", resid_source_kg=1e-5))
 
 
-def test_nvo_source(sim, eng):
-    inp = case_inputs(sim, eng, 410, 360, 0.42, 1200)       # case 23
+def test_nvo_source(sim, engine):
+    inp = case_inputs(sim, engine, 410, 360, 0.42, 1200)       # case 23
     base = sim.run(inp)
     import dataclasses
     up = sim.run(dataclasses.replace(inp, resid_mode="a_nvo", resid_source_kg=0.03 * base.m_trap_kg))
@@ -248,16 +248,16 @@ def test_bad_inputs_rejected(sim):
         sim.run(sim.default_inputs(ca50_deg=-200.0))
 
 
-def test_phaser_helper_roundtrip(eng):
-    ip, ep = eng.phases_from_events(308, 443)
-    ivo, ivc = eng.intake_events(ip)
-    evo, evc = eng.exhaust_events(ep)
+def test_phaser_helper_roundtrip(engine):
+    ip, ep = engine.phases_from_events(308, 443)
+    ivo, ivc = engine.intake_events(ip)
+    evo, evc = engine.exhaust_events(ep)
     assert ivo == pytest.approx(308) and evc == pytest.approx(443)
     assert ivc == pytest.approx(518)
-    ip2, _ = eng.phases_from_events(290, 406, intake_cam="conventional")
-    assert eng.intake_events(ip2, "conventional")[0] == pytest.approx(290)
+    ip2, _ = engine.phases_from_events(290, 406, intake_cam="conventional")
+    assert engine.intake_events(ip2, "conventional")[0] == pytest.approx(290)
     with pytest.raises(ValueError):
-        eng.phases_from_events(200, 443)
+        engine.phases_from_events(200, 443)
 
 
 def test_phaser_helper_other_engines():
@@ -336,12 +336,12 @@ def test_plot_writes_png(case6, tmp_path):
 
 
 @pytest.mark.parametrize("eta", [1.0, 0.9])
-def test_burned_species_residual_vs_not_fresh(sim, eng, eta):
+def test_burned_species_residual_vs_not_fresh(sim, engine, eta):
     """Burned species at IVC vs trapped-minus-fresh: at stoichiometric AFR the exhaust is
     burned gas plus the unburned share 1 - eta of the charge (mass balance of the conversion),
     so the carried-over residual is that share unburned: m_burned = eta * m_resid."""
     from residual_estimator_ros.physics.gas import stoich_afr
-    inp = case_inputs(sim, eng, 335, 385, 0.89, 1400, afr=stoich_afr("gasoline"), combustion_efficiency=eta)
+    inp = case_inputs(sim, engine, 335, 385, 0.89, 1400, afr=stoich_afr("gasoline"), combustion_efficiency=eta)
     res = sim.run(inp, tol=1e-8, max_cycles=80)
     assert res.m_trap_ivc_kg == pytest.approx(res.m_air_kg + res.m_fuel_kg + res.m_resid_kg, rel=1e-6)
     assert res.m_burned_ivc_kg == pytest.approx(eta * res.m_resid_kg, rel=0.01)

@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from residual_estimator_ros.paths import config_dir
+from residual_estimator_ros.paths import config_dir, repo_root
 from residual_estimator_ros.rtmodel.forms import FORMS
 from residual_estimator_ros.rtmodel.grid import MapGrid
 from residual_estimator_ros.rtmodel.model import RtModel
@@ -34,9 +34,18 @@ def test_made_from_a_simulation_sweep_on_the_stated_grid(demo):
 
 
 def test_accuracy_on_heldout_points_is_recorded(demo):
+    """The stored figures add up and are the ones the README quotes (a re-calibration that does
+    not update the docs fails here; the numbers themselves are re-computed in test_shipped_heldout)."""
     acc = demo.provenance["accuracy"]
+    ir = acc["in_range"]
     assert acc["calibration_id"] == demo.calibration_id
-    assert acc["n_heldout"] >= 100 and 0 < acc["std"] < 0.05 and 0 <= acc["frac_within_2pct"] <= 1
+    assert acc["n_heldout"] == acc["all"]["n"] == ir["n"] + acc["n_out_of_range"]
+    assert (acc["std"], acc["max_abs"], acc["frac_within_2pct"]) == (ir["std"], ir["max_abs"], ir["frac_within_2pct"])
+    within = ir["frac_within_2pct"] * ir["n"]
+    assert abs(within - round(within)) < 1e-9  # a count of points over n, not a free number
+    readme = (repo_root() / "README.md").read_text()
+    assert f"std is {100 * ir['std']:.2f} % RGF" in readme
+    assert f"{round(100 * ir['frac_within_2pct'])} % within +/-2 %" in readme
 
 
 def test_demo_values_are_plausible_and_monotone_in_map(demo):
