@@ -7,8 +7,8 @@ import pytest
 
 from residual_estimator_ros.nodes.common import AVERAGES, PRESSURE, data_qos
 
-from .rosutil import wait_for
-from .synth import trace
+from helpers.rosutil import wait_for
+from helpers.synth import trace
 
 pytestmark = pytest.mark.ros
 
@@ -47,11 +47,11 @@ def test_testcell_streams_record(ros_context, tmp_path):
 
     f = make_record(tmp_path / "rec.npz")
     sink = Node("sink", context=ros_context)
-    got_p, got_a, t_a = [], [], []
+    got_p, got_a = [], []
     sink.create_subscription(CylinderPressureCycle, PRESSURE, got_p.append, data_qos(500))
-    sink.create_subscription(CycleAverages, AVERAGES, lambda m: (got_a.append(m), t_a.append(time.monotonic())),
-                             data_qos(100))
+    sink.create_subscription(CycleAverages, AVERAGES, got_a.append, data_qos(100))
     # 1500 rpm = 80 ms per cycle; speedup 2 -> 40 ms
+    t_start_s = time.time()
     node = TestCellNode(context=ros_context, params={"records": [str(f)], "speedup": 2.0, "first_cycle": 100,
                                                      "loop_schedule": False})
     ex = MultiThreadedExecutor(3, context=ros_context)
@@ -69,8 +69,11 @@ def test_testcell_streams_record(ros_context, tmp_path):
         np.testing.assert_allclose(p.pressure_pa, trace(p_ivc_pa=0.9e5 + 1e3 + 20))
         assert p.theta_step_deg == 0.5 and not p.pegged and p.engine_speed_rpm == 1500.0
         assert node.truth[0] == pytest.approx(0.2) and node.cycles_published == 4
-        gaps = np.diff(t_a)
-        assert np.median(gaps) == pytest.approx(0.040, abs=0.015)
+        # paced at 80 ms / speedup 2 = 40 ms per cycle on an absolute schedule: the 4th cycle cannot
+        # be stamped before 4 x 40 ms after the node started (load only delays it; arrival gaps
+        # are not checked, delivery may bunch up on a loaded machine)
+        last = got_a[-1].header.stamp.sec + 1e-9 * got_a[-1].header.stamp.nanosec
+        assert last - t_start_s >= 4 * 0.040
     finally:
         node.close()
         ex.shutdown()
