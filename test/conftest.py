@@ -1,8 +1,13 @@
 """Test-wide set-up: keep DDS on loopback and give every process its own domain."""
 
 import os
+import sys
+from pathlib import Path
 
 import pytest
+
+# test helpers are imported one way everywhere: ``from helpers.<module> import ...`` (test/helpers/)
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 # rcl reads both at rclpy.init(); set them before any test imports rclpy.
 # Each pytest process (and xdist worker) gets a domain id of its own so parallel

@@ -31,9 +31,9 @@ def _window(source: str):
         rec = record_case("gm42_l6", "8", n_cycles=3)
         w, truth = window_from_record(rec, 0)
         return eng, w, truth.rgf
-    sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
+    sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))  # test/, as test/conftest.py does
     from residual_estimator_ros.physics.single_cylinder import SingleCylinderSim
-    from estimate.truthgen import make_window  # the tests' truth generator
+    from helpers.truthgen import make_window  # the tests' truth generator
     w, res = make_window(eng, SingleCylinderSim(eng, 0.5), "eivc8")
     return eng, w, res.rgf
 

@@ -10,7 +10,7 @@ import json
 import numpy as np
 import pytest
 
-from truthgen import OFFSET_PA, make_window
+from helpers.truthgen import OFFSET_PA, make_window
 
 
 @pytest.fixture(scope="module")

@@ -13,7 +13,7 @@ import pytest
 
 from residual_estimator_ros.estimate.estimator import EstimatorConfig, ResidualEstimator
 
-from truthgen import OFFSET_PA, make_window
+from helpers.truthgen import OFFSET_PA, make_window
 
 
 @pytest.fixture(scope="module")
@@ -87,7 +87,7 @@ def test_uncertainty_shrinks_with_input_uncertainty(engine, windows):
 
 
 def test_port_pressure_method(engine, sim):
-    from truthgen import make_port_window
+    from helpers.truthgen import make_port_window
 
     w, truth = make_port_window(engine, sim, "eivc6")
     est = ResidualEstimator(engine, EstimatorConfig(method="port-pressure", compute_sigma=False)).estimate(w)

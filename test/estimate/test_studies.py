@@ -29,7 +29,7 @@ def test_mode_groups():
 
 
 def test_fox_baseline_trends(engine, sim):
-    from truthgen import make_window
+    from helpers.truthgen import make_window
 
     lo, _ = make_window(engine, sim, "eivc6")      # small overlap, high MAP
     hi, _ = make_window(engine, sim, "eivc8")      # large overlap

@@ -5,14 +5,12 @@ import os
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-HERE = Path(__file__).parent
-sys.path.insert(0, str(HERE))
-from msg_samples import samples  # noqa: E402
+from helpers import child_env
+from helpers.msg_samples import samples
 
 pytestmark = pytest.mark.ros
 
@@ -45,7 +43,7 @@ def test_every_message_type_across_processes(ros_context):
     qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
     for topic, msg in expected.items():
         node.create_subscription(type(msg), topic, lambda m, t=topic: received.setdefault(t, m), qos)
-    child = subprocess.Popen([sys.executable, str(HERE / "xproc_publisher.py")], env=os.environ.copy())
+    child = subprocess.Popen([sys.executable, "-m", "helpers.xproc_publisher"], env=child_env())
     try:
         executor = rclpy.executors.SingleThreadedExecutor(context=ros_context)
         executor.add_node(node)

@@ -1,13 +1,11 @@
 """Child for the SIGKILL test: writes a bag, reports each flushed chunk, then waits to be killed."""
 
-import os
 import sys
 import time
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import msgs  # noqa: E402
+from residual_estimator_ros.record import BagWriter
 
-from residual_estimator_ros.record import BagWriter  # noqa: E402
+from helpers import msgs
 
 bag = sys.argv[1]
 w = BagWriter(bag, chunk_bytes=1 << 30, chunk_interval_s=0.0)  # flush only when tick() is called

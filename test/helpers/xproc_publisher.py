@@ -2,13 +2,11 @@
 
 import sys
 import time
-from pathlib import Path
 
 import rclpy
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
-sys.path.insert(0, str(Path(__file__).parent))
-from msg_samples import samples  # noqa: E402
+from helpers.msg_samples import samples
 
 
 def main() -> int:

@@ -7,7 +7,7 @@ import pytest
 
 from residual_estimator_ros.ingest import IngestConfig, check_averages, check_pressure
 
-from .synth import averages, pressure_cycle
+from helpers.synth import averages, pressure_cycle
 
 CFG = IngestConfig(n_cylinders=6, theta_step_deg=0.5, theta_start_deg=-360.0)
 

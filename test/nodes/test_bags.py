@@ -18,7 +18,7 @@ import yaml
 from residual_estimator_ros.nodes.common import AVERAGES, ESTIMATE, PRESSURE, WINDOW, load_params
 from residual_estimator_ros.paths import config_dir, repo_root
 
-from .rosutil import Collector, wait_for
+from helpers.rosutil import Collector, wait_for
 
 pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning:mcap_ros2.*")
 BAGS = {"case8_steady": "session_case8.yaml", "intake_sweep": "session_intake_sweep.yaml"}

@@ -8,7 +8,7 @@ from residual_estimator_ros.nodes.common import DIAGNOSTICS, ESTIMATE, WINDOW, d
 from residual_estimator_ros.nodes.convert import to_msg
 from residual_estimator_ros.window.builder import EnsembleWindow
 
-from .rosutil import Collector, diag_values, wait_for
+from helpers.rosutil import Collector, diag_values, wait_for
 
 pytestmark = pytest.mark.ros
 
@@ -21,7 +21,7 @@ def test_estimator_node(ros_context):
 
     from residual_estimator_ros.nodes.estimator_node import EstimatorNode
 
-    from .physwin import case6_window
+    from helpers.physwin import case6_window
 
     good, truth = case6_window(1)
     node = EstimatorNode(context=ros_context, params={"engine": "gm42_l6", "n_cylinders": 1, "worker": "process",

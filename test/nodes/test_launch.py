@@ -13,7 +13,7 @@ import yaml
 from residual_estimator_ros.nodes.common import AVERAGES, PRESSURE
 from residual_estimator_ros.replay import BagReader
 
-from .test_player_node import make_bag
+from helpers.msgs import make_bag
 
 pytestmark = pytest.mark.ros
 

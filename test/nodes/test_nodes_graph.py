@@ -9,8 +9,8 @@ from residual_estimator_ros.nodes.common import AVERAGES, DIAGNOSTICS, PRESSURE,
 from residual_estimator_ros.nodes.convert import to_msg
 from residual_estimator_ros.replay import BagReader
 
-from .rosutil import Collector, diag_values, tiny_rtmodel, wait_for
-from .synth import averages, pressure_cycle
+from helpers.rosutil import Collector, diag_values, tiny_rtmodel, wait_for
+from helpers.synth import averages, pressure_cycle
 
 pytestmark = pytest.mark.ros
 NCYL = 2

@@ -5,25 +5,11 @@ import time
 import pytest
 
 from residual_estimator_ros.nodes.common import AVERAGES, PRESSURE, data_qos
-from residual_estimator_ros.record import BagWriter
 
-from .record import msgs
-from .rosutil import wait_for
+from helpers.msgs import SPACING_NS, make_bag
+from helpers.rosutil import wait_for
 
 pytestmark = pytest.mark.ros
-SPACING_NS = 50_000_000  # 50 ms between recorded cycles
-
-
-def make_bag(path, n=10):
-    w = BagWriter(path)
-    w.add_topic(PRESSURE, msgs.PRESSURE_T)
-    w.add_topic(AVERAGES, msgs.AVERAGES_T)
-    t = 1_000_000_000
-    for c in range(n):
-        w.write(PRESSURE, msgs.pressure_cdr(c, 1), t, t)
-        w.write(AVERAGES, msgs.averages_cdr(c), t + 1000, t + 1000)
-        t += SPACING_NS
-    w.close()
 
 
 @pytest.mark.parametrize("rate,loop", [(0.0, False), (1.0, False), (4.0, True)])

@@ -2,7 +2,7 @@
 
 import pytest
 
-from rt_helpers import random_model
+from helpers.rt_helpers import random_model
 
 
 @pytest.fixture(params=["fox", "fox_ratio", "flow_ratio", "flow", "flow_log"])

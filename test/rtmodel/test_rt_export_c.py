@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from residual_estimator_ros.rtmodel.export_c import export_c
-from rt_helpers import random_model
+from helpers.rt_helpers import random_model
 
 CC = shutil.which("gcc") or shutil.which("cc")
 pytestmark = pytest.mark.skipif(CC is None, reason="no C compiler on this machine")

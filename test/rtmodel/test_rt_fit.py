@@ -7,7 +7,7 @@ from residual_estimator_ros.rtmodel.fit import FitData, fit_model, compare_forms
 from residual_estimator_ros.rtmodel.grid import MapGrid
 from residual_estimator_ros.rtmodel.sources import SyntheticSource
 from residual_estimator_ros.rtmodel.sweep import evaluate_point
-from rt_helpers import random_model
+from helpers.rt_helpers import random_model
 
 
 def data_from_model(m, p_int, p_exh=(1.0e5, 1.08e5), drop=()):

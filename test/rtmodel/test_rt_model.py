@@ -8,7 +8,7 @@ import pytest
 
 from residual_estimator_ros.rtmodel.forms import basis_scalar, link_scalar, get_form
 from residual_estimator_ros.rtmodel.model import RtModel
-from rt_helpers import random_model
+from helpers.rt_helpers import random_model
 
 
 def _rand_inputs(m: RtModel, n: int, seed: int, margin: float = 0.15):

@@ -7,7 +7,7 @@ import numpy as np
 from residual_estimator_ros.ingest import IngestConfig
 from residual_estimator_ros.window import WindowConfig, WindowPipeline
 
-from .synth import averages, pressure_cycle
+from helpers.synth import averages, pressure_cycle
 
 NCYL = 3
 
@@ -34,7 +34,7 @@ def test_windows_of_n_and_ensemble_mean():
         # alternate p_ivc so the ensemble mean is distinguishable from either cycle
         w += feed_cycle(pl, c, p_ivc_pa=0.8e5 if c % 2 else 1.0e5)
     assert [(x.first_cycle, x.last_cycle, x.ok) for x in w] == [(1, 2, True), (3, 4, True)]
-    from .synth import trace
+    from helpers.synth import trace
     expected = 0.5 * (trace(p_ivc_pa=0.8e5) + trace(p_ivc_pa=1.0e5))
     np.testing.assert_allclose(w[0].pressure_pa[2], expected, rtol=1e-12)
     assert w[0].cylinders == [1, 2, 3] and w[0].pressure_cov[1] > 0
