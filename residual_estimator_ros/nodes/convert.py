@@ -93,6 +93,7 @@ def text(name: str, attr: str = "") -> Field:
 
 
 _RECORD_CLASSES: dict[str, type] = {}
+_MSG_CLASSES: dict[str, type] = {}
 
 
 @dataclass(frozen=True)
@@ -107,9 +108,11 @@ class Table:
     gate: str = ""                    # bool record attribute: gated fields convert only when it is true
 
     def msg_class(self):
-        import importlib
+        if self.msg_type not in _MSG_CLASSES:
+            import importlib
 
-        return getattr(importlib.import_module(f"{MSG_PKG}.msg"), self.msg_type)
+            _MSG_CLASSES[self.msg_type] = getattr(importlib.import_module(f"{MSG_PKG}.msg"), self.msg_type)
+        return _MSG_CLASSES[self.msg_type]
 
     def record_class(self) -> type:
         if self.record not in _RECORD_CLASSES:
@@ -296,7 +299,10 @@ def to_msg(obj: Any, msg: Any = None, *, frame_id: str | None = None, stamp_ns: 
     set_stamp(msg.header, t_ns)
     gate = bool(getattr(obj, table.gate)) if table.gate else True
     for f in table.fields:
-        if gate or not f.gated:
+        if type(f) is Field:  # the common case inline: this runs per message on the real-time path
+            if gate or not f.gated:
+                setattr(msg, f.msg, f.put(getattr(obj, f.attr)))
+        elif gate or not f.gated:
             f.to_msg(obj, msg, msg.header.frame_id)
     if not gate:
         for f in table.fields:  # a gated-off record carries no numbers
@@ -315,7 +321,10 @@ def from_msg(msg: Any):
     if table.frame:
         kw[table.frame] = str(msg.header.frame_id)
     for f in table.fields:
-        if not f.gated:
+        if type(f) is Field:
+            if not f.gated:
+                kw[f.attr] = f.get(getattr(msg, f.msg))
+        elif not f.gated:
             kw.update(f.from_msg(msg))
     obj = table.record_class()(**kw)
     if table.gate and getattr(obj, table.gate):
