@@ -8,6 +8,11 @@ A test walks ``get_fields_and_field_types()`` of every message and fails on a fi
 maps. A float field of a message that no table maps is published as NaN ("not measured" /
 "not good"), never as the 0.0 of a fresh message.
 
+Adding a field: add it to the .msg file and to the record (with a default that means "not
+known": NaN for floats), then one line in the table below, e.g. ``f64("fit_residual_pa", "Pa")``,
+``uint("sequence")``, ``text("publisher_id")`` or ``stamp_field("input_stamp", "input_stamp_ns")``
+for a builtin_interfaces/Time.
+
 The message classes and the record classes are imported lazily, on first use: a node that
 only converts pressure and averages does not load the estimator (numba) to import this module.
 """
@@ -90,6 +95,21 @@ def flag(name: str, attr: str = "", gated: bool = False) -> Field:
 
 def text(name: str, attr: str = "") -> Field:
     return Field(name, attr or name, "text", put=str, get=str)
+
+
+def _time_from_ns(t_ns: int):
+    from builtin_interfaces.msg import Time
+
+    return Time(sec=int(t_ns // 1_000_000_000), nanosec=int(t_ns % 1_000_000_000))
+
+
+def _ns_from_time(t) -> int:
+    return int(t.sec) * 1_000_000_000 + int(t.nanosec)
+
+
+def stamp_field(name: str, attr: str, gated: bool = False) -> Field:
+    """A builtin_interfaces/Time message field <-> an integer-ns record attribute."""
+    return Field(name, attr, "ns", put=_time_from_ns, get=_ns_from_time, gated=gated)
 
 
 _RECORD_CLASSES: dict[str, type] = {}

@@ -176,3 +176,10 @@ def test_unmapped_float_field_is_nan_not_zero(monkeypatch):
     m = to_msg(_estimate())
     assert math.isnan(m.rgf_burned)
     assert m.rgf == pytest.approx(0.1)
+
+
+def test_stamp_field_round_trip():
+    """The helper for builtin_interfaces/Time fields (input stamps) is its own inverse."""
+    f = convert.stamp_field("input_stamp", "input_stamp_ns")
+    t = f.put(12_000_000_345)
+    assert (t.sec, t.nanosec) == (12, 345) and f.get(t) == 12_000_000_345
