@@ -11,48 +11,26 @@ cycle (reset at firing TDC); residual = trapped - fresh. Intake supply order
 on forward flow: pipe store, upstream store, boundary; the last two pass the
 port wall (``_port_effectiveness``). See single_cylinder.py for the model.
 
-Reusable njit building blocks for other cylinder models (the multi-cylinder
-test cell): ``cylinder_thermo`` (T, p, R, gamma, h from the conserved state),
-``valves.valve_mdot`` (signed valve flow), ``add_stream_flux`` (mass/enthalpy
-bookkeeping of a flow between two volumes), ``cylinder_closed_rates`` (work,
-Woschni wall heat, Wiebe conversion, blowby). All rates are per second.
+Building blocks of this kernel (all rates per second): ``cylinder_thermo`` (T, p, R,
+gamma, h from the conserved state), ``valves.valve_mdot`` (signed valve flow),
+``add_stream_flux`` (mass/enthalpy bookkeeping of a flow between two volumes),
+``cylinder_closed_rates`` (work, Woschni wall heat, Wiebe conversion, blowby). They are
+the core's own: the multi-cylinder test cell (testcell.kernel) integrates its cylinders
+with its own scheme on tabulated gas properties and does not call them; what the two
+share is listed in the testcell.kernel docstring (physics.heat_transfer's Woschni
+correlation and wall-heat sum, valves.orifice_mdot, physics.gas data).
 """
 
 from __future__ import annotations
 
 import numpy as np
 from numba import njit
-from numba.core import cgutils
-from numba.extending import intrinsic
 
+from .borrow import borrow as _borrow   # not reference-counted views for the crank loop
 from .gas import BURNED, R_mass, T_cp_from_h, T_cp_from_u, stream_h
 from .heat_transfer import (WOSCHNI_C2_COMBUSTION, cylinder_wall_heat, pipe_h, woschni_bore_factor,
                             woschni_h_from_factor, woschni_velocity)
 from .valves import valve_mdot
-
-
-
-@intrinsic
-def _borrow(typingctx, arr):
-    """A view of ``arr`` (same data, shape, strides) without a memory-info
-    pointer, i.e. not reference-counted. numba increfs/decrefs every array
-    argument of a non-inlined njit call with an atomic add; in the crank loop
-    (15 arrays per ``_rhs`` call, plus the gas-property calls) those atomics
-    took ~2/3 of the kernel time. A borrowed view's incref is a null check.
-    Only for views that do not outlive ``arr`` (locals of the calling kernel)."""
-    def codegen(context, builder, sig, args):
-        src = context.make_array(sig.args[0])(context, builder, value=args[0])
-        dst = context.make_array(sig.return_type)(context, builder)
-        dst.meminfo = cgutils.get_null_value(dst.meminfo.type)
-        dst.parent = cgutils.get_null_value(dst.parent.type)
-        dst.nitems = src.nitems
-        dst.itemsize = src.itemsize
-        dst.data = src.data
-        dst.shape = src.shape
-        dst.strides = src.strides
-        return dst._getvalue()
-    return arr(arr), codegen
-
 
 # ---- state layout
 CYL, INT, EXH, UPS = 0, 5, 10, 15   # UPS: intake upstream store (overflow of the intake pipe)

@@ -9,13 +9,14 @@ from pathlib import Path
 from ..numba_cache import drop_if_stale
 
 # njit sources whose edits the hot loop's on-disk cache does not notice (cross-file calls)
-_DEPS_HERE = ("kernel.py", "pipe1d.py", "gasmix.py")
-_DEPS_PHYSICS = ("heat_transfer.py", "valves.py", "gas.py")
+_DEPS_HERE = ("kernel.py", "layout.py", "pipe1d.py", "gasmix.py")
+_DEPS_PHYSICS = ("heat_transfer.py", "valves.py", "gas.py", "borrow.py")
 
 
 def _invalidate_stale_numba_cache(here: Path | None = None) -> bool:
     """numba's on-disk cache of a function does not notice edits to the njit functions it
-    calls from other files (the hot loop calls pipe1d, gasmix and the physics core).
+    calls from other files or the constants it imports (the hot loop calls pipe1d, gasmix
+    and the physics core, and indexes its arrays by layout's names).
     Drop this package's cache when any of those sources changed since it was written.
 
     here: the testcell source directory (default: this package; tests pass a copy).

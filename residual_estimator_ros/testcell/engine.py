@@ -27,6 +27,7 @@ from ..physics.combustion import Wiebe
 from ..physics.engine_config import EngineConfig, load_engine
 from ..physics.valves import orifice_mdot
 from . import kernel as K
+from . import layout as L
 from .cases import OperatingPoint
 from .gasmix import GasTables, mix_e_cv, tables_from_physics
 from .pipe1d import NW, PipeNetwork, PipeSpec, conserved_from
@@ -236,7 +237,7 @@ class MultiCylinderEngine:
             self.vV[i] = mg["volume_m3"]
             self.vhA[i] = mg.get("h_a_w_k", 0.0)
             self.vtw[i] = mg.get("t_wall_k", 600.0)
-        self.vol_st = np.zeros((nv, 9))
+        self.vol_st = np.zeros((nv, L.NVS))
         # open ends (junctions) have the full pipe area as orifice
         for e, v in enumerate(net.end_vol):
             pk = e // 2
@@ -260,38 +261,41 @@ class MultiCylinderEngine:
         v, _dv, al = g.arrays(self.theta_tab)
         self.vtab, self.altab = v, al
         # cylinder parameters
-        self.cs = np.zeros((n, K.NCS))
-        self.cpar = np.zeros((n, K.NCPAR))
+        self.cs = np.zeros((n, L.NCS))
+        self.cpar = np.zeros((n, L.NCPAR))
         fo = list(self.eng.firing_order)
         for k in range(n):
-            self.cpar[k, K.C_OFF] = fo.index(k + 1) * 720.0 / n
-            self.cpar[k, K.C_INT_END] = 2 * net.pipe_index(f"int{k + 1}") + 1
-            self.cpar[k, K.C_EXH_END] = 2 * net.pipe_index(f"exh{k + 1}")
+            self.cpar[k, L.C_OFF] = fo.index(k + 1) * 720.0 / n
+            self.cpar[k, L.C_INT_END] = 2 * net.pipe_index(f"int{k + 1}") + 1
+            self.cpar[k, L.C_EXH_END] = 2 * net.pipe_index(f"exh{k + 1}")
             li = ir["length_m"]
-            self.cpar[k, K.C_PORT_CELL] = net.cell_at(f"int{k + 1}", li - float(_req(c, "intake", "injector_from_valve_m")))
-            self.cpar[k, K.C_PINT_CELL] = net.cell_at(f"int{k + 1}", li - float(_req(c, "intake", "transducer_from_valve_m")))
-            self.cpar[k, K.C_PEXH_CELL] = net.cell_at(f"exh{k + 1}", float(_req(c, "exhaust", "transducer_from_valve_m")))
-            self.cpar[k, K.C_TC_CELL] = net.cell_at(f"exh{k + 1}", float(_req(c, "exhaust", "thermocouple_from_valve_m")))
-            self.cpar[k, K.C_BORE] = g.bore_m
-            self.cpar[k, K.C_VD] = g.displacement_m3
+            self.cpar[k, L.C_PORT_CELL] = net.cell_at(f"int{k + 1}", li - float(_req(c, "intake", "injector_from_valve_m")))
+            self.cpar[k, L.C_PINT_CELL] = net.cell_at(f"int{k + 1}", li - float(_req(c, "intake", "transducer_from_valve_m")))
+            self.cpar[k, L.C_PEXH_CELL] = net.cell_at(f"exh{k + 1}", float(_req(c, "exhaust", "transducer_from_valve_m")))
+            self.cpar[k, L.C_TC_CELL] = net.cell_at(f"exh{k + 1}", float(_req(c, "exhaust", "thermocouple_from_valve_m")))
+            self.cpar[k, L.C_BORE] = g.bore_m
+            self.cpar[k, L.C_VD] = g.displacement_m3
             ah, ap = g.fixed_wall_area_m2
-            self.cpar[k, K.C_AHEAD] = ah
-            self.cpar[k, K.C_APIST] = ap
+            self.cpar[k, L.C_AHEAD] = ah
+            self.cpar[k, L.C_APIST] = ap
             th = self.eng.thermal
-            self.cpar[k, K.C_TLINER] = th["t_wall_cyl_k"]
-            self.cpar[k, K.C_THEAD] = th["t_wall_head_k"]
-            self.cpar[k, K.C_TPIST] = th["t_wall_piston_k"]
-            self.cpar[k, K.C_HTM] = 1.0
-            self.cpar[k, K.C_PCRANK] = self.eng.crankcase_pressure_pa
-        self.ctr = np.zeros((n, K.NCH, self.nrec))
-        self.ctr_done = np.zeros((n, K.NCH, self.nrec))
-        self.done = np.zeros((n, K.NCS))
-        self.etr = np.zeros((K.NECH, self.nrec))
-        self.chv_old = np.zeros((n, K.NCH))
-        self.ech_old = np.zeros(K.NECH)
+            self.cpar[k, L.C_TLINER] = th["t_wall_cyl_k"]
+            self.cpar[k, L.C_THEAD] = th["t_wall_head_k"]
+            self.cpar[k, L.C_TPIST] = th["t_wall_piston_k"]
+            self.cpar[k, L.C_HTM] = 1.0
+            # cylinder sub-model choices (layout.CylHeatTransfer / CylBlowby)
+            self.cpar[k, L.C_HT_MODEL] = L.CylHeatTransfer.WOSCHNI
+            self.cpar[k, L.C_BB_MODEL] = L.CylBlowby.PRESSURE_PROPORTIONAL
+            self.cpar[k, L.C_PCRANK] = self.eng.crankcase_pressure_pa
+        self.ctr = np.zeros((n, L.NCH, self.nrec))
+        self.ctr_done = np.zeros((n, L.NCH, self.nrec))
+        self.done = np.zeros((n, L.NCS))
+        self.etr = np.zeros((L.NECH, self.nrec))
+        self.chv_old = np.zeros((n, L.NCH))
+        self.ech_old = np.zeros(L.NECH)
         self.rec_next = np.zeros(n, dtype=np.int64)
         self.meta = np.zeros(4)
-        self.eacc = np.zeros(K.NEACC)
+        self.eacc = np.zeros(L.NEACC)
         self.phi = 360.0
         self.cycle = 0
         self.gas: GasTables | None = None
@@ -303,7 +307,7 @@ class MultiCylinderEngine:
         self.gas = tables_from_physics(afr, self.eng.fuel)
         self.gpack = self.gas.pack()
         self.afr_tables = afr
-        self.cpar[:, K.C_AFR_TAB] = afr
+        self.cpar[:, L.C_AFR_TAB] = afr
 
     def _retable(self, afr: float) -> None:
         """Switch the burned-gas composition to a new AFR keeping every temperature (controller
@@ -321,7 +325,7 @@ class MultiCylinderEngine:
                 e, _ = mix_e_cv(self.vT[v], self.vm[v, 0] / m, self.vm[v, 1] / m, par, cvt, et)
                 self.vU[v] = m * e
         ef, _ = mix_e_cv(self.eng.t_fuel_k, 0.0, 1.0, par, cvt, et)
-        self.cpar[:, K.C_HFUEL] = ef + R[1] * self.eng.t_fuel_k
+        self.cpar[:, L.C_HFUEL] = ef + R[1] * self.eng.t_fuel_k
         self._set_reservoirs()
 
     def _initialise(self, op: OperatingPoint, p_int: float, p_exh: float) -> None:
@@ -342,13 +346,13 @@ class MultiCylinderEngine:
         for v in self.exh_vols:
             self._fill_volume(v, p_exh, 800.0, 0.0, 0.0)
         for k in range(self.ncyl):
-            self.vV[k] = float(np.interp((360.0 - self.cpar[k, K.C_OFF]) % 720.0, self.theta_tab, self.vtab))
+            self.vV[k] = float(np.interp((360.0 - self.cpar[k, L.C_OFF]) % 720.0, self.theta_tab, self.vtab))
             self._fill_volume(k, p_int, 450.0, 0.85, 0.05)
-            self.cs[k, K.MIN_P] = 1e12
+            self.cs[k, L.MIN_P] = 1e12
         self._set_reservoirs()
         self.meta[:] = 0.0
-        self.cs[:, K.IVC_DONE] = 0.0
-        self.cs[:, K.PDT_PREV] = 0.0
+        self.cs[:, L.IVC_DONE] = 0.0
+        self.cs[:, L.PDT_PREV] = 0.0
         self.phi = 360.0
         self.cycle = 0
 
@@ -377,8 +381,8 @@ class MultiCylinderEngine:
         ivo, ivc = self.eng.intake_events(ip, op.intake_cam)
         evo, evc = self.eng.exhaust_events(ep, op.exhaust_cam)
         self.events = {"ivo_deg": ivo, "ivc_deg": ivc, "evo_deg": evo, "evc_deg": evc}
-        self.cpar[:, K.C_PSI_IVC] = (ivc + 360.0) % 720.0
-        self.cpar[:, K.C_PSI_EVO] = (evo + 360.0) % 720.0
+        self.cpar[:, L.C_PSI_IVC] = (ivc + 360.0) % 720.0
+        self.cpar[:, L.C_PSI_EVO] = (evo + 360.0) % 720.0
         return ip, ep
 
     def _set_burn(self, op: OperatingPoint, sig_ca50: float, sig_dur: float) -> None:
@@ -389,10 +393,10 @@ class MultiCylinderEngine:
             c50 = ca50 + (self.rng.normal(0.0, sig_ca50) if sig_ca50 > 0 else 0.0)
             d = max(5.0, dur + (self.rng.normal(0.0, sig_dur) if sig_dur > 0 else 0.0))
             w = Wiebe.from_ca50(c50, d, self.eng.wiebe_m)
-            self.cpar[k, K.C_TH0] = w.theta0_deg
-            self.cpar[k, K.C_DTH] = w.dtheta_deg
-            self.cpar[k, K.C_WM] = w.m
-            self.cpar[k, K.C_WA] = w.a
+            self.cpar[k, L.C_TH0] = w.theta0_deg
+            self.cpar[k, L.C_DTH] = w.dtheta_deg
+            self.cpar[k, L.C_WM] = w.m
+            self.cpar[k, L.C_WA] = w.a
 
     def storage_mass(self) -> float:
         """Mass held in all pipes and non-reservoir volumes (kg)."""
@@ -400,47 +404,59 @@ class MultiCylinderEngine:
         return float(np.sum(self.q[:, 0] * vol) + self.vm[self.vfixed == 0].sum())
 
     # ------------------------------------------------------------------ one cycle
+    def _check_submodels(self) -> None:
+        """Every cylinder's sub-model choice must be one the kernel implements."""
+        for col, enum in ((L.C_HT_MODEL, L.CylHeatTransfer), (L.C_BB_MODEL, L.CylBlowby)):
+            known = {int(e) for e in enum}
+            bad = [int(k + 1) for k, x in enumerate(self.cpar[:, col]) if x not in known]
+            if bad:
+                raise ValueError(f"cylinders {bad}: {enum.__name__} {self.cpar[bad[0] - 1, col]:g} "
+                                 f"is not one of {[e.name for e in enum]}")
+
     def _run_cycle(self) -> CycleResult:
         par, R, cvt, et = self.gpack
+        self._check_submodels()
         m0 = self.storage_mass()
         self.eacc[:] = 0.0
         net = self.net
         steps = K.engine_cycle(
-            self.phi, self.rpm, self.cfl, self.dphi_max, self.rec_step,
-            self.q, self.Tc, self.W, self.WL, self.WR, self.endF, self.src,
-            net.dxc, net.areac, net.aLc, net.aRc, net.dhc, net.twc, net.fmc, net.htc,
-            net.pipe_c0, net.pipe_n, net.end_vol, self.end_aout, self.end_ain,
-            par, R, cvt, et,
-            self.vm, self.vU, self.vV, self.vT, self.vfixed, self.vhA, self.vtw, self.vol_st,
-            self.cs, self.cpar, TABLE_STEP_DEG, self.vtab, self.altab, self.aif, self.air_, self.aef, self.aer,
-            self.i_plen, self.i_coll, self.eacc,
-            self.ctr, self.ctr_done, self.done, self.etr, self.chv_old, self.ech_old, self.rec_next, self.meta)
+            K.RunSettings(float(self.phi), float(self.rpm), float(self.cfl), float(self.dphi_max),
+                          float(self.rec_step), TABLE_STEP_DEG, int(self.i_plen), int(self.i_coll)),
+            K.PipeGeometry(net.dxc, net.areac, net.aLc, net.aRc, net.dhc, net.twc, net.fmc, net.htc,
+                           net.pipe_c0, net.pipe_n, net.end_vol),
+            K.PipeState(self.q, self.Tc, self.W, self.WL, self.WR, self.endF, self.src, self.end_aout,
+                        self.end_ain),
+            K.GasArrays(par, R, cvt, et),
+            K.Volumes(self.vm, self.vU, self.vV, self.vT, self.vfixed, self.vhA, self.vtw, self.vol_st),
+            K.Cylinders(self.cs, self.cpar, self.vtab, self.altab, self.aif, self.air_, self.aef, self.aer),
+            K.Outputs(self.eacc, self.ctr, self.ctr_done, self.done, self.etr, self.chv_old, self.ech_old,
+                      self.rec_next, self.meta))
         if steps < 0 or not np.all(np.isfinite(self.q)) or not np.all(np.isfinite(self.vm)):
-            th = self.meta[3] - self.cpar[:, K.C_OFF]
+            th = self.meta[L.META_PHI_FAIL] - self.cpar[:, L.C_OFF]
             raise FloatingPointError(
-                f"test cell diverged in cycle {self.cycle + 1} at engine angle {self.meta[3]:.2f} deg "
+                f"test cell diverged in cycle {self.cycle + 1} at engine angle {self.meta[L.META_PHI_FAIL]:.2f} deg "
                 f"(cylinder-local angles {np.round(((th + 360) % 720) - 360, 1).tolist()}); state is invalid")
         self.phi += 720.0
         self.cycle += 1
         d = self.done
-        ma, mf, mb = d[:, K.MA_IVC], d[:, K.MF_IVC], d[:, K.MB_IVC]
+        ma, mf, mb = d[:, L.MA_IVC], d[:, L.MF_IVC], d[:, L.MB_IVC]
         mt = ma + mf + mb
         with np.errstate(invalid="ignore", divide="ignore"):
             rgf = np.where(mt > 0, mb / mt, np.nan)
             rgf_nf = np.where(ma + mb > 0, mb / (ma + mb), np.nan)
         vd = self.eng.geometry.displacement_m3
-        t = self.eacc[K.E_TIME]
-        snk = self.eacc[[K.E_SNK_MA, K.E_SNK_MF, K.E_SNK_MB]]
+        t = self.eacc[L.E_TIME]
+        snk = self.eacc[[L.E_SNK_MA, L.E_SNK_MF, L.E_SNK_MB]]
         return CycleResult(
             cycle=self.cycle, m_air_kg=ma.copy(), m_fuel_kg=mf.copy(), m_resid_kg=mb.copy(), m_trap_kg=mt,
-            rgf=rgf, rgf_no_fuel=rgf_nf, p_ivc_pa=d[:, K.P_IVC].copy(), t_ivc_k=d[:, K.T_IVC].copy(),
-            nmep_pa=d[:, K.WORK] / vd, gimep_pa=d[:, K.WORK_GROSS] / vd, fuel_kg=d[:, K.FUEL_IN].copy(),
-            blowby_kg=d[:, K.BB_M].copy(), int_backflow_kg=d[:, K.INT_OUT].copy(),
-            exh_backflow_kg=d[:, K.EXH_IN].copy(),
-            airflow_kg_s=self.eacc[K.E_SRC_MA] / t, fuel_flow_kg_s=self.eacc[K.E_FUEL] / t,
-            map_pa=self.eacc[K.E_PPLEN] / t, pexh_pa=self.eacc[K.E_PCOLL] / t, t_int_k=self.t_int,
-            mass_in_kg=self.eacc[K.E_SRC_M] + self.eacc[K.E_FUEL],
-            mass_out_kg=self.eacc[K.E_SNK_M] + self.eacc[K.E_BB],
+            rgf=rgf, rgf_no_fuel=rgf_nf, p_ivc_pa=d[:, L.P_IVC].copy(), t_ivc_k=d[:, L.T_IVC].copy(),
+            nmep_pa=d[:, L.WORK] / vd, gimep_pa=d[:, L.WORK_GROSS] / vd, fuel_kg=d[:, L.FUEL_IN].copy(),
+            blowby_kg=d[:, L.BB_M].copy(), int_backflow_kg=d[:, L.INT_OUT].copy(),
+            exh_backflow_kg=d[:, L.EXH_IN].copy(),
+            airflow_kg_s=self.eacc[L.E_SRC_MA] / t, fuel_flow_kg_s=self.eacc[L.E_FUEL] / t,
+            map_pa=self.eacc[L.E_PPLEN] / t, pexh_pa=self.eacc[L.E_PCOLL] / t, t_int_k=self.t_int,
+            mass_in_kg=self.eacc[L.E_SRC_M] + self.eacc[L.E_FUEL],
+            mass_out_kg=self.eacc[L.E_SNK_M] + self.eacc[L.E_BB],
             storage_change_kg=self.storage_mass() - m0,
             exhaust_y=snk / max(snk.sum(), 1e-30), cycle_time_s=t, steps=int(steps))
 
@@ -484,9 +500,9 @@ class MultiCylinderEngine:
         self.rpm = float(op.rpm)
         self.t_int = self.t_amb
         g = self.eng.geometry
-        self.cpar[:, K.C_SP] = 2.0 * g.stroke_m * self.rpm / 60.0
-        self.cpar[:, K.C_BB] = float(comb.get("blowby_fraction", 0.02))
-        self.cpar[:, K.C_ETA] = self.eng.combustion_efficiency
+        self.cpar[:, L.C_SP] = 2.0 * g.stroke_m * self.rpm / 60.0
+        self.cpar[:, L.C_BB] = float(comb.get("blowby_fraction", 0.02))
+        self.cpar[:, L.C_ETA] = self.eng.combustion_efficiency
         ip, ep = self._valve_tables(op)
         self.controls_ip, self.controls_ep = ip, ep
         sig50 = float(comb.get("ccv_sigma_ca50_deg", 0.0)) if ccv else 0.0
@@ -495,11 +511,11 @@ class MultiCylinderEngine:
         # injection
         fi = self.cell.get("fuel_injection", {})
         if self.eng.injection == "pfi":
-            self.cpar[:, K.C_INJ_MODE] = 1
-            self.cpar[:, K.C_INJ_START] = float(fi.get("pfi_start_deg", 60.0))
-            self.cpar[:, K.C_INJ_DUR] = float(fi.get("pfi_duration_deg", 120.0))
+            self.cpar[:, L.C_INJ_MODE] = L.InjectionMode.PORT
+            self.cpar[:, L.C_INJ_START] = float(fi.get("pfi_start_deg", 60.0))
+            self.cpar[:, L.C_INJ_DUR] = float(fi.get("pfi_duration_deg", 120.0))
         else:
-            self.cpar[:, K.C_INJ_MODE] = 2
+            self.cpar[:, L.C_INJ_MODE] = L.InjectionMode.DIRECT
         map_t = op.map_pa
         boosted = map_t is not None and map_t > 0.995 * self.p_amb
         load_t = op.gimep_pa if op.gimep_pa is not None else op.nmep_pa
@@ -533,7 +549,7 @@ class MultiCylinderEngine:
         stopped_early = False
         par, R, cvt, et = self.gpack
         ef, _ = mix_e_cv(self.eng.t_fuel_k, 0.0, 1.0, par, cvt, et)
-        self.cpar[:, K.C_HFUEL] = ef + R[1] * self.eng.t_fuel_k
+        self.cpar[:, L.C_HFUEL] = ef + R[1] * self.eng.t_fuel_k
         history: list[dict[str, float]] = []
         prev: CycleResult | None = None
         converged = False
@@ -558,13 +574,13 @@ class MultiCylinderEngine:
                     map_t = map_final
             self.end_aout[self.e_throttle] = self.end_ain[self.e_throttle] = self.a_thr
             self.end_aout[self.e_restr] = self.end_ain[self.e_restr] = self.a_restr_now
-            self.cpar[:, K.C_MFUEL] = self.m_fuel
+            self.cpar[:, L.C_MFUEL] = self.m_fuel
             self._set_reservoirs()
             if ccv:
                 self._set_burn(op, sig50, sigd)
             res = self._run_cycle()
             last = res
-            valid = bool(np.all(self.done[:, K.IVC_DONE] == 2.0)) and self.cycle >= 2
+            valid = bool(np.all(self.done[:, L.IVC_DONE] == 2.0)) and self.cycle >= 2
             nmep = float(np.mean(res.nmep_pa))
             load = float(np.mean(res.gimep_pa)) if op.gimep_pa is not None else nmep
             measure = {"cycle": float(self.cycle), "map_pa": res.map_pa, "nmep_pa": nmep,
@@ -617,12 +633,12 @@ class MultiCylinderEngine:
                     # the cycle does not enter): throttle m = c*A*psi(p_src, MAP) with c
                     # calibrated on this cycle (duct loss and pulsation), engine m ~ MAP
                     # (speed-density). A = target throttle area for MAP = map_t.
-                    m_thr = self.eacc[K.E_SRC_M] / res.cycle_time_s
+                    m_thr = self.eacc[L.E_SRC_M] / res.cycle_time_s
                     # net flow through the intake valves, less the port-injected fuel it carries:
                     # equals m_thr at steady state, so the step's fixed point is MAP = map_t
-                    m_eng = float(np.sum(self.done[:, K.INT_IN] - self.done[:, K.INT_OUT])) / res.cycle_time_s
+                    m_eng = float(np.sum(self.done[:, L.INT_IN] - self.done[:, L.INT_OUT])) / res.cycle_time_s
                     if self.eng.injection == "pfi":
-                        m_eng -= self.eacc[K.E_FUEL] / res.cycle_time_s
+                        m_eng -= self.eacc[L.E_FUEL] / res.cycle_time_s
                     p_hi = 0.999 * self.p_src
                     r_meas, r_tgt = min(res.map_pa, p_hi), min(map_t, p_hi)
                     if m_thr > 0.0 and m_eng > 0.0:
@@ -637,7 +653,7 @@ class MultiCylinderEngine:
                         # (plenum + runners) relaxes with ~3-5 cycles at a choked throttle; half
                         # of its excess over the target is moved in the next cycle (overdrive)
                         m_tgt = m_eng * map_t / res.map_pa
-                        t_plen = max(self.eacc[K.E_TPLEN] / res.cycle_time_s, 200.0)
+                        t_plen = max(self.eacc[L.E_TPLEN] / res.cycle_time_s, 200.0)
                         dm = self.v_intake * (res.map_pa - map_t) / (287.0 * t_plen)
                         od = float(np.clip(1.0 - OVERDRIVE * thr_step * dm / (m_tgt * res.cycle_time_s), 0.2, 3.0))
                         self.a_thr = float(np.clip(self.a_thr * ratio * od, 1e-7, self.a_throttle_max))
@@ -672,9 +688,9 @@ class MultiCylinderEngine:
                 pd = self.p_amb
                 f_now = orifice_mdot(res.pexh_pa, 700.0, 290.0, 1.33, pd, 1.0)
                 f_tgt = orifice_mdot(op.pexh_pa, 700.0, 290.0, 1.33, pd, 1.0)
-                m_snk = self.eacc[K.E_SNK_M] / res.cycle_time_s
+                m_snk = self.eacc[L.E_SNK_M] / res.cycle_time_s
                 # what the restriction must pass at steady state: air + fuel - blowby
-                m_eng = (self.eacc[K.E_SRC_M] + self.eacc[K.E_FUEL] - self.eacc[K.E_BB]) / res.cycle_time_s
+                m_eng = (self.eacc[L.E_SRC_M] + self.eacc[L.E_FUEL] - self.eacc[L.E_BB]) / res.cycle_time_s
                 if f_tgt <= 0.0:
                     # a target at or below ambient passes no flow: only the open exhaust comes close
                     self.a_restr_now, pexh_floor = self.a_restr_max, True
@@ -690,8 +706,8 @@ class MultiCylinderEngine:
         names = ["p_pa", "t_k", "m_kg", "mdot_int_kg_s", "mdot_exh_kg_s", "p_int_port_pa", "p_exh_port_pa",
                  "t_exh_tc_gas_k", "u_exh_tc_m_s", "xb", "rho_exh_tc_kg_m3", "cp_exh_tc_j_kgk"]
         traces = {n: self.ctr_done[:, i, :].copy() for i, n in enumerate(names)}
-        etr = {"p_plenum_pa": self.etr[K.EC_PPLEN].copy(), "p_collector_pa": self.etr[K.EC_PCOLL].copy(),
-               "t_plenum_k": self.etr[K.EC_TPLEN].copy()}
+        etr = {"p_plenum_pa": self.etr[L.EC_PPLEN].copy(), "p_collector_pa": self.etr[L.EC_PCOLL].copy(),
+               "t_plenum_k": self.etr[L.EC_TPLEN].copy()}
         controls = {"a_throttle_m2": self.a_thr, "throttle_open_frac": self.a_thr / self.a_throttle_max,
                     "p_source_pa": self.p_src, "a_restriction_m2": self.a_restr_now,
                     "m_fuel_per_cyl_kg": self.m_fuel, "intake_phase_deg": ip, "exhaust_phase_deg": ep,
@@ -735,8 +751,8 @@ class MultiCylinderEngine:
                                float(comb.get("ccv_sigma_duration_deg", 0.0)))
             res = self._run_cycle()
             tr = {nm: self.ctr_done[:, i, :].copy() for i, nm in enumerate(names)}
-            tr["p_plenum_pa"] = self.etr[K.EC_PPLEN].copy()
-            tr["p_collector_pa"] = self.etr[K.EC_PCOLL].copy()
+            tr["p_plenum_pa"] = self.etr[L.EC_PPLEN].copy()
+            tr["p_collector_pa"] = self.etr[L.EC_PCOLL].copy()
             out.append((res, tr))
         return out
 

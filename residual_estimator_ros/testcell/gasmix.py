@@ -97,13 +97,13 @@ def tables_from_physics(afr: float, fuel: str = "gasoline") -> GasTables:
     return g
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def mix_r(ya, yf, R):
     """Gas constant of the mixture (J/kg/K); burned fraction = 1 - ya - yf."""
     return ya * R[0] + yf * R[1] + (1.0 - ya - yf) * R[2]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def mix_e_cv(T, ya, yf, par, cvt, et):
     """Sensible internal energy (J/kg) and cv (J/kg/K) of the mixture at T (K)."""
     x = (T - par[0]) / par[1]

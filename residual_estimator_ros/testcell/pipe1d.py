@@ -44,7 +44,7 @@ PR_COLBURN = PR_GAS ** (-2.0 / 3.0)  # Colburn factor Pr^(-2/3)
 # ---------------------------------------------------------------------------
 # primitives and time step
 # ---------------------------------------------------------------------------
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def compute_primitives(q, Tc, W, par, R, cvt, et):
     """Fill W (NC, NW) from q; updates the temperature guess Tc in place.
 
@@ -136,7 +136,7 @@ def compute_primitives(q, Tc, W, par, R, cvt, et):
         W[i, 12] = ef - eb
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def stable_dt(W, dxc, cfl):
     """CFL-limited time step (s) over all cells."""
     smax = 0.0
@@ -150,7 +150,7 @@ def stable_dt(W, dxc, cfl):
 # ---------------------------------------------------------------------------
 # HLLC
 # ---------------------------------------------------------------------------
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _hllc(rl, ul, pl, yal, yfl, gl, eol, rr, ur, pr, yar, yfr, gr, eor, F):
     """HLLC flux for two primitive states; gamma and e_off per side."""
     al = math.sqrt(gl * pl / rl)
@@ -194,7 +194,7 @@ def _hllc(rl, ul, pl, yal, yfl, gl, eol, rr, ur, pr, yar, yfr, gr, eor, F):
         F[4] = F[0] * yfr
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _vl(a, b):
     """van Leer limited slope."""
     if a * b <= 0.0:
@@ -205,7 +205,7 @@ def _vl(a, b):
 # ---------------------------------------------------------------------------
 # exact wave curves and the pipe-end / volume boundary
 # ---------------------------------------------------------------------------
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _fwave(p, rk, pk, ak, g):
     """Toro's f_K(p): velocity change across the wave from state K to pressure p."""
     if p > pk:
@@ -215,7 +215,7 @@ def _fwave(p, rk, pk, ak, g):
     return 2.0 * ak / (g - 1.0) * ((p / pk) ** ((g - 1.0) / (2.0 * g)) - 1.0)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _rho_behind(p, rk, pk, g):
     if p > pk:
         gg = (g - 1.0) / (g + 1.0)
@@ -224,7 +224,7 @@ def _rho_behind(p, rk, pk, g):
     return rk * (p / pk) ** (1.0 / g)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _p_wall(rk, uk, pk, ak, g):
     """Pressure at which the outward velocity uk is brought to rest (wall reflection)."""
     if uk <= 0.0:
@@ -246,13 +246,13 @@ def _p_wall(rk, uk, pk, ak, g):
     return p
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def orifice_flux(p0, T0, pd, r, g):
     """Isentropic nozzle mass flux per unit effective area (kg/s/m^2): the core's orifice_mdot."""
     return orifice_mdot(p0, T0, r, g, pd, 1.0)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _g_out(p, rk, uk, pk, ak, g, r, cp, Ap, aout, pv):
     """Outflow residual: pipe-side mass flow minus orifice capacity at face pressure p."""
     rf = _rho_behind(p, rk, pk, g)
@@ -263,7 +263,7 @@ def _g_out(p, rk, uk, pk, ak, g, r, cp, Ap, aout, pv):
     return rf * uf * Ap - aout * orifice_flux(p0, T0, pv, r, g)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _g_in(p, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv):
     """Inflow residual: jet mass flow the pipe accepts at face pressure p minus orifice flow."""
     w = _fwave(p, rk, pk, ak, g) - uk   # inward face speed
@@ -274,7 +274,7 @@ def _g_in(p, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv):
     return rf * w * Ap - ain * orifice_flux(pv, Tv, p, rv, gv)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _illinois_out(a, b, fa, fb, rk, uk, pk, ak, g, r, cp, Ap, aout, pv):
     side = 0
     c = a
@@ -302,7 +302,7 @@ def _illinois_out(a, b, fa, fb, rk, uk, pk, ak, g, r, cp, Ap, aout, pv):
     return c
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _illinois_in(a, b, fa, fb, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv):
     side = 0
     c = a
@@ -330,7 +330,7 @@ def _illinois_in(a, b, fa, fb, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv):
     return c
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def end_flux(Wi, dirn, Ap, aout, ain, pv, Tv, rv, gv, cpv, yav, yfv, hv, par, R, cvt, et, F):
     """Flux (x-direction, per unit pipe area) at a pipe end coupled to a 0-D volume.
 
@@ -431,22 +431,23 @@ def end_flux(Wi, dirn, Ap, aout, ain, pv, Tv, rv, gv, cpv, yav, yfv, hv, par, R,
 # ---------------------------------------------------------------------------
 # one step of all pipes
 # ---------------------------------------------------------------------------
-@njit(cache=True)
+@njit(cache=True, _nrt=False)   # allocates nothing: no reference counting of its arrays
 def pipes_step(q, W, dt, dxc, areac, aLc, aRc, dhc, twc, fmc, htc,
                pipe_c0, pipe_n, end_vol, end_aout, end_ain,
-               vol_st, par, R, cvt, et, end_F, src, WL, WR):
+               vol_st, par, R, cvt, et, end_F, src, WL, WR, fscr):
     """Advance every pipe by dt (s). W must hold the primitives of q.
 
     end_vol[2*k], end_vol[2*k+1]: volume index of pipe k's left/right end (-1 = wall);
     end_aout/end_ain: effective areas (m^2) per end; vol_st (NV, 9): volume state rows
     [p, T, R, gamma, cp, ya, yf, h, unused]; end_F (2*npipe, 5) receives the end fluxes
     in the x direction per unit area; src (NC, 5) is an external source per unit volume
-    and time (fuel injection), added to the cell update; WL, WR (NC, 5) are scratch.
+    and time (fuel injection), added to the cell update; WL, WR (NC, 5) and fscr (2, NQ) are
+    scratch.
     Returns nothing; volume fluxes are end_F * face area * dirn (positive into the volume).
     """
     npipe = pipe_c0.shape[0]
-    F = np.empty(NQ)
-    Fl = np.empty(NQ)
+    F = fscr[0]
+    Fl = fscr[1]
     for k in range(npipe):
         c0 = pipe_c0[k]
         n = pipe_n[k]

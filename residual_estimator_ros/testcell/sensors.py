@@ -196,9 +196,9 @@ def build_record(cell, op, cycles: list, sensors: SensorConfig, run=None) -> Tes
                        if sensors.port_pressure_gain_sigma > 0 else np.zeros((2, ncyl)))
     A: dict[str, list] = {k: [] for k in RECORD_ARRAYS}
     tc_spec = cell.eng.thermocouple
-    from . import kernel as K
+    from . import layout as L
 
-    tc_cells = cell.cpar[:, K.C_TC_CELL].astype(int)
+    tc_cells = cell.cpar[:, L.C_TC_CELL].astype(int)
     dt_s = cell.rec_step / (6.0 * op.rpm)
 
     def noise(s: float, *shape: int) -> np.ndarray | float:

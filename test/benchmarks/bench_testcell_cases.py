@@ -1,7 +1,9 @@
 """The 26 GM 4.2 L operating points (SPEC.md section 3) on the test cell, next to the physics core.
 
 Run: .venv/bin/python test/benchmarks/bench_testcell_cases.py [case ...] [--plot out.png]
-     (default: all 26 cases; ~20-70 s per case on one core)
+     (default: all 26 cases; a few seconds per case on one core)
+     .venv/bin/python test/benchmarks/bench_testcell_cases.py --compare REV [case ...]
+     (default cases: the README's benchmark cases 2 6 8 14 16 23 25; "all" for all 26)
 Per case: test-cell RGF, NMEP achieved vs target (the GM cell is PFI: fuel follows the
 trapped air at the case AFR, so NMEP is a result, not controlled), MAP, mean exhaust
 (collector) pressure, engine airflow, converged, the cylinder's intake / exhaust backflow
@@ -14,8 +16,12 @@ backflow instead of losing the overflow to its fresh-air boundary, as a real run
 from __future__ import annotations
 
 import dataclasses
+import importlib
+import subprocess
 import sys
+import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -25,6 +31,81 @@ from residual_estimator_ros.testcell.cases import load_cases
 from residual_estimator_ros.testcell.engine import MultiCylinderEngine
 
 RUNNER_VOLUME_M3 = 0.67e-3   # 0.42 m x 42-48 mm intake runner of config/testcell/gm42_l6.yaml
+README_CASES = ["2", "6", "8", "14", "16", "23", "25"]   # the README speed table's cases
+REPO = Path(__file__).resolve().parents[2]
+
+
+def _old_engine_class(rev: str, tmp: Path) -> type:
+    """MultiCylinderEngine of git revision rev: the package and config of that revision
+    extracted below tmp as package ``rer_old`` (its own numba cache there)."""
+    root = tmp / "old"
+    root.mkdir()
+    tar = subprocess.run(["git", "-C", str(REPO), "archive", rev, "residual_estimator_ros", "config"],
+                         check=True, capture_output=True).stdout
+    subprocess.run(["tar", "-x", "-C", str(root)], input=tar, check=True)
+    (root / "residual_estimator_ros").rename(root / "rer_old")
+    sys.path.insert(0, str(root))
+    return importlib.import_module("rer_old.testcell.engine").MultiCylinderEngine
+
+
+def _truth(r) -> dict[str, float]:
+    """The truth values compared between kernels."""
+    L = r.last
+    return {"rgf": r.rgf_true, "nmep": float(np.mean(L.nmep_pa)), "air": L.airflow_kg_s,
+            "map": L.map_pa, "pexh": L.pexh_pa, "cycles": float(r.cycles)}
+
+
+def _timed(cls, op) -> tuple[float, float, dict[str, float]]:
+    cell = cls.from_config("gm42_l6")
+    t, tc = time.perf_counter(), time.process_time()
+    r = cell.run_to_convergence(op)
+    return time.perf_counter() - t, time.process_time() - tc, _truth(r)
+
+
+def compare(rev: str, names: list[str]) -> int:
+    """Old (rev) and current test cell on the same cases in one run: s/point of both and the
+    largest relative difference of the truth RGF, NMEP and airflow (0 = bit-identical)."""
+    cases = load_cases("gm42_l6")
+    names = list(cases) if names == ["all"] else (names or README_CASES)
+    with tempfile.TemporaryDirectory() as tmp:
+        old_cls = _old_engine_class(rev, Path(tmp))
+        for cls in (old_cls, MultiCylinderEngine):   # compile or load the numba caches
+            t = time.perf_counter()
+            cls.from_config("gm42_l6").run_to_convergence(cases[names[0]], max_cycles=1)
+            print(f"[bench] warm-up {cls.__module__}: {time.perf_counter() - t:.1f} s", file=sys.stderr, flush=True)
+        print(f"| case | old s/point (cpu) | new s/point (cpu) | speed-up | cycles old/new | RGF old | RGF new | "
+              f"rel diff RGF | rel diff NMEP | rel diff air | NMEP new bar | air new g/s |")
+        print("|---" * 12 + "|")
+        tot = np.zeros(4)
+        tot_readme = np.zeros(4)   # the README speed table's cases among those run
+        n_readme = 0
+        worst = {"rgf": 0.0, "nmep": 0.0, "air": 0.0, "map": 0.0, "pexh": 0.0}
+        same_cycles = True
+        for n in names:
+            wo, co, a = _timed(old_cls, cases[n])
+            wn, cn, b = _timed(MultiCylinderEngine, cases[n])
+            tot += (wo, co, wn, cn)
+            if n in README_CASES:
+                tot_readme += (wo, co, wn, cn)
+                n_readme += 1
+            rel = {k: abs(b[k] - a[k]) / max(abs(a[k]), 1e-300) for k in worst}
+            for k in worst:
+                worst[k] = max(worst[k], rel[k])
+            same_cycles &= a["cycles"] == b["cycles"]
+            print(f"| {n} | {wo:.2f} ({co:.2f}) | {wn:.2f} ({cn:.2f}) | {wo / wn:.2f} | {a['cycles']:.0f}/{b['cycles']:.0f} | "
+                  f"{a['rgf']:.6f} | {b['rgf']:.6f} | {rel['rgf']:.1e} | {rel['nmep']:.1e} | {rel['air']:.1e} | "
+                  f"{b['nmep'] / 1e5:.4f} | {b['air'] * 1e3:.4f} |", flush=True)
+        k = len(names)
+        print(f"mean s/point over {k} cases: old {tot[0] / k:.2f} (cpu {tot[1] / k:.2f}), "
+              f"new {tot[2] / k:.2f} (cpu {tot[3] / k:.2f}), speed-up {tot[0] / tot[2]:.2f}x wall, "
+              f"{tot[1] / tot[3]:.2f}x cpu")
+        if n_readme and n_readme < k:
+            t = tot_readme / n_readme
+            print(f"mean s/point over the {n_readme} README cases: old {t[0]:.2f} (cpu {t[1]:.2f}), "
+                  f"new {t[2]:.2f} (cpu {t[3]:.2f}), speed-up {t[0] / t[2]:.2f}x wall, {t[1] / t[3]:.2f}x cpu")
+        print("max relative difference new vs old: " + ", ".join(f"{q} {v:.2e}" for q, v in worst.items())
+              + f"; same cycle counts: {same_cycles}")
+    return 0
 
 
 def main(argv: list[str]) -> int:
@@ -33,6 +114,9 @@ def main(argv: list[str]) -> int:
         i = argv.index("--plot")
         plot = argv[i + 1]
         argv = argv[:i] + argv[i + 2:]
+    if "--compare" in argv:
+        i = argv.index("--compare")
+        return compare(argv[i + 1], argv[:i] + argv[i + 2:])
     eng = load_engine("gm42_l6")
     sim = SingleCylinderSim(eng, step_deg=0.5)
     cases = load_cases("gm42_l6")
