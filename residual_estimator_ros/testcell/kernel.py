@@ -27,9 +27,16 @@ integer columns C_HT_MODEL and C_BB_MODEL of cpar (layout.CylHeatTransfer, layou
 dispatched in :func:`_wall_heat_rate` and :func:`_blowby_fraction`: the place to add an
 independent correlation (e.g. Hohenberg, Annand) or another blowby model.
 
-Speed: every array is borrowed (physics.borrow) at the top of engine_cycle, and the helpers
+Speed: every array is borrowed (physics.borrow) at the top of engine_cycle, and the stages
 it calls allocate nothing and are compiled without reference counting (_nrt=False); the
-small table / gas-property helpers are inline="always".
+small table / gas-property helpers are inline="always". Unlike the core's crank loop (one
+call per substep on a few numbers), each call here does a whole network's work, so the
+reference counting was only ~1 % of a step and shedding it did not change the speed
+measurably. A step (GM case 8: 334 cells, ~3050 steps per cycle, ~85 us per step on this
+machine) is ~45 % pipe-cell updates (pipe1d.pipes_step: MUSCL-Hancock, HLLC, friction and
+wall heat), ~25 % the pipe-end / valve boundary solver (pipe1d.end_flux: exact wave curve
+and nozzle, Illinois root finding), ~20 % primitives (pipe1d.compute_primitives: Newton for
+T), ~10 % volumes, cylinders, recorder.
 """
 
 from __future__ import annotations

@@ -3,7 +3,10 @@
 Run: .venv/bin/python test/benchmarks/bench_testcell_cases.py [case ...] [--plot out.png]
      (default: all 26 cases; a few seconds per case on one core)
      .venv/bin/python test/benchmarks/bench_testcell_cases.py --compare REV [case ...]
-     (default cases: the README's benchmark cases 2 6 8 14 16 23 25; "all" for all 26)
+     [--max-cycles N]
+     (default cases: the README's benchmark cases 2 6 8 14 16 23 25; "all" for all 26; the old
+     revision's package is extracted once to $TMPDIR/rgf_bench_old_REV and compiles there once;
+     --max-cycles N stops every point after N cycles: a quick bit-for-bit check)
 Per case: test-cell RGF, NMEP achieved vs target (the GM cell is PFI: fuel follows the
 trapped air at the case AFR, so NMEP is a result, not controlled), MAP, mean exhaust
 (collector) pressure, engine airflow, converged, the cylinder's intake / exhaust backflow
@@ -39,72 +42,81 @@ def _old_engine_class(rev: str, tmp: Path) -> type:
     """MultiCylinderEngine of git revision rev: the package and config of that revision
     extracted below tmp as package ``rer_old`` (its own numba cache there)."""
     root = tmp / "old"
-    root.mkdir()
-    tar = subprocess.run(["git", "-C", str(REPO), "archive", rev, "residual_estimator_ros", "config"],
-                         check=True, capture_output=True).stdout
-    subprocess.run(["tar", "-x", "-C", str(root)], input=tar, check=True)
-    (root / "residual_estimator_ros").rename(root / "rer_old")
+    if not (root / "rer_old").is_dir():   # kept between runs: the old kernel compiles once
+        root.mkdir(parents=True)
+        tar = subprocess.run(["git", "-C", str(REPO), "archive", rev, "residual_estimator_ros", "config"],
+                             check=True, capture_output=True).stdout
+        subprocess.run(["tar", "-x", "-C", str(root)], input=tar, check=True)
+        (root / "residual_estimator_ros").rename(root / "rer_old")
     sys.path.insert(0, str(root))
     return importlib.import_module("rer_old.testcell.engine").MultiCylinderEngine
 
 
-def _truth(r) -> dict[str, float]:
-    """The truth values compared between kernels."""
+def _truth(r) -> dict:
+    """The truth values compared between kernels; "arrays": every per-cylinder result of the
+    last cycle and the cylinder-pressure traces, for the bit-for-bit check."""
     L = r.last
+    arrays = [np.asarray(v) for v in dataclasses.asdict(L).values()] + [r.traces["p_pa"]]
     return {"rgf": r.rgf_true, "nmep": float(np.mean(L.nmep_pa)), "air": L.airflow_kg_s,
-            "map": L.map_pa, "pexh": L.pexh_pa, "cycles": float(r.cycles)}
+            "map": L.map_pa, "pexh": L.pexh_pa, "cycles": float(r.cycles), "arrays": arrays}
 
 
-def _timed(cls, op) -> tuple[float, float, dict[str, float]]:
+def _timed(cls, op, max_cycles: int | None) -> tuple[float, float, dict]:
     cell = cls.from_config("gm42_l6")
     t, tc = time.perf_counter(), time.process_time()
-    r = cell.run_to_convergence(op)
+    r = cell.run_to_convergence(op, max_cycles=max_cycles)
     return time.perf_counter() - t, time.process_time() - tc, _truth(r)
 
 
-def compare(rev: str, names: list[str]) -> int:
+def compare(rev: str, names: list[str], max_cycles: int | None = None) -> int:
     """Old (rev) and current test cell on the same cases in one run: s/point of both and the
-    largest relative difference of the truth RGF, NMEP and airflow (0 = bit-identical)."""
+    largest relative difference of the truth RGF, NMEP and airflow (0 = bit-identical).
+    max_cycles: stop each point after that many cycles (a quick bit-for-bit check)."""
     cases = load_cases("gm42_l6")
     names = list(cases) if names == ["all"] else (names or README_CASES)
-    with tempfile.TemporaryDirectory() as tmp:
-        old_cls = _old_engine_class(rev, Path(tmp))
-        for cls in (old_cls, MultiCylinderEngine):   # compile or load the numba caches
-            t = time.perf_counter()
-            cls.from_config("gm42_l6").run_to_convergence(cases[names[0]], max_cycles=1)
-            print(f"[bench] warm-up {cls.__module__}: {time.perf_counter() - t:.1f} s", file=sys.stderr, flush=True)
-        print(f"| case | old s/point (cpu) | new s/point (cpu) | speed-up | cycles old/new | RGF old | RGF new | "
-              f"rel diff RGF | rel diff NMEP | rel diff air | NMEP new bar | air new g/s |")
-        print("|---" * 12 + "|")
-        tot = np.zeros(4)
-        tot_readme = np.zeros(4)   # the README speed table's cases among those run
-        n_readme = 0
-        worst = {"rgf": 0.0, "nmep": 0.0, "air": 0.0, "map": 0.0, "pexh": 0.0}
-        same_cycles = True
-        for n in names:
-            wo, co, a = _timed(old_cls, cases[n])
-            wn, cn, b = _timed(MultiCylinderEngine, cases[n])
-            tot += (wo, co, wn, cn)
-            if n in README_CASES:
-                tot_readme += (wo, co, wn, cn)
-                n_readme += 1
-            rel = {k: abs(b[k] - a[k]) / max(abs(a[k]), 1e-300) for k in worst}
-            for k in worst:
-                worst[k] = max(worst[k], rel[k])
-            same_cycles &= a["cycles"] == b["cycles"]
-            print(f"| {n} | {wo:.2f} ({co:.2f}) | {wn:.2f} ({cn:.2f}) | {wo / wn:.2f} | {a['cycles']:.0f}/{b['cycles']:.0f} | "
-                  f"{a['rgf']:.6f} | {b['rgf']:.6f} | {rel['rgf']:.1e} | {rel['nmep']:.1e} | {rel['air']:.1e} | "
-                  f"{b['nmep'] / 1e5:.4f} | {b['air'] * 1e3:.4f} |", flush=True)
-        k = len(names)
-        print(f"mean s/point over {k} cases: old {tot[0] / k:.2f} (cpu {tot[1] / k:.2f}), "
-              f"new {tot[2] / k:.2f} (cpu {tot[3] / k:.2f}), speed-up {tot[0] / tot[2]:.2f}x wall, "
-              f"{tot[1] / tot[3]:.2f}x cpu")
-        if n_readme and n_readme < k:
-            t = tot_readme / n_readme
-            print(f"mean s/point over the {n_readme} README cases: old {t[0]:.2f} (cpu {t[1]:.2f}), "
-                  f"new {t[2]:.2f} (cpu {t[3]:.2f}), speed-up {t[0] / t[2]:.2f}x wall, {t[1] / t[3]:.2f}x cpu")
-        print("max relative difference new vs old: " + ", ".join(f"{q} {v:.2e}" for q, v in worst.items())
-              + f"; same cycle counts: {same_cycles}")
+    tmp = Path(tempfile.gettempdir()) / f"rgf_bench_old_{rev}"
+    old_cls = _old_engine_class(rev, tmp)
+    for cls in (old_cls, MultiCylinderEngine):   # compile or load the numba caches
+        t = time.perf_counter()
+        cls.from_config("gm42_l6").run_to_convergence(cases[names[0]], max_cycles=1)
+        print(f"[bench] warm-up {cls.__module__}: {time.perf_counter() - t:.1f} s", file=sys.stderr, flush=True)
+    print(f"| case | old s/point (cpu) | new s/point (cpu) | speed-up | cycles old/new | RGF old | RGF new | "
+          f"rel diff RGF | rel diff NMEP | rel diff air | NMEP new bar | air new g/s | bit-identical |")
+    print("|---" * 13 + "|")
+    tot = np.zeros(4)
+    tot_readme = np.zeros(4)   # the README speed table's cases among those run
+    n_readme = 0
+    worst = {"rgf": 0.0, "nmep": 0.0, "air": 0.0, "map": 0.0, "pexh": 0.0}
+    same_cycles = True
+    all_bits = True
+    for n in names:
+        wo, co, a = _timed(old_cls, cases[n], max_cycles)
+        wn, cn, b = _timed(MultiCylinderEngine, cases[n], max_cycles)
+        bits = len(a["arrays"]) == len(b["arrays"]) and all(
+            x.shape == y.shape and np.array_equal(x, y, equal_nan=True) for x, y in zip(a["arrays"], b["arrays"]))
+        all_bits &= bits
+        tot += (wo, co, wn, cn)
+        if n in README_CASES:
+            tot_readme += (wo, co, wn, cn)
+            n_readme += 1
+        rel = {k: abs(b[k] - a[k]) / max(abs(a[k]), 1e-300) for k in worst}
+        for k in worst:
+            worst[k] = max(worst[k], rel[k])
+        same_cycles &= a["cycles"] == b["cycles"]
+        print(f"| {n} | {wo:.2f} ({co:.2f}) | {wn:.2f} ({cn:.2f}) | {wo / wn:.2f} | {a['cycles']:.0f}/{b['cycles']:.0f} | "
+              f"{a['rgf']:.6f} | {b['rgf']:.6f} | {rel['rgf']:.1e} | {rel['nmep']:.1e} | {rel['air']:.1e} | "
+              f"{b['nmep'] / 1e5:.4f} | {b['air'] * 1e3:.4f} | {bits} |", flush=True)
+    k = len(names)
+    print(f"mean s/point over {k} cases: old {tot[0] / k:.2f} (cpu {tot[1] / k:.2f}), "
+          f"new {tot[2] / k:.2f} (cpu {tot[3] / k:.2f}), speed-up {tot[0] / tot[2]:.2f}x wall, "
+          f"{tot[1] / tot[3]:.2f}x cpu")
+    if n_readme and n_readme < k:
+        t = tot_readme / n_readme
+        print(f"mean s/point over the {n_readme} README cases: old {t[0]:.2f} (cpu {t[1]:.2f}), "
+              f"new {t[2]:.2f} (cpu {t[3]:.2f}), speed-up {t[0] / t[2]:.2f}x wall, {t[1] / t[3]:.2f}x cpu")
+    print("max relative difference new vs old: " + ", ".join(f"{q} {v:.2e}" for q, v in worst.items())
+          + f"; same cycle counts: {same_cycles}; every last-cycle array and pressure trace bit-identical: "
+          f"{all_bits}")
     return 0
 
 
@@ -114,9 +126,14 @@ def main(argv: list[str]) -> int:
         i = argv.index("--plot")
         plot = argv[i + 1]
         argv = argv[:i] + argv[i + 2:]
+    max_cycles = None
+    if "--max-cycles" in argv:
+        i = argv.index("--max-cycles")
+        max_cycles = int(argv[i + 1])
+        argv = argv[:i] + argv[i + 2:]
     if "--compare" in argv:
         i = argv.index("--compare")
-        return compare(argv[i + 1], argv[:i] + argv[i + 2:])
+        return compare(argv[i + 1], argv[:i] + argv[i + 2:], max_cycles)
     eng = load_engine("gm42_l6")
     sim = SingleCylinderSim(eng, step_deg=0.5)
     cases = load_cases("gm42_l6")
