@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from residual_estimator_ros.estimate.estimator import PEGGING, RESID_MODES
+from residual_estimator_ros.estimate.estimator import METHODS, PEGGING, RESID_MODES
 
 
 def add_estimator_options(parser: argparse.ArgumentParser) -> None:
@@ -15,7 +15,7 @@ def add_estimator_options(parser: argparse.ArgumentParser) -> None:
                         help="pegging method (polyc = auto-pegging, default)")
     parser.add_argument("--known-offset", type=float, default=0.0,
                         help="offset for --pegging known, Pa (added to the relative trace)")
-    parser.add_argument("--method", default="cylinder-pressure", choices=["cylinder-pressure", "port-pressure"])
+    parser.add_argument("--method", default="cylinder-pressure", choices=METHODS)
     parser.add_argument("--no-exhaust-ht", action="store_true",
                         help="do not fit the exhaust-pipe HT multiplier to the exhaust temperature")
     parser.add_argument("--step", type=float, default=0.5, help="simulation crank step, deg")

@@ -67,28 +67,33 @@ from typing import Any
 import numpy as np
 
 from residual_estimator_ros.estimate import pegging as peg
+from residual_estimator_ros.estimate.options import Method, Pegging, ResidMode, option_values, parse_option
 from residual_estimator_ros.estimate.simadapter import SimAdapter, SimOutput
 from residual_estimator_ros.estimate.uncertainty import (
     apply_perturbation, combine_sigma, default_sigmas, parameters_for)
 from residual_estimator_ros.estimate.window import Window
 from residual_estimator_ros.physics.heat_release import apparent_heat_release
 
-METHODS = ("cylinder-pressure", "port-pressure")
-RESID_MODES = ("a", "b", "c", "bc")
-PEGGING = ("polyc", "bdc_map", "exhaust_window", "known")
+# the accepted option strings (CLI choices, error messages)
+METHODS = option_values(Method)
+RESID_MODES = option_values(ResidMode)
+PEGGING = option_values(Pegging)
 
 
 @dataclass
 class EstimatorConfig:
-    """Estimator settings (SI; crank angles deg). Engineering choices where SPEC is silent."""
+    """Estimator settings (SI; crank angles deg). Engineering choices where SPEC is silent.
 
-    method: str = "cylinder-pressure"
-    resid_mode: str = "bc"
+    ``method``, ``resid_mode`` and ``pegging`` accept their Enum or its string (config files,
+    CLI, ROS parameters) and hold the Enum member after construction."""
+
+    method: Method = Method.CYLINDER_PRESSURE
+    resid_mode: ResidMode = ResidMode.BC
     a_variant: str = "auto"            # "auto" | "a_intake_backflow" | "a_nvo" | "a_late_evc"
     bc_pexh_step_pa: float = 2.0e3     # P_exh change per unit of the b+c control, Pa
     bc_log_area_step: float = 0.25     # ln(backflow area scale) per unit of the b+c control
     bc_max_area_scale: float = 3.0     # the b part of b+c stays within [1/3, 3]
-    pegging: str = "polyc"
+    pegging: Pegging = Pegging.POLYC
     known_offset_pa: float = 0.0       # for pegging == "known": offset added to the relative trace, Pa
     polyc_start_deg: float = peg.POLYC_START_DEG
     polyc_length_deg: float = peg.POLYC_LENGTH_DEG
@@ -135,14 +140,14 @@ class EstimatorConfig:
     compute_sigma: bool = True
     sigmas: dict[str, float] | None = None   # 1-sigma input uncertainties; None = SPEC §3 defaults
 
+    def __post_init__(self) -> None:
+        self.check()
+
     def check(self) -> None:
-        """Raise ValueError on an unknown option."""
-        if self.method not in METHODS:
-            raise ValueError(f"method must be one of {METHODS}, got {self.method!r}")
-        if self.resid_mode not in RESID_MODES:
-            raise ValueError(f"resid_mode must be one of {RESID_MODES}, got {self.resid_mode!r}")
-        if self.pegging not in PEGGING:
-            raise ValueError(f"pegging must be one of {PEGGING}, got {self.pegging!r}")
+        """Convert the option strings to their Enums; ValueError naming the allowed values."""
+        self.method = parse_option(Method, self.method, "method")
+        self.resid_mode = parse_option(ResidMode, self.resid_mode, "resid_mode")
+        self.pegging = parse_option(Pegging, self.pegging, "pegging")
 
 
 @dataclass
@@ -244,12 +249,12 @@ class _Problem:
             raise _Failure(f"trace {th0:.0f}..{th1:.0f} deg does not cover compression and combustion")
         self.sel_win = (self.theta >= self.win[0]) & (self.theta <= self.win[1])
         # pegging fixed before the solve for classic methods
-        if cfg.pegging == "polyc":
+        if cfg.pegging == Pegging.POLYC:
             self.fixed_peg = None
             first_peg = peg.peg_offset_bdc_map(self.theta, self.p_rel, w.map_pa)
-        elif cfg.pegging == "bdc_map":
+        elif cfg.pegging == Pegging.BDC_MAP:
             self.fixed_peg = first_peg = peg.peg_offset_bdc_map(self.theta, self.p_rel, w.map_pa)
-        elif cfg.pegging == "exhaust_window":
+        elif cfg.pegging == Pegging.EXHAUST_WINDOW:
             if th1 < cfg.exhaust_window_deg[1]:
                 raise _Failure("trace does not cover the exhaust-stroke pegging window")
             self.fixed_peg = first_peg = peg.peg_offset_exhaust_window(
@@ -261,7 +266,7 @@ class _Problem:
         self.burn_corr = burn_corr
         self.set_burn_from_measured(first_peg)
         # unknown layout
-        self.port = cfg.method == "port-pressure"
+        self.port = cfg.method == Method.PORT_PRESSURE
         if self.port:
             # SPEC §4: port traces are the boundaries; only the mean intake pressure is fitted
             if w.p_int_port_pa is None or w.p_exh_port_pa is None:
@@ -550,7 +555,7 @@ class ResidualEstimator:
         c = prob.controls(u)
         est = Estimate(
             first_cycle=window.first_cycle, last_cycle=window.last_cycle, cylinder=window.cylinder,
-            method=self.config.method,
+            method=self.config.method.value,
             rgf=out.rgf if converged else float("nan"),
             rgf_sigma=float("nan"), rgf_no_fuel=out.rgf_no_fuel if converged else float("nan"),
             burned_gas_fraction=out.burned_gas_fraction if converged else float("nan"),
@@ -642,7 +647,7 @@ class ResidualEstimator:
     # ------------------------------------------------------------ internals
     def _failed(self, window: Window, reason: str, t0: float) -> Estimate:
         nan = float("nan")
-        return Estimate(window.first_cycle, window.last_cycle, window.cylinder, self.config.method,
+        return Estimate(window.first_cycle, window.last_cycle, window.cylinder, self.config.method.value,
                         nan, nan, nan, nan, nan, nan, nan, nan, nan, nan, nan, nan, nan, nan, nan, nan,
                         nan, 0, False, reason, window.stamp_s, window.frame_id,
                         simulations=self.adapter.n_sims, elapsed_s=time.perf_counter() - t0)

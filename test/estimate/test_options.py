@@ -1,0 +1,48 @@
+"""Estimator options: the typed forms and the string boundary."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+
+import pytest
+
+from residual_estimator_ros.estimate.estimator import METHODS, PEGGING, RESID_MODES, EstimatorConfig
+from residual_estimator_ros.estimate.options import Method, Pegging, ResidMode
+
+
+def test_option_strings_become_enums_and_still_equal_their_strings():
+    cfg = EstimatorConfig(method="port-pressure", resid_mode="c", pegging="exhaust_window")
+    assert cfg.method is Method.PORT_PRESSURE
+    assert cfg.resid_mode is ResidMode.C
+    assert cfg.pegging is Pegging.EXHAUST_WINDOW
+    # the strings of config files, CLI and ROS parameters keep comparing equal, and print as before
+    assert cfg.method == "port-pressure" and f"{cfg.pegging}" == "exhaust_window"
+    assert json.dumps(cfg.resid_mode) == '"c"'
+    # a fallback's string override (dataclasses.replace) is converted too
+    assert dataclasses.replace(cfg, resid_mode="a").resid_mode is ResidMode.A
+    assert EstimatorConfig(method=Method.CYLINDER_PRESSURE).method is Method.CYLINDER_PRESSURE
+
+
+@pytest.mark.parametrize("field, bad, allowed", [("method", "cylinder", METHODS),
+                                                  ("resid_mode", "d", RESID_MODES),
+                                                  ("pegging", "polyC", PEGGING)])
+def test_unknown_option_names_the_allowed_values(field, bad, allowed):
+    with pytest.raises(ValueError) as exc:
+        EstimatorConfig(**{field: bad})
+    msg = str(exc.value)
+    assert msg.startswith(f"{field} must be one of") and repr(bad) in msg
+    assert all(v in msg for v in allowed)
+
+
+def test_cli_choices_are_the_enum_values():
+    import argparse
+
+    from residual_estimator_ros.estimate.cli_common import add_estimator_options, config_kwargs
+
+    p = argparse.ArgumentParser()
+    add_estimator_options(p)
+    cfg = EstimatorConfig(**config_kwargs(p.parse_args(["--mode", "b", "--pegging", "known"])))
+    assert (cfg.resid_mode, cfg.pegging, cfg.method) == (ResidMode.B, Pegging.KNOWN, Method.CYLINDER_PRESSURE)
+    with pytest.raises(SystemExit):
+        p.parse_args(["--method", "port"])
