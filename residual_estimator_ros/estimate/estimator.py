@@ -14,6 +14,10 @@ unknown                meaning                                        target (re
 ``peg``                pegging offset added to the relative trace, Pa polyC(measured + peg) = polyC(sim)
 =====================  =============================================  ==========================
 
+In code each row is an ``unknowns.Unknown`` (name, scale, bounds, tolerance, initial value,
+the mismatch it is matched to), built in ``_Problem._unknown``; the order of the Newton
+system is one of the layout tuples of ``estimate/unknowns.py``.
+
 The last row is the paper's auto-pegging: instead of re-pegging the measured
 trace after each simulation, the offset is an unknown of the same Newton
 system, so the converged point is the same self-consistent airflow / pressure /
@@ -62,15 +66,19 @@ import dataclasses
 import math
 import time
 from dataclasses import dataclass, field
+from enum import Enum
 from typing import Any
 
 import numpy as np
 
 from residual_estimator_ros.estimate import pegging as peg
 from residual_estimator_ros.estimate.options import Method, Pegging, ResidMode, option_values, parse_option
-from residual_estimator_ros.estimate.simadapter import SimAdapter, SimOutput
+from residual_estimator_ros.estimate.simadapter import Controls, SimAdapter, SimOutput
 from residual_estimator_ros.estimate.uncertainty import (
     apply_perturbation, combine_sigma, default_sigmas, parameters_for)
+from residual_estimator_ros.estimate.unknowns import (
+    AIRFLOW_MISMATCH, EXHAUST_TEMPERATURE_MISMATCH_K, LAYOUT_PORT_PRESSURE, LN_HT_EXH, P_INT, PEG,
+    POLYC_MISMATCH, PRESSURE_MISMATCH_PA, RESID, Unknown, cylinder_pressure_layout)
 from residual_estimator_ros.estimate.window import Window
 from residual_estimator_ros.physics.heat_release import apparent_heat_release
 
@@ -221,7 +229,22 @@ class _SolverState:
 
 
 class _Failure(Exception):
-    pass
+    """The window cannot be estimated with this set-up; the message is the status."""
+
+
+class _ResidKind(Enum):
+    """What the residual-modulation unknown moves in the simulation (from ResidMode and NVO)."""
+
+    SOURCE = "source"   # burned-gas source/sink, kg/cycle
+    AREA = "area"       # ln of the backflow area scale
+    PEXH = "pexh"       # exhaust boundary pressure, Pa
+    BC = "bc"           # b+c control, see EstimatorConfig.bc_*
+
+
+# one Newton unit of the residual-modulation unknown, in its own unit
+_RESID_SCALE = {_ResidKind.SOURCE: 1e-6, _ResidKind.AREA: 0.05, _ResidKind.PEXH: 1e3, _ResidKind.BC: 0.2}
+# SimInputs.resid_mode per kind (SOURCE: the source variant, see _Problem.source_variant)
+_SIM_RESID_MODE = {_ResidKind.AREA: "b", _ResidKind.PEXH: "c", _ResidKind.BC: "bc"}
 
 
 class _Problem:
@@ -232,14 +255,36 @@ class _Problem:
         self.est, self.cfg, self.w, self.model = est, est.config, window, model
         self.adapter: SimAdapter = est.adapter
         self.fixed_ln_ht = 0.0 if fixed_ln_ht is None else fixed_ln_ht
-        cfg, w = self.cfg, window
-        self.theta = w.theta_deg()
-        self.p_rel = w.mean_trace()
+        self.theta = window.theta_deg()
+        self.p_rel = window.mean_trace()
         self.cr = self.adapter.compression_ratio + model.get("compression_ratio", 0.0)
         self.v = self.adapter.volume(self.theta, self.cr)
-        self.afr = w.afr_value()
-        self.nvo = self.adapter.has_negative_overlap(w)
-        ivc = self.adapter.ivc_deg(w, model)          # deg after firing TDC, in (-360, 0)
+        self.afr = window.afr_value()
+        self.nvo = self.adapter.has_negative_overlap(window)
+        self._set_target_window()
+        # pegging fixed before the solve for classic methods (fixed_peg None: auto-pegging)
+        self.fixed_peg, self.first_peg = self._pegging()
+        # burn parameters from the measured trace
+        self.burn_corr = burn_corr
+        self.set_burn_from_measured(self.first_peg)
+        self.port = self.cfg.method == Method.PORT_PRESSURE
+        if self.port:
+            self._set_port_traces(model)
+            layout = LAYOUT_PORT_PRESSURE
+        else:
+            layout = cylinder_pressure_layout(fit_ht=self.cfg.fit_exhaust_ht and fixed_ln_ht is None,
+                                              auto_peg=self.fixed_peg is None)
+        self.unknowns = tuple(self._unknown(name) for name in layout)
+        self.layout = tuple(x.name for x in self.unknowns)
+        self.scale = np.array([x.scale for x in self.unknowns])
+        self.lo = np.array([x.bounds[0] for x in self.unknowns])
+        self.hi = np.array([x.bounds[1] for x in self.unknowns])
+        self.tol = np.array([x.tolerance for x in self.unknowns])
+
+    def _set_target_window(self) -> None:
+        """Early-compression pressure target window; checks the trace covers what is used."""
+        cfg = self.cfg
+        ivc = self.adapter.ivc_deg(self.w, self.model)          # deg after firing TDC, in (-360, 0)
         self.win = (ivc + cfg.pressure_window_after_ivc_deg, cfg.pressure_window_end_deg)
         if self.win[1] - self.win[0] < cfg.pressure_window_min_deg:
             raise _Failure(f"pressure target window {self.win[0]:.0f}..{self.win[1]:.0f} deg too short "
@@ -248,55 +293,55 @@ class _Problem:
         if not (th0 <= min(self.win[0], cfg.polyc_start_deg) and th1 >= 60.0):
             raise _Failure(f"trace {th0:.0f}..{th1:.0f} deg does not cover compression and combustion")
         self.sel_win = (self.theta >= self.win[0]) & (self.theta <= self.win[1])
-        # pegging fixed before the solve for classic methods
+
+    def _pegging(self) -> tuple[float | None, float]:
+        """(fixed offset or None for auto-pegging, first offset), Pa."""
+        cfg, w = self.cfg, self.w
         if cfg.pegging == Pegging.POLYC:
-            self.fixed_peg = None
-            first_peg = peg.peg_offset_bdc_map(self.theta, self.p_rel, w.map_pa)
-        elif cfg.pegging == Pegging.BDC_MAP:
-            self.fixed_peg = first_peg = peg.peg_offset_bdc_map(self.theta, self.p_rel, w.map_pa)
+            return None, peg.peg_offset_bdc_map(self.theta, self.p_rel, w.map_pa)
+        if cfg.pegging == Pegging.BDC_MAP:
+            p0 = peg.peg_offset_bdc_map(self.theta, self.p_rel, w.map_pa)
         elif cfg.pegging == Pegging.EXHAUST_WINDOW:
-            if th1 < cfg.exhaust_window_deg[1]:
+            if self.theta[-1] < cfg.exhaust_window_deg[1]:
                 raise _Failure("trace does not cover the exhaust-stroke pegging window")
-            self.fixed_peg = first_peg = peg.peg_offset_exhaust_window(
-                self.theta, self.p_rel, w.pexh_pa, cfg.exhaust_window_deg)
+            p0 = peg.peg_offset_exhaust_window(self.theta, self.p_rel, w.pexh_pa, cfg.exhaust_window_deg)
         else:
-            self.fixed_peg = first_peg = cfg.known_offset_pa
-        self.first_peg = first_peg
-        # burn parameters from the measured trace
-        self.burn_corr = burn_corr
-        self.set_burn_from_measured(first_peg)
-        # unknown layout
-        self.port = cfg.method == Method.PORT_PRESSURE
-        if self.port:
-            # SPEC §4: port traces are the boundaries; only the mean intake pressure is fitted
-            if w.p_int_port_pa is None or w.p_exh_port_pa is None:
-                raise _Failure("port-pressure method needs intake and exhaust port pressure traces")
-            pi_tr = np.asarray(w.p_int_port_pa, dtype=float)
-            pe_tr = np.asarray(w.p_exh_port_pa, dtype=float)
-            if pi_tr.shape != self.theta.shape or pe_tr.shape != self.theta.shape:
-                raise _Failure("port pressure traces must be on the cylinder-pressure grid")
-            if not (np.all(np.isfinite(pi_tr)) and np.all(np.isfinite(pe_tr))
-                    and pi_tr.min() > 1e3 and pe_tr.min() > 1e3):
-                raise _Failure("port pressure traces invalid (NaN, non-absolute or bar/Pa slip)")
-            self.port_int, self.port_exh = pi_tr, pe_tr
-            self.port_pipes = self._port_pipes(model)
-            layout = ["p_int"]
-        else:
-            layout = ["p_int", "resid"]
-            if cfg.fit_exhaust_ht and fixed_ln_ht is None:
-                layout.append("ln_ht_exh")
-            if self.fixed_peg is None:
-                layout.append("peg")
-        self.layout = tuple(layout)
-        self.scale = np.array([{"p_int": 1e3, "resid": self._resid_scale(), "ln_ht_exh": 0.1,
-                                "peg": 200.0}[k] for k in layout])
-        ln_ht_lo, ln_ht_hi = (math.log(b) for b in cfg.ht_exh_mult_bounds)
-        self.lo = np.array([{"p_int": 0.2 * w.map_pa, "resid": self._resid_bounds()[0], "ln_ht_exh": ln_ht_lo,
-                             "peg": -2e6}[k] for k in layout])
-        self.hi = np.array([{"p_int": 3.0 * w.map_pa + 2e4, "resid": self._resid_bounds()[1], "ln_ht_exh": ln_ht_hi,
-                             "peg": 2e6}[k] for k in layout])
-        self.tol = np.array([{"p_int": cfg.tol_airflow, "resid": cfg.tol_pressure_pa, "ln_ht_exh": cfg.tol_t_exh_k,
-                              "peg": cfg.tol_polyc}[k] for k in layout])
+            p0 = cfg.known_offset_pa
+        return p0, p0
+
+    def _set_port_traces(self, model: dict[str, float]) -> None:
+        """SPEC §4: the port traces are the boundaries; only the mean intake pressure is fitted."""
+        w = self.w
+        if w.p_int_port_pa is None or w.p_exh_port_pa is None:
+            raise _Failure("port-pressure method needs intake and exhaust port pressure traces")
+        pi_tr = np.asarray(w.p_int_port_pa, dtype=float)
+        pe_tr = np.asarray(w.p_exh_port_pa, dtype=float)
+        if pi_tr.shape != self.theta.shape or pe_tr.shape != self.theta.shape:
+            raise _Failure("port pressure traces must be on the cylinder-pressure grid")
+        if not (np.all(np.isfinite(pi_tr)) and np.all(np.isfinite(pe_tr))
+                and pi_tr.min() > 1e3 and pe_tr.min() > 1e3):
+            raise _Failure("port pressure traces invalid (NaN, non-absolute or bar/Pa slip)")
+        self.port_int, self.port_exh = pi_tr, pe_tr
+        self.port_pipes = self._port_pipes(model)
+
+    def _unknown(self, name: str) -> Unknown:
+        """The unknown ``name`` for this window and config: its one definition."""
+        cfg, w = self.cfg, self.w
+        if name == P_INT:
+            p0 = float(self.port_int.mean()) if self.port else w.map_pa
+            return Unknown(P_INT, 1e3, (0.2 * w.map_pa, 3.0 * w.map_pa + 2e4), cfg.tol_airflow, p0,
+                           AIRFLOW_MISMATCH)
+        if name == RESID:
+            kind = self.resid_kind()
+            z0 = w.pexh_pa if kind is _ResidKind.PEXH else 0.0
+            return Unknown(RESID, _RESID_SCALE[kind], self._resid_bounds(), cfg.tol_pressure_pa, z0,
+                           PRESSURE_MISMATCH_PA)
+        if name == LN_HT_EXH:
+            ln_lo, ln_hi = (math.log(b) for b in cfg.ht_exh_mult_bounds)
+            return Unknown(LN_HT_EXH, 0.1, (ln_lo, ln_hi), cfg.tol_t_exh_k, 0.0, EXHAUST_TEMPERATURE_MISMATCH_K)
+        if name == PEG:
+            return Unknown(PEG, 200.0, (-2e6, 2e6), cfg.tol_polyc, self.first_peg, POLYC_MISMATCH)
+        raise KeyError(f"no unknown {name!r}")
 
     def _port_pipes(self, model: dict[str, float]) -> dict[str, float]:
         """Imaginary pipes of the port-pressure method: the transducer-to-valve pipes."""
@@ -311,25 +356,22 @@ class _Problem:
                 "int_port_diameter_m": di, "exh_port_diameter_m": de}
 
     # ---- residual modulation
-    def resid_kind(self) -> str:
+    def resid_kind(self) -> _ResidKind:
+        """What the ``resid`` unknown moves: mode b with negative valve overlap uses the source."""
         m = self.cfg.resid_mode
-        if m == "a" or (m == "b" and self.nvo):
-            return "source"
-        return {"b": "area", "c": "pexh", "bc": "bc"}[m] if m != "a" else "source"
-
-    def _resid_scale(self) -> float:
-        k = self.resid_kind()
-        return {"source": 1e-6, "area": 0.05, "pexh": 1e3, "bc": 0.2}[k]
+        if m == ResidMode.A or (m == ResidMode.B and self.nvo):
+            return _ResidKind.SOURCE
+        return {ResidMode.B: _ResidKind.AREA, ResidMode.C: _ResidKind.PEXH, ResidMode.BC: _ResidKind.BC}[m]
 
     def _resid_bounds(self) -> tuple[float, float]:
         k = self.resid_kind()
-        if k == "source":
+        if k is _ResidKind.SOURCE:
             return -2e-3, 2e-3
-        if k == "area":
+        if k is _ResidKind.AREA:
             return -4.0, 3.0
-        if k == "pexh":
+        if k is _ResidKind.PEXH:
             return 0.3 * self.w.pexh_pa, 3.0 * self.w.pexh_pa + 5e4
-        # P_exh between 0.3x and 3x the measured value; the area part saturates (below)
+        # P_exh between 0.3x and 3x the measured value; the area part saturates (controls)
         return (-0.7 * self.w.pexh_pa / self.cfg.bc_pexh_step_pa, 2.0 * self.w.pexh_pa / self.cfg.bc_pexh_step_pa)
 
     def source_variant(self) -> str:
@@ -338,38 +380,36 @@ class _Problem:
         return "a_nvo" if self.nvo else "a_intake_backflow"
 
     def initial_u(self) -> np.ndarray:
-        vals = {"p_int": float(self.port_int.mean()) if self.port else self.w.map_pa, "resid": self.w.pexh_pa if self.resid_kind() == "pexh" else 0.0,
-                "ln_ht_exh": 0.0, "peg": self.first_peg}
-        return np.array([vals[k] for k in self.layout])
+        return np.array([x.initial for x in self.unknowns])
 
-    def controls(self, u: np.ndarray) -> dict[str, float]:
+    def controls(self, u: np.ndarray) -> Controls:
         """Simulation controls from the unknowns."""
         d = dict(zip(self.layout, u))
         if self.port:
-            return {"p_int_pa": d["p_int"], "p_exh_pa": float(self.port_exh.mean()), "area_scale": 1.0,
-                    "source_kg": 0.0, "resid_mode": "none", "ht_mult_exh_pipe": 1.0,
-                    "peg": self.fixed_peg if self.fixed_peg is not None else self.first_peg,
-                    "port": {"trace_theta_deg": self.theta, "p_int_trace_pa": self.port_int,
-                             "p_exh_trace_pa": self.port_exh, **self.port_pipes}}
+            return Controls(p_int_pa=d[P_INT], p_exh_pa=float(self.port_exh.mean()), resid_mode="none",
+                            ht_mult_exh_pipe=1.0,
+                            peg_pa=self.fixed_peg if self.fixed_peg is not None else self.first_peg,
+                            port={"trace_theta_deg": self.theta, "p_int_trace_pa": self.port_int,
+                                  "p_exh_trace_pa": self.port_exh, **self.port_pipes})
         kind = self.resid_kind()
-        c = {"p_int_pa": d["p_int"], "p_exh_pa": self.w.pexh_pa, "area_scale": 1.0, "source_kg": 0.0,
-             "resid_mode": {"source": self.source_variant(), "area": "b", "pexh": "c", "bc": "bc"}[kind],
-             "ht_mult_exh_pipe": math.exp(d.get("ln_ht_exh", self.fixed_ln_ht))}
-        z = d["resid"]
-        if kind == "source":
-            c["source_kg"] = z
-        elif kind == "area":
-            c["area_scale"] = math.exp(z)
-        elif kind == "pexh":
-            c["p_exh_pa"] = z
+        z = d[RESID]
+        p_exh_pa, area_scale, source_kg = self.w.pexh_pa, 1.0, 0.0
+        if kind is _ResidKind.SOURCE:
+            source_kg = z
+        elif kind is _ResidKind.AREA:
+            area_scale = math.exp(z)
+        elif kind is _ResidKind.PEXH:
+            p_exh_pa = z
         else:
-            c["p_exh_pa"] = self.w.pexh_pa + z * self.cfg.bc_pexh_step_pa
+            p_exh_pa = self.w.pexh_pa + z * self.cfg.bc_pexh_step_pa
             # the backflow-area part saturates at bc_max_area_scale: beyond it only P_exh
             # moves (large area factors are unphysical; NVO needs P_exh anyway)
             lim = math.log(self.cfg.bc_max_area_scale)
-            c["area_scale"] = math.exp(min(max(z * self.cfg.bc_log_area_step, -lim), lim))
-        c["peg"] = d.get("peg", self.fixed_peg)
-        return c
+            area_scale = math.exp(min(max(z * self.cfg.bc_log_area_step, -lim), lim))
+        return Controls(p_int_pa=d[P_INT], p_exh_pa=p_exh_pa,
+                        resid_mode=self.source_variant() if kind is _ResidKind.SOURCE else _SIM_RESID_MODE[kind],
+                        ht_mult_exh_pipe=math.exp(d.get(LN_HT_EXH, self.fixed_ln_ht)),
+                        peg_pa=d.get(PEG, self.fixed_peg), area_scale=area_scale, source_kg=source_kg)
 
     # ---- burn
     def set_burn_from_measured(self, peg_pa: float) -> None:
@@ -393,8 +433,8 @@ class _Problem:
         return self.adapter.run(self.w, self.model, c, self.afr, self.burn_in, self.cr, warm, max_cycles)
 
     def residuals(self, u: np.ndarray, out: SimOutput) -> tuple[np.ndarray, dict[str, float]]:
-        c = self.controls(u)
-        pg = c["peg"]
+        """Scaled residuals (layout order) and the target mismatches by name (unknowns module)."""
+        pg = self.controls(u).peg_pa
         if self.port and self.fixed_peg is None:
             # cylinder pressure only gives the burn points here; auto-peg it for reporting
             try:
@@ -410,13 +450,12 @@ class _Problem:
                                              self.cfg.polyc_length_deg)
         polyc_sim = peg.polytropic_exponent(out.theta_deg, out.p_pa, out.v_m3, self.cfg.polyc_start_deg,
                                             self.cfg.polyc_length_deg)
-        info = {"airflow_mismatch": (out.airflow_kg_s - self.w.airflow_cyl_kg_s) / self.w.airflow_cyl_kg_s,
-                "pressure_mismatch_pa": win_sim - win_meas,
-                "exhaust_temperature_mismatch_k": out.t_exh_tc_k - self.w.t_exh_tc_k,
+        info = {AIRFLOW_MISMATCH: (out.airflow_kg_s - self.w.airflow_cyl_kg_s) / self.w.airflow_cyl_kg_s,
+                PRESSURE_MISMATCH_PA: win_sim - win_meas,
+                EXHAUST_TEMPERATURE_MISMATCH_K: out.t_exh_tc_k - self.w.t_exh_tc_k,
+                POLYC_MISMATCH: polyc_meas - polyc_sim,
                 "polyc_measured": polyc_meas, "polyc_simulated": polyc_sim, "peg": pg}
-        raw = {"p_int": info["airflow_mismatch"], "resid": info["pressure_mismatch_pa"],
-               "ln_ht_exh": info["exhaust_temperature_mismatch_k"], "peg": polyc_meas - polyc_sim}
-        r = np.array([raw[k] for k in self.layout]) / self.tol
+        r = np.array([info[x.residual] for x in self.unknowns]) / self.tol
         if not np.all(np.isfinite(r)):
             raise _Failure("simulation or target evaluation gave NaN (trace or inputs unusable)")
         return r, info
@@ -462,9 +501,9 @@ class ResidualEstimator:
             if state is not None and state.layout != prob.layout:
                 state, held = None, None
                 prob = _Problem(self, window, model, (0.0, 0.0))
-            if state is not None and "peg" in prob.layout:
+            if state is not None and PEG in prob.layout:
                 # burn points at the previous window's pegging, not the rough first guess
-                prob.set_burn_from_measured(float(state.u[prob.layout.index("peg")]))
+                prob.set_burn_from_measured(float(state.u[prob.layout.index(PEG)]))
             u, r, info, out, jac, iters = self._solve_with_burn_closure(prob, state)
         except _Failure as exc:
             return self._failed(window, str(exc), t0)
@@ -495,8 +534,8 @@ class ResidualEstimator:
                     iters += iters2
                 except (_Failure, ValueError, ArithmeticError, RuntimeError, IndexError) as exc:
                     return self._failed(window, f"simulation failed: {exc}", t0)
-        if "ln_ht_exh" in prob.layout and not np.all(np.abs(r) <= 1.0):
-            k = prob.layout.index("ln_ht_exh")
+        if LN_HT_EXH in prob.layout and not np.all(np.abs(r) <= 1.0):
+            k = prob.layout.index(LN_HT_EXH)
             at_b = u[k] <= prob.lo[k] + 1e-6 or u[k] >= prob.hi[k] - 1e-6
             # at either bound, also when the miss is inside the acceptance band: a
             # multiplier clipped at its bound cannot be reported as a converged unknown
@@ -547,7 +586,7 @@ class ResidualEstimator:
             at_bound = [k for k, x, lo, hi, rk in zip(prob.layout, u, prob.lo, prob.hi, r)
                         if (x <= lo + 1e-9 * abs(lo) or x >= hi - 1e-9 * abs(hi))
                         # a multiplier that meets its target exactly at the bound is fine
-                        and not (k == "ln_ht_exh" and abs(rk) <= 1.0)]
+                        and not (k == LN_HT_EXH and abs(rk) <= 1.0)]
             if at_bound:
                 converged, status = False, f"unknown(s) {at_bound} at their bounds: inputs inconsistent"
         if converged and ht_note:
@@ -560,21 +599,21 @@ class ResidualEstimator:
             rgf_sigma=float("nan"), rgf_no_fuel=out.rgf_no_fuel if converged else float("nan"),
             burned_gas_fraction=out.burned_gas_fraction if converged else float("nan"),
             trapped_air_kg=out.m_air_kg, trapped_fuel_kg=out.m_fuel_kg, trapped_residual_kg=out.m_resid_kg,
-            temperature_ivc_k=out.t_ivc_k, fitted_intake_pressure_pa=c["p_int_pa"],
-            fitted_exhaust_pressure_pa=c["p_exh_pa"], exhaust_ht_multiplier=c["ht_mult_exh_pipe"],
-            pegging_offset_pa=c["peg"], polyc_measured=info["polyc_measured"],
+            temperature_ivc_k=out.t_ivc_k, fitted_intake_pressure_pa=c.p_int_pa,
+            fitted_exhaust_pressure_pa=c.p_exh_pa, exhaust_ht_multiplier=c.ht_mult_exh_pipe,
+            pegging_offset_pa=c.peg_pa, polyc_measured=info["polyc_measured"],
             polyc_simulated=info["polyc_simulated"], airflow_mismatch=info["airflow_mismatch"],
             pressure_mismatch_pa=info["pressure_mismatch_pa"],
             exhaust_temperature_mismatch_k=info["exhaust_temperature_mismatch_k"],
             iterations=iters, converged=converged, status=status, stamp_s=window.stamp_s,
             frame_id=window.frame_id, ca50_deg=prob.hr_meas[0], burn_10_90_deg=prob.hr_meas[1],
-            backflow_area_scale=c["area_scale"], resid_source_kg=c["source_kg"],
+            backflow_area_scale=c.area_scale, resid_source_kg=c.source_kg,
             rgf_last_iterate=out.rgf, max_mismatch_ratio=worst_ratio,
             rgf_burned=out.rgf_burned if converged else float("nan"),
             solver_state=_SolverState(u.copy(), None if jac is None else jac.copy(), out.state,
                                       prob.burn_corr, prob.layout,
                                       held_ln_ht=prob.fixed_ln_ht if (self.config.fit_exhaust_ht and
-                                                                      "ln_ht_exh" not in prob.layout and
+                                                                      LN_HT_EXH not in prob.layout and
                                                                       not prob.port) else None),
         )
         op = (window.rpm, window.intake_phase_deg, window.exhaust_phase_deg, window.map_pa)
@@ -755,9 +794,9 @@ class ResidualEstimator:
         cfg = self.config
         u = np.clip(u, prob.lo, prob.hi)
         out = prob.run(u, warm)
-        if "peg" in prob.layout and warm is None:
+        if PEG in prob.layout and warm is None:
             # first re-peg (the paper's step): measured polyC := simulated polyC
-            k = prob.layout.index("peg")
+            k = prob.layout.index(PEG)
             pc_sim = peg.polytropic_exponent(out.theta_deg, out.p_pa, out.v_m3, cfg.polyc_start_deg,
                                              cfg.polyc_length_deg)
             try:
@@ -821,14 +860,14 @@ class ResidualEstimator:
             h = sig[p.name]
             w2, m2 = apply_perturbation(prob.w, prob.model, p.name, h)
             try:
-                held = None if ("ln_ht_exh" in prob.layout or not self.config.fit_exhaust_ht) else prob.fixed_ln_ht
+                held = None if (LN_HT_EXH in prob.layout or not self.config.fit_exhaust_ht) else prob.fixed_ln_ht
                 p2 = _Problem(self, w2, m2, prob.burn_corr, fixed_ln_ht=held)
             except _Failure:
                 continue
             if p2.layout != prob.layout:
                 continue
             # burn points of the perturbed window at the converged pegging (as the nominal's)
-            p2.set_burn_from_measured(prob.controls(u)["peg"])
+            p2.set_burn_from_measured(prob.controls(u).peg_pa)
             o2 = p2.run(u, out.state)
             r2, _ = p2.residuals(u, o2)
             dr_dx = (r2 - r) / h

@@ -46,6 +46,20 @@ class SimOutput:
     rgf_burned: float = float("nan")
 
 
+@dataclass(frozen=True)
+class Controls:
+    """What the estimator sets in the simulation for one evaluation (SI), from its unknowns."""
+
+    p_int_pa: float                 # intake boundary pressure
+    p_exh_pa: float                 # exhaust boundary pressure
+    resid_mode: str                 # SimInputs.resid_mode ("none", "a_*", "b", "c", "bc")
+    ht_mult_exh_pipe: float         # exhaust imaginary-pipe HT multiplier
+    peg_pa: float                   # pegging offset of the measured trace (not a simulation input)
+    area_scale: float = 1.0         # backflow effective-area scale, both valves
+    source_kg: float = 0.0          # burned-gas source/sink, kg/cycle
+    port: dict[str, Any] | None = None   # port-pressure method: boundary traces and pipes (SimInputs fields)
+
+
 def _wrap180(theta: np.ndarray) -> np.ndarray:
     return (np.asarray(theta, dtype=float) + 360.0) % 720.0 - 360.0
 
@@ -103,17 +117,17 @@ class SimAdapter:
         return ivc - 720.0 if ivc > 360.0 else ivc - 0.0
 
     # ---- simulation
-    def inputs(self, w, model: dict[str, float], c: dict[str, float], afr: float,
+    def inputs(self, w, model: dict[str, float], c: Controls, afr: float,
                burn: tuple[float, float], cr: float) -> SimInputs:
         """SimInputs for the window, the model assumptions and the estimator's controls."""
         base = self._base
         kw: dict[str, Any] = dict(
-            rpm=w.rpm, p_int_pa=c["p_int_pa"], t_int_k=w.t_int_k, p_exh_pa=c["p_exh_pa"],
+            rpm=w.rpm, p_int_pa=c.p_int_pa, t_int_k=w.t_int_k, p_exh_pa=c.p_exh_pa,
             intake_phase_deg=w.intake_phase_deg, exhaust_phase_deg=w.exhaust_phase_deg,
             afr=afr, egr_fraction=w.egr_fraction, ca50_deg=burn[0], burn_10_90_deg=burn[1],
-            ht_mult_exh_pipe=c["ht_mult_exh_pipe"], resid_mode=c["resid_mode"],
-            resid_source_kg=c["source_kg"], backflow_area_scale_int=c["area_scale"],
-            backflow_area_scale_exh=c["area_scale"],
+            ht_mult_exh_pipe=c.ht_mult_exh_pipe, resid_mode=c.resid_mode,
+            resid_source_kg=c.source_kg, backflow_area_scale_int=c.area_scale,
+            backflow_area_scale_exh=c.area_scale,
         )
         kw["intake_cam"] = w.intake_cam or None
         kw["exhaust_cam"] = w.exhaust_cam or None
@@ -134,12 +148,12 @@ class SimAdapter:
         kw["cd_low_lift_scale_exh"] = base.cd_low_lift_scale_exh + m.get("cd_exh_low", 0.0) / CD_LOW_LIFT_NOMINAL
         if cr != self.compression_ratio:
             kw["compression_ratio"] = cr
-        if "port" in c:
-            kw.update(c["port"])
+        if c.port is not None:
+            kw.update(c.port)
             kw["ht_mult_exh_pipe"] = base.ht_mult_exh_pipe + m.get("ht_exh_port", 0.0)
         return dataclasses.replace(base, **kw)
 
-    def run(self, w, model: dict[str, float], c: dict[str, float], afr: float,
+    def run(self, w, model: dict[str, float], c: Controls, afr: float,
             burn: tuple[float, float], cr: float, warm: Any, max_cycles: int | None = None) -> SimOutput:
         """One simulation to cyclic convergence (or ``max_cycles``), warm-started from ``warm``."""
         inp = self.inputs(w, model, c, afr, burn, cr)

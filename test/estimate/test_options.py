@@ -1,4 +1,4 @@
-"""Estimator options: the typed forms and the string boundary."""
+"""Estimator options and unknown layouts: the typed forms and the string boundary."""
 
 from __future__ import annotations
 
@@ -9,6 +9,8 @@ import pytest
 
 from residual_estimator_ros.estimate.estimator import METHODS, PEGGING, RESID_MODES, EstimatorConfig
 from residual_estimator_ros.estimate.options import Method, Pegging, ResidMode
+from residual_estimator_ros.estimate.unknowns import (
+    LAYOUT_CYLINDER_PRESSURE, LN_HT_EXH, P_INT, PEG, RESID, cylinder_pressure_layout)
 
 
 def test_option_strings_become_enums_and_still_equal_their_strings():
@@ -46,3 +48,11 @@ def test_cli_choices_are_the_enum_values():
     assert (cfg.resid_mode, cfg.pegging, cfg.method) == (ResidMode.B, Pegging.KNOWN, Method.CYLINDER_PRESSURE)
     with pytest.raises(SystemExit):
         p.parse_args(["--method", "port"])
+
+
+def test_layouts():
+    assert LAYOUT_CYLINDER_PRESSURE == (P_INT, RESID, LN_HT_EXH, PEG)
+    assert cylinder_pressure_layout(fit_ht=True, auto_peg=True) == LAYOUT_CYLINDER_PRESSURE
+    assert cylinder_pressure_layout(fit_ht=False, auto_peg=True) == (P_INT, RESID, PEG)
+    assert cylinder_pressure_layout(fit_ht=True, auto_peg=False) == (P_INT, RESID, LN_HT_EXH)
+    assert cylinder_pressure_layout(fit_ht=False, auto_peg=False) == (P_INT, RESID)
