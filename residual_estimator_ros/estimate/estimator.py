@@ -62,12 +62,14 @@ apparent burn points.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from enum import Enum
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -86,6 +88,8 @@ from residual_estimator_ros.physics.heat_release import apparent_heat_release
 METHODS = option_values(Method)
 RESID_MODES = option_values(ResidMode)
 PEGGING = option_values(Pegging)
+
+_NAN = float("nan")
 
 
 @dataclass
@@ -160,51 +164,61 @@ class EstimatorConfig:
 
 @dataclass
 class Estimate:
-    """One estimate; fields mirror msg ResidualEstimate. ``rgf`` is NaN unless converged."""
+    """One estimate; fields mirror msg ResidualEstimate. ``rgf`` is NaN unless converged.
+
+    Every number defaults to NaN (a field nobody set never reads as a plausible 0); a failed
+    window is ``Estimate.failed(status, ...)``."""
 
     first_cycle: int
     last_cycle: int
     cylinder: int
     method: str
-    rgf: float
-    rgf_sigma: float
-    rgf_no_fuel: float
-    burned_gas_fraction: float
-    trapped_air_kg: float
-    trapped_fuel_kg: float
-    trapped_residual_kg: float
-    temperature_ivc_k: float
-    fitted_intake_pressure_pa: float
-    fitted_exhaust_pressure_pa: float
-    exhaust_ht_multiplier: float
-    pegging_offset_pa: float
-    polyc_measured: float
-    polyc_simulated: float
-    airflow_mismatch: float
-    pressure_mismatch_pa: float
-    exhaust_temperature_mismatch_k: float
-    iterations: int
-    converged: bool
-    status: str
+    rgf: float = _NAN
+    rgf_sigma: float = _NAN
+    rgf_no_fuel: float = _NAN
+    burned_gas_fraction: float = _NAN
+    trapped_air_kg: float = _NAN
+    trapped_fuel_kg: float = _NAN
+    trapped_residual_kg: float = _NAN
+    temperature_ivc_k: float = _NAN
+    fitted_intake_pressure_pa: float = _NAN
+    fitted_exhaust_pressure_pa: float = _NAN
+    exhaust_ht_multiplier: float = _NAN
+    pegging_offset_pa: float = _NAN
+    polyc_measured: float = _NAN
+    polyc_simulated: float = _NAN
+    airflow_mismatch: float = _NAN
+    pressure_mismatch_pa: float = _NAN
+    exhaust_temperature_mismatch_k: float = _NAN
+    iterations: int = 0
+    converged: bool = False
+    status: str = ""
     stamp_s: float = 0.0
     frame_id: str = ""
     # beyond the message
     simulations: int = 0
     sim_cycles: int = 0                     # engine cycles simulated for this estimate
     elapsed_s: float = 0.0
-    ca50_deg: float = float("nan")          # burn points used (measured, heat release)
-    burn_10_90_deg: float = float("nan")
+    ca50_deg: float = _NAN                  # burn points used (measured, heat release)
+    burn_10_90_deg: float = _NAN
     backflow_area_scale: float = 1.0
     resid_source_kg: float = 0.0
     rgf_sigma_contributions: dict[str, float] = field(default_factory=dict)
-    rgf_last_iterate: float = float("nan")   # diagnostic only when not converged
-    max_mismatch_ratio: float = float("nan")  # largest |target mismatch| / tolerance
+    rgf_last_iterate: float = _NAN           # diagnostic only when not converged
+    max_mismatch_ratio: float = _NAN         # largest |target mismatch| / tolerance
     sigma_reused: bool = False                # sensitivities taken from the warm-start estimate
     # residual as burned species at IVC (less EGR) / trapped mass: what CO2 sampling (SPEC §5)
     # and the test cell count; ``rgf`` counts unburned mixture carried over from the previous
     # cycle as residual too ("not fresh this cycle"), 0.1-0.5 % RGF more at 2 % unburned
-    rgf_burned: float = float("nan")
+    rgf_burned: float = _NAN
     solver_state: Any = field(default=None, repr=False, compare=False)
+
+    @classmethod
+    def failed(cls, status: str, first_cycle: int, last_cycle: int, cylinder: int, method: str,
+               **fields: Any) -> "Estimate":
+        """A failed estimate: not converged, every number NaN, the reason in ``status``;
+        ``fields`` sets others by name (stamp_s, frame_id, simulations, elapsed_s, ...)."""
+        return cls(first_cycle, last_cycle, cylinder, method, converged=False, status=status, **fields)
 
     def as_dict(self) -> dict:
         """Plain dict (JSON-able), without the warm-start state."""
@@ -232,6 +246,27 @@ class _Failure(Exception):
     """The window cannot be estimated with this set-up; the message is the status."""
 
 
+class _Abort(Exception):
+    """Ends an estimate as failed; the message is the full status."""
+
+
+# what a simulation or the target evaluation may raise on unusable inputs
+_SIM_ERRORS = (ValueError, ArithmeticError, RuntimeError, IndexError)
+_SOLVE_ERRORS = (_Failure, *_SIM_ERRORS)
+
+
+@contextlib.contextmanager
+def _failing_as(prefix: str, failure_prefix: str | None = None) -> Iterator[None]:
+    """Turn a solve's exceptions into _Abort with status ``prefix + message``
+    (``failure_prefix`` instead for the estimator's own _Failure, default the same)."""
+    try:
+        yield
+    except _Failure as exc:
+        raise _Abort(f"{prefix if failure_prefix is None else failure_prefix}{exc}") from exc
+    except _SIM_ERRORS as exc:
+        raise _Abort(f"{prefix}{exc}") from exc
+
+
 class _ResidKind(Enum):
     """What the residual-modulation unknown moves in the simulation (from ResidMode and NVO)."""
 
@@ -245,6 +280,17 @@ class _ResidKind(Enum):
 _RESID_SCALE = {_ResidKind.SOURCE: 1e-6, _ResidKind.AREA: 0.05, _ResidKind.PEXH: 1e3, _ResidKind.BC: 0.2}
 # SimInputs.resid_mode per kind (SOURCE: the source variant, see _Problem.source_variant)
 _SIM_RESID_MODE = {_ResidKind.AREA: "b", _ResidKind.PEXH: "c", _ResidKind.BC: "bc"}
+
+
+class _Fit(NamedTuple):
+    """One solve's result."""
+
+    u: np.ndarray
+    r: np.ndarray
+    info: dict[str, float]
+    out: SimOutput
+    jac: np.ndarray | None
+    iters: int
 
 
 class _Problem:
@@ -461,6 +507,40 @@ class _Problem:
         return r, info
 
 
+@dataclass
+class _Solution:
+    """The estimate's current solution; the steps of ``_estimate_once`` refine it in place."""
+
+    prob: _Problem
+    fit: _Fit
+    iters: int                            # Newton iterations of every solve so far
+    state: _SolverState | None = None     # the warm start used (None: cold)
+    held_ln_ht: float | None = None       # HT multiplier the warm start held at a bound
+    ht_note: str = ""                     # status caveat when the multiplier is held
+
+    def adopt(self, prob: _Problem, fit: _Fit) -> None:
+        """Take a new solve's result as the solution."""
+        self.prob, self.fit = prob, fit
+        self.iters += fit.iters
+
+
+def _warm_state(warm: "Estimate | _SolverState | None") -> _SolverState | None:
+    state = warm.solver_state if isinstance(warm, Estimate) else warm
+    return state if isinstance(state, _SolverState) else None
+
+
+def _same_operating_point(op: tuple[float, float, float, float], ref: tuple | None) -> bool:
+    """Speed within 1 %, cams within 0.5 deg, MAP within 2 %."""
+    return (ref is not None and abs(op[0] - ref[0]) <= 0.01 * ref[0]
+            and abs(op[1] - ref[1]) <= 0.5 and abs(op[2] - ref[2]) <= 0.5
+            and abs(op[3] - ref[3]) <= 0.02 * ref[3])
+
+
+def _held_note(miss_k: float, ln_ht: float) -> str:
+    return (f"; exhaust temperature not matched ({miss_k:+.1f} K, HT multiplier held at its "
+            f"bound {math.exp(ln_ht):.3g})")
+
+
 class ResidualEstimator:
     """The on-line residual estimator for one engine (see module docstring)."""
 
@@ -484,161 +564,181 @@ class ResidualEstimator:
 
     def _estimate_once(self, window: Window, warm: "Estimate | _SolverState | None" = None,
                        model: dict[str, float] | None = None, compute_sigma: bool | None = None) -> Estimate:
+        """One estimate with the configured set-up, as a sequence of named steps."""
         t0 = time.perf_counter()
         self.adapter.n_sims = 0
         self.adapter.n_cycles = 0
         model = dict(self.config.model if model is None else model)
-        do_sigma = self.config.compute_sigma if compute_sigma is None else compute_sigma
-        probs = window.problems()
-        if probs:
-            return self._failed(window, "invalid input: " + "; ".join(probs), t0)
-        state = warm.solver_state if isinstance(warm, Estimate) else warm
-        if not isinstance(state, _SolverState):
-            state = None
+        problems = window.problems()
+        if problems:
+            return self._failed(window, "invalid input: " + "; ".join(problems), t0)
         try:
+            sol = self._first_solve(window, model, _warm_state(warm))
+            self._retry_cold_if_far(window, model, sol)
+            self._review_held_ht(window, model, sol)
+        except _Abort as exc:
+            return self._failed(window, str(exc), t0)
+        self._hold_ht_if_out_of_reach(window, model, sol)
+        converged, status = self._verdict(sol)
+        est = self._make_estimate(window, sol, converged, status)
+        do_sigma = self.config.compute_sigma if compute_sigma is None else compute_sigma
+        if converged and do_sigma:
+            self._add_uncertainty(est, sol)
+        est.simulations = self.adapter.n_sims
+        est.sim_cycles = self.adapter.n_cycles
+        est.elapsed_s = time.perf_counter() - t0
+        return est
+
+    # ---- the steps of _estimate_once
+    def _first_solve(self, window: Window, model: dict[str, float], state: _SolverState | None) -> _Solution:
+        """Solve warm from ``state`` when its layout fits this window, else cold."""
+        with _failing_as("simulation failed: ", failure_prefix=""):
             held = state.held_ln_ht if state is not None else None
-            prob = _Problem(self, window, model, state.burn_corr if state else (0.0, 0.0), fixed_ln_ht=held)
+            prob = _Problem(self, window, model, state.burn_corr if state is not None else (0.0, 0.0),
+                            fixed_ln_ht=held)
             if state is not None and state.layout != prob.layout:
                 state, held = None, None
                 prob = _Problem(self, window, model, (0.0, 0.0))
             if state is not None and PEG in prob.layout:
                 # burn points at the previous window's pegging, not the rough first guess
                 prob.set_burn_from_measured(float(state.u[prob.layout.index(PEG)]))
-            u, r, info, out, jac, iters = self._solve_with_burn_closure(prob, state)
-        except _Failure as exc:
-            return self._failed(window, str(exc), t0)
-        except (ValueError, ArithmeticError, RuntimeError, IndexError) as exc:
-            return self._failed(window, f"simulation failed: {exc}", t0)
-        if not np.all(np.abs(r) <= self.config.accept_factor) and state is not None:
-            # a warm start that ends far off is retried cold once
-            held = None
-            try:
-                prob = _Problem(self, window, model, (0.0, 0.0))
-                u, r, info, out, jac, iters2 = self._solve_with_burn_closure(prob, None)
-                iters += iters2
-            except (_Failure, ValueError, ArithmeticError, RuntimeError, IndexError) as exc:
-                return self._failed(window, f"warm start failed and cold retry failed: {exc}", t0)
-        ht_note = ""
-        if held is not None:
-            # the previous window held the HT multiplier at a bound: keep holding only while
-            # the thermocouple miss still points beyond that bound and stays within the limit
-            miss = info["exhaust_temperature_mismatch_k"]
-            beyond = miss > 0 if held > 0 else miss < 0
-            if beyond and abs(miss) <= self.config.t_exh_unmatched_max_k:
-                ht_note = (f"; exhaust temperature not matched ({miss:+.1f} K, HT multiplier held at its "
-                           f"bound {math.exp(held):.3g})")
-            else:
-                try:
-                    prob = _Problem(self, window, model, (0.0, 0.0))
-                    u, r, info, out, jac, iters2 = self._solve_with_burn_closure(prob, None)
-                    iters += iters2
-                except (_Failure, ValueError, ArithmeticError, RuntimeError, IndexError) as exc:
-                    return self._failed(window, f"simulation failed: {exc}", t0)
-        if LN_HT_EXH in prob.layout and not np.all(np.abs(r) <= 1.0):
-            k = prob.layout.index(LN_HT_EXH)
-            at_b = u[k] <= prob.lo[k] + 1e-6 or u[k] >= prob.hi[k] - 1e-6
-            # at either bound, also when the miss is inside the acceptance band: a
-            # multiplier clipped at its bound cannot be reported as a converged unknown
-            if at_b and int(np.argmax(np.abs(r))) == k:
-                # the thermocouple target is out of the imaginary pipe's reach (it can only
-                # remove heat): hold the multiplier at its bound, solve the other targets
-                try:
-                    p2 = _Problem(self, window, model, prob.burn_corr, fixed_ln_ht=float(u[k]))
-                    st2 = _SolverState(np.delete(u, k), None, out.state, prob.burn_corr, p2.layout)
-                    u2, r2, info2, out2, jac2, it2 = self._solve_with_burn_closure(p2, st2)
-                    iters += it2
-                    miss_s = info2["exhaust_temperature_mismatch_k"]
-                    miss = abs(miss_s)
-                    at_hi = u[k] >= prob.hi[k] - 1e-6
-                    if not (miss_s > 0 if at_hi else miss_s < 0):
-                        # with the other unknowns re-solved the bound no longer binds (the miss
-                        # points inside the range): free the multiplier again from there
-                        u3 = np.insert(u2, k, u[k] + (-0.05 if at_hi else 0.05))
-                        st3 = _SolverState(u3, None, out2.state, p2.burn_corr, prob.layout)
-                        u3, r3, info3, out3, jac3, it3 = self._solve_with_burn_closure(prob, st3)
-                        iters += it3
-                        if np.all(np.abs(r3) <= 1.0):
-                            u, r, info, out, jac = u3, r3, info3, out3, jac3
-                            miss = math.inf     # solved inside the range: do not hold
-                        # else: the clipped Newton keeps returning to the bound; the held
-                        # solution stands if its miss is within the limit (reported)
-                    if np.all(np.abs(r2) <= self.config.accept_factor) and miss <= self.config.t_exh_unmatched_max_k:
-                        ht_note = (f"; exhaust temperature not matched ({info2['exhaust_temperature_mismatch_k']:+.1f} K,"
-                                   f" HT multiplier held at its bound {math.exp(u[k]):.3g})")
-                        prob, u, r, info, out, jac = p2, u2, r2, info2, out2, jac2
-                except (_Failure, ValueError, ArithmeticError, RuntimeError, IndexError):
-                    pass
+            fit = self._solve_with_burn_closure(prob, state)
+        return _Solution(prob, fit, fit.iters, state, held)
+
+    def _solve_cold(self, window: Window, model: dict[str, float], sol: _Solution) -> None:
+        prob = _Problem(self, window, model, (0.0, 0.0))
+        sol.adopt(prob, self._solve_with_burn_closure(prob, None))
+
+    def _retry_cold_if_far(self, window: Window, model: dict[str, float], sol: _Solution) -> None:
+        """A warm start that ends outside the acceptance band is retried cold once."""
+        if sol.state is None or np.all(np.abs(sol.fit.r) <= self.config.accept_factor):
+            return
+        sol.held_ln_ht = None
+        with _failing_as("warm start failed and cold retry failed: "):
+            self._solve_cold(window, model, sol)
+
+    def _review_held_ht(self, window: Window, model: dict[str, float], sol: _Solution) -> None:
+        """The previous window held the HT multiplier at a bound: keep holding only while the
+        thermocouple miss still points beyond that bound and stays within the limit, else solve cold."""
+        held = sol.held_ln_ht
+        if held is None:
+            return
+        miss = sol.fit.info[EXHAUST_TEMPERATURE_MISMATCH_K]
+        beyond = miss > 0 if held > 0 else miss < 0
+        if beyond and abs(miss) <= self.config.t_exh_unmatched_max_k:
+            sol.ht_note = _held_note(miss, held)
+            return
+        with _failing_as("simulation failed: "):
+            self._solve_cold(window, model, sol)
+
+    def _hold_ht_if_out_of_reach(self, window: Window, model: dict[str, float], sol: _Solution) -> None:
+        """The HT multiplier clipped at a bound with the thermocouple target the worst one: the
+        target is out of the imaginary pipe's reach (it can only remove heat), so hold the
+        multiplier there and solve the other targets. The solution stands when that fails."""
+        prob, fit = sol.prob, sol.fit
+        if LN_HT_EXH not in prob.layout or np.all(np.abs(fit.r) <= 1.0):
+            return
+        k = prob.layout.index(LN_HT_EXH)
+        at_b = fit.u[k] <= prob.lo[k] + 1e-6 or fit.u[k] >= prob.hi[k] - 1e-6
+        # at either bound, also when the miss is inside the acceptance band: a
+        # multiplier clipped at its bound cannot be reported as a converged unknown
+        if at_b and int(np.argmax(np.abs(fit.r))) == k:
+            with contextlib.suppress(*_SOLVE_ERRORS):
+                self._solve_ht_held(window, model, sol, k)
+
+    def _solve_ht_held(self, window: Window, model: dict[str, float], sol: _Solution, k: int) -> None:
+        prob, u, out = sol.prob, sol.fit.u, sol.fit.out
+        at_hi = u[k] >= prob.hi[k] - 1e-6
+        p2 = _Problem(self, window, model, prob.burn_corr, fixed_ln_ht=float(u[k]))
+        held = self._solve_with_burn_closure(p2, _SolverState(np.delete(u, k), None, out.state, prob.burn_corr,
+                                                              p2.layout))
+        sol.iters += held.iters
+        miss_k = held.info[EXHAUST_TEMPERATURE_MISMATCH_K]
+        if not (miss_k > 0 if at_hi else miss_k < 0):
+            # with the other unknowns re-solved the bound no longer binds (the miss points
+            # inside the range): free the multiplier again from there
+            u3 = np.insert(held.u, k, u[k] + (-0.05 if at_hi else 0.05))
+            free = self._solve_with_burn_closure(prob, _SolverState(u3, None, held.out.state, p2.burn_corr,
+                                                                    prob.layout))
+            sol.iters += free.iters
+            if np.all(np.abs(free.r) <= 1.0):
+                sol.fit = free      # solved inside the range: do not hold
+                return
+            # else: the clipped Newton keeps returning to the bound; the held solution
+            # stands if its miss is within the limit (reported)
+        if (np.all(np.abs(held.r) <= self.config.accept_factor)
+                and abs(miss_k) <= self.config.t_exh_unmatched_max_k):
+            sol.ht_note = _held_note(miss_k, u[k])
+            sol.prob, sol.fit = p2, held
+
+    def _verdict(self, sol: _Solution) -> tuple[bool, str]:
+        """(converged, status) of the solution (module docstring: status rules)."""
+        cfg, prob, r = self.config, sol.prob, sol.fit.r
         worst_ratio = float(np.max(np.abs(r)))
-        converged = bool(worst_ratio <= 1.0)
-        status = "ok"
-        if not converged and worst_ratio <= self.config.accept_factor:
-            converged = True
-            worst = prob.layout[int(np.argmax(np.abs(r)))]
-            status = (f"ok: solver stalled with the {worst} target at {worst_ratio:.1f} x tolerance "
-                      f"(accepted up to {self.config.accept_factor:g} x; simulation not smooth there)")
-        if not converged:
-            worst = prob.layout[int(np.argmax(np.abs(r)))]
-            status = (f"not converged after {iters} iterations: target of {worst} off by "
-                      f"{abs(r).max():.1f} x tolerance")
-        elif not out.cyclic_converged:
-            converged, status = False, "simulation not cyclically converged at the solution"
-        else:
-            at_bound = [k for k, x, lo, hi, rk in zip(prob.layout, u, prob.lo, prob.hi, r)
-                        if (x <= lo + 1e-9 * abs(lo) or x >= hi - 1e-9 * abs(hi))
-                        # a multiplier that meets its target exactly at the bound is fine
-                        and not (k == LN_HT_EXH and abs(rk) <= 1.0)]
-            if at_bound:
-                converged, status = False, f"unknown(s) {at_bound} at their bounds: inputs inconsistent"
-        if converged and ht_note:
-            status += ht_note
+        worst = prob.layout[int(np.argmax(np.abs(r)))]
+        if worst_ratio > cfg.accept_factor:
+            return False, (f"not converged after {sol.iters} iterations: target of {worst} off by "
+                           f"{worst_ratio:.1f} x tolerance")
+        if not sol.fit.out.cyclic_converged:
+            return False, "simulation not cyclically converged at the solution"
+        at_bound = [x.name for x, ux, rx, lo, hi in zip(prob.unknowns, sol.fit.u, r, prob.lo, prob.hi)
+                    if (ux <= lo + 1e-9 * abs(lo) or ux >= hi - 1e-9 * abs(hi))
+                    # a multiplier that meets its target exactly at the bound is fine
+                    and not (x.name == LN_HT_EXH and abs(rx) <= 1.0)]
+        if at_bound:
+            return False, f"unknown(s) {at_bound} at their bounds: inputs inconsistent"
+        if worst_ratio <= 1.0:
+            return True, "ok" + sol.ht_note
+        return True, (f"ok: solver stalled with the {worst} target at {worst_ratio:.1f} x tolerance "
+                      f"(accepted up to {cfg.accept_factor:g} x; simulation not smooth there)" + sol.ht_note)
+
+    def _make_estimate(self, window: Window, sol: _Solution, converged: bool, status: str) -> Estimate:
+        prob, (u, r, info, out, jac, _) = sol.prob, sol.fit
         c = prob.controls(u)
+
+        def good(x: float) -> float:    # the RGF figures are NaN unless converged
+            return x if converged else _NAN
+
+        held = prob.fixed_ln_ht if (self.config.fit_exhaust_ht and LN_HT_EXH not in prob.layout
+                                    and not prob.port) else None
         est = Estimate(
             first_cycle=window.first_cycle, last_cycle=window.last_cycle, cylinder=window.cylinder,
-            method=self.config.method.value,
-            rgf=out.rgf if converged else float("nan"),
-            rgf_sigma=float("nan"), rgf_no_fuel=out.rgf_no_fuel if converged else float("nan"),
-            burned_gas_fraction=out.burned_gas_fraction if converged else float("nan"),
+            method=self.config.method.value, rgf=good(out.rgf), rgf_no_fuel=good(out.rgf_no_fuel),
+            burned_gas_fraction=good(out.burned_gas_fraction),
             trapped_air_kg=out.m_air_kg, trapped_fuel_kg=out.m_fuel_kg, trapped_residual_kg=out.m_resid_kg,
             temperature_ivc_k=out.t_ivc_k, fitted_intake_pressure_pa=c.p_int_pa,
             fitted_exhaust_pressure_pa=c.p_exh_pa, exhaust_ht_multiplier=c.ht_mult_exh_pipe,
             pegging_offset_pa=c.peg_pa, polyc_measured=info["polyc_measured"],
-            polyc_simulated=info["polyc_simulated"], airflow_mismatch=info["airflow_mismatch"],
-            pressure_mismatch_pa=info["pressure_mismatch_pa"],
-            exhaust_temperature_mismatch_k=info["exhaust_temperature_mismatch_k"],
-            iterations=iters, converged=converged, status=status, stamp_s=window.stamp_s,
+            polyc_simulated=info["polyc_simulated"], airflow_mismatch=info[AIRFLOW_MISMATCH],
+            pressure_mismatch_pa=info[PRESSURE_MISMATCH_PA],
+            exhaust_temperature_mismatch_k=info[EXHAUST_TEMPERATURE_MISMATCH_K],
+            iterations=sol.iters, converged=converged, status=status, stamp_s=window.stamp_s,
             frame_id=window.frame_id, ca50_deg=prob.hr_meas[0], burn_10_90_deg=prob.hr_meas[1],
             backflow_area_scale=c.area_scale, resid_source_kg=c.source_kg,
-            rgf_last_iterate=out.rgf, max_mismatch_ratio=worst_ratio,
-            rgf_burned=out.rgf_burned if converged else float("nan"),
+            rgf_last_iterate=out.rgf, max_mismatch_ratio=float(np.max(np.abs(r))),
+            rgf_burned=good(out.rgf_burned),
             solver_state=_SolverState(u.copy(), None if jac is None else jac.copy(), out.state,
-                                      prob.burn_corr, prob.layout,
-                                      held_ln_ht=prob.fixed_ln_ht if (self.config.fit_exhaust_ht and
-                                                                      LN_HT_EXH not in prob.layout and
-                                                                      not prob.port) else None),
+                                      prob.burn_corr, prob.layout, held_ln_ht=held),
         )
-        op = (window.rpm, window.intake_phase_deg, window.exhaust_phase_deg, window.map_pa)
-        est.solver_state.op = op
-        if converged and do_sigma:
-            try:
-                # the input sensitivities change slowly: a warm start at the same operating
-                # point (speed within 1 %, cams within 0.5 deg, MAP within 2 %) reuses them
-                if (state is not None and state.sens is not None and state.op is not None
-                        and abs(op[0] - state.op[0]) <= 0.01 * state.op[0]
-                        and abs(op[1] - state.op[1]) <= 0.5 and abs(op[2] - state.op[2]) <= 0.5
-                        and abs(op[3] - state.op[3]) <= 0.02 * state.op[3]):
-                    sens = state.sens
-                    est.sigma_reused = True
-                else:
-                    sens = self._sensitivities(prob, u, r, out, jac)
-                est.solver_state.sens = sens
-                sig = self.config.sigmas or default_sigmas(self.config.method)
-                est.rgf_sigma, est.rgf_sigma_contributions = combine_sigma(sens, sig)
-            except (_Failure, ValueError) as exc:
-                est.status = f"{est.status}; uncertainty not available: {exc}"
-        est.simulations = self.adapter.n_sims
-        est.sim_cycles = self.adapter.n_cycles
-        est.elapsed_s = time.perf_counter() - t0
+        est.solver_state.op = (window.rpm, window.intake_phase_deg, window.exhaust_phase_deg, window.map_pa)
         return est
+
+    def _add_uncertainty(self, est: Estimate, sol: _Solution) -> None:
+        """1-sigma RGF; a warm start at the same operating point reuses the sensitivities
+        (they change slowly)."""
+        state = sol.state
+        try:
+            if state is not None and state.sens is not None and _same_operating_point(est.solver_state.op,
+                                                                                      state.op):
+                sens = state.sens
+                est.sigma_reused = True
+            else:
+                sens = self._sensitivities(sol.prob, sol.fit.u, sol.fit.r, sol.fit.out, sol.fit.jac)
+            est.solver_state.sens = sens
+            sig = self.config.sigmas or default_sigmas(self.config.method)
+            est.rgf_sigma, est.rgf_sigma_contributions = combine_sigma(sens, sig)
+        except (_Failure, ValueError) as exc:
+            est.status = f"{est.status}; uncertainty not available: {exc}"
 
     def _sub(self, overrides: dict) -> "ResidualEstimator":
         """This estimator with some config fields overridden (sharing the simulation)."""
@@ -685,13 +785,11 @@ class ResidualEstimator:
 
     # ------------------------------------------------------------ internals
     def _failed(self, window: Window, reason: str, t0: float) -> Estimate:
-        nan = float("nan")
-        return Estimate(window.first_cycle, window.last_cycle, window.cylinder, self.config.method.value,
-                        nan, nan, nan, nan, nan, nan, nan, nan, nan, nan, nan, nan, nan, nan, nan, nan,
-                        nan, 0, False, reason, window.stamp_s, window.frame_id,
-                        simulations=self.adapter.n_sims, elapsed_s=time.perf_counter() - t0)
+        return Estimate.failed(reason, window.first_cycle, window.last_cycle, window.cylinder,
+                               self.config.method.value, stamp_s=window.stamp_s, frame_id=window.frame_id,
+                               simulations=self.adapter.n_sims, elapsed_s=time.perf_counter() - t0)
 
-    def _solve_with_burn_closure(self, prob: _Problem, state: _SolverState | None):
+    def _solve_with_burn_closure(self, prob: _Problem, state: _SolverState | None) -> _Fit:
         u0 = state.u.copy() if state is not None else prob.initial_u()
         jac = state.jac if state is not None else None
         warm = state.sim_state if state is not None else None
@@ -732,7 +830,7 @@ class ResidualEstimator:
                 prob.set_burn_from_measured(info["peg"])
                 break
             u0, warm = u, out.state
-        return u, r, info, out, jac, total_iters
+        return _Fit(u, r, info, out, jac, total_iters)
 
     def _fd_jacobian(self, prob: _Problem, u: np.ndarray, r: np.ndarray, out: SimOutput,
                      h: float = 0.5) -> tuple[np.ndarray, np.ndarray]:

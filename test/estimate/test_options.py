@@ -1,13 +1,14 @@
-"""Estimator options and unknown layouts: the typed forms and the string boundary."""
+"""Estimator options, unknown layouts and failed estimates: the typed forms and the string boundary."""
 
 from __future__ import annotations
 
 import dataclasses
 import json
+import math
 
 import pytest
 
-from residual_estimator_ros.estimate.estimator import METHODS, PEGGING, RESID_MODES, EstimatorConfig
+from residual_estimator_ros.estimate.estimator import METHODS, PEGGING, RESID_MODES, Estimate, EstimatorConfig
 from residual_estimator_ros.estimate.options import Method, Pegging, ResidMode
 from residual_estimator_ros.estimate.unknowns import (
     LAYOUT_CYLINDER_PRESSURE, LN_HT_EXH, P_INT, PEG, RESID, cylinder_pressure_layout)
@@ -56,3 +57,13 @@ def test_layouts():
     assert cylinder_pressure_layout(fit_ht=False, auto_peg=True) == (P_INT, RESID, PEG)
     assert cylinder_pressure_layout(fit_ht=True, auto_peg=False) == (P_INT, RESID, LN_HT_EXH)
     assert cylinder_pressure_layout(fit_ht=False, auto_peg=False) == (P_INT, RESID)
+
+
+def test_failed_estimate_is_nan_and_not_converged():
+    e = Estimate.failed("invalid input: x", 11, 20, 3, "cylinder-pressure", stamp_s=2.5, simulations=4)
+    assert not e.converged and e.status == "invalid input: x" and e.iterations == 0
+    assert (e.first_cycle, e.last_cycle, e.cylinder, e.stamp_s, e.simulations) == (11, 20, 3, 2.5, 4)
+    numbers = [f.name for f in dataclasses.fields(Estimate) if f.type == "float"
+               and f.name not in ("stamp_s", "elapsed_s", "backflow_area_scale", "resid_source_kg")]
+    assert len(numbers) >= 20
+    assert all(math.isnan(getattr(e, n)) for n in numbers), [n for n in numbers if not math.isnan(getattr(e, n))]
