@@ -62,11 +62,9 @@ def failed_estimate(first_cycle: int, last_cycle: int, cylinder: int, status: st
     as a number."""
     from ..estimate.estimator import Estimate
 
-    floats = set(ESTIMATE.float_attrs()) | {f.name for f in dataclasses.fields(Estimate)
-                                             if f.type in ("float", float) and f.default is dataclasses.MISSING}
-    nan = dict.fromkeys(floats, math.nan)
-    return Estimate(first_cycle=int(first_cycle), last_cycle=int(last_cycle), cylinder=int(cylinder), method=method,
-                    iterations=0, converged=False, status=status, **nan)
+    # Estimate's numbers default to NaN; the message's floats are set NaN explicitly all the same
+    nan = dict.fromkeys(ESTIMATE.float_attrs(), math.nan)
+    return Estimate.failed(status, int(first_cycle), int(last_cycle), int(cylinder), method, **nan)
 
 
 def init_worker(engine: str, config: dict[str, Any], intake_cam: str = "", exhaust_cam: str = "") -> None:
