@@ -16,35 +16,29 @@ from __future__ import annotations
 
 import math
 import sys
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from ..physics.combustion import Wiebe
 from ..physics.engine_config import EngineConfig, load_engine
-from ..physics.valves import orifice_mdot
 from . import kernel as K
 from . import layout as L
 from .cases import OperatingPoint
+from .config import NmepControl, TestCellConfig
+from .controllers import (Actuators, BackPressureController, BoostController, CycleObservation, FuelController,
+                          LoadByMapController, MapRamp, MapSetpoint, ThrottleController, air_orifice_flux)
 from .gasmix import GasTables, mix_e_cv, tables_from_physics
 from .pipe1d import NW, PipeNetwork, PipeSpec, conserved_from
 
 TESTCELL_DIR = Path(__file__).resolve().parents[2] / "config" / "testcell"
 TABLE_STEP_DEG = 0.1   # crank resolution of valve-area and volume tables
-OVERDRIVE = 0.5       # throttle loop: fraction of the intake's excess gas removed per cycle
-RAMP_CUT = 0.25        # throttled-MAP ramp: jump to the target once this fraction of the span is left
-
-
-def _req(d: dict, *keys: str) -> Any:
-    cur: Any = d
-    for k in keys:
-        if not isinstance(cur, dict) or k not in cur:
-            raise ValueError(f"test-cell config: missing key {'.'.join(keys)}")
-        cur = cur[k]
-    return cur
+N_STUCK_STOP = 12      # cycles at a throttle stop short of the MAP target (or without work) that end a run
+TRACE_NAMES = ("p_pa", "t_k", "m_kg", "mdot_int_kg_s", "mdot_exh_kg_s", "p_int_port_pa", "p_exh_port_pa",
+               "t_exh_tc_gas_k", "u_exh_tc_m_s", "xb", "rho_exh_tc_kg_m3", "cp_exh_tc_j_kgk")
 
 
 @dataclass
@@ -102,24 +96,60 @@ class RunResult:
         return float(self.last.m_resid_kg.sum() / self.last.m_trap_kg.sum())
 
 
+@dataclass
+class _Run:
+    """One run_to_convergence call: its targets, set-point, controllers and history."""
+
+    op: OperatingPoint
+    max_cycles: int
+    nmep_fuel: bool                 # fuel (not throttle or AFR) meets the load target
+    afr: float                      # requested AFR
+    sig50: float                    # CCV sigmas (deg) drawn per cycle when ccv
+    sigd: float
+    ccv: bool
+    progress: bool
+    sp: MapSetpoint
+    map_final: float | None         # MAP the run must end at (None: not controlled or set by the load)
+    load_t: float | None            # load target (gross IMEP if given, else NMEP)
+    load_by_throttle: bool
+    ramp: MapRamp | None
+    throttle: ThrottleController
+    boost: BoostController
+    load: LoadByMapController | None
+    fuel: FuelController
+    back_pressure: BackPressureController | None
+    history: list[dict[str, float]] = field(default_factory=list)
+    prev: CycleResult | None = None     # last valid cycle (for the cycle-to-cycle changes)
+    last: CycleResult | None = None
+    converged: bool = False
+    stopped_early: bool = False
+    n_stuck: int = 0                # cycles in a row at a throttle stop short of the target, or without work
+
+    def controllers(self) -> list[Any]:
+        """The active controllers in update order: MAP (throttle / boost), load cascade, fuel, P_exh."""
+        return [c for c in (self.throttle, self.boost, self.load, self.fuel, self.back_pressure) if c is not None]
+
+
 class MultiCylinderEngine:
     """The simulated engine on the test bed. Build with :meth:`from_config`."""
 
-    def __init__(self, eng: EngineConfig, cell: dict[str, Any], dx_m: float | None = None,
+    def __init__(self, eng: EngineConfig, cell: TestCellConfig | dict[str, Any], dx_m: float | None = None,
                  rec_step_deg: float = 0.1, verbose: bool = False) -> None:
+        """cell: the test-cell configuration (a parsed YAML mapping is checked and converted)."""
         self.eng = eng
-        self.cell = cell
+        self.cell = cell if isinstance(cell, TestCellConfig) else TestCellConfig.from_dict(cell)
+        cell = self.cell
         self.ncyl = eng.n_cylinders
-        self.dx_m = float(dx_m if dx_m is not None else _req(cell, "grid", "dx_m"))
-        self.cfl = float(_req(cell, "grid", "cfl"))
-        self.dphi_max = float(_req(cell, "grid", "dphi_max_deg"))
+        self.dx_m = float(dx_m if dx_m is not None else cell.grid.dx_m)
+        self.cfl = cell.grid.cfl
+        self.dphi_max = cell.grid.dphi_max_deg
         if not 0.01 <= rec_step_deg <= 1.0 or abs(720.0 / rec_step_deg - round(720.0 / rec_step_deg)) > 1e-9:
             raise ValueError(f"rec_step_deg must divide 720 and lie in [0.01, 1], got {rec_step_deg}")
         self.rec_step = float(rec_step_deg)
         self.nrec = int(round(720.0 / rec_step_deg))
         self.verbose = verbose
-        self.p_amb = float(_req(cell, "ambient", "p_pa"))
-        self.t_amb = float(_req(cell, "ambient", "t_k"))
+        self.p_amb = cell.ambient.p_pa
+        self.t_amb = cell.ambient.t_k
         if sorted(eng.firing_order) != list(range(1, self.ncyl + 1)):
             raise ValueError(f"firing order {eng.firing_order} is not a permutation of 1..{self.ncyl}")
         self._build_network()
@@ -144,28 +174,15 @@ class MultiCylinderEngine:
         p = Path(testcell) if testcell else TESTCELL_DIR / f"{eng.name}.yaml"
         if not p.is_file():
             raise FileNotFoundError(f"test-cell file {p} not found")
-        cell = yaml.safe_load(p.read_text())
+        cell = TestCellConfig.load(p)
         if single_cylinder and eng.n_cylinders > 1:
-            n = eng.n_cylinders
+            cell = cell.scaled_to_one_cylinder(eng.n_cylinders)
             eng = dataclasses.replace(eng, n_cylinders=1, firing_order=(1,))
-            cell["exhaust"]["groups"] = [[1]]
-            cell["intake"]["plenum"]["volume_m3"] /= n
-            cell["exhaust"]["restriction_area_m2"] /= n
-            thr = cell["intake"]["throttle"]
-            thr["bore_m"] /= math.sqrt(n)
-            for key in ("inlet_duct",):
-                d = cell["intake"][key]
-                d["d_in_m"] /= math.sqrt(n)
-                d["d_out_m"] /= math.sqrt(n)
-            tp = cell["exhaust"]["tailpipe"]
-            tp["d_in_m"] /= math.sqrt(n)
-            tp["d_out_m"] /= math.sqrt(n)
         return cls(eng, cell, **kw)
 
     def _build_network(self) -> None:
         c, n = self.cell, self.ncyl
-        ex = _req(c, "exhaust")
-        groups = ex.get("groups") or [list(range(1, n + 1))]
+        groups = c.exhaust_groups(n)
         if sorted(x for g in groups for x in g) != list(range(1, n + 1)):
             raise ValueError(f"exhaust.groups {groups} must hold every cylinder 1..{n} once")
         self.groups = groups
@@ -175,29 +192,31 @@ class MultiCylinderEngine:
             + ["source", "sink"]
         self.vol_index = {v: i for i, v in enumerate(vols)}
         self.i_plen, self.i_coll = n, n + 1
-        ir, er = _req(c, "intake", "runner"), _req(c, "exhaust", "runner")
-        du, tp = _req(c, "intake", "inlet_duct"), _req(c, "exhaust", "tailpipe")
-        pipes = [PipeSpec("inlet", du["length_m"], du["d_in_m"], du["d_out_m"], du["t_wall_k"], "source", "plenum")]
+        ir, er = c.intake.runner, c.exhaust.runner
+        du, tp = c.intake.inlet_duct, c.exhaust.tailpipe
+        pipes = [PipeSpec("inlet", du.length_m, du.d_in_m, du.d_out_m, du.t_wall_k, "source", "plenum")]
         for k in range(n):
-            pipes.append(PipeSpec(f"int{k + 1}", ir["length_m"], ir["d_in_m"], ir["d_out_m"], ir["t_wall_in_k"],
-                                  "plenum", f"cyl{k + 1}", ir.get("friction_mult", 1.0), ir.get("ht_mult", 1.0)))
+            pipes.append(PipeSpec(f"int{k + 1}", ir.length_m, ir.d_in_m, ir.d_out_m, ir.t_wall_in_k,
+                                  "plenum", f"cyl{k + 1}", ir.friction_mult, ir.ht_mult))
         grp_of = {cyl: j for j, g in enumerate(groups) for cyl in g}
         for k in range(n):
-            pipes.append(PipeSpec(f"exh{k + 1}", er["length_m"], er["d_in_m"], er["d_out_m"], er["t_wall_in_k"],
-                                  f"cyl{k + 1}", colls[grp_of[k + 1]], er.get("friction_mult", 1.0),
-                                  er.get("ht_mult", 1.0)))
+            pipes.append(PipeSpec(f"exh{k + 1}", er.length_m, er.d_in_m, er.d_out_m, er.t_wall_in_k,
+                                  f"cyl{k + 1}", colls[grp_of[k + 1]], er.friction_mult, er.ht_mult))
         if ng > 1:
-            dp = _req(c, "exhaust", "downpipe")
+            dp, mg = c.exhaust.downpipe, c.exhaust.merge
+            if dp is None or mg is None:
+                raise ValueError(f"test-cell config {c.source}: exhaust.downpipe and exhaust.merge are required "
+                                 f"with {ng} exhaust groups")
             for j in range(ng):
-                pipes.append(PipeSpec(f"down{j + 1}", dp["length_m"], dp["d_in_m"], dp["d_out_m"], dp["t_wall_k"],
+                pipes.append(PipeSpec(f"down{j + 1}", dp.length_m, dp.d_in_m, dp.d_out_m, dp.t_wall_k,
                                       colls[j], "merge"))
-        pipes.append(PipeSpec("tail", tp["length_m"], tp["d_in_m"], tp["d_out_m"], tp["t_wall_k"],
+        pipes.append(PipeSpec("tail", tp.length_m, tp.d_in_m, tp.d_out_m, tp.t_wall_k,
                               "merge" if ng > 1 else colls[0], "sink"))
         self.net = net = PipeNetwork(pipes, self.dx_m, self.vol_index)
         # wall temperature varies linearly along runners (plenum/port, port/collector)
         for k in range(n):
-            for name, t0, t1 in ((f"int{k + 1}", ir["t_wall_in_k"], ir["t_wall_out_k"]),
-                                 (f"exh{k + 1}", er["t_wall_in_k"], er["t_wall_out_k"])):
+            for name, t0, t1 in ((f"int{k + 1}", ir.t_wall_in_k, ir.t_wall_out_k),
+                                 (f"exh{k + 1}", er.t_wall_in_k, er.t_wall_out_k)):
                 j = net.pipe_index(name)
                 c0, nn = net.pipe_c0[j], net.pipe_n[j]
                 net.twc[c0:c0 + nn] = np.linspace(t0, t1, nn + 2)[1:-1]
@@ -221,22 +240,16 @@ class MultiCylinderEngine:
         self.vfixed[self.vol_index["sink"]] = 1
         self.vhA = np.zeros(nv)
         self.vtw = np.full(nv, 300.0)
-        pl, co = _req(c, "intake", "plenum"), _req(c, "exhaust", "collector")
-        self.vV[self.i_plen] = pl["volume_m3"]
-        self.vhA[self.i_plen] = pl.get("h_a_w_k", 0.0)
-        self.vtw[self.i_plen] = pl.get("t_wall_k", 300.0)
+        pl = c.intake.plenum
+        self.vV[self.i_plen] = pl.volume_m3
+        self.vhA[self.i_plen] = pl.h_a_w_k
+        self.vtw[self.i_plen] = pl.t_wall_k
         self.exh_vols = [self.vol_index[v] for v in colls] + ([self.vol_index["merge"]] if ng > 1 else [])
-        for v in colls:
+        for v, vol in [(v, c.exhaust.collector) for v in colls] + ([("merge", mg)] if ng > 1 else []):
             i = self.vol_index[v]
-            self.vV[i] = co["volume_m3"]
-            self.vhA[i] = co.get("h_a_w_k", 0.0)
-            self.vtw[i] = co.get("t_wall_k", 600.0)
-        if ng > 1:
-            mg = _req(c, "exhaust", "merge")
-            i = self.vol_index["merge"]
-            self.vV[i] = mg["volume_m3"]
-            self.vhA[i] = mg.get("h_a_w_k", 0.0)
-            self.vtw[i] = mg.get("t_wall_k", 600.0)
+            self.vV[i] = vol.volume_m3
+            self.vhA[i] = vol.h_a_w_k
+            self.vtw[i] = vol.t_wall_k
         self.vol_st = np.zeros((nv, L.NVS))
         # open ends (junctions) have the full pipe area as orifice
         for e, v in enumerate(net.end_vol):
@@ -249,12 +262,12 @@ class MultiCylinderEngine:
             for j in range(len(pipes)) if pipes[j].name.startswith("int")))
         self.e_throttle = 2 * net.pipe_index("inlet") + 1
         self.e_restr = 2 * net.pipe_index("tail") + 1
-        thr = _req(c, "intake", "throttle")
-        self.a_throttle_max = thr["cd"] * 0.25 * math.pi * thr["bore_m"] ** 2
-        self.a_restr = float(_req(c, "exhaust", "restriction_area_m2"))
+        thr = c.intake.throttle
+        self.a_throttle_max = thr.cd * 0.25 * math.pi * thr.bore_m ** 2
+        self.a_restr = c.exhaust.restriction_area_m2
         # the back-pressure controller can open the restriction no further than the tailpipe's
         # own exit: below the back pressure of the open exhaust a P_exh target is unreachable
-        self.a_restr_max = 0.25 * math.pi * float(_req(c, "exhaust", "tailpipe", "d_out_m")) ** 2
+        self.a_restr_max = 0.25 * math.pi * c.exhaust.tailpipe.d_out_m ** 2
         # geometry tables (cylinder-local crank angle)
         g = self.eng.geometry
         self.theta_tab = np.arange(0.0, 720.0 + 0.5 * TABLE_STEP_DEG, TABLE_STEP_DEG)
@@ -268,11 +281,11 @@ class MultiCylinderEngine:
             self.cpar[k, L.C_OFF] = fo.index(k + 1) * 720.0 / n
             self.cpar[k, L.C_INT_END] = 2 * net.pipe_index(f"int{k + 1}") + 1
             self.cpar[k, L.C_EXH_END] = 2 * net.pipe_index(f"exh{k + 1}")
-            li = ir["length_m"]
-            self.cpar[k, L.C_PORT_CELL] = net.cell_at(f"int{k + 1}", li - float(_req(c, "intake", "injector_from_valve_m")))
-            self.cpar[k, L.C_PINT_CELL] = net.cell_at(f"int{k + 1}", li - float(_req(c, "intake", "transducer_from_valve_m")))
-            self.cpar[k, L.C_PEXH_CELL] = net.cell_at(f"exh{k + 1}", float(_req(c, "exhaust", "transducer_from_valve_m")))
-            self.cpar[k, L.C_TC_CELL] = net.cell_at(f"exh{k + 1}", float(_req(c, "exhaust", "thermocouple_from_valve_m")))
+            li = ir.length_m
+            self.cpar[k, L.C_PORT_CELL] = net.cell_at(f"int{k + 1}", li - c.intake.injector_from_valve_m)
+            self.cpar[k, L.C_PINT_CELL] = net.cell_at(f"int{k + 1}", li - c.intake.transducer_from_valve_m)
+            self.cpar[k, L.C_PEXH_CELL] = net.cell_at(f"exh{k + 1}", c.exhaust.transducer_from_valve_m)
+            self.cpar[k, L.C_TC_CELL] = net.cell_at(f"exh{k + 1}", c.exhaust.thermocouple_from_valve_m)
             self.cpar[k, L.C_BORE] = g.bore_m
             self.cpar[k, L.C_VD] = g.displacement_m3
             ah, ap = g.fixed_wall_area_m2
@@ -299,6 +312,7 @@ class MultiCylinderEngine:
         self.phi = 360.0
         self.cycle = 0
         self.gas: GasTables | None = None
+        self.act: Actuators | None = None     # set by the first (fresh) run, kept for warm starts
         self._op_key: tuple | None = None
         self.rng = np.random.default_rng(0)
 
@@ -337,7 +351,7 @@ class MultiCylinderEngine:
             if p.name.startswith(("exh", "down")) or p.name == "tail":
                 pr, T, ya = p_exh, 800.0, 0.0
             else:
-                pr, T, ya = (p_int if p.name != "inlet" else self.p_src), self.t_amb, 1.0
+                pr, T, ya = (p_int if p.name != "inlet" else self.act.p_source_pa), self.t_amb, 1.0
             r = ya * R[0] + (1 - ya) * R[2]
             for i in range(c0, c0 + nn):
                 self.q[i] = conserved_from(pr / (r * T), 0.0, T, ya, 0.0, par, R, cvt, et)
@@ -367,7 +381,7 @@ class MultiCylinderEngine:
 
     def _set_reservoirs(self) -> None:
         par, R, cvt, et = self.gpack
-        for name, p, T in (("source", self.p_src, self.t_int), ("sink", self.p_amb, self.t_amb)):
+        for name, p, T in (("source", self.act.p_source_pa, self.t_int), ("sink", self.p_amb, self.t_amb)):
             v = self.vol_index[name]
             e, cv = mix_e_cv(T, 1.0, 0.0, par, cvt, et)
             self.vol_st[v, :8] = [p, T, R[0], (cv + R[0]) / cv, cv + R[0], 1.0, 0.0, e + R[0] * T]
@@ -386,9 +400,9 @@ class MultiCylinderEngine:
         return ip, ep
 
     def _set_burn(self, op: OperatingPoint, sig_ca50: float, sig_dur: float) -> None:
-        comb = self.cell.get("combustion", {})
-        ca50 = op.ca50_deg if op.ca50_deg is not None else float(comb.get("ca50_deg", 9.0))
-        dur = op.burn_10_90_deg if op.burn_10_90_deg is not None else float(comb.get("burn_10_90_deg", 30.0))
+        comb = self.cell.combustion
+        ca50 = op.ca50_deg if op.ca50_deg is not None else comb.ca50_deg
+        dur = op.burn_10_90_deg if op.burn_10_90_deg is not None else comb.burn_10_90_deg
         for k in range(self.ncyl):
             c50 = ca50 + (self.rng.normal(0.0, sig_ca50) if sig_ca50 > 0 else 0.0)
             d = max(5.0, dur + (self.rng.normal(0.0, sig_dur) if sig_dur > 0 else 0.0))
@@ -463,270 +477,250 @@ class MultiCylinderEngine:
     # ------------------------------------------------------------------ controllers
     def _psi(self, p0: float, pd: float) -> float:
         """Orifice mass flux per unit area (kg/s/m^2) for air from p0 (stagnation) to pd."""
-        return orifice_mdot(p0, self.t_int, 287.0, 1.4, pd, 1.0)
+        return air_orifice_flux(p0, self.t_int, pd)
 
     def run_to_convergence(self, op: OperatingPoint, max_cycles: int | None = None,
                            warm: bool = False, progress: bool = False,
-                           ccv: bool = False, nmep_control: str | None = None) -> RunResult:
+                           ccv: bool = False, nmep_control: str | NmepControl | None = None) -> RunResult:
         """Run cycles with the controllers active until the operating point is met and the
         engine is cyclically converged (or max_cycles). warm: continue from the present state.
 
         nmep_control: "fuel" (fuel per cycle adjusted to reach op.nmep_pa, the AFR moving at most
         by the factor controllers.afr_band from op.afr) or "afr" (fuel follows the trapped air
-        at op.afr; NMEP is a result); default controllers.nmep_control of the test-cell file."""
-        import time
+        at op.afr; NMEP is a result); default controllers.nmep_control of the test-cell file.
 
+        Per cycle: the MAP set-point (ramp), the actuators into the kernel and one cycle; the
+        observation (cycle means, changes, target errors); the stop tests (converged, or stuck
+        at a throttle stop / without work); then each controller's update."""
         t_start = time.perf_counter()
-        conv = self.cell.get("convergence", {})
-        ctl = self.cell.get("controllers", {})
-        comb = self.cell.get("combustion", {})
-        max_cycles = int(max_cycles or conv.get("max_cycles", 60))
-        min_cycles = int(conv.get("min_cycles", 6))
-        rgf_tol = float(conv.get("rgf_tol", 2e-4))
-        mtol = float(conv.get("mass_tol_rel", 1e-3))
-        bal_tol = float(conv.get("balance_tol_rel", 5e-4))
-        map_tol = float(ctl.get("map_tol_pa", 500.0))
-        nmep_tol = float(ctl.get("nmep_tol_rel", 0.01))
-        pexh_tol = float(ctl.get("pexh_tol_pa", 500.0))
-        relax = float(ctl.get("relax", 0.7))
-        mode = nmep_control or str(ctl.get("nmep_control", "fuel" if self.eng.injection == "di" else "afr"))
-        if mode not in ("fuel", "afr"):
-            raise ValueError(f"nmep_control must be 'fuel' or 'afr', got {mode!r}")
-        nmep_fuel = mode == "fuel"
-        afr_band = float(ctl.get("afr_band", 1.25))
-        afr = float(op.afr if op.afr is not None else comb.get("afr", 14.5))
+        run = self._start_run(op, max_cycles, warm, progress, ccv, nmep_control)
+        for it in range(run.max_cycles):
+            res = self._step_cycle(run, it)
+            obs, measure = self._observe(run, res)
+            if self._converged(run, it, measure):
+                run.converged = True
+                break
+            if self._stuck(run, obs, measure):
+                run.stopped_early = True
+                break
+            for c in run.controllers():
+                c.update(obs)
+            self._follow_burned_afr(run, obs, it)
+            run.prev = res if obs.valid else None
+        return self._result(run, t_start)
+
+    def _start_run(self, op: OperatingPoint, max_cycles: int | None, warm: bool, progress: bool, ccv: bool,
+                   nmep_control: str | NmepControl | None) -> "_Run":
+        """Operating point into the kernel's parameters, set-point, (fresh) state and controllers."""
+        cfg, ctl = self.cell, self.cell.controllers
+        max_cycles = int(max_cycles or cfg.convergence.max_cycles)
+        mode = self._nmep_mode(nmep_control)
+        afr = float(op.afr if op.afr is not None else cfg.combustion.afr)
         if not 5.0 < afr < 100.0:
             raise ValueError(f"AFR {afr} out of range")
+        sig50, sigd = self._set_operating_point(op, ccv)
+        nmep_fuel = mode is NmepControl.FUEL
+        load_t = op.gimep_pa if op.gimep_pa is not None else op.nmep_pa
+        sp = MapSetpoint(op.map_pa, op.map_pa is not None and op.map_pa > 0.995 * self.p_amb)
+        # SI load control: without a MAP target the throttle sets the load (AFR fixed)
+        load_by_throttle = sp.map_pa is None and load_t is not None and not nmep_fuel
+        if load_by_throttle:
+            # cascade: the load loop moves a MAP set-point (load ~ MAP at fixed AFR and cams),
+            # the MAP loop follows it with throttle or boost
+            sp.map_pa = LoadByMapController.initial_map_pa(load_t, self.p_amb)
+            sp.boosted = sp.map_pa > 0.995 * self.p_amb
+        fresh = not warm or self.gas is None or abs(self.afr_tables - afr) > 1e-9
+        if fresh:
+            self._fresh_start(op, sp, afr, load_by_throttle)
+        par, R, cvt, et = self.gpack
+        ef, _ = mix_e_cv(self.eng.t_fuel_k, 0.0, 1.0, par, cvt, et)
+        self.cpar[:, L.C_HFUEL] = ef + R[1] * self.eng.t_fuel_k
+        map_final = sp.map_pa
+        ramp = None
+        if map_final is not None and fresh and not sp.boosted and not load_by_throttle:
+            ramp = MapRamp(max(map_final, 0.95 * self.p_amb), map_final, ctl.map_ramp_cycles, ctl.map_tol_pa)
+        act = self.act
+        return _Run(
+            op=op, max_cycles=max_cycles, nmep_fuel=nmep_fuel, afr=afr, sig50=sig50, sigd=sigd, ccv=ccv,
+            progress=progress, sp=sp, map_final=map_final, load_t=load_t, load_by_throttle=load_by_throttle,
+            ramp=ramp, throttle=ThrottleController(act, sp, self.a_throttle_max, self.v_intake, self.t_int,
+                                                   self.eng.injection == "pfi", ctl.map_tol_pa),
+            boost=BoostController(act, sp, ctl.relax),
+            load=LoadByMapController(act, sp, load_t, self.p_amb, self.a_throttle_max) if load_by_throttle else None,
+            fuel=FuelController(act, afr, load_t if nmep_fuel else None, ctl.relax, ctl.afr_band),
+            back_pressure=None if op.pexh_pa is None else BackPressureController(
+                act, op.pexh_pa, self.p_amb, self.a_restr_max, ctl.relax))
+
+    def _nmep_mode(self, nmep_control: str | NmepControl | None) -> NmepControl:
+        """The run's load-control mode: argument, else the test-cell file, else by injection type."""
+        mode = nmep_control or self.cell.controllers.nmep_control
+        if mode is None:
+            return NmepControl.FUEL if self.eng.injection == "di" else NmepControl.AFR
+        try:
+            return NmepControl(mode)
+        except ValueError:
+            raise ValueError(f"nmep_control must be 'fuel' or 'afr', got {mode!r}") from None
+
+    def _set_operating_point(self, op: OperatingPoint, ccv: bool) -> tuple[float, float]:
+        """Speed, blowby, valve events, burn and injection into the cylinder parameters;
+        returns the CCV sigmas (CA50, duration) used per cycle (0 without ccv)."""
+        comb, fi = self.cell.combustion, self.cell.fuel_injection
         self.rpm = float(op.rpm)
         self.t_int = self.t_amb
         g = self.eng.geometry
         self.cpar[:, L.C_SP] = 2.0 * g.stroke_m * self.rpm / 60.0
-        self.cpar[:, L.C_BB] = float(comb.get("blowby_fraction", 0.02))
+        self.cpar[:, L.C_BB] = comb.blowby_fraction
         self.cpar[:, L.C_ETA] = self.eng.combustion_efficiency
-        ip, ep = self._valve_tables(op)
-        self.controls_ip, self.controls_ep = ip, ep
-        sig50 = float(comb.get("ccv_sigma_ca50_deg", 0.0)) if ccv else 0.0
-        sigd = float(comb.get("ccv_sigma_duration_deg", 0.0)) if ccv else 0.0
+        self.controls_ip, self.controls_ep = self._valve_tables(op)
+        sig50 = comb.ccv_sigma_ca50_deg if ccv else 0.0
+        sigd = comb.ccv_sigma_duration_deg if ccv else 0.0
         self._set_burn(op, sig50, sigd)
-        # injection
-        fi = self.cell.get("fuel_injection", {})
         if self.eng.injection == "pfi":
             self.cpar[:, L.C_INJ_MODE] = L.InjectionMode.PORT
-            self.cpar[:, L.C_INJ_START] = float(fi.get("pfi_start_deg", 60.0))
-            self.cpar[:, L.C_INJ_DUR] = float(fi.get("pfi_duration_deg", 120.0))
+            self.cpar[:, L.C_INJ_START] = fi.pfi_start_deg
+            self.cpar[:, L.C_INJ_DUR] = fi.pfi_duration_deg
         else:
             self.cpar[:, L.C_INJ_MODE] = L.InjectionMode.DIRECT
-        map_t = op.map_pa
-        boosted = map_t is not None and map_t > 0.995 * self.p_amb
-        load_t = op.gimep_pa if op.gimep_pa is not None else op.nmep_pa
-        # SI load control: without a MAP target the throttle sets the load (AFR fixed)
-        load_by_throttle = map_t is None and load_t is not None and not nmep_fuel
-        if load_by_throttle:
-            # cascade: the load loop moves a MAP set-point (load ~ MAP at fixed AFR and cams),
-            # the MAP loop below follows it with throttle or boost
-            map_t = min(0.6 * self.p_amb * load_t / 4e5, 2.5 * self.p_amb)
-            boosted = map_t > 0.995 * self.p_amb
-        fresh = not warm or self.gas is None or abs(self.afr_tables - afr) > 1e-9
-        if fresh:
-            self.map_int = 0.0
-            self._set_gas(afr)
-            self.p_src = max(self.p_amb, map_t * 1.02) if boosted else self.p_amb
-            p0 = (max(map_t, 0.95 * self.p_amb) if not load_by_throttle else map_t) if map_t is not None \
-                else 0.97 * self.p_amb
-            self._initialise(op, p0, op.pexh_pa or 1.02 * self.p_amb)
-            vd = g.displacement_m3
-            # fuel guess: trapped air at 85 % of plenum density
-            rho = p0 / (287.0 * self.t_amb)
-            self.m_fuel = 0.85 * rho * vd / afr
-            mdot_guess = 0.8 * rho * vd * self.ncyl * self.rpm / 120.0
-            if map_t is not None and not boosted:
-                self.a_thr = min(self.a_throttle_max, mdot_guess / max(self._psi(self.p_src, map_t), 1e-9))
-            else:
-                self.a_thr = self.a_throttle_max
-            self.a_restr_now = self.a_restr
-        pexh_floor = False      # P_exh target below what the fully open exhaust gives
-        n_stuck = 0             # cycles with the throttle at a stop short of the MAP target, or no work
-        stopped_early = False
-        par, R, cvt, et = self.gpack
-        ef, _ = mix_e_cv(self.eng.t_fuel_k, 0.0, 1.0, par, cvt, et)
-        self.cpar[:, L.C_HFUEL] = ef + R[1] * self.eng.t_fuel_k
-        history: list[dict[str, float]] = []
-        prev: CycleResult | None = None
-        converged = False
-        last = None
-        measure: dict[str, float] = {}
-        map_final = map_t
-        ramp = float(ctl.get("map_ramp_cycles", 4.0))
-        ramp_from = max(map_t, 0.95 * self.p_amb) if (map_t is not None and fresh and not boosted
-                                                     and not load_by_throttle) else None
-        e_prev: float | None = None   # throttle loop: last relative MAP error, step exponent
-        thr_step = 1.0
-        for it in range(max_cycles):
-            if ramp_from is not None:
-                # approach a throttled MAP from the unthrottled, firmly firing state: a cold start
-                # straight at low MAP can settle on the misfire-like branch (exhaust re-breathing)
-                # the ramp is cut once RAMP_CUT of the span is left: by then the engine fires at
-                # a MAP near the target and the flow-balance throttle step below closes the rest
-                # in a few cycles, instead of the exponential's ~ramp*ln(span/map_tol) cycles
-                f_ramp = math.exp(-it / ramp)
-                map_t = map_final + (ramp_from - map_final) * f_ramp
-                if abs(map_t - map_final) < 0.2 * map_tol or f_ramp < RAMP_CUT:
-                    map_t = map_final
-            self.end_aout[self.e_throttle] = self.end_ain[self.e_throttle] = self.a_thr
-            self.end_aout[self.e_restr] = self.end_ain[self.e_restr] = self.a_restr_now
-            self.cpar[:, L.C_MFUEL] = self.m_fuel
-            self._set_reservoirs()
-            if ccv:
-                self._set_burn(op, sig50, sigd)
-            res = self._run_cycle()
-            last = res
-            valid = bool(np.all(self.done[:, L.IVC_DONE] == 2.0)) and self.cycle >= 2
-            nmep = float(np.mean(res.nmep_pa))
-            load = float(np.mean(res.gimep_pa)) if op.gimep_pa is not None else nmep
-            measure = {"cycle": float(self.cycle), "map_pa": res.map_pa, "nmep_pa": nmep,
-                       "pexh_pa": res.pexh_pa, "rgf": float(np.nanmean(res.rgf)) if valid else float("nan"),
-                       "airflow_kg_s": res.airflow_kg_s, "a_throttle_m2": self.a_thr, "p_src_pa": self.p_src,
-                       "m_fuel_kg": self.m_fuel}
-            if prev is not None and valid:
-                d_rgf = float(np.nanmax(np.abs(res.rgf - prev.rgf)))
-                d_m = float(np.nanmax(np.abs(res.m_trap_kg / prev.m_trap_kg - 1.0)))
-                d_air = abs(res.airflow_kg_s / prev.airflow_kg_s - 1.0)
-                d_bal = abs(res.mass_in_kg - res.mass_out_kg) / max(res.mass_in_kg, 1e-30)
-                measure.update(d_rgf=d_rgf, d_mtrap_rel=d_m, d_airflow_rel=d_air, d_balance_rel=d_bal)
-            # targets
-            e_map = (res.map_pa - map_final) if (map_final is not None and not load_by_throttle) else 0.0
-            e_nmep = (load / load_t - 1.0) if (load_t is not None and (nmep_fuel or load_by_throttle)) else 0.0
-            e_pexh = (res.pexh_pa - op.pexh_pa) if op.pexh_pa is not None else 0.0
-            measure.update(e_map_pa=e_map, e_nmep_rel=e_nmep, e_pexh_pa=e_pexh)
-            history.append(measure)
-            if progress:
-                print(f"[testcell] {op.name} cycle {self.cycle}: MAP {res.map_pa / 1e3:.2f} kPa "
-                      f"NMEP {nmep / 1e5:.3f} bar Pexh {res.pexh_pa / 1e3:.2f} kPa RGF {measure['rgf']:.4f} "
-                      f"air {res.airflow_kg_s * 1e3:.2f} g/s", file=sys.stderr, flush=True)
-            # a P_exh target below the open exhaust's back pressure is met by the open exhaust
-            ok_pexh = abs(e_pexh) <= pexh_tol or (pexh_floor and e_pexh > 0.0)
-            ok_targets = abs(e_map) <= map_tol and abs(e_nmep) <= nmep_tol and ok_pexh
-            ok_conv = ("d_rgf" in measure and measure["d_rgf"] <= rgf_tol and measure["d_mtrap_rel"] <= mtol
-                       and measure["d_airflow_rel"] <= 5 * mtol and measure["d_balance_rel"] <= bal_tol)
-            if ok_targets and ok_conv and it + 1 >= min_cycles:
-                converged = True
-                break
-            # a MAP target the throttle cannot reach (shut with MAP still high from exhaust
-            # re-breathing, or wide open with MAP low) after the ramp has ended: the stop does
-            # not move, so 12 cycles there decide it; end (not converged, reason reported)
-            thr_stuck = (map_t is not None and map_final is not None and not boosted and not load_by_throttle
-                         and abs(map_t - map_final) < 1.0 and (
-                             (self.a_thr <= 1.01e-7 and e_map > map_tol) or
-                             (self.a_thr >= self.a_throttle_max and e_map < -map_tol)))
-            # likewise a cycle that makes no work (re-breathing so strong that the burn cannot
-            # pay for the pumping) after the ramp: nothing a controller does here revives it
-            dead = (valid and nmep <= 0.0 and (map_t is None or map_final is None or abs(map_t - map_final) < 1.0))
-            n_stuck = n_stuck + 1 if (thr_stuck or dead) else 0
-            if n_stuck >= 12:
-                stopped_early = True
-                break
-            # controller updates for the next cycle
-            if map_t is not None and valid:
-                if not boosted:
-                    # Newton step on the steady flow balance throttle flow = engine flow, both
-                    # taken as functions of the cycle-mean MAP (so the plenum's filling during
-                    # the cycle does not enter): throttle m = c*A*psi(p_src, MAP) with c
-                    # calibrated on this cycle (duct loss and pulsation), engine m ~ MAP
-                    # (speed-density). A = target throttle area for MAP = map_t.
-                    m_thr = self.eacc[L.E_SRC_M] / res.cycle_time_s
-                    # net flow through the intake valves, less the port-injected fuel it carries:
-                    # equals m_thr at steady state, so the step's fixed point is MAP = map_t
-                    m_eng = float(np.sum(self.done[:, L.INT_IN] - self.done[:, L.INT_OUT])) / res.cycle_time_s
-                    if self.eng.injection == "pfi":
-                        m_eng -= self.eacc[L.E_FUEL] / res.cycle_time_s
-                    p_hi = 0.999 * self.p_src
-                    r_meas, r_tgt = min(res.map_pa, p_hi), min(map_t, p_hi)
-                    if m_thr > 0.0 and m_eng > 0.0:
-                        ratio = (m_eng / m_thr) * (map_t / res.map_pa) * self._psi(self.p_src, r_meas) \
-                            / max(self._psi(self.p_src, r_tgt), 1e-9)
-                        e_now = (map_t - res.map_pa) / map_t
-                        if e_prev is not None and e_now * e_prev < 0.0 and abs(e_now) > 0.5 * abs(e_prev):
-                            thr_step = max(0.25, 0.5 * thr_step)   # overshooting: damp the step
-                        e_prev = e_now
-                        ratio = float(np.clip(ratio, 0.5, 2.0)) ** thr_step
-                        # plus the intake's filling: the gas held downstream of the throttle
-                        # (plenum + runners) relaxes with ~3-5 cycles at a choked throttle; half
-                        # of its excess over the target is moved in the next cycle (overdrive)
-                        m_tgt = m_eng * map_t / res.map_pa
-                        t_plen = max(self.eacc[L.E_TPLEN] / res.cycle_time_s, 200.0)
-                        dm = self.v_intake * (res.map_pa - map_t) / (287.0 * t_plen)
-                        od = float(np.clip(1.0 - OVERDRIVE * thr_step * dm / (m_tgt * res.cycle_time_s), 0.2, 3.0))
-                        self.a_thr = float(np.clip(self.a_thr * ratio * od, 1e-7, self.a_throttle_max))
-                    if self.a_thr >= self.a_throttle_max and res.map_pa < map_t - map_tol:
-                        self.message = "throttle wide open below target MAP"
-                else:
-                    self.p_src += relax * (map_t - res.map_pa) * 1.2
-            if load_by_throttle and valid and load > 0:
-                # NMEP rises roughly in proportion to MAP above the friction-free intercept
-                ratio = float(np.clip(load_t / load, 0.7, 1.4))
-                map_t = float(np.clip(res.map_pa * ratio ** 0.5, 0.15 * self.p_amb, 2.5 * self.p_amb))
-                if map_t > 0.995 * self.p_amb and not boosted:
-                    boosted = True
-                    self.a_thr = self.a_throttle_max
-                    self.p_src = max(self.p_src, map_t)
-                elif map_t < 0.98 * self.p_amb and boosted:
-                    boosted = False
-                    self.p_src = self.p_amb
-            if nmep_fuel and load_t is not None and load > 0 and valid:
-                # fuel to hit the load, AFR bounded to a plausible band around the requested one
-                m_air = float(np.mean(res.m_air_kg))
-                mf = self.m_fuel * (load_t / load) ** (0.7 * relax)
-                self.m_fuel = float(np.clip(mf, m_air / (afr * afr_band), m_air / (afr / afr_band)))
-                # keep the burned-gas composition that of the AFR actually burned
-                afr_now = m_air / max(float(np.mean(res.fuel_kg)), 1e-12)
-                if abs(afr_now / self.afr_tables - 1.0) > 0.005 and it + 3 < max_cycles:
-                    self._retable(afr_now)
-            elif valid:
-                # fuel follows the trapped air at the requested AFR
-                self.m_fuel = float(np.mean(res.m_air_kg) / afr)
-            if op.pexh_pa is not None:
-                pd = self.p_amb
-                f_now = orifice_mdot(res.pexh_pa, 700.0, 290.0, 1.33, pd, 1.0)
-                f_tgt = orifice_mdot(op.pexh_pa, 700.0, 290.0, 1.33, pd, 1.0)
-                m_snk = self.eacc[L.E_SNK_M] / res.cycle_time_s
-                # what the restriction must pass at steady state: air + fuel - blowby
-                m_eng = (self.eacc[L.E_SRC_M] + self.eacc[L.E_FUEL] - self.eacc[L.E_BB]) / res.cycle_time_s
-                if f_tgt <= 0.0:
-                    # a target at or below ambient passes no flow: only the open exhaust comes close
-                    self.a_restr_now, pexh_floor = self.a_restr_max, True
-                elif m_snk > 0 and m_eng > 0:   # (a misfiring, re-breathing cycle can have m_eng < 0)
-                    # steady state: the restriction passes what the engine delivers (the exhaust
-                    # tank's filling is taken out with the measured sink flow)
-                    self.a_restr_now = float(self.a_restr_now * (m_eng / m_snk) ** relax * (f_now / f_tgt) ** 2.0)
-                    pexh_floor = self.a_restr_now >= self.a_restr_max
-                    self.a_restr_now = min(self.a_restr_now, self.a_restr_max)
-            prev = res if valid else None
+        return sig50, sigd
+
+    def _fresh_start(self, op: OperatingPoint, sp: MapSetpoint, afr: float, load_by_throttle: bool) -> None:
+        """Gas tables, pipes and volumes at rest, and first guesses of every actuator."""
+        map_t = sp.map_pa
+        self._set_gas(afr)
+        p_src = max(self.p_amb, map_t * 1.02) if sp.boosted else self.p_amb
+        self.act = Actuators(a_throttle_m2=self.a_throttle_max, p_source_pa=p_src, a_restriction_m2=self.a_restr,
+                             m_fuel_kg=0.0)
+        p0 = (max(map_t, 0.95 * self.p_amb) if not load_by_throttle else map_t) if map_t is not None \
+            else 0.97 * self.p_amb
+        self._initialise(op, p0, op.pexh_pa or 1.02 * self.p_amb)
+        vd = self.eng.geometry.displacement_m3
+        # fuel guess: trapped air at 85 % of plenum density
+        rho = p0 / (287.0 * self.t_amb)
+        self.act.m_fuel_kg = 0.85 * rho * vd / afr
+        mdot_guess = 0.8 * rho * vd * self.ncyl * self.rpm / 120.0
+        if map_t is not None and not sp.boosted:
+            self.act.a_throttle_m2 = min(self.a_throttle_max, mdot_guess / max(self._psi(p_src, map_t), 1e-9))
+
+    def _step_cycle(self, run: "_Run", it: int) -> CycleResult:
+        """MAP ramp, actuators into the kernel's boundaries and parameters, one engine cycle."""
+        if run.ramp is not None:
+            run.sp.map_pa = run.ramp.setpoint(it)
+        act = self.act
+        self.end_aout[self.e_throttle] = self.end_ain[self.e_throttle] = act.a_throttle_m2
+        self.end_aout[self.e_restr] = self.end_ain[self.e_restr] = act.a_restriction_m2
+        self.cpar[:, L.C_MFUEL] = act.m_fuel_kg
+        self._set_reservoirs()
+        if run.ccv:
+            self._set_burn(run.op, run.sig50, run.sigd)
+        res = self._run_cycle()
+        run.last = res
+        return res
+
+    def _observe(self, run: "_Run", res: CycleResult) -> tuple[CycleObservation, dict[str, float]]:
+        """The controllers' view of the cycle and its history entry (changes, target errors)."""
+        op, act = run.op, self.act
+        valid = bool(np.all(self.done[:, L.IVC_DONE] == 2.0)) and self.cycle >= 2
+        nmep = float(np.mean(res.nmep_pa))
+        load = float(np.mean(res.gimep_pa)) if op.gimep_pa is not None else nmep
+        measure = {"cycle": float(self.cycle), "map_pa": res.map_pa, "nmep_pa": nmep,
+                   "pexh_pa": res.pexh_pa, "rgf": float(np.nanmean(res.rgf)) if valid else float("nan"),
+                   "airflow_kg_s": res.airflow_kg_s, "a_throttle_m2": act.a_throttle_m2,
+                   "p_src_pa": act.p_source_pa, "m_fuel_kg": act.m_fuel_kg}
+        prev = run.prev
+        if prev is not None and valid:
+            d_rgf = float(np.nanmax(np.abs(res.rgf - prev.rgf)))
+            d_m = float(np.nanmax(np.abs(res.m_trap_kg / prev.m_trap_kg - 1.0)))
+            d_air = abs(res.airflow_kg_s / prev.airflow_kg_s - 1.0)
+            d_bal = abs(res.mass_in_kg - res.mass_out_kg) / max(res.mass_in_kg, 1e-30)
+            measure.update(d_rgf=d_rgf, d_mtrap_rel=d_m, d_airflow_rel=d_air, d_balance_rel=d_bal)
+        map_final, load_t = run.map_final, run.load_t
+        e_map = (res.map_pa - map_final) if (map_final is not None and not run.load_by_throttle) else 0.0
+        e_nmep = (load / load_t - 1.0) if (load_t is not None and (run.nmep_fuel or run.load_by_throttle)) else 0.0
+        e_pexh = (res.pexh_pa - op.pexh_pa) if op.pexh_pa is not None else 0.0
+        measure.update(e_map_pa=e_map, e_nmep_rel=e_nmep, e_pexh_pa=e_pexh)
+        run.history.append(measure)
+        if run.progress:
+            print(f"[testcell] {op.name} cycle {self.cycle}: MAP {res.map_pa / 1e3:.2f} kPa "
+                  f"NMEP {nmep / 1e5:.3f} bar Pexh {res.pexh_pa / 1e3:.2f} kPa RGF {measure['rgf']:.4f} "
+                  f"air {res.airflow_kg_s * 1e3:.2f} g/s", file=sys.stderr, flush=True)
+        e = self.eacc
+        obs = CycleObservation(
+            valid=valid, cycle_time_s=res.cycle_time_s, map_pa=res.map_pa, pexh_pa=res.pexh_pa, load_pa=load,
+            m_air_kg=float(np.mean(res.m_air_kg)), fuel_kg=float(np.mean(res.fuel_kg)),
+            source_sum_kg=e[L.E_SRC_M], fuel_sum_kg=e[L.E_FUEL], blowby_sum_kg=e[L.E_BB], sink_sum_kg=e[L.E_SNK_M],
+            intake_valves_net_sum_kg=float(np.sum(self.done[:, L.INT_IN] - self.done[:, L.INT_OUT])),
+            t_plenum_integral_k_s=e[L.E_TPLEN])
+        return obs, measure
+
+    def _converged(self, run: "_Run", it: int, measure: dict[str, float]) -> bool:
+        """Targets met (a P_exh target below the open exhaust's back pressure is met by the open
+        exhaust), cycle-to-cycle changes and mass balance within tolerance, min_cycles run."""
+        ctl, conv = self.cell.controllers, self.cell.convergence
+        e_pexh = measure["e_pexh_pa"]
+        floor = run.back_pressure is not None and run.back_pressure.floor
+        ok_pexh = abs(e_pexh) <= ctl.pexh_tol_pa or (floor and e_pexh > 0.0)
+        ok_targets = abs(measure["e_map_pa"]) <= ctl.map_tol_pa and abs(measure["e_nmep_rel"]) <= ctl.nmep_tol_rel \
+            and ok_pexh
+        mtol = conv.mass_tol_rel
+        ok_conv = ("d_rgf" in measure and measure["d_rgf"] <= conv.rgf_tol and measure["d_mtrap_rel"] <= mtol
+                   and measure["d_airflow_rel"] <= 5 * mtol and measure["d_balance_rel"] <= conv.balance_tol_rel)
+        return ok_targets and ok_conv and it + 1 >= conv.min_cycles
+
+    def _stuck(self, run: "_Run", obs: CycleObservation, measure: dict[str, float]) -> bool:
+        """N_STUCK_STOP cycles in a row, after the ramp, at a throttle stop short of the MAP target
+        (the stop does not move) or without work (re-breathing so strong that the burn cannot pay
+        for the pumping: nothing a controller does revives it)."""
+        map_t, map_final = run.sp.map_pa, run.map_final
+        ramp_done = map_t is not None and map_final is not None and abs(map_t - map_final) < 1.0
+        thr_stuck = (ramp_done and not run.sp.boosted and not run.load_by_throttle
+                     and run.throttle.at_stop(measure["e_map_pa"]))
+        dead = (obs.valid and measure["nmep_pa"] <= 0.0 and (map_t is None or map_final is None or ramp_done))
+        run.n_stuck = run.n_stuck + 1 if (thr_stuck or dead) else 0
+        return run.n_stuck >= N_STUCK_STOP
+
+    def _follow_burned_afr(self, run: "_Run", obs: CycleObservation, it: int) -> None:
+        """With fuel on the load, keep the burned-gas composition that of the AFR actually burned
+        (not in the last cycles: the re-tabled state needs a few cycles to settle)."""
+        if not run.fuel.on_load:
+            return
+        afr_now = obs.m_air_kg / max(obs.fuel_kg, 1e-12)
+        if abs(afr_now / self.afr_tables - 1.0) > 0.005 and it + 3 < run.max_cycles:
+            self._retable(afr_now)
+
+    def _result(self, run: "_Run", t_start: float) -> RunResult:
+        """RunResult of the finished run: traces, controls and diagnostics."""
+        last = run.last
         assert last is not None
         theta = np.arange(self.nrec) * self.rec_step - 360.0
-        names = ["p_pa", "t_k", "m_kg", "mdot_int_kg_s", "mdot_exh_kg_s", "p_int_port_pa", "p_exh_port_pa",
-                 "t_exh_tc_gas_k", "u_exh_tc_m_s", "xb", "rho_exh_tc_kg_m3", "cp_exh_tc_j_kgk"]
-        traces = {n: self.ctr_done[:, i, :].copy() for i, n in enumerate(names)}
+        traces = {n: self.ctr_done[:, i, :].copy() for i, n in enumerate(TRACE_NAMES)}
         etr = {"p_plenum_pa": self.etr[L.EC_PPLEN].copy(), "p_collector_pa": self.etr[L.EC_PCOLL].copy(),
                "t_plenum_k": self.etr[L.EC_TPLEN].copy()}
-        controls = {"a_throttle_m2": self.a_thr, "throttle_open_frac": self.a_thr / self.a_throttle_max,
-                    "p_source_pa": self.p_src, "a_restriction_m2": self.a_restr_now,
-                    "m_fuel_per_cyl_kg": self.m_fuel, "intake_phase_deg": ip, "exhaust_phase_deg": ep,
-                    "afr_tables": afr, **self.events}
-        # diagnostics with reasons: a result outside what a real engine would do is flagged
+        act = self.act
+        controls = {"a_throttle_m2": act.a_throttle_m2, "throttle_open_frac": act.a_throttle_m2 / self.a_throttle_max,
+                    "p_source_pa": act.p_source_pa, "a_restriction_m2": act.a_restriction_m2,
+                    "m_fuel_per_cyl_kg": act.m_fuel_kg, "intake_phase_deg": self.controls_ip,
+                    "exhaust_phase_deg": self.controls_ep, "afr_tables": run.afr, **self.events}
+        return RunResult(op=run.op, converged=run.converged, cycles=self.cycle, convergence=run.history[-1],
+                         message="; ".join(self._diagnostics(run)), history=run.history, last=last, traces=traces,
+                         engine_traces=etr, theta_deg=theta, controls=controls,
+                         wall_time_s=time.perf_counter() - t_start)
+
+    def _diagnostics(self, run: "_Run") -> list[str]:
+        """Reasons: a result outside what a real engine would do, or a missed target, is flagged."""
+        last, op, ctl = run.last, run.op, self.cell.controllers
         diag = []
-        if not converged:
-            diag.append(f"not converged: stopped after {self.cycle} cycles, 12 of them at a throttle stop or "
-                        "without work" if stopped_early else
-                        f"not converged in {max_cycles} cycles (see convergence)")
-        if map_final is not None and abs(last.map_pa - map_final) > map_tol:
-            if self.a_thr <= 1.01e-7:
-                diag.append("MAP target not reached with the throttle closed: exhaust re-breathing alone "
-                            "holds the intake above the target")
-            elif self.a_thr >= self.a_throttle_max:
-                diag.append("MAP target not reached with the throttle wide open")
-        if op.pexh_pa is not None and pexh_floor and last.pexh_pa > op.pexh_pa + pexh_tol:
-            diag.append(f"exhaust pressure target {op.pexh_pa / 1e3:.2f} kPa is below the back pressure of "
-                        f"the fully open exhaust: P_exh {last.pexh_pa / 1e3:.2f} kPa")
+        if not run.converged:
+            diag.append(f"not converged: stopped after {self.cycle} cycles, {N_STUCK_STOP} of them at a throttle "
+                        "stop or without work" if run.stopped_early else
+                        f"not converged in {run.max_cycles} cycles (see convergence)")
+        if run.map_final is not None and abs(last.map_pa - run.map_final) > ctl.map_tol_pa:
+            reason = run.throttle.stop_reason()
+            if reason:
+                diag.append(reason)
+        if run.back_pressure is not None:
+            reason = run.back_pressure.reason(last.pexh_pa, ctl.pexh_tol_pa)
+            if reason:
+                diag.append(reason)
         nm = float(np.mean(last.nmep_pa))
         if nm <= 0.0:
             diag.append(f"NMEP {nm / 1e5:.2f} bar <= 0: the engine does not produce work")
@@ -734,23 +728,17 @@ class MultiCylinderEngine:
         if self.eng.fuel == "gasoline" and rg > 0.4:
             diag.append(f"RGF {rg:.2f} beyond the stable-combustion limit of an SI engine (~0.3-0.4); "
                         "the Wiebe burn does not misfire, so this state has no real-engine counterpart")
-        msg = "; ".join(diag)
-        return RunResult(op=op, converged=converged, cycles=self.cycle, convergence=history[-1], message=msg,
-                         history=history, last=last, traces=traces, engine_traces=etr, theta_deg=theta,
-                         controls=controls, wall_time_s=time.perf_counter() - t_start)
+        return diag
 
     def continue_cycles(self, n: int, ccv: bool = False, op: OperatingPoint | None = None) -> list[tuple[CycleResult, dict[str, np.ndarray]]]:
         """Run n more cycles with the controls frozen; returns per-cycle results and traces."""
         out = []
-        names = ["p_pa", "t_k", "m_kg", "mdot_int_kg_s", "mdot_exh_kg_s", "p_int_port_pa", "p_exh_port_pa",
-                 "t_exh_tc_gas_k", "u_exh_tc_m_s", "xb", "rho_exh_tc_kg_m3", "cp_exh_tc_j_kgk"]
-        comb = self.cell.get("combustion", {})
+        comb = self.cell.combustion
         for _ in range(n):
             if ccv and op is not None:
-                self._set_burn(op, float(comb.get("ccv_sigma_ca50_deg", 0.0)),
-                               float(comb.get("ccv_sigma_duration_deg", 0.0)))
+                self._set_burn(op, comb.ccv_sigma_ca50_deg, comb.ccv_sigma_duration_deg)
             res = self._run_cycle()
-            tr = {nm: self.ctr_done[:, i, :].copy() for i, nm in enumerate(names)}
+            tr = {nm: self.ctr_done[:, i, :].copy() for i, nm in enumerate(TRACE_NAMES)}
             tr["p_plenum_pa"] = self.etr[L.EC_PPLEN].copy()
             tr["p_collector_pa"] = self.etr[L.EC_PCOLL].copy()
             out.append((res, tr))

@@ -14,7 +14,7 @@ def test_unreachable_pexh_target_ends_at_the_open_exhaust_with_a_reason():
     # ambient is 100 kPa: friction in the downpipe and tailpipe keeps the collector above it
     op = dataclasses.replace(load_cases("gm42_l6")["6"], nmep_pa=None, map_pa=0.6e5, pexh_pa=1.0e5)
     r = cell.run_to_convergence(op, max_cycles=60)
-    tail = cell.cell["exhaust"]["tailpipe"]["d_out_m"]
+    tail = cell.cell.exhaust.tailpipe.d_out_m
     assert r.controls["a_restriction_m2"] == 0.25 * math.pi * tail ** 2    # fully open, no further
     assert r.last.pexh_pa > op.pexh_pa
     assert r.converged and r.cycles < 60
