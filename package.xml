@@ -11,15 +11,29 @@
   <maintainer email="rgf-dev@example.org">residual_estimator developers</maintainer>
   <license>Apache-2.0</license>
 
+  <!-- Every module the code imports at run time (rosdep keys; the PyPI pins are in requirements/). -->
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>residual_estimator_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>python3-numba</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-mcap-pip</exec_depend>
+  <exec_depend>python3-asammdf-pip</exec_depend>
+  <exec_depend>python3-foxglove-sdk-pip</exec_depend>
 
+  <!-- Test only: independent readers and references (see README, Dependencies and why). -->
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-pytest-xdist</test_depend>
+  <test_depend>python3-mcap-ros2-support-pip</test_depend>
+  <test_depend>python3-rosbags-pip</test_depend>
+  <test_depend>python3-cantera-pip</test_depend>
+  <test_depend>python3-websockets-pip</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

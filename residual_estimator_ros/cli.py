@@ -22,6 +22,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "sensitivity": ("residual_estimator_ros.estimate.cli_sensitivity", "input-sensitivity study at one case"),
     "co2": ("residual_estimator_ros.estimate.cli_co2", "RGF from in-cylinder and exhaust CO2 samples"),
     "rtmodel": ("residual_estimator_ros.rtmodel.cli", "real-time model: map, fit, report, export, eval"),
+    "import": ("residual_estimator_ros.nodes.import_cli", "MDF4/CSV indicating data -> bag or the graph's topics"),
+    "export": ("residual_estimator_ros.nodes.export_cli", "bag -> MDF4/CSV: estimates, real-time RGF, cycle averages"),
     "launch": ("residual_estimator_ros.nodes.launch", "start a configured graph of nodes (ros2 launch stand-in)"),
     "demo": ("residual_estimator_ros.nodes.demo", "run the whole graph on the simulated test cell"),
     "info": ("residual_estimator_ros.nodes.selftest", "print versions and the install check"),

@@ -1,8 +1,15 @@
-"""Where the package finds its data: config files, shipped bags.
+"""Where the package finds its data (config files) and where it writes (bags, caches).
 
-An editable install (the Makefile's) reads the checkout's ``config/``; a regular
-install reads ``<prefix>/share/residual_estimator_ros/config`` (setup.py data_files).
-``RGF_CONFIG_DIR`` overrides both.
+Config (engines/, cases/, testcell/, calibration/, nodes/), first match wins:
+
+1. ``RGF_CONFIG_DIR`` (a directory laid out like the checkout's ``config/``);
+2. the checkout's ``config/`` when the package runs from a source tree (editable install);
+3. ``<sys.prefix>/share/residual_estimator_ros/config``, installed by ``pip install .`` or a
+   wheel (setup.py data_files).
+
+Outputs (``bags/tmp``, ``out/cache``): ``RGF_WORK_DIR``, else the checkout root from a
+source tree, else the current directory. An installed package never writes into
+site-packages.
 """
 
 from __future__ import annotations
@@ -11,12 +18,23 @@ import os
 import sys
 from pathlib import Path
 
+PACKAGE = "residual_estimator_ros"
 _REPO_ROOT = Path(__file__).resolve().parents[1]
 
 
+def in_checkout() -> bool:
+    """True when this package is imported from a source tree (editable install or checkout)."""
+    return (_REPO_ROOT / "package.xml").is_file() and (_REPO_ROOT / "config" / "engines").is_dir()
+
+
 def repo_root() -> Path:
-    """The checkout root (meaningful for an editable install)."""
+    """The checkout root (meaningful only when in_checkout())."""
     return _REPO_ROOT
+
+
+def installed_config_dir() -> Path:
+    """Where a regular install puts the config files."""
+    return Path(sys.prefix) / "share" / PACKAGE / "config"
 
 
 def config_dir() -> Path:
@@ -24,10 +42,9 @@ def config_dir() -> Path:
     env = os.environ.get("RGF_CONFIG_DIR")
     if env:
         return Path(env)
-    local = _REPO_ROOT / "config"
-    if local.is_dir():
-        return local
-    return Path(sys.prefix) / "share" / "residual_estimator_ros" / "config"
+    if in_checkout():
+        return _REPO_ROOT / "config"
+    return installed_config_dir()
 
 
 def config_file(*parts: str) -> Path:
@@ -36,3 +53,11 @@ def config_file(*parts: str) -> Path:
     if not path.exists():
         raise FileNotFoundError(f"config file not found: {path}")
     return path
+
+
+def work_dir() -> Path:
+    """Root for outputs (bags/tmp, out/cache): RGF_WORK_DIR, the checkout, or the current directory."""
+    env = os.environ.get("RGF_WORK_DIR")
+    if env:
+        return Path(env)
+    return _REPO_ROOT if in_checkout() else Path.cwd()

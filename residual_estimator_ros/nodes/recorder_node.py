@@ -21,7 +21,7 @@ from typing import Any
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from ..paths import repo_root
+from ..paths import work_dir
 from ..record.bag_writer import BagWriter
 from ..record.msgdef import qos_to_v9
 from .common import (DIAGNOSTICS, TOPIC_TYPES, Diagnostics, NodeStartError, RateMeter, RgfNodeMixin,
@@ -29,9 +29,8 @@ from .common import (DIAGNOSTICS, TOPIC_TYPES, Diagnostics, NodeStartError, Rate
 
 
 def default_bag_dir() -> Path:
-    """bags/tmp in a checkout (gitignored), else ./bags."""
-    root = repo_root()
-    return root / "bags" / "tmp" if (root / "bags").is_dir() else Path.cwd() / "bags"
+    """bags/tmp below paths.work_dir(): the checkout's (gitignored), RGF_WORK_DIR's or the current directory's."""
+    return work_dir() / "bags" / "tmp"
 
 
 class RecorderNode(RgfNodeMixin, Node):

@@ -25,7 +25,7 @@ from typing import Any
 from rclpy.node import Node
 
 from ..ingest.records import Averages, PressureCycle
-from ..paths import repo_root
+from ..paths import work_dir
 from . import testcell_worker as tw
 from .common import (AVERAGES, PRESSURE, Diagnostics, NodeStartError, RateMeter, RgfNodeMixin, data_qos,
                      make_node_kwargs, run_single_node)
@@ -72,7 +72,7 @@ class TestCellNode(RgfNodeMixin, Node):
             self.steps = [] if self.records else tw.schedule_from_params(self.p)
         except ValueError as exc:
             raise NodeStartError(f"bad schedule: {exc}")
-        cache = Path(self.p["cache_dir"]) if self.p["cache_dir"] else repo_root() / "out" / "cache" / "testcell"
+        cache = Path(self.p["cache_dir"]) if self.p["cache_dir"] else work_dir() / "out" / "cache" / "testcell"
         self.cache_dir = cache
         self.pool: cf.ProcessPoolExecutor | None = None
         self.futures: list[cf.Future] = []

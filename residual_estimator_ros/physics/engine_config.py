@@ -8,10 +8,13 @@ from typing import Any
 
 import yaml
 
+from ..paths import config_dir
 from .geometry import CylinderGeometry
 from .valves import CamProfile, CdTable, ValveSet
 
-ENGINES_DIR = Path(__file__).resolve().parents[2] / "config" / "engines"
+# Resolved through paths.config_dir() (checkout, installed share/ or RGF_CONFIG_DIR); the
+# functions below look it up again at call time so a later RGF_CONFIG_DIR is honoured.
+ENGINES_DIR = config_dir() / "engines"
 
 
 @dataclass(frozen=True)
@@ -124,10 +127,11 @@ def _valveset(d: dict[str, Any], side: str, threshold: float, reference: str = "
 def load_engine(name_or_path: str | Path) -> EngineConfig:
     """Load an engine by name (config/engines/<name>.yaml) or by file path."""
     p = Path(name_or_path)
+    engines_dir = config_dir() / "engines"
     if not p.suffix:
-        p = ENGINES_DIR / f"{name_or_path}.yaml"
+        p = engines_dir / f"{name_or_path}.yaml"
     if not p.is_file():
-        have = sorted(x.stem for x in ENGINES_DIR.glob("*.yaml"))
+        have = sorted(x.stem for x in engines_dir.glob("*.yaml"))
         raise FileNotFoundError(f"engine file {p} not found; known engines: {have}")
     d = yaml.safe_load(p.read_text())
     try:

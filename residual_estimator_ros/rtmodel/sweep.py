@@ -159,7 +159,9 @@ def code_version() -> dict[str, Any]:
     """Git commit of the checkout and whether the simulation code has uncommitted changes (provenance)."""
     import subprocess
 
-    root = Path(__file__).resolve().parents[2]
+    from ..paths import repo_root
+
+    root = repo_root()
     if not (root / ".git").exists() and os.environ.get("RGF_SOURCE_COMMIT"):
         # a `git archive` snapshot of a commit: clean by construction
         return {"commit": os.environ["RGF_SOURCE_COMMIT"], "sim_code_dirty": False, "snapshot": True}

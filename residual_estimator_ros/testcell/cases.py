@@ -8,7 +8,9 @@ from typing import Any
 
 import yaml
 
-CASES_DIR = Path(__file__).resolve().parents[2] / "config" / "cases"
+from ..paths import config_dir
+
+CASES_DIR = config_dir() / "cases"   # see paths.config_dir(); looked up again at call time
 
 
 @dataclass(frozen=True)
@@ -99,9 +101,10 @@ def load_cases(engine: str, path: str | Path | None = None) -> dict[str, Operati
     File layout: ``defaults: {...}`` and ``cases: {name: {...}}``; pressures may be
     given in bar with *_bar keys (converted to Pa here, at the edge).
     """
-    p = Path(path) if path else CASES_DIR / f"{engine}.yaml"
+    cases_dir = config_dir() / "cases"
+    p = Path(path) if path else cases_dir / f"{engine}.yaml"
     if not p.is_file():
-        have = sorted(x.stem for x in CASES_DIR.glob("*.yaml"))
+        have = sorted(x.stem for x in cases_dir.glob("*.yaml"))
         raise FileNotFoundError(f"case file {p} not found; have {have}")
     d = yaml.safe_load(p.read_text())
     defaults = d.get("defaults", {}) or {}

@@ -23,6 +23,7 @@ from typing import Any
 
 import numpy as np
 
+from ..paths import config_dir
 from ..physics.combustion import Wiebe
 from ..physics.engine_config import EngineConfig, load_engine
 from . import kernel as K
@@ -34,7 +35,7 @@ from .controllers import (Actuators, BackPressureController, BoostController, Cy
 from .gasmix import GasTables, mix_e_cv, tables_from_physics
 from .pipe1d import NW, PipeNetwork, PipeSpec, conserved_from
 
-TESTCELL_DIR = Path(__file__).resolve().parents[2] / "config" / "testcell"
+TESTCELL_DIR = config_dir() / "testcell"   # see paths.config_dir(); looked up again at call time
 TABLE_STEP_DEG = 0.1   # crank resolution of valve-area and volume tables
 N_STUCK_STOP = 12      # cycles at a throttle stop short of the MAP target (or without work) that end a run
 TRACE_NAMES = ("p_pa", "t_k", "m_kg", "mdot_int_kg_s", "mdot_exh_kg_s", "p_int_port_pa", "p_exh_port_pa",
@@ -171,7 +172,7 @@ class MultiCylinderEngine:
         import dataclasses
 
         eng = load_engine(engine)
-        p = Path(testcell) if testcell else TESTCELL_DIR / f"{eng.name}.yaml"
+        p = Path(testcell) if testcell else config_dir() / "testcell" / f"{eng.name}.yaml"
         if not p.is_file():
             raise FileNotFoundError(f"test-cell file {p} not found")
         cell = TestCellConfig.load(p)
