@@ -1,7 +1,8 @@
 # rgf_player: replays a rosbag2 MCAP bag (ROS parameter file).
 rgf_player:
   ros__parameters:
-    bag: ""                       # bag directory or .mcap file (required)
+    bag: ""                       # bag directory or .mcap file (required); import mode: FILE.mf4 or "angle.csv,cycle.csv"
+    channel_map: ""               # import mode: channel map (path or name in config/exchange/, e.g. kibox_like)
     rate: 1.0                     # 1 = original timing, 2 = twice as fast, 0 = as fast as possible
     loop: false
     max_loops: 0                  # passes when looping, 0 = forever

@@ -194,8 +194,10 @@ def read_indicating(paths: list[str | Path], cmap: ChannelMap) -> IndicatingReco
         j0 = int(math.floor((theta[0] - cmap.cycle_start_deg) / CYCLE_DEG + 1e-9))
         j1 = int(math.floor((theta[-1] - cmap.cycle_start_deg) / CYCLE_DEG + 1e-9))
         if j1 - j0 + 1 != cycles.size:
-            raise ExchangeError(col.path, f"the angle domain spans {j1 - j0 + 1} cycles, the cycle domain "
-                                          f"({av_path}) {cycles.size}", col.name)
+            raise ExchangeError(col.path, f"the angle domain spans {j1 - j0 + 1} cycles of the stated basis "
+                                          f"(cycles from {cmap.cycle_start_deg:g} deg, first sample at "
+                                          f"{theta[0]:g} deg), the cycle domain ({av_path}) {cycles.size}: check "
+                                          f"angle_domain.cycle_start_deg", col.name)
         _check_peaks(col.path, col.name, list(cut.values()), cmap.step_deg)
         traces[cyl] = {int(cycles[j - j0]): tr for j, tr in cut.items() if 0 <= j - j0 < cycles.size}
         sensor[cyl] = spec.name

@@ -6,6 +6,10 @@ publishes has at least ``wait_for_subscribers`` matched subscriptions (timeout
 ``wait_timeout_s``), so nothing is lost to discovery; with rate 0 it publishes
 on reliable, deep queues. ``loop`` / ``max_loops`` and include/exclude topic
 filters. Playback runs on its own thread, never in an executor callback.
+
+Import mode: ``bag`` may instead name a test-cell file (MDF4, or ``angle.csv,cycle.csv``)
+with ``channel_map`` set; it is converted (``rgf import``, exchange/) into a temporary bag
+that is played and removed when the node closes.
 """
 
 from __future__ import annotations
@@ -27,7 +31,8 @@ from .common import (Diagnostics, NodeStartError, RateMeter, RgfNodeMixin, make_
 class PlayerNode(RgfNodeMixin, Node):
     NODE_NAME = "rgf_player"
     DEFAULTS: dict[str, Any] = {
-        "bag": "",                       # bag directory or .mcap file
+        "bag": "",                       # bag directory or .mcap file; or MDF4 / "a.csv,c.csv" with channel_map
+        "channel_map": "",               # import mode: channel map (path or name in config/exchange/)
         "rate": 1.0,                     # 1 = original timing, 2 = twice as fast, 0 = as fast as possible
         "loop": False,
         "max_loops": 0,                  # passes when looping, 0 = forever
@@ -46,6 +51,9 @@ class PlayerNode(RgfNodeMixin, Node):
         super().__init__(name or self.NODE_NAME, context=context, **make_node_kwargs(params, self.DEFAULTS))
         self.p = self._init_params(params)
         bag = str(self.p["bag"])
+        self._import_dir = None
+        if bag and self.p["channel_map"]:
+            bag = self._import(bag, str(self.p["channel_map"]))
         if not bag or not Path(bag).exists():
             raise NodeStartError(f"bag {bag!r} not found (parameter 'bag')")
         self.reader = BagReader(bag)
@@ -74,6 +82,22 @@ class PlayerNode(RgfNodeMixin, Node):
         self.diag = Diagnostics(self, "player", self._collect, float(self.p["diagnostics_period_s"]))
         self._thread = threading.Thread(target=self._play, name="rgf_player", daemon=True)
         self._thread.start()
+
+    def _import(self, files: str, channel_map: str) -> str:
+        """Import mode: convert the test-cell file(s) into a temporary bag; returns its path."""
+        import tempfile
+
+        from ..exchange.errors import ExchangeError
+        from .exchange_cli import read_files, record_to_bag
+
+        try:
+            rec = read_files([f for f in files.split(",") if f], channel_map)
+            self._import_dir = tempfile.TemporaryDirectory(prefix="rgf_player_import_")
+            bag = record_to_bag(rec, Path(self._import_dir.name) / "import", "testcell")
+        except ExchangeError as exc:
+            raise NodeStartError(f"import of {files} failed: {exc}")
+        self.get_logger().info(f"imported {len(rec.averages)} cycles x {rec.n_cylinders} cylinders from {files}")
+        return str(bag)
 
     def finished(self) -> bool:
         """For the standalone executable: stop spinning when done and exit_when_done is set."""
@@ -115,6 +139,9 @@ class PlayerNode(RgfNodeMixin, Node):
     def close(self) -> None:
         self._stop.set()
         self._thread.join(timeout=5.0)
+        if self._import_dir is not None:
+            self._import_dir.cleanup()
+            self._import_dir = None
 
     def _collect(self):
         vals = {"bag": str(self.reader.path), "state": self.state, "published": self.published,

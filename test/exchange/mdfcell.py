@@ -9,6 +9,7 @@ config/exchange/kibox_like.yaml; the CSV writer matches config/exchange/csv_0_72
 from __future__ import annotations
 
 import csv
+import zlib
 from pathlib import Path
 
 import numpy as np
@@ -31,29 +32,45 @@ CYCLE_CHANNELS = {
 }
 
 
-def physics_record(n_cycles: int = 20, ncyl: int = 2, first_cycle: int = 1, seed: int = 7) -> TestCellRecord:
-    """A record of the core simulation at case 6 (test/nodes/physwin.py), every cylinder alike,
-    with seeded cycle-to-cycle noise on the trace (0.2 kPa) and the averages, so cycles differ."""
-    from nodes.physwin import case6_window
-
-    w, truth = case6_window(first_cycle, n_cycles)
+def _record(trace: np.ndarray, av: dict[str, float], n_cycles: int, ncyl: int, first_cycle: int, seed: int,
+            truth: float = float("nan")) -> TestCellRecord:
     rng = np.random.default_rng(seed)
-    ns = w.pressure_pa[1].size
+    ns = trace.size
     dims = {"c": n_cycles, "n": ncyl, "s": ns}
     arrays = {k: np.zeros([dims[d] for d in v]) for k, v in RECORD_ARRAYS.items()}
     arrays["cycle"] = np.arange(first_cycle, first_cycle + n_cycles, dtype=np.int64)
-    arrays["pressure_pa"] = w.pressure_pa[1][None, None, :] + rng.normal(0.0, 200.0, (n_cycles, ncyl, ns))
-    a = w.averages
-    for k, v in (("rpm", a.engine_speed_rpm), ("map_pa", a.intake_manifold_pressure_pa),
-                 ("pexh_pa", a.exhaust_manifold_pressure_pa), ("t_int_k", a.intake_air_temperature_k),
-                 ("t_exh_tc_k", a.exhaust_temperature_k), ("airflow_kg_s", a.air_mass_flow_kg_s * ncyl),
-                 ("fuel_flow_kg_s", a.fuel_mass_flow_kg_s * ncyl), ("intake_phase_deg", a.intake_cam_phase_deg),
-                 ("exhaust_phase_deg", a.exhaust_cam_phase_deg), ("nmep_pa", 3.5e5)):
+    arrays["pressure_pa"] = trace[None, None, :] + rng.normal(0.0, 200.0, (n_cycles, ncyl, ns))
+    for k, v in av.items():
         arrays[k] = np.full(n_cycles, float(v))
     arrays["map_pa"] = arrays["map_pa"] + rng.normal(0.0, 50.0, n_cycles)
     arrays["rgf_true"][:] = truth
-    return TestCellRecord(engine="gm42_l6", case="6-synthetic", n_cylinders=ncyl, theta_start_deg=-360.0,
+    return TestCellRecord(engine="gm42_l6", case="synthetic", n_cylinders=ncyl, theta_start_deg=-360.0,
                           theta_step_deg=0.5, fuel="gasoline", afr=14.6, arrays=arrays)
+
+
+def synthetic_record(n_cycles: int = 4, ncyl: int = 2, first_cycle: int = 1, seed: int = 3) -> TestCellRecord:
+    """A quick record of test/nodes/synth.py traces (import tests, which never judge physics)."""
+    from nodes.synth import trace
+
+    av = {"rpm": 1400.0, "map_pa": 0.9e5, "pexh_pa": 1.02e5, "t_int_k": 298.0, "t_exh_tc_k": 880.0,
+          "airflow_kg_s": 0.03, "fuel_flow_kg_s": 0.002, "egr_fraction": 0.05, "intake_phase_deg": 20.0,
+          "exhaust_phase_deg": 10.0, "nmep_pa": 3.5e5}
+    return _record(trace(), av, n_cycles, ncyl, first_cycle, seed)
+
+
+def physics_record(n_cycles: int = 20, ncyl: int = 2, first_cycle: int = 1, seed: int = 7) -> TestCellRecord:
+    """A record of the core simulation at case 6 (test/nodes/physwin.py), every cylinder alike,
+    with seeded cycle-to-cycle noise on the trace (0.2 kPa) and on MAP (50 Pa), so cycles differ."""
+    from nodes.physwin import case6_window
+
+    w, truth = case6_window(first_cycle, n_cycles)
+    a = w.averages
+    av = {"rpm": a.engine_speed_rpm, "map_pa": a.intake_manifold_pressure_pa,
+          "pexh_pa": a.exhaust_manifold_pressure_pa, "t_int_k": a.intake_air_temperature_k,
+          "t_exh_tc_k": a.exhaust_temperature_k, "airflow_kg_s": a.air_mass_flow_kg_s * ncyl,
+          "fuel_flow_kg_s": a.fuel_mass_flow_kg_s * ncyl, "intake_phase_deg": a.intake_cam_phase_deg,
+          "exhaust_phase_deg": a.exhaust_cam_phase_deg, "nmep_pa": 3.5e5}
+    return _record(w.pressure_pa[1], av, n_cycles, ncyl, first_cycle, seed, truth)
 
 
 def write_kibox_mdf4(rec: TestCellRecord, path: Path, *, pressure_unit: str = "bar",
@@ -130,7 +147,8 @@ def map_for(name: str, ncyl: int, tmp: Path, **changes) -> Path:
         for k in keys[:-1]:
             node = node[k]
         node[keys[-1]] = v
-    p = tmp / f"{name}_{ncyl}cyl_{abs(hash(tuple(sorted(changes.items())))) % 10**8}.yaml"
+    tag = zlib.crc32(repr(sorted(changes.items())).encode())
+    p = tmp / f"{name}_{ncyl}cyl_{tag}.yaml"
     p.write_text(yaml.safe_dump(d, sort_keys=False))
     return p
 
