@@ -165,7 +165,8 @@ def write_mdf4(table: ResultTable, path: str | Path, comment: str = "") -> Path:
     try:
         mdf = MDF(version="4.10")
         master = table.cycles.astype(np.float64)
-        sigs = [Signal(samples=np.asarray(c.values), timestamps=master, name=c.name, unit=c.unit, comment=c.comment)
+        sigs = [Signal(samples=np.asarray(c.values), timestamps=master, name=c.name, unit=c.unit, comment=c.comment,
+                       encoding="utf-8" if np.asarray(c.values).dtype.kind == "S" else None)
                 for c in table.channels]
         mdf.append(sigs, comment=comment or "rgf results per engine cycle (master: cycle number)",
                    common_timebase=True)
