@@ -19,6 +19,7 @@ TEST_DOMAIN_ID ?= 61
 DEMO_DOMAIN_ID ?= 71
 BENCH_DOMAIN_ID ?= 81
 PYTEST_WORKERS ?= 2
+LIVEVIEW ?= 1            # make demo LIVEVIEW=0: no Foxglove live view
 ros_env = ROS_AUTOMATIC_DISCOVERY_RANGE=$(ROS_DISCOVERY) ROS_DOMAIN_ID=$(1)
 
 MSG_SRC := $(wildcard msg_defs/msg/*.msg) msg_defs/CMakeLists.txt msg_defs/package.xml \
@@ -62,7 +63,7 @@ test-fast: setup
 	$(call ros_env,$(TEST_DOMAIN_ID)) $(PY) -m pytest -q -n $(PYTEST_WORKERS) -m "not slow" $(PYTEST_ARGS)
 
 demo: setup
-	$(call ros_env,$(DEMO_DOMAIN_ID)) $(VENV)/bin/rgf demo $(DEMO_ARGS)
+	$(call ros_env,$(DEMO_DOMAIN_ID)) $(VENV)/bin/rgf demo $(if $(filter 0,$(LIVEVIEW)),--no-liveview) $(DEMO_ARGS)
 
 bench: setup
 	@set -e; for b in test/benchmarks/bench_*.py; do echo "== $$b"; \

@@ -19,7 +19,7 @@ def _tree(src: str, dest_root: str) -> list[tuple[str, list[str]]]:
 
 
 # One executable per ROS node (ROS convention), plus the `rgf` tool.
-NODES = ["testcell", "window", "estimator", "rtmodel", "recorder", "player"]
+NODES = ["testcell", "window", "estimator", "rtmodel", "recorder", "player", "liveview"]
 
 setup(
     name=PACKAGE,

@@ -5,9 +5,9 @@
 # 1 and 4 (and their mean) are estimated, so that a window (0.86 s) is estimated long before
 # the next one arrives on this 2-core machine (warm start about 0.02 s per cylinder).
 launch:
-  nodes: [testcell, window, estimator, rtmodel, recorder]
+  nodes: [testcell, window, estimator, rtmodel, recorder, liveview]   # liveview: off with --no-liveview
   mode: single
-  params_files: [testcell.yaml, window.yaml, estimator.yaml, rtmodel.yaml, recorder.yaml]
+  params_files: [testcell.yaml, window.yaml, estimator.yaml, rtmodel.yaml, recorder.yaml, liveview.yaml]
   duration_s: 0                   # the schedule decides (3 x 10 s)
 
 rgf_testcell:

@@ -32,6 +32,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="seconds of streaming after the first cycle (default: the schedule's length)")
     parser.add_argument("--out", default=None, metavar="DIR", help="bag directory parent (default bags/tmp)")
     parser.add_argument("--speedup", type=float, default=None, help="test-cell speed-up over real time")
+    parser.add_argument("--no-liveview", action="store_true",
+                        help="no Foxglove live view (rgf_liveview, ws://127.0.0.1:8765 by default)")
 
 
 class _Monitor:
@@ -101,7 +103,7 @@ def run(args: argparse.Namespace) -> int:
     except (FileNotFoundError, ValueError) as exc:
         print(f"rgf demo: {exc}", file=sys.stderr)
         return 1
-    names = list(spec.get("nodes") or NODES)
+    names = [n for n in (spec.get("nodes") or NODES) if not (args.no_liveview and n == "liveview")]
     params = {node_class(n).NODE_NAME: load_params(node_class(n).NODE_NAME, files) for n in names}
     if args.out:
         params.setdefault("rgf_recorder", {})["output_dir"] = args.out

@@ -13,13 +13,14 @@ from typing import Any, Callable, Iterable
 # short name -> (module, class); the order is the start order
 NODES: dict[str, tuple[str, str]] = {
     "recorder": ("residual_estimator_ros.nodes.recorder_node", "RecorderNode"),
+    "liveview": ("residual_estimator_ros.nodes.liveview_node", "LiveViewNode"),
     "rtmodel": ("residual_estimator_ros.nodes.rtmodel_node", "RtModelNode"),
     "estimator": ("residual_estimator_ros.nodes.estimator_node", "EstimatorNode"),
     "window": ("residual_estimator_ros.nodes.window_node", "WindowNode"),
     "player": ("residual_estimator_ros.nodes.player_node", "PlayerNode"),
     "testcell": ("residual_estimator_ros.nodes.testcell_node", "TestCellNode"),
 }
-STOP_ORDER = ["testcell", "player", "window", "estimator", "rtmodel", "recorder"]
+STOP_ORDER = ["testcell", "player", "window", "estimator", "rtmodel", "liveview", "recorder"]
 
 
 def node_class(short: str):

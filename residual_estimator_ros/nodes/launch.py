@@ -40,6 +40,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="override launch.mode: one process, or one process per node")
     parser.add_argument("--duration", type=float, default=None, metavar="S",
                         help="override launch.duration_s (0 = until Ctrl-C / sources done)")
+    parser.add_argument("--liveview", action="store_true",
+                        help="add the Foxglove live view (rgf_liveview, ws://127.0.0.1:8765) to the graph")
 
 
 def read_launch(path: str | os.PathLike) -> tuple[dict[str, Any], list[Path]]:
@@ -78,6 +80,9 @@ def run(args: argparse.Namespace) -> int:
     mode = args.mode or spec.get("mode", "single")
     duration = float(args.duration if args.duration is not None else spec.get("duration_s", 0) or 0)
     names = list(spec["nodes"])
+    if args.liveview and "liveview" not in names:
+        names.append("liveview")
+        files.insert(0, config_dir() / "nodes" / "liveview.yaml")
     if mode == "processes":
         return run_processes(names, files, duration)
     return run_single(names, files, duration)
