@@ -19,7 +19,8 @@ TEST_DOMAIN_ID ?= 61
 DEMO_DOMAIN_ID ?= 71
 BENCH_DOMAIN_ID ?= 81
 PYTEST_WORKERS ?= 2
-LIVEVIEW ?= 1            # make demo LIVEVIEW=0: no Foxglove live view
+# make demo LIVEVIEW=0: no Foxglove live view
+LIVEVIEW ?= 1
 ros_env = ROS_AUTOMATIC_DISCOVERY_RANGE=$(ROS_DISCOVERY) ROS_DOMAIN_ID=$(1)
 
 MSG_SRC := $(wildcard msg_defs/msg/*.msg) msg_defs/CMakeLists.txt msg_defs/package.xml \

@@ -260,12 +260,21 @@ def spin(nodes: Sequence, context, stop: threading.Event | None = None, threads:
 
 
 def install_signal_handlers(stop: threading.Event) -> None:
-    """SIGINT/SIGTERM set ``stop`` so the caller can close bags and shut down in order."""
+    """SIGINT/SIGTERM set ``stop`` so the caller can close bags and shut down in order
+    (the signal number is kept for :func:`interrupted_status`)."""
     def handler(signum, frame):  # noqa: ARG001
+        stop.signum = signum  # type: ignore[attr-defined]
         stop.set()
 
     signal.signal(signal.SIGINT, handler)
     signal.signal(signal.SIGTERM, handler)
+
+
+def interrupted_status(stop: threading.Event, default: int = 0) -> int:
+    """Exit status of a run: 128 + the signal number when a signal stopped it (130 for Ctrl-C,
+    143 for SIGTERM, as shells report them), else ``default``."""
+    signum = getattr(stop, "signum", None)
+    return 128 + int(signum) if stop.is_set() and signum else default
 
 
 def run_single_node(node_cls, default_file: str, argv: Sequence[str] | None = None,
@@ -292,7 +301,7 @@ def run_single_node(node_cls, default_file: str, argv: Sequence[str] | None = No
     try:
         node = node_cls(context=ctx, params=params)
         spin([node], ctx, stop, threads=threads, until=getattr(node, "finished", None))
-        return 0
+        return interrupted_status(stop)
     except NodeStartError as exc:
         print(f"rgf_{default_file}: {exc}", file=sys.stderr)
         return 1

@@ -19,7 +19,8 @@ import time
 from pathlib import Path
 from typing import Any
 
-from .common import ESTIMATE, REALTIME, NodeStartError, data_qos, install_signal_handlers, load_params
+from .common import (ESTIMATE, REALTIME, NodeStartError, data_qos, install_signal_handlers, interrupted_status,
+                     load_params)
 from .graph import Graph, node_class
 from .launch import read_launch
 
@@ -167,6 +168,9 @@ def run(args: argparse.Namespace) -> int:
             summary += f", real-time - estimate {100 * sum(rt_err) / len(rt_err):+.2f} % RGF mean"
         summary += f", bag {size:.1f} MB"
         print(summary)
+        if stop.is_set():
+            print("rgf demo: interrupted (graph stopped in order, bag closed)", file=sys.stderr)
+            return interrupted_status(stop)
         if tc.cycles_published == 0:
             print("rgf demo: FAILED: the test cell published no cycles", file=sys.stderr)
             return 1

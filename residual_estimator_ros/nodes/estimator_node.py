@@ -15,6 +15,7 @@ from __future__ import annotations
 import concurrent.futures as cf
 import math
 import multiprocessing as mp
+import sys
 import threading
 import time
 from typing import Any
@@ -70,7 +71,7 @@ class EstimatorNode(RgfNodeMixin, Node):
         else:
             raise NodeStartError(f"worker must be 'process' or 'thread', got {self.p['worker']!r}")
         try:
-            self.pool.submit(worker.ping).result(timeout=float(self.p["startup_timeout_s"]))
+            self._wait_for_worker(self.pool.submit(worker.ping), float(self.p["startup_timeout_s"]))
         except Exception as exc:
             self.pool.shutdown(wait=False, cancel_futures=True)
             cause = exc.__cause__ or exc
@@ -95,6 +96,19 @@ class EstimatorNode(RgfNodeMixin, Node):
         self._closed = False
         self.diag = Diagnostics(self, "estimator", self._collect, float(self.p["diagnostics_period_s"]),
                                 hardware_id=str(self.p["frame_id"]))
+
+    def _wait_for_worker(self, fut: cf.Future, timeout_s: float) -> None:
+        """Wait for the worker's warm-up, saying every 10 s that it is still going (a first run compiles)."""
+        t0 = time.monotonic()
+        while True:
+            try:
+                fut.result(timeout=min(10.0, max(timeout_s - (time.monotonic() - t0), 0.01)))
+                return
+            except cf.TimeoutError:
+                if time.monotonic() - t0 >= timeout_s:
+                    raise
+                print(f"rgf_estimator: worker still warming up ({time.monotonic() - t0:.0f} s of at most "
+                      f"{timeout_s:.0f} s)", file=sys.stderr, flush=True)
 
     # -- input ----------------------------------------------------------------------------
     def _on_window(self, msg) -> None:

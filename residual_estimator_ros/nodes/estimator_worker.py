@@ -69,6 +69,9 @@ def failed_estimate(first_cycle: int, last_cycle: int, cylinder: int, status: st
 
 def init_worker(engine: str, config: dict[str, Any], intake_cam: str = "", exhaust_cam: str = "") -> None:
     """Build the estimator (in the worker). Raises ImportError/ValueError with a clear message."""
+    from ..workers import ignore_sigint
+
+    ignore_sigint()  # the node shuts this worker down on Ctrl-C
     try:
         from ..estimate.estimator import EstimatorConfig, ResidualEstimator
         from ..physics.engine_config import load_engine
@@ -100,9 +103,15 @@ def _warm_up(sim: Any, est: Any = None, engine: str = "") -> None:
             from ..estimate.synthetic import synthetic_window
             from ..testcell.cases import load_cases
 
+            t0 = time.monotonic()
+            print("rgf_estimator worker: warm-up 1/2: synthetic window (one simulation) ...", file=sys.stderr,
+                  flush=True)
             cases = load_cases(engine)
             w, _truth = synthetic_window(est.engine, next(iter(cases.values())))
+            print(f"rgf_estimator worker: warm-up 2/2: one whole estimate (compiles or loads the numba kernels) "
+                  f"... ({time.monotonic() - t0:.0f} s so far)", file=sys.stderr, flush=True)
             est.estimate(w)
+            print(f"rgf_estimator worker: warm-up done in {time.monotonic() - t0:.0f} s", file=sys.stderr, flush=True)
             return
         except Exception as exc:  # warm-up only: the worker works without it, just slower at first
             print(f"rgf_estimator worker: full warm-up skipped ({type(exc).__name__}: {exc})", file=sys.stderr)

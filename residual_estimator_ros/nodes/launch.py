@@ -28,7 +28,7 @@ from typing import Any
 import yaml
 
 from ..paths import config_dir
-from .common import NodeStartError, install_signal_handlers, load_params
+from .common import NodeStartError, install_signal_handlers, interrupted_status, load_params
 from .graph import NODES, STOP_ORDER, Graph, node_class
 
 SOURCES = ("testcell", "player")
@@ -110,7 +110,7 @@ def run_single(names: list[str], files: list[Path], duration_s: float) -> int:
         graph.spin(stop, until=sources_done, timeout_s=duration_s or None)
         if sources_done() and not stop.is_set():
             graph.drain(stop)      # the last window and its estimate are still on their way
-        return 0
+        return interrupted_status(stop)
     except NodeStartError as exc:
         print(f"rgf launch: {exc}", file=sys.stderr)
         return 1
@@ -165,4 +165,4 @@ def run_processes(names: list[str], files: list[Path], duration_s: float) -> int
         rc = 1
         print(f"rgf launch: exit codes {bad}", file=sys.stderr)
     print("rgf launch: stopped", file=sys.stderr)
-    return rc
+    return interrupted_status(stop, rc) if rc == 0 else rc

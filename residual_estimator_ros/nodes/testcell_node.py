@@ -83,7 +83,9 @@ class TestCellNode(RgfNodeMixin, Node):
         else:
             self._check_testcell()
             # one worker: the points are simulated in schedule order, ahead of the stream
-            self.pool = cf.ProcessPoolExecutor(1, mp_context=mp.get_context("spawn"))
+            from ..workers import ignore_sigint
+
+            self.pool = cf.ProcessPoolExecutor(1, mp_context=mp.get_context("spawn"), initializer=ignore_sigint)
             for s in self.steps:
                 self.futures.append(self.pool.submit(tw.simulate_point, str(self.p["engine"]), s,
                                                      int(self.p["n_record_cycles"]), float(self.p["step_deg"]),
