@@ -1,4 +1,4 @@
-# Validation points of the 0.5 L single-cylinder DI diesel (SPEC.md section 3), 1500 rpm.
+# Validation points of the 0.5 L single-cylinder DI diesel (docs/method.md section 3), 1500 rpm.
 # source: GIMEP, exhaust cam advance, P_int, P_exh (absolute). The advance is applied as a
 # negative exhaust retard (ARCHITECTURE: exhaust_phase_deg = retard). EC: AFR used for the
 # burned-gas composition (estimated from the load; the fuel controller sets the real one),

@@ -1,4 +1,4 @@
-# 1.6 L turbo homogeneous GDI I4 (SPEC.md section 3): nine speed-load points
+# 1.6 L turbo homogeneous GDI I4 (docs/method.md section 3): nine speed-load points
 # (1000/1500/2500 rpm x 2.0/3.5/4.5 bar NMEP, source) and an intake-phaser sweep.
 # EC: the intake phaser position of the nine points (30 deg advance), the sweep at
 # 1500 rpm / 3.5 bar in 5-deg steps over the 65-deg authority; AFR 14.6 (stoichiometric),

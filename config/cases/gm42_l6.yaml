@@ -1,10 +1,10 @@
-# The 26 operating points of the intrinsic-error study (SPEC.md section 3, GM 4.2 L L6).
+# The 26 operating points of the intrinsic-error study (docs/method.md section 3, GM 4.2 L L6).
 # source: mode, NMEP, rpm, IVO, EVC (the table's last valve column read as EVC), MAP.
 # Angles: threshold events, crank deg after firing TDC in [0, 720). Pressures in bar here
 # (*_bar keys, converted to Pa on loading). EC (engineering choices, not in the source):
 # which intake cam each mode uses (EIVC cam for EIVC/DECP/NVO modes, the conventional
 # cam for the two 'conventional cams' cases 14-15), AFR 14.5, CA50 9 deg, 10-90 30 deg
-# (the SPEC sensitivity nominals), exhaust back pressure from the fixed restriction.
+# (the docs/method.md §3 sensitivity nominals), exhaust back pressure from the fixed restriction.
 defaults:
   intake_cam: eivc
   exhaust_cam: standard

@@ -1,4 +1,4 @@
-# 0.5 L single-cylinder DI diesel research engine (SPEC.md sections 3 and 7).
+# 0.5 L single-cylinder DI diesel research engine (docs/method.md sections 3 and 7).
 # The source gives only: 0.5 L, single cylinder, DI diesel, valve-piston
 # clearance forbids large overlap, residual via exhaust cam advance (0/34/49/64
 # deg) and Pexh/Pint, 1500 rpm. Everything else is an engineering choice (EC).

@@ -1,5 +1,5 @@
 # 1.6 L four-cylinder turbocharged homogeneous GDI with a 65-deg intake phaser
-# (SPEC.md sections 3 and 7). The source gives: 1.6 L, 4 cylinders, turbo,
+# (docs/method.md sections 3 and 7). The source gives: 1.6 L, 4 cylinders, turbo,
 # homogeneous GDI, 65 deg intake phaser, RGF 10-40 %, 1000/1500/2500 rpm at
 # 2.0/3.5/4.5 bar NMEP. Everything else is an engineering choice (EC).
 name: gdi16_i4

@@ -1,5 +1,5 @@
-# GM 4.2 L inline six (truck), SPEC.md section 7 and section 3.
-# Values marked "source" come from SPEC.md; everything marked "EC" is an
+# GM 4.2 L inline six (truck), docs/method.md section 7 and section 3.
+# Values marked "source" come from docs/method.md; everything marked "EC" is an
 # engineering choice (the source does not give it).
 name: gm42_l6
 description: GM 4.2 L L6 truck engine, 4 valves/cylinder, EIVC + dual-independent cam phasing
@@ -18,9 +18,9 @@ geometry:
   piston_area_factor: 1.05     # EC: flat-top piston with valve reliefs
 valve_event_threshold_m: 0.0     # lift (m) that defines IVO/IVC/EVO/EVC and cam durations ...
 valve_event_reference: cam       # ... on the cam lift before lash, so 0 = start of the opening ramp.
-# EC, calibrated (2026-12-12): the SPEC table's events are read as GT-Power lift-array events
+# EC, calibrated (2026-12-12): the docs/method.md §3 table's events are read as GT-Power lift-array events
 # (zero cam lift), and the ramps are 0.30 mm over 36 crank deg (18 cam deg, a typical quietening
-# ramp). Chosen among three conventions by the simulated test cell's NMEP at the SPEC table's MAP
+# ramp). Chosen among three conventions by the simulated test cell's NMEP at the docs/method.md §3 table's MAP
 # for cases 2, 6, 8, 10, 12, 14, 16, 23 (paper NMEP is an outcome of its calibrated GT-Power model
 # at that MAP): RMS log-ratio of NMEP 0.19 with this choice; 0.30 with 24-deg ramps; 0.25 with
 # 48-deg ramps; about 0.6 with the earlier 0.1 mm valve-lift threshold and 24-deg ramps, which
@@ -30,7 +30,7 @@ valve_event_reference: cam       # ... on the cam lift before lash, so 0 = start
 intake:
   n_valves: 2                  # source (4 valves per cylinder)
   diameter_m: 0.035            # EC: inner seat diameter (reference for L/D and curtain area)
-  port_diameter_m: 0.047       # SPEC §4 port-pressure method: intake pipe diameter 47 mm
+  port_diameter_m: 0.047       # docs/method.md §4 port-pressure method: intake pipe diameter 47 mm
   default_cam: eivc
   phase_min_deg: -70.0         # EC: intake advance authority, crank deg (negative = retard
   phase_max_deg: 90.0          #     beyond park, needed only by the NVO cases 23 and 26)
@@ -56,7 +56,7 @@ intake:
 exhaust:
   n_valves: 2                  # source
   diameter_m: 0.030            # EC
-  port_diameter_m: 0.040       # SPEC §4: exhaust pipe diameter 40 mm
+  port_diameter_m: 0.040       # docs/method.md §4: exhaust pipe diameter 40 mm
   default_cam: standard
   phase_min_deg: -40.0         # EC: exhaust retard authority; -40..0 (advance) is needed by
   phase_max_deg: 100.0         #     the NVO cases, 75..100 by the DECP cases 19-22
@@ -66,7 +66,7 @@ exhaust:
     reverse:   [0.65, 0.65, 0.65, 0.64, 0.62, 0.60, 0.57, 0.52, 0.47, 0.42, 0.36]
   cams:
     standard:
-      duration_deg: 292.0      # EC: makes the SPEC mapping grid (EVO 90-165) cover the EVC
+      duration_deg: 292.0      # EC: makes the docs/method.md §6 mapping grid (EVO 90-165) cover the EVC
                                #     of the EIVC cases 1-13 (386-456): 90+292=382, 165+292=457
       max_lift_m: 10.0e-3      # EC
       centre_deg: 236.0        # EC: parked EVO 90, EVC 382
@@ -84,11 +84,11 @@ imaginary_pipes:
                                # test cell's): the cylinder-pressure method's boundary is where MAP
                                # and T_int are measured, the manifold, so the pipe between it and the
                                # valve is the runner; its wall heats the fresh charge. (The
-                               # port-pressure method uses its own transducer-to-valve pipes, SPEC §4:
+                               # port-pressure method uses its own transducer-to-valve pipes, docs/method.md §4:
                                # estimate.EstimatorConfig.port_pipe_length_*). Measured on the
                                # intrinsic study (9 cases, 2026-12-12): error +1.3..+1.9 % RGF with
                                # the 0.18 L transducer-to-valve pipe, +0.55..+1.64 % with the runner.
-  exhaust_volume_m3: 0.094e-3  # SPEC §4 transducer-to-valve pipe: 75 mm x 40 mm dia
+  exhaust_volume_m3: 0.094e-3  # docs/method.md §4 transducer-to-valve pipe: 75 mm x 40 mm dia
   h_min_w_m2k: 20.0            # EC: floor of the pipe HT coefficient when the flow stops
 blowby:
   crankcase_pressure_pa: 1.0e5 # EC

@@ -1,5 +1,5 @@
 # `make demo` / `rgf demo`: the whole graph on the simulated GM 4.2 L six at case 8
-# (1400 rpm, MAP 0.90 bar, EIVC, SPEC.md section 3) while the intake cam phaser moves
+# (1400 rpm, MAP 0.90 bar, EIVC, docs/method.md section 3) while the intake cam phaser moves
 # 52 -> 42 -> 32 deg advance (less overlap -> less residual), 10 s each, about 30 s.
 # Engineering choices: case 8's own 52 deg first, then two steps of less overlap; cylinders
 # 1 and 4 (and their mean) are estimated, so that a window (0.86 s) is estimated long before

@@ -1,4 +1,4 @@
-# Records bags/case8_steady: SPEC.md section 3 case 8 (GM 4.2 L6, 1400 rpm, MAP 0.90 bar,
+# Records bags/case8_steady: docs/method.md section 3 case 8 (GM 4.2 L6, 1400 rpm, MAP 0.90 bar,
 # EIVC, IVO 308 / EVC 443) held steady for 40 cycles. Run from the checkout:
 #   rgf launch config/nodes/session_case8.yaml && mv bags/tmp/case8_steady bags/
 launch:

@@ -5,7 +5,7 @@ rgf_testcell:
     engine: gm42_l6               # config/engines, config/testcell, config/cases
     records: [""]                 # saved TestCellRecord .npz files to stream instead of simulating
     schedule:
-      case: ["8"]                 # SPEC.md section 3 case names
+      case: ["8"]                 # docs/method.md section 3 case names
       intake_phase_deg: [.nan]    # intake cam advance per step, crank deg
       exhaust_phase_deg: [.nan]   # exhaust cam retard per step, crank deg
       map_pa: [.nan]              # intake manifold pressure per step (load steps), Pa

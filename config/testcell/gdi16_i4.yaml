@@ -7,7 +7,7 @@
 # L6 with a single plenum and a 6-into-1 exhaust manifold, unless marked.
 engine: gdi16_i4
 ambient:
-  p_pa: 100000.0              # EC: test-cell ambient (SPEC sensitivity nominal P_exh 100 kPa)
+  p_pa: 100000.0              # EC: test-cell ambient (docs/method.md §3 sensitivity nominal P_exh 100 kPa)
   t_k: 298.15                 # source: intake air 25 C nominal
 grid:
   dx_m: 0.025                 # EC: default pipe cell size (grid study: test_grid_convergence)

@@ -11,7 +11,7 @@
 # settled there (docs/findings/cam_convention.md: case 8 now RGF 0.30, NMEP 3.58 bar).
 engine: gm42_l6
 ambient:
-  p_pa: 100000.0              # EC: test-cell ambient (SPEC sensitivity nominal P_exh 100 kPa)
+  p_pa: 100000.0              # EC: test-cell ambient (docs/method.md §3 sensitivity nominal P_exh 100 kPa)
   t_k: 298.15                 # source: intake air 25 C nominal
 grid:
   dx_m: 0.025                 # EC: default pipe cell size (grid study: test_grid_convergence)
@@ -38,7 +38,7 @@ intake:
     t_wall_out_k: 393.15      # source: intake port surface 120 C nominal
     ht_mult: 1.0
     friction_mult: 1.0
-  transducer_from_valve_m: 0.105   # source (SPEC section 4): intake port transducer 105 mm from valve
+  transducer_from_valve_m: 0.105   # source (docs/method.md section 4): intake port transducer 105 mm from valve
   injector_from_valve_m: 0.05      # EC: PFI spray target cell
 exhaust:
   runner:                     # exhaust valves -> collector
@@ -49,7 +49,7 @@ exhaust:
     t_wall_out_k: 600.0
     ht_mult: 1.0
     friction_mult: 1.0
-  transducer_from_valve_m: 0.075   # source (SPEC section 4): exhaust port transducer 75 mm from valve
+  transducer_from_valve_m: 0.075   # source (docs/method.md section 4): exhaust port transducer 75 mm from valve
   thermocouple_from_valve_m: 0.10  # EC: exhaust thermocouple in each runner
   groups: [[1, 2, 3], [4, 5, 6]]   # EC: split manifold, front and rear 3-into-1 (240 deg pulse spacing)
   collector:                  # one per group

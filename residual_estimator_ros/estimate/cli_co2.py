@@ -1,4 +1,4 @@
-"""``rgf co2``: RGF from in-cylinder and exhaust CO2 samples (SPEC.md §5)."""
+"""``rgf co2``: RGF from in-cylinder and exhaust CO2 samples (docs/method.md §5)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""``rgf intrinsic``: intrinsic-error study over the GM cases (SPEC.md §3)."""
+"""``rgf intrinsic``: intrinsic-error study over the GM cases (docs/method.md §3)."""
 
 from __future__ import annotations
 

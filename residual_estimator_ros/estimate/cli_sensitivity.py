@@ -1,4 +1,4 @@
-"""``rgf sensitivity``: input-induced RGF error at one case (SPEC.md §3, §4)."""
+"""``rgf sensitivity``: input-induced RGF error at one case (docs/method.md §3, §4)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Residual gas fraction from in-cylinder and exhaust CO2 samples (SPEC.md §5).
+"""Residual gas fraction from in-cylinder and exhaust CO2 samples (docs/method.md §5).
 
 The in-cylinder sample (taken during compression) is a mixture of unburned
 fresh charge (air, plus fuel vapour for a homogeneous charge) and burned gas

@@ -1,4 +1,4 @@
-"""On-line residual estimator, the paper's "cylinder-pressure method" (SPEC.md §2).
+"""On-line residual estimator, the paper's "cylinder-pressure method" (docs/method.md §2).
 
 A single-cylinder simulation with constant boundary pressures is driven until
 it reproduces four measured quantities; the residual is then read off the
@@ -48,7 +48,7 @@ thermocouple target lies beyond what the exhaust imaginary pipe can do (it only
 removes heat), the multiplier is held at its bound and the miss is at most
 ``t_exh_unmatched_max_k``. Anything else is a failure with its reason.
 
-Uncertainty: dRGF/dx for every input of SPEC §3 by the implicit-function
+Uncertainty: dRGF/dx for every input of docs/method.md §3 by the implicit-function
 theorem at the solution (one warm simulation per input plus a fresh Jacobian),
 combined with the 1-sigma values; reused on warm starts at the same operating
 point.
@@ -94,7 +94,7 @@ _NAN = float("nan")
 
 @dataclass
 class EstimatorConfig:
-    """Estimator settings (SI; crank angles deg). Engineering choices where SPEC is silent.
+    """Estimator settings (SI; crank angles deg). Engineering choices where docs/method.md is silent.
 
     ``method``, ``resid_mode`` and ``pegging`` accept their Enum or its string (config files,
     CLI, ROS parameters) and hold the Enum member after construction."""
@@ -141,7 +141,7 @@ class EstimatorConfig:
     # model assumptions: offsets/overrides of the simulation's engine-file defaults,
     # keyed as in uncertainty.PARAMETERS ("ca50" deg, "t_wall_cyl" K, "ht_cyl" multiplier, ...)
     model: dict[str, float] = field(default_factory=dict)
-    # port-pressure method (SPEC §4 nominal): transducer-to-valve pipe lengths / diameters, m
+    # port-pressure method (docs/method.md §4 nominal): transducer-to-valve pipe lengths / diameters, m
     port_pipe_length_int_m: float = 0.105
     port_pipe_length_exh_m: float = 0.075
     port_pipe_diameter_int_m: float = 0.047
@@ -150,7 +150,7 @@ class EstimatorConfig:
     # the status names the one used. Empty = no fallback.
     fallbacks: tuple[dict, ...] = ({"bc_max_area_scale": 30.0}, {"resid_mode": "c"}, {"resid_mode": "a"})
     compute_sigma: bool = True
-    sigmas: dict[str, float] | None = None   # 1-sigma input uncertainties; None = SPEC §3 defaults
+    sigmas: dict[str, float] | None = None   # 1-sigma input uncertainties; None = docs/method.md §3 defaults
 
     def __post_init__(self) -> None:
         self.check()
@@ -207,7 +207,7 @@ class Estimate:
     rgf_last_iterate: float = _NAN           # diagnostic only when not converged
     max_mismatch_ratio: float = _NAN         # largest |target mismatch| / tolerance
     sigma_reused: bool = False                # sensitivities taken from the warm-start estimate
-    # residual as burned species at IVC (less EGR) / trapped mass: what CO2 sampling (SPEC §5)
+    # residual as burned species at IVC (less EGR) / trapped mass: what CO2 sampling (docs/method.md §5)
     # and the test cell count; ``rgf`` counts unburned mixture carried over from the previous
     # cycle as residual too ("not fresh this cycle"), 0.1-0.5 % RGF more at 2 % unburned
     rgf_burned: float = _NAN
@@ -356,7 +356,7 @@ class _Problem:
         return p0, p0
 
     def _set_port_traces(self, model: dict[str, float]) -> None:
-        """SPEC §4: the port traces are the boundaries; only the mean intake pressure is fitted."""
+        """docs/method.md §4: the port traces are the boundaries; only the mean intake pressure is fitted."""
         w = self.w
         if w.p_int_port_pa is None or w.p_exh_port_pa is None:
             raise _Failure("port-pressure method needs intake and exhaust port pressure traces")

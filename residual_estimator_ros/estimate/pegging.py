@@ -1,13 +1,13 @@
 """Pegging of relative (piezo) cylinder pressure and the compression polytropic exponent.
 
 polyC is the exponent n of p V^n = const over a compression window, from a
-least-squares fit of ln p against ln V (SPEC.md §2.2: 30 deg starting 90 deg
+least-squares fit of ln p against ln V (docs/method.md §2.2: 30 deg starting 90 deg
 BTDC). Adding an offset dp to the trace changes polyC monotonically (a larger
 absolute level means a smaller relative pressure rise for the same volume
 ratio), so the "polyC pegging" offset that makes the measured polyC equal a
 target (the simulation's) is a one-dimensional root.
 
-Classic methods, for comparison (SPEC.md §2.3): pressure at intake BDC equal to
+Classic methods, for comparison (docs/method.md §2.3): pressure at intake BDC equal to
 the mean intake manifold pressure; mean pressure over an exhaust-stroke window
 equal to the mean exhaust pressure; a known offset (absolute transducer).
 """

@@ -17,7 +17,7 @@ import numpy as np
 
 from residual_estimator_ros.physics.single_cylinder import SimInputs, SingleCylinderSim
 
-# nominal low-lift Cd of SPEC §3's table: a Cd error d becomes a scale 1 + d / 0.7
+# nominal low-lift Cd of docs/method.md §3's table: a Cd error d becomes a scale 1 + d / 0.7
 CD_LOW_LIFT_NOMINAL = 0.7
 
 

@@ -1,4 +1,4 @@
-"""Accuracy studies of the estimator (SPEC.md §3): intrinsic error and input sensitivity.
+"""Accuracy studies of the estimator (docs/method.md §3): intrinsic error and input sensitivity.
 
 Both run against the simulated multi-cylinder test cell with perfect sensors.
 They are CLI runs (``rgf intrinsic``, ``rgf sensitivity``), never unit tests.
@@ -123,7 +123,7 @@ MODE_GROUPS = (("EIVC", "EIVC + DICP"), ("low overlap", "conventional, low overl
 
 
 def mode_group(mode: str, case: str) -> str:
-    """Plot group of a case from its mode label (falls back on the SPEC §3 case numbers)."""
+    """Plot group of a case from its mode label (falls back on the docs/method.md §3 case numbers)."""
     for key, label in MODE_GROUPS:
         if key.lower() in mode.lower():
             return label

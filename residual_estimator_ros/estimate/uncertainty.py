@@ -1,6 +1,6 @@
 """Input parameters of the accuracy studies and linear propagation of their uncertainty.
 
-The registry below is SPEC.md §3's input-error table (plus the port-pressure
+The registry below is docs/method.md §3's input-error table (plus the port-pressure
 method's extra parameters of §4). Each parameter says how a perturbation of
 size ``delta`` (in the parameter's own unit) enters the estimator: either as a
 change of the measured window (what the instruments report) or as a change of
@@ -28,7 +28,7 @@ import numpy as np
 
 @dataclass(frozen=True)
 class InputParameter:
-    """One perturbable input: ``kind`` is "window" or "model"; ``delta`` is SPEC §3's error."""
+    """One perturbable input: ``kind`` is "window" or "model"; ``delta`` is docs/method.md §3's error."""
 
     name: str
     label: str
@@ -36,7 +36,7 @@ class InputParameter:
     unit: str
     kind: str
     methods: tuple[str, ...] = ("cylinder-pressure", "port-pressure")
-    delta_autopeg: float | None = None   # SPEC §3's auto-pegging table uses another size (encoder 0.2 deg)
+    delta_autopeg: float | None = None   # docs/method.md §3's auto-pegging table uses another size (encoder 0.2 deg)
 
     def study_delta(self, autopeg: bool) -> float:
         """Perturbation size of the sensitivity study."""
@@ -104,7 +104,7 @@ PARAMETERS: tuple[InputParameter, ...] = (
     InputParameter("compression_ratio", "compression ratio", 1.0, "-", "model"),
     InputParameter("blowby", "blowby", 0.02, "fraction", "model"),
     InputParameter("afr", "air-fuel ratio", 1.0, "ratio", "window"),
-    # port-pressure method only (SPEC §4)
+    # port-pressure method only (docs/method.md §4)
     InputParameter("int_port_gain", "intake port transducer gain", 0.01, "fraction", "window",
                    ("port-pressure",)),
     InputParameter("exh_port_gain", "exhaust port transducer gain", 0.01, "fraction", "window",
@@ -142,7 +142,7 @@ def parameters_for(method: str) -> list[InputParameter]:
 
 
 def default_sigmas(method: str = "cylinder-pressure") -> dict[str, float]:
-    """Default 1-sigma input uncertainties: SPEC §3's error column (own units)."""
+    """Default 1-sigma input uncertainties: docs/method.md §3's error column (own units)."""
     return {p.name: p.delta for p in parameters_for(method)}
 
 

@@ -78,7 +78,7 @@ class EngineConfig:
     def phases_from_events(self, ivo_deg: float, evc_deg: float, intake_cam: str | None = None,
                            exhaust_cam: str | None = None, check_range: bool = True) -> tuple[float, float]:
         """Phaser positions (intake advance, exhaust retard; crank deg) that put
-        the threshold IVO and EVC at the given angles (SPEC.md section 3 table).
+        the threshold IVO and EVC at the given angles (docs/method.md section 3 table).
 
         Raises ValueError when a position lies outside the phaser authority of
         the engine file (with check_range)."""

@@ -1,4 +1,4 @@
-"""The estimator's single-cylinder simulation (SPEC.md section 2.1).
+"""The estimator's single-cylinder simulation (docs/method.md section 2.1).
 
 Constant pressures P_int upstream of the intake valves and P_exh downstream
 of the exhaust valves; an "imaginary pipe" on each side (a control volume at
@@ -43,7 +43,7 @@ Cylinder: slider-crank volume, compressible valve flow both ways, Woschni,
 Wiebe, blowby, streams air / fuel vapour / burned gas, PFI (fuel vapour with
 the air) or DI (fuel vapour added over the injection window). Burned-gas
 source/sink and backflow-area hooks for the residual modulation modes of
-SPEC.md section 2.2. Cycle from gas-exchange TDC (-360) to the next (360),
+docs/method.md section 2.2. Cycle from gas-exchange TDC (-360) to the next (360),
 run to cyclic convergence.
 
 Residual definition: "fresh" is gas that entered from the intake boundary in
@@ -51,7 +51,7 @@ the current cycle (tag reset at firing TDC, carried through the pipes);
 residual = trapped - fresh at IVC (so unburned air/fuel retained from the
 previous cycle count as residual, and EGR counts as fresh charge: m_egr).
 rgf = m_resid / (m_air + m_fuel + m_egr + m_resid) with m_fuel the cycle's
-fuel (SPEC.md 5, homogeneous definition); rgf_no_fuel excludes the fuel
+fuel (docs/method.md §5, homogeneous definition); rgf_no_fuel excludes the fuel
 (late-injection definition).
 """
 
@@ -120,7 +120,7 @@ class SimInputs:
     cd_low_lift_scale_int: float = 1.0
     cd_low_lift_scale_exh: float = 1.0
     compression_ratio: float | None = None
-    # port-pressure method (SPEC.md 4): crank-angle-resolved boundary pressures.
+    # port-pressure method (docs/method.md §4): crank-angle-resolved boundary pressures.
     # Traces on trace_theta_deg (deg after firing TDC, 720-periodic); the
     # simulation uses trace - mean(trace) + p_int_pa (resp. p_exh_pa), so the
     # mean stays a fitted/input quantity. None = constant boundary pressure.

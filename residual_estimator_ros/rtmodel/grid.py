@@ -116,7 +116,7 @@ class MapGrid:
 
 
 def paper_grid(engine: str = "gm42_l6") -> MapGrid:
-    """The simulated mapping grid of SAE 2008-01-0093 (SPEC.md §6).
+    """The simulated mapping grid of SAE 2008-01-0093 (docs/method.md §6).
 
     IVO 280-360 deg ATDC is 0-80 deg intake advance; EVO 90-165 deg ATDC is
     0-75 deg exhaust retard; P_int 0.07-0.99 bar (we use 0.1 bar steps from

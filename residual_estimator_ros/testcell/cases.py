@@ -18,7 +18,7 @@ class OperatingPoint:
     """One operating point (SI except rpm and crank degrees).
 
     Valve timing is given either by threshold events (ivo_deg, evc_deg in [0, 720),
-    deg after firing TDC, SPEC.md section 3) or directly by phaser positions
+    deg after firing TDC, docs/method.md section 3) or directly by phaser positions
     (intake_phase_deg = advance, exhaust_phase_deg = retard). Targets left None are
     not controlled: map_pa None and no load target = throttle wide open at ambient;
     map_pa None with nmep_pa (or gimep_pa) = the throttle sets the load at fixed AFR;

@@ -4,7 +4,7 @@ Prints, for GM 4.2 L cases 8, 6 and 12 at 0.5 deg (and 0.25 deg), the kernel
 time per cycle (the numba crank-angle loop alone, min over repeats; with the
 substep count and the cost per right-hand-side evaluation) and the
 wall time per cycle of a warm-started sim.run() (incl. set-up, thermocouple,
-result assembly). With --smoothness it prints instead, per SPEC §3 case and
+result assembly). With --smoothness it prints instead, per docs/method.md §3 case and
 boundary pressure, the noise of RGF and airflow around a quadratic fit over 11
 points 50 Pa apart (warm from a shared state, as the estimator's finite
 differences, and cold) next to the response to one 50 Pa step.

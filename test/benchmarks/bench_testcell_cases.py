@@ -1,4 +1,4 @@
-"""The 26 GM 4.2 L operating points (SPEC.md section 3) on the test cell, next to the physics core.
+"""The 26 GM 4.2 L operating points (docs/method.md section 3) on the test cell, next to the physics core.
 
 Run: .venv/bin/python test/benchmarks/bench_testcell_cases.py [case ...] [--plot out.png]
      (default: all 26 cases; a few seconds per case on one core)
@@ -174,7 +174,7 @@ def main(argv: list[str]) -> int:
                                         ("core, 0.67 L intake pipe", 0.27))):
             ax.bar(x + off, [row[j + 1] for row in rows], width=0.27, label=lab)
         ax.set_xticks(x, [row[0] for row in rows])
-        ax.set_xlabel("case (SPEC.md section 3)")
+        ax.set_xlabel("case (docs/method.md section 3)")
         ax.set_ylabel("RGF (-)")
         ax.legend()
         fig.tight_layout()

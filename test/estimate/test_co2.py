@@ -1,4 +1,4 @@
-"""CO2-sampling RGF (SPEC.md §5) against a hand-computed mixture built by counting moles."""
+"""CO2-sampling RGF (docs/method.md §5) against a hand-computed mixture built by counting moles."""
 
 import math
 
@@ -58,7 +58,7 @@ def test_egr_and_stratified_definitions():
     rs = rgf_from_co2(xs, X_EXH_HAND, AFR, FUEL, charge="stratified")
     assert rs.rgf == pytest.approx(0.30, abs=2e-5)
     assert rs.rgf_no_fuel == rs.rgf
-    # the two definitions differ by about 1 % RGF at these values (SPEC §5)
+    # the two definitions differ by about 1 % RGF at these values (docs/method.md §5)
     assert 0.005 < rs.rgf_no_fuel - rs.rgf_with_fuel < 0.02
     m_r = 0.3 / 0.7  # per kg air
     assert rs.rgf_with_fuel == pytest.approx(m_r / (m_r + 1 + 1 / AFR), rel=1e-4)

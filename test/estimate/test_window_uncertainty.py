@@ -31,7 +31,7 @@ def test_window_checks():
 
 def test_spec_table_is_complete():
     names = {p.name for p in parameters_for("cylinder-pressure")}
-    assert len(names) == 21            # SPEC §3 has 21 rows
+    assert len(names) == 21            # docs/method.md §3 has 21 rows
     assert len(parameters_for("port-pressure")) > len(names) - 4
     assert default_sigmas()["pegging"] == 1e3
 

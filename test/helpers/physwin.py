@@ -1,7 +1,7 @@
 """A measured-like window from the core single-cylinder simulation (test helper).
 
 The estimator node is tested on data the estimator can fit: the core simulation
-at SPEC case 6 (EIVC, 1400 rpm), a piezo offset the estimator must find by
+at docs/method.md §3 case 6 (EIVC, 1400 rpm), a piezo offset the estimator must find by
 auto-pegging, an exhaust-pipe HT multiplier it must fit.
 """
 

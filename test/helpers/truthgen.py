@@ -6,7 +6,7 @@ import numpy as np
 
 OFFSET_PA = 50e3     # unknown piezo offset of the synthetic "measured" traces
 
-# (name, IVO, EVC, MAP Pa, rpm): SPEC §3 cases 8 (EIVC), 19 (DECP), 24 (NVO)
+# (name, IVO, EVC, MAP Pa, rpm): docs/method.md §3 cases 8 (EIVC), 19 (DECP), 24 (NVO)
 POINTS = {
     "eivc8": (308.0, 443.0, 0.90e5, 1400.0),
     "eivc6": (350.0, 406.0, 0.89e5, 1400.0),
@@ -16,7 +16,7 @@ POINTS = {
 
 
 def make_window(engine, sim, point: str, ht_exh: float = 1.6, map_error_pa: float = 2.5e3, egr: float = 0.0):
-    """(Window, SimResult): a synthetic measurement from the core simulation at a SPEC point.
+    """(Window, SimResult): a synthetic measurement from the core simulation at a docs/method.md §3 point.
 
     The truth run has an exhaust-pipe HT multiplier the estimator does not know
     and the window's MAP is off (it is only an initial guess)."""
@@ -46,7 +46,7 @@ def make_window(engine, sim, point: str, ht_exh: float = 1.6, map_error_pa: floa
 def make_port_window(engine, sim, point: str, amp_pa: float = 6e3):
     """(Window, SimResult) for the port-pressure method: pulsating port traces as boundaries.
 
-    Pipes of SPEC §4 nominal size between transducer and valve; intake and
+    Pipes of docs/method.md §4 nominal size between transducer and valve; intake and
     exhaust traces are 3rd-order (six-cylinder firing frequency) waves."""
     import dataclasses
 

@@ -113,7 +113,7 @@ def _case(sim, engine, ivo, evc, map_bar, rpm, cam="eivc", **kw):
                               exhaust_phase_deg=ep, intake_cam=cam, **kw)
 
 
-@pytest.mark.parametrize("case", [(350, 406, 0.89, 1400), (315, 456, 0.91, 4000)])   # SPEC §3 cases 6, 12
+@pytest.mark.parametrize("case", [(350, 406, 0.89, 1400), (315, 456, 0.91, 4000)])   # docs/method.md §3 cases 6, 12
 def test_port_wall_temperature_heats_the_charge(sim, engine, case):
     inp = _case(sim, engine, *case)
     tw = inp.t_wall_int_port_k

@@ -29,7 +29,7 @@ NOISE_VS_STEP = 0.05
 def setup(request):
     eng = load_engine("gm42_l6")
     sim = SingleCylinderSim(eng, step_deg=0.5)
-    ip, ep = eng.phases_from_events(308, 443)   # SPEC §3 case 8 (EIVC+DICP, 1400 rpm, MAP 0.90 bar)
+    ip, ep = eng.phases_from_events(308, 443)   # docs/method.md §3 case 8 (EIVC+DICP, 1400 rpm, MAP 0.90 bar)
     base = dict(rpm=1400.0, p_int_pa=0.90e5, p_exh_pa=1.01e5, intake_phase_deg=ip, exhaust_phase_deg=ep,
                 intake_cam="eivc", afr=14.6, ht_mult_exh_pipe=1.6)
     if request.param != "nominal":

@@ -49,12 +49,12 @@ def test_accuracy_on_heldout_points_is_recorded(demo):
 
 
 def test_demo_values_are_plausible_and_monotone_in_map(demo):
-    # Near SPEC case 8 timing (IVO 308 -> 52 deg advance, EVC 443 -> 61 deg retard) but in range.
+    # Near docs/method.md §3 case 8 timing (IVO 308 -> 52 deg advance, EVC 443 -> 61 deg retard) but in range.
     rgf = [demo.evaluate(1400.0, 50.0, 40.0, p, 1.02e5) for p in (0.8e5, 0.9e5, 0.99e5)]
     assert all(ok for _r, ok in rgf)
     vals = [r for r, _ok in rgf]
     assert all(0.02 < v < 0.6 for v in vals)
-    assert vals[0] > vals[1] > vals[2]  # lower MAP, more residual (SPEC section 3 trend)
+    assert vals[0] > vals[1] > vals[2]  # lower MAP, more residual (docs/method.md section 3 trend)
     # More overlap, more residual at fixed MAP.
     assert demo.evaluate(2000.0, 40.0, 40.0, 0.9e5, 1.02e5)[0] > demo.evaluate(2000.0, 0.0, 0.0, 0.9e5, 1.02e5)[0]
     r, ok = demo.evaluate(6000.0, 30.0, 30.0, 0.9e5, 1.02e5)

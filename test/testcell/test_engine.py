@@ -1,8 +1,8 @@
 """Multi-cylinder test cell: conservation, controllers, wave action, grid convergence, RGF trends.
 
 References are independent of the code under test: mass conservation, grid
-refinement, the physical trends of SPEC.md section 3, and exact identities of
-the CO2 method (SPEC.md section 5).
+refinement, the physical trends of docs/method.md section 3, and exact identities of
+the CO2 method (docs/method.md section 5).
 """
 
 from __future__ import annotations
@@ -80,7 +80,7 @@ def test_record_perfect_sensors_and_co2_identity(gm, case6):
     # perfect piezo: absolute pressure, peak near combustion and equal to the simulated trace
     assert np.all(a["pressure_offset_pa"] == 0.0)
     assert a["pressure_pa"].max() > 3e6
-    # CO2 method identity (SPEC 5): RGF = CO2_cyl/CO2_exh * W_exh/W_cyl with W from composition
+    # CO2 method identity (docs/method.md §5): RGF = CO2_cyl/CO2_exh * W_exh/W_cyl with W from composition
     R = gm.gpack[1]
     w = 8314.462618 / R
     m = np.stack([a["m_air_kg"], a["m_fuel_kg"], a["m_resid_kg"]], axis=-1)
@@ -140,10 +140,10 @@ def test_diesel_controllers_reach_boost_backpressure_and_gimep():
     assert abs(r.last.pexh_pa - op.pexh_pa) <= 500.0
     assert abs(np.mean(r.last.gimep_pa) / op.gimep_pa - 1.0) <= 0.01
     # direct injection: the trapped charge holds only the unburned 2 % of re-breathed fuel,
-    # so the two RGF definitions of SPEC 5 nearly coincide
+    # so the two RGF definitions of docs/method.md §5 nearly coincide
     assert np.all(r.last.m_fuel_kg < 1e-3 * r.last.m_trap_kg)
     assert np.allclose(r.last.rgf, r.last.rgf_no_fuel, rtol=1e-3)
-    # exhaust cam advanced 64 deg and P_exh 1.6 > P_int 1.1 bar: high residual (SPEC 3: up to ~60 %)
+    # exhaust cam advanced 64 deg and P_exh 1.6 > P_int 1.1 bar: high residual (docs/method.md §3: up to ~60 %)
     assert 0.25 < r.rgf_true < 0.8
 
 

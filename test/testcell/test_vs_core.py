@@ -1,7 +1,7 @@
 """Test cell vs the physics core at quasi-constant boundaries (independent implementations).
 
 The single-cylinder sub-configuration of the test cell, with its runners cut to the
-core's imaginary-pipe sizes (SPEC.md section 4: 105 mm x 47 mm intake, 75 mm x 40 mm
+core's imaginary-pipe sizes (docs/method.md section 4: 105 mm x 47 mm intake, 75 mm x 40 mm
 exhaust) and plenum / collector made so large that neither pumps with the cylinder,
 sees (nearly) the constant boundary pressures of physics.SingleCylinderSim. The two
 codes share only the gas tables, valve areas, Woschni and Wiebe; the test cell's

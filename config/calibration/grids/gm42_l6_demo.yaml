@@ -1,7 +1,7 @@
 # Mapping grid of the shipped calibration config/calibration/gm42_l6_demo.json (used by the
 # demo and the rtmodel node): the simulated multi-cylinder test cell (1-D wave action) as the
 # data source, as in the paper
-# (SPEC.md section 6: a detailed simulation). A coarse version of the paper's grid sized for
+# (docs/method.md section 6: a detailed simulation). A coarse version of the paper's grid sized for
 # 2 cores (1000 points, about 2-5 s each): engineering choices (EC), not from the source:
 #  - speeds 1000-3000 rpm in 500 rpm steps (the paper: 500-3200 in 11 steps);
 #  - intake advance in 20 deg and exhaust retard in 25 deg steps (the paper: 5 deg);
