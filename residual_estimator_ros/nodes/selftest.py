@@ -56,11 +56,19 @@ def selftest(timeout_s: float = 10.0) -> list[str]:
 
 def run(args: argparse.Namespace) -> int:
     print(f"python      {platform.python_version()} ({sys.prefix})")
-    for dist in ["ros-rclpy", "ros-rmw-fastrtps-cpp", "residual-estimator-msgs", "numpy", "scipy", "numba", "mcap"]:
+    for dist in ["ros-rclpy", "ros-rmw-fastrtps-cpp", "residual-estimator-msgs", "residual-estimator-ros", "numpy",
+                 "scipy", "numba", "mcap", "asammdf", "foxglove-sdk"]:
         print(f"{dist:<24}{_version(dist)}")
+    from ..paths import config_dir, in_checkout
+
+    where = "RGF_CONFIG_DIR" if os.environ.get("RGF_CONFIG_DIR") else ("checkout" if in_checkout() else "installed")
+    print(f"config      {config_dir()} ({where})")
     print(f"ROS_AUTOMATIC_DISCOVERY_RANGE={os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE', '(unset: SUBNET)')}")
     print(f"ROS_DOMAIN_ID={os.environ.get('ROS_DOMAIN_ID', '(unset: 0)')}")
     if args.selftest:
+        if not (config_dir() / "engines").is_dir():
+            print(f"selftest FAILED: no engines/ in the config directory {config_dir()}", file=sys.stderr)
+            return 1
         failures = selftest()
         if failures:
             print(f"selftest FAILED: not received: {', '.join(failures)}", file=sys.stderr)
