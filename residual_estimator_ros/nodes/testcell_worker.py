@@ -115,7 +115,8 @@ def simulate_point(engine: str, step: StepSpec, n_cycles: int, step_deg: float, 
     op = build_point(engine, step)
     # the piezo resolution is the published crank step unless the sensors say otherwise
     sc = SensorConfig(**{"resolution_deg": step_deg, **(sensors or {})})
-    rec = cell.record(op, n_cycles=n_cycles, sensors=sc)
+    # progress lines (one per engine cycle): a first run simulates for minutes before anything streams
+    rec = cell.record(op, n_cycles=n_cycles, sensors=sc, progress=True)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(".tmp.npz")
     rec.save(tmp)
