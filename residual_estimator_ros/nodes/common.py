@@ -259,12 +259,20 @@ def spin(nodes: Sequence, context, stop: threading.Event | None = None, threads:
         ex.shutdown(timeout_sec=2.0)
 
 
+# Set by the signal handlers below: long start-up waits (the estimator worker's warm-up)
+# poll it so that Ctrl-C during set-up stops at once instead of after the warm-up.
+SHUTDOWN_REQUESTED = threading.Event()
+
+
 def install_signal_handlers(stop: threading.Event) -> None:
-    """SIGINT/SIGTERM set ``stop`` so the caller can close bags and shut down in order
-    (the signal number is kept for :func:`interrupted_status`)."""
+    """SIGINT/SIGTERM set ``stop`` (and SHUTDOWN_REQUESTED) so the caller can close bags and shut
+    down in order (the signal number is kept for :func:`interrupted_status`)."""
+    SHUTDOWN_REQUESTED.clear()
+
     def handler(signum, frame):  # noqa: ARG001
         stop.signum = signum  # type: ignore[attr-defined]
         stop.set()
+        SHUTDOWN_REQUESTED.set()
 
     signal.signal(signal.SIGINT, handler)
     signal.signal(signal.SIGTERM, handler)
@@ -304,7 +312,7 @@ def run_single_node(node_cls, default_file: str, argv: Sequence[str] | None = No
         return interrupted_status(stop)
     except NodeStartError as exc:
         print(f"rgf_{default_file}: {exc}", file=sys.stderr)
-        return 1
+        return interrupted_status(stop, 1)
     finally:
         if node is not None:
             node.close()

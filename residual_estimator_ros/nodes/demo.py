@@ -179,6 +179,9 @@ def run(args: argparse.Namespace) -> int:
             return 1
         return 0
     except NodeStartError as exc:
+        if stop.is_set():
+            print(f"rgf demo: interrupted ({exc})", file=sys.stderr)
+            return interrupted_status(stop)
         print(f"rgf demo: FAILED: {exc}", file=sys.stderr)
         return 1
     finally:

@@ -72,6 +72,11 @@ class EstimatorNode(RgfNodeMixin, Node):
             raise NodeStartError(f"worker must be 'process' or 'thread', got {self.p['worker']!r}")
         try:
             self._wait_for_worker(self.pool.submit(worker.ping), float(self.p["startup_timeout_s"]))
+        except NodeStartError:  # interrupted: the warm-up is pure computation, end it now
+            for proc in list(getattr(self.pool, "_processes", {}).values()):
+                proc.terminate()
+            self.pool.shutdown(wait=True, cancel_futures=True)
+            raise
         except Exception as exc:
             self.pool.shutdown(wait=False, cancel_futures=True)
             cause = exc.__cause__ or exc
@@ -98,15 +103,25 @@ class EstimatorNode(RgfNodeMixin, Node):
                                 hardware_id=str(self.p["frame_id"]))
 
     def _wait_for_worker(self, fut: cf.Future, timeout_s: float) -> None:
-        """Wait for the worker's warm-up, saying every 10 s that it is still going (a first run compiles)."""
+        """Wait for the worker's warm-up, saying every 10 s that it is still going (a first run compiles);
+        a Ctrl-C meanwhile (common.SHUTDOWN_REQUESTED) ends the wait with NodeStartError."""
+        from .common import SHUTDOWN_REQUESTED
+
         t0 = time.monotonic()
+        t_said = t0
         while True:
             try:
-                fut.result(timeout=min(10.0, max(timeout_s - (time.monotonic() - t0), 0.01)))
+                fut.result(timeout=0.2)
                 return
             except cf.TimeoutError:
-                if time.monotonic() - t0 >= timeout_s:
+                now = time.monotonic()
+                if SHUTDOWN_REQUESTED.is_set():
+                    raise NodeStartError("interrupted during the estimator worker's warm-up")
+                if now - t0 >= timeout_s:
                     raise
+                if now - t_said < 10.0:
+                    continue
+                t_said = now
                 print(f"rgf_estimator: worker still warming up ({time.monotonic() - t0:.0f} s of at most "
                       f"{timeout_s:.0f} s)", file=sys.stderr, flush=True)
 

@@ -113,7 +113,7 @@ def run_single(names: list[str], files: list[Path], duration_s: float) -> int:
         return interrupted_status(stop)
     except NodeStartError as exc:
         print(f"rgf launch: {exc}", file=sys.stderr)
-        return 1
+        return interrupted_status(stop, 1)
     finally:
         if graph is not None:
             graph.close()

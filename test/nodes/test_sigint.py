@@ -69,3 +69,46 @@ def test_ctrl_c_stops_the_graph_cleanly(tmp_path):
     reader = BagReader(bag)
     assert reader.truncated_files == []             # closed: summary written
     assert reader.topics()["/rgf/pressure"].message_count > 0
+
+
+def test_ctrl_c_during_the_estimator_warm_up_stops_at_once(tmp_path):
+    """A Ctrl-C while the estimator worker warms up (numba; minutes on a first run) ends the run
+    without waiting for the warm-up: exit 130, no traceback."""
+    launch = {
+        "launch": {"nodes": ["estimator", "recorder"], "mode": "single",
+                   "params_files": ["estimator.yaml", "recorder.yaml"]},
+        "rgf_estimator": {"ros__parameters": {"cylinders": [1]}},
+        "rgf_recorder": {"ros__parameters": {"output_dir": str(tmp_path), "bag_name": "session"}},
+    }
+    cfg = tmp_path / "launch.yaml"
+    cfg.write_text(yaml.safe_dump(launch))
+    proc = subprocess.Popen([sys.executable, "-m", "residual_estimator_ros.cli", "launch", str(cfg)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    err: list[str] = []
+    warming = threading.Event()
+
+    def read() -> None:
+        for line in proc.stderr:
+            err.append(line)
+            if "warm-up 1/2" in line:
+                warming.set()
+
+    t = threading.Thread(target=read, daemon=True)
+    t.start()
+    try:
+        assert warming.wait(timeout=300), "".join(err)
+        os.killpg(proc.pid, signal.SIGINT)
+        early = not any("warm-up done" in line for line in err)
+        rc = proc.wait(timeout=120)   # hang guard; without the fix it waits for the whole warm-up
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    t.join(timeout=10)
+    text = "".join(err)
+    assert rc == 130, text
+    assert "Traceback" not in text and "KeyboardInterrupt" not in text, text
+    if early:   # the usual case: the warm-up takes seconds even with every kernel cached
+        assert "interrupted during the estimator worker's warm-up" in text and "warm-up done" not in text, text
+    else:       # a fast machine finished the warm-up before the signal: a normal clean stop
+        assert "rgf launch: stopped" in text, text
