@@ -160,7 +160,9 @@ def run_processes(names: list[str], files: list[Path], duration_s: float) -> int
             p.wait()
         if n in SOURCES:
             time.sleep(0.3)  # let in-flight messages reach the recorder
-    bad = {n: p.returncode for n, p in procs.items() if p.returncode not in (0, -signal.SIGINT)}
+    # 130 / -SIGINT: the child stopped on the SIGINT we sent it, cleanly
+    clean = (0, -signal.SIGINT, 128 + signal.SIGINT)
+    bad = {n: p.returncode for n, p in procs.items() if p.returncode not in clean}
     if bad:
         rc = 1
         print(f"rgf launch: exit codes {bad}", file=sys.stderr)

@@ -54,8 +54,8 @@ def test_launch_sigint_closes_bag(tmp_path, mode):
     finally:
         if proc.poll() is None:
             proc.kill()
-    assert proc.returncode == 0, out
-    assert "stopped" in out
+    assert proc.returncode == 130, out   # an interrupted run exits 128 + SIGINT, as shells report it
+    assert "stopped" in out and "Traceback" not in out
     r = BagReader(tmp_path / "rec")
     assert r.truncated_files == []  # closed: summary and footer written
     info = yaml.safe_load((tmp_path / "rec" / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
