@@ -122,6 +122,9 @@ def test_a_missing_cylinder_channel_is_named(rec, kibox_map, tmp_path):
     assert e.value.channel == "AD/PCYL_2"
 
 
+# asammdf's MDF4.__del__ trips over the half-built object of a file it refused; that is its
+# clean-up, not ours, and the refusal itself is what is tested
+@pytest.mark.filterwarnings("ignore::pytest.PytestUnraisableExceptionWarning")
 def test_malformed_files(rec, kibox_map, tmp_path):
     bad = tmp_path / "broken.mf4"
     bad.write_bytes(b"MDF     4.10    " + bytes(range(256)) * 4)
