@@ -19,7 +19,7 @@ from ..exchange.errors import ExchangeError
 from ..exchange.indicating import IndicatingRecord, read_indicating
 from ..exchange.results import EstimateRow, RealtimeRow, build_table, write_csv, write_mdf4
 from ..ingest.records import Averages, PressureCycle
-from .common import AVERAGES, ESTIMATE, PRESSURE, REALTIME, TOPIC_TYPES, averages_from_msg, averages_to_msg, set_stamp
+from .common import AVERAGES, ESTIMATE, PRESSURE, REALTIME, TOPIC_TYPES
 
 EXCHANGE_SUFFIXES = (".mf4", ".mdf", ".dat", ".csv")
 
@@ -30,30 +30,14 @@ def is_exchange_file(path: str) -> bool:
 
 
 # -- records -> messages -> bag --------------------------------------------------------------
-def pressure_to_msg(pc: PressureCycle, frame_id: str):
-    from residual_estimator_msgs.msg import CylinderPressureCycle
-
-    m = CylinderPressureCycle()
-    m.header.frame_id = frame_id
-    set_stamp(m.header, pc.stamp_ns)
-    m.cycle = int(pc.cycle)
-    m.cylinder = int(pc.cylinder)
-    m.engine_speed_rpm = float(pc.engine_speed_rpm)
-    m.theta_start_deg = float(pc.theta_start_deg)
-    m.theta_step_deg = float(pc.theta_step_deg)
-    m.pressure_pa = pc.pressure_pa.astype("float64")
-    m.pegged = bool(pc.pegged)
-    m.sensor_id = pc.sensor_id
-    return m
-
-
 def record_to_bag(rec: IndicatingRecord, bag_dir: str | Path, frame_id: str = "testcell") -> Path:
     """Write the record's pressure and averages messages as a rosbag2 MCAP bag.
 
     Written in a temporary directory next to ``bag_dir`` and moved into place at the end, so a
     failed import leaves no half-written bag."""
     from rclpy.serialization import serialize_message
-    from residual_estimator_msgs.msg import CycleAverages
+
+    from .convert import to_msg
 
     from ..record.bag_writer import BagWriter
     from ..record.msgdef import qos_to_v9
@@ -74,8 +58,8 @@ def record_to_bag(rec: IndicatingRecord, bag_dir: str | Path, frame_id: str = "t
             by_cycle.setdefault(pc.cycle, []).append(pc)
         for a in rec.averages:
             for pc in by_cycle.get(a.cycle, []):
-                w.write(PRESSURE, serialize_message(pressure_to_msg(pc, frame_id)), pc.stamp_ns)
-            w.write(AVERAGES, serialize_message(averages_to_msg(a, CycleAverages(), frame_id)), a.stamp_ns)
+                w.write(PRESSURE, serialize_message(to_msg(pc, frame_id=frame_id)), pc.stamp_ns)
+            w.write(AVERAGES, serialize_message(to_msg(a, frame_id=frame_id)), a.stamp_ns)
         w.close()
         (staging / final.name).rename(final)
     finally:
@@ -90,6 +74,7 @@ def rows_from_bag(bag: str | Path) -> tuple[list[Averages], list[RealtimeRow], l
 
     from ..replay.bag_reader import BagReader
     from .common import msg_class
+    from .convert import from_msg
 
     reader = BagReader(bag)
     cls = {t: msg_class(TOPIC_TYPES[t]) for t in (AVERAGES, REALTIME, ESTIMATE)}
@@ -99,7 +84,7 @@ def rows_from_bag(bag: str | Path) -> tuple[list[Averages], list[RealtimeRow], l
     for bm in reader.messages([AVERAGES, REALTIME, ESTIMATE]):
         m = deserialize_message(bm.data, cls[bm.topic])
         if bm.topic == AVERAGES:
-            av[int(m.cycle)] = averages_from_msg(m)
+            av[int(m.cycle)] = from_msg(m)
         elif bm.topic == REALTIME:
             rt[int(m.cycle)] = RealtimeRow(int(m.cycle), float(m.rgf), bool(m.in_range), bool(m.valid))
         else:

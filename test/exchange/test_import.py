@@ -1,6 +1,6 @@
 """MDF4/CSV import through a channel map: values, unit and crank conversion, and every kind of bad input.
 
-The files are written by test/exchange/mdfcell.py with asammdf (or csv) directly, in the
+The files are written by test/helpers/mdfcell.py with asammdf (or csv) directly, in the
 units and crank bases of test-cell exports; the import must give back the record's SI
 values. Pure layer: no ROS here (the bag side is test_roundtrip.py)."""
 
@@ -13,7 +13,7 @@ from residual_estimator_ros.exchange import ExchangeError
 from residual_estimator_ros.exchange.channel_map import load_channel_map
 from residual_estimator_ros.exchange.indicating import read_indicating
 
-from .mdfcell import map_for, synthetic_record, write_csv_pair, write_kibox_mdf4
+from helpers.mdfcell import map_for, synthetic_record, write_csv_pair, write_kibox_mdf4
 
 NCYL = 2
 

@@ -13,7 +13,7 @@ import pytest
 from residual_estimator_ros.cli import main as rgf
 from residual_estimator_ros.nodes.common import AVERAGES, ESTIMATE, PRESSURE, REALTIME, TOPIC_TYPES
 
-from .mdfcell import map_for, physics_record, synthetic_record, write_kibox_mdf4
+from helpers.mdfcell import map_for, physics_record, synthetic_record, write_kibox_mdf4
 
 pytestmark = pytest.mark.ros
 NCYL = 2
@@ -57,7 +57,7 @@ def test_mdf4_import_estimate_export_round_trip(ros_context, tmp_path):
 
     from residual_estimator_ros.nodes.graph import Graph
 
-    from nodes.rosutil import Collector, wait_for
+    from helpers.rosutil import Collector, wait_for
 
     rec = physics_record(n_cycles=20, ncyl=NCYL)
     f = write_kibox_mdf4(rec, tmp_path / "cell.mf4")

@@ -15,7 +15,7 @@ import pytest
 from residual_estimator_ros.liveview import payloads as P
 from residual_estimator_ros.nodes.common import DIAGNOSTICS, ESTIMATE, PRESSURE, REALTIME, WINDOW, data_qos
 
-from .rosutil import wait_for
+from helpers.rosutil import wait_for
 
 pytestmark = pytest.mark.ros
 

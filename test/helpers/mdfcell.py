@@ -50,7 +50,7 @@ def _record(trace: np.ndarray, av: dict[str, float], n_cycles: int, ncyl: int, f
 
 def synthetic_record(n_cycles: int = 4, ncyl: int = 2, first_cycle: int = 1, seed: int = 3) -> TestCellRecord:
     """A quick record of test/nodes/synth.py traces (import tests, which never judge physics)."""
-    from nodes.synth import trace
+    from helpers.synth import trace
 
     av = {"rpm": 1400.0, "map_pa": 0.9e5, "pexh_pa": 1.02e5, "t_int_k": 298.0, "t_exh_tc_k": 880.0,
           "airflow_kg_s": 0.03, "fuel_flow_kg_s": 0.002, "egr_fraction": 0.05, "intake_phase_deg": 20.0,
@@ -61,7 +61,7 @@ def synthetic_record(n_cycles: int = 4, ncyl: int = 2, first_cycle: int = 1, see
 def physics_record(n_cycles: int = 20, ncyl: int = 2, first_cycle: int = 1, seed: int = 7) -> TestCellRecord:
     """A record of the core simulation at case 6 (test/nodes/physwin.py), every cylinder alike,
     with seeded cycle-to-cycle noise on the trace (0.2 kPa) and on MAP (50 Pa), so cycles differ."""
-    from nodes.physwin import case6_window
+    from helpers.physwin import case6_window
 
     w, truth = case6_window(first_cycle, n_cycles)
     a = w.averages
