@@ -59,7 +59,7 @@ def synthetic_record(n_cycles: int = 4, ncyl: int = 2, first_cycle: int = 1, see
 
 
 def physics_record(n_cycles: int = 20, ncyl: int = 2, first_cycle: int = 1, seed: int = 7) -> TestCellRecord:
-    """A record of the core simulation at case 6 (test/nodes/physwin.py), every cylinder alike,
+    """A record of the core simulation at case 6 (test/helpers/physwin.py), every cylinder alike,
     with seeded cycle-to-cycle noise on the trace (0.2 kPa) and on MAP (50 Pa), so cycles differ."""
     from helpers.physwin import case6_window
 
