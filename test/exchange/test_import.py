@@ -144,6 +144,9 @@ def test_malformed_files(rec, kibox_map, tmp_path):
     with pytest.raises(ExchangeError, match="line 3: 'n/a' is not a number") as e:
         read_indicating([tmp_path / "angle.csv", tmp_path / "cycle.csv"], cmap)
     assert e.value.channel == "P_EXH [mbar]"
+    import gc
+
+    gc.collect()   # asammdf's refused objects are cleaned up here, under this test's warning filter
 
 
 def test_channel_map_mistakes(tmp_path):
