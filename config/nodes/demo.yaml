@@ -10,7 +10,7 @@ launch:
   params_files: [testcell.yaml, window.yaml, estimator.yaml, rtmodel.yaml, recorder.yaml, liveview.yaml]
   duration_s: 0                   # the schedule decides (3 x 10 s)
 
-rgf_testcell:
+/**/rgf_testcell:
   ros__parameters:
     schedule:
       case: ["8", "8", "8"]
@@ -23,15 +23,15 @@ rgf_testcell:
     wait_for_subscribers: 2       # window and recorder on /rgf/pressure ...
     wait_for_averages_subscribers: 3   # ... and the rtmodel too on /rgf/averages
 
-rgf_estimator:
+/**/rgf_estimator:
   ros__parameters:
     cylinders: [1, 4]
 
-rgf_window:
+/**/rgf_window:
   ros__parameters:
     window:
       n_cycles: 10                # 10 cycles = 0.86 s at 1400 rpm
 
-rgf_recorder:
+/**/rgf_recorder:
   ros__parameters:
     bag_name: ""                  # rgf_<date>_<time> under bags/tmp

@@ -1,5 +1,5 @@
 # rgf_estimator: on-line residual estimator (ROS parameter file).
-rgf_estimator:
+/**/rgf_estimator:
   ros__parameters:
     engine: gm42_l6               # config/engines/<engine>.yaml
     n_cylinders: 6                # cylinders of the engine (air/fuel flow split per cylinder)

@@ -1,5 +1,5 @@
 # rgf_player: replays a rosbag2 MCAP bag (ROS parameter file).
-rgf_player:
+/**/rgf_player:
   ros__parameters:
     bag: ""                       # bag directory or .mcap file (required); import mode: FILE.mf4 or "angle.csv,cycle.csv"
     channel_map: ""               # import mode: channel map (path or name in config/exchange/, e.g. kibox_like)

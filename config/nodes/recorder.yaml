@@ -1,10 +1,10 @@
 # rgf_recorder: rosbag2 MCAP recorder of raw CDR (ROS parameter file).
-rgf_recorder:
+/**/rgf_recorder:
   ros__parameters:
     output_dir: ""                # "" = bags/tmp of the checkout (gitignored)
     bag_name: ""                  # "" = rgf_<UTC date>_<time>
-    topics: [/rgf/pressure, /rgf/averages, /rgf/window, /rgf/estimate, /rgf/realtime, /diagnostics]
-    discover_prefixes: [/rgf/]    # further topics picked up by a graph scan
+    topics: [rgf/pressure, rgf/averages, rgf/window, rgf/estimate, rgf/realtime, diagnostics]  # relative: in the namespace
+    discover_prefixes: [rgf/]    # further topics picked up by a graph scan (relative: in the namespace)
     discover_period_s: 0.5        # graph scan period, s
     record_diagnostics: true
     queue_depth: 2000             # subscription depth per topic, messages

@@ -1,5 +1,5 @@
 # rgf_rtmodel: real-time RGF model (ROS parameter file).
-rgf_rtmodel:
+/**/rgf_rtmodel:
   ros__parameters:
     calibration: gm42_l6_demo.json   # file, or a name in config/calibration/
     frame_id: testcell

@@ -6,7 +6,7 @@ launch:
   mode: single
   params_files: [testcell.yaml, window.yaml, estimator.yaml, rtmodel.yaml, recorder.yaml]
 
-rgf_testcell:
+/**/rgf_testcell:
   ros__parameters:
     schedule:
       case: ["8"]
@@ -19,11 +19,11 @@ rgf_testcell:
     precompute_all: true          # simulate every point first (cached under out/cache/testcell)
     wait_for_subscribers: 2       # window and recorder on /rgf/pressure ...
     wait_for_averages_subscribers: 3   # ... and the rtmodel too on /rgf/averages
-rgf_estimator:
+/**/rgf_estimator:
   ros__parameters:
     cylinders: [1, 4]             # two cylinders (and their mean) keep the replay test short
     skip_when_busy: false         # estimate every window (the replay test compares them all)
-rgf_recorder:
+/**/rgf_recorder:
   ros__parameters:
     bag_name: case8_steady
     zstd: true                    # keeps the bag under 5 MB

@@ -1,6 +1,6 @@
 # rgf_testcell: the simulated test cell as a publisher (ROS parameter file).
 # The schedule is parallel arrays, one entry per step (NaN = the case's own value).
-rgf_testcell:
+/**/rgf_testcell:
   ros__parameters:
     engine: gm42_l6               # config/engines, config/testcell, config/cases
     records: [""]                 # saved TestCellRecord .npz files to stream instead of simulating

@@ -1,5 +1,5 @@
 # rgf_window: checks, alignment and windows (ROS parameter file).
-rgf_window:
+/**/rgf_window:
   ros__parameters:
     frame_id: testcell            # engine / test cell id put in published headers
     diagnostics_period_s: 1.0     # /diagnostics period, s

@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import re
 import signal
 import sys
 import threading
@@ -23,12 +24,15 @@ import yaml
 from ..paths import config_dir
 
 # -- topics --------------------------------------------------------------------------------
-PRESSURE = "/rgf/pressure"       # CylinderPressureCycle, one per cylinder per cycle
-AVERAGES = "/rgf/averages"       # CycleAverages, one per cycle
-WINDOW = "/rgf/window"           # CycleWindow, one per window (ok or rejected)
-ESTIMATE = "/rgf/estimate"       # ResidualEstimate, per cylinder and engine mean (cylinder 0)
-REALTIME = "/rgf/realtime"       # RealTimeRgf, one per cycle
-DIAGNOSTICS = "/diagnostics"     # diagnostic_msgs/DiagnosticArray from every node
+# Relative names, as rcl resolves them: in the default namespace "/" they are /rgf/pressure
+# etc. (the names of the shipped bags); `-r __ns:=/cell7` moves the whole graph to
+# /cell7/rgf/pressure, ... Diagnostics are relative too, so two cells do not mix theirs.
+PRESSURE = "rgf/pressure"        # CylinderPressureCycle, one per cylinder per cycle
+AVERAGES = "rgf/averages"        # CycleAverages, one per cycle
+WINDOW = "rgf/window"            # CycleWindow, one per window (ok or rejected)
+ESTIMATE = "rgf/estimate"        # ResidualEstimate, per cylinder and engine mean (cylinder 0)
+REALTIME = "rgf/realtime"        # RealTimeRgf, one per cycle
+DIAGNOSTICS = "diagnostics"      # diagnostic_msgs/DiagnosticArray from every node
 
 TOPIC_TYPES = {
     PRESSURE: "residual_estimator_msgs/msg/CylinderPressureCycle",
@@ -38,6 +42,89 @@ TOPIC_TYPES = {
     REALTIME: "residual_estimator_msgs/msg/RealTimeRgf",
     DIAGNOSTICS: "diagnostic_msgs/msg/DiagnosticArray",
 }
+
+
+# -- names (rcl rules, without rclpy) -----------------------------------------------------
+_TOKEN = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+
+
+def normalize_namespace(namespace: str | None) -> str:
+    """'' / None -> '/', 'cell7' or '/cell7/' -> '/cell7'; a token that rcl would refuse
+    (empty, leading digit, characters outside [A-Za-z0-9_]) is a ValueError naming it."""
+    ns = (namespace or "/").strip()
+    tokens = [t for t in ns.strip("/").split("/")] if ns.strip("/") else []
+    for t in tokens:
+        if not _TOKEN.match(t):
+            raise ValueError(f"invalid namespace {namespace!r}: token {t!r} (letters, digits, '_'; "
+                             f"no leading digit, no empty token)")
+    return "/" + "/".join(tokens)
+
+
+def qualify(name: str, namespace: str = "/") -> str:
+    """Fully-qualified name of a topic or node: absolute names unchanged, relative ones
+    expanded in ``namespace`` ('rgf/pressure' in '/cell7' -> '/cell7/rgf/pressure')."""
+    if name.startswith("/"):
+        return name
+    ns = normalize_namespace(namespace)
+    return f"{ns.rstrip('/')}/{name}"
+
+
+def relative_to(name: str, namespace: str) -> str | None:
+    """'/cell7/rgf/pressure' relative to '/cell7' -> 'rgf/pressure'; None when the name lies
+    outside the namespace. Everything absolute is inside '/'."""
+    ns = normalize_namespace(namespace).rstrip("/") + "/"
+    return name[len(ns):] if name.startswith(ns) and len(name) > len(ns) else None
+
+
+def node_key_matches(key: str, node_fqn: str) -> bool:
+    """Does a params-file key select the node ``node_fqn`` ('/cell7/rgf_rtmodel')? rcl's rule:
+    a key without a leading '/' is taken from the root ('my_rt' = '/my_rt'), '/*' stands for
+    one name token and '/**' for any number of them (also none)."""
+    k = key if key.startswith("/") else "/" + key
+    rx = ""
+    for part in re.split(r"(/\*\*|/\*)", k):
+        rx += {"/**": r"(/[A-Za-z0-9_]+)*", "/*": r"/[A-Za-z0-9_]+"}.get(part, re.escape(part))
+    return re.fullmatch(rx, node_fqn) is not None
+
+
+def node_identity(default_name: str, ros_args: Sequence[str]) -> tuple[str, str]:
+    """(node name, namespace) after the ``--ros-args -r __node:=NAME -r __ns:=/NS`` remaps that
+    rcl would apply to a node created as ``default_name`` (also 'node:__ns:=' rules for that
+    node; the first matching rule wins, as in rcl)."""
+    name: str | None = None
+    ns: str | None = None
+    in_ros = False
+    args = list(ros_args)
+    i = 0
+    while i < len(args):
+        a = args[i]
+        i += 1
+        if a == "--ros-args":
+            in_ros = True
+            continue
+        if a == "--":
+            in_ros = False
+            continue
+        if not in_ros:
+            continue
+        if a in ("-r", "--remap") and i < len(args):
+            rule = args[i]
+            i += 1
+        elif a.startswith("--remap="):
+            rule = a[len("--remap="):]
+        else:
+            continue
+        lhs, sep, rhs = rule.partition(":=")
+        if not sep:
+            continue
+        node, _, what = lhs.rpartition(":")
+        if node and node != default_name:
+            continue
+        if what in ("__node", "__name") and name is None:
+            name = rhs
+        elif what == "__ns" and ns is None:
+            ns = rhs
+    return name or default_name, normalize_namespace(ns)
 
 
 def msg_class(type_name: str):
@@ -62,19 +149,29 @@ def node_config_file(name: str) -> Path:
     return config_dir() / "nodes" / f"{name}.yaml"
 
 
-def load_params(node_name: str, files: Iterable[str | os.PathLike]) -> dict[str, Any]:
-    """Parameters of ``node_name`` from ROS-layout YAML files (``node: ros__parameters: ...``).
+def load_params(node: str, files: Iterable[str | os.PathLike]) -> dict[str, Any]:
+    """Parameters of a node from ROS-layout YAML files (``key: ros__parameters: ...``).
 
-    ``/**`` entries apply to every node; later files override earlier ones.
-    Nested dicts are flattened with '.' like ROS does.
+    ``node`` is the node's fully-qualified name ('/cell7/rgf_rtmodel'; a bare name means the
+    root namespace). Keys select nodes as in rcl (``node_key_matches``): 'rgf_rtmodel' and
+    '/rgf_rtmodel' the node in '/', '/cell7/rgf_rtmodel' the node in /cell7, '/**/rgf_rtmodel'
+    that name in any namespace, '/**' every node. Matching blocks apply in file order, later
+    ones (and later files) override earlier ones. Nested dicts are flattened with '.' like ROS.
+    A block for the node's bare name that does not match because the node is namespaced is
+    reported on stderr (the usual slip: use '/**/name' or '/ns/name').
     """
+    fqn = qualify(node, "/")
     out: dict[str, Any] = {}
     for f in files:
         data = yaml.safe_load(Path(f).read_text()) or {}
-        for key in ("/**", node_name, "/" + node_name):
-            block = data.get(key)
-            if isinstance(block, dict) and isinstance(block.get("ros__parameters"), dict):
+        for key, block in data.items():
+            if not (isinstance(block, dict) and isinstance(block.get("ros__parameters"), dict)):
+                continue
+            if node_key_matches(str(key), fqn):
                 out.update(_flatten(block["ros__parameters"]))
+            elif str(key).lstrip("/") == fqn.rsplit("/", 1)[-1]:
+                print(f"{f}: block {key!r} is for /{str(key).lstrip('/')}, not {fqn} "
+                      f"(use '/**/{str(key).lstrip('/')}' or '{fqn}')", file=sys.stderr)
     return out
 
 
@@ -229,6 +326,8 @@ def add_common_arguments(parser: argparse.ArgumentParser, default_name: str) -> 
 
 
 def params_from_args(node_name: str, default_file: str, args: argparse.Namespace) -> dict[str, Any]:
+    """Parameters for the node ``node_name`` (fully-qualified after remaps) from --params-file
+    (default config/nodes/<default_file>.yaml) and -p overrides."""
     files = args.params_file if args.params_file else [node_config_file(default_file)]
     params = load_params(node_name, files)
     for item in args.param:
@@ -298,7 +397,9 @@ def run_single_node(node_cls, default_file: str, argv: Sequence[str] | None = No
                              "scheduling). For latency-critical nodes on a loaded machine; needs root "
                              "or CAP_SYS_NICE")
     args, ros_args = parser.parse_known_args(sys.argv[1:] if argv is None else argv)
-    params = params_from_args(node_cls.NODE_NAME, default_file, args)
+    name, ns = node_identity(node_cls.NODE_NAME, ros_args)   # params follow -r __node / __ns
+    fqn = qualify(name, ns)
+    params = params_from_args(fqn, default_file, args)
     if args.sched_fifo:
         set_realtime_priority(args.sched_fifo, f"rgf_{default_file}")
     ctx = rclpy.Context()
@@ -308,6 +409,9 @@ def run_single_node(node_cls, default_file: str, argv: Sequence[str] | None = No
     node = None
     try:
         node = node_cls(context=ctx, params=params)
+        if node.get_fully_qualified_name() != fqn:
+            node.get_logger().warning(f"parameters were selected for {fqn}, but the node is "
+                                      f"{node.get_fully_qualified_name()} (remap syntax not understood)")
         spin([node], ctx, stop, threads=threads, until=getattr(node, "finished", None))
         return interrupted_status(stop)
     except NodeStartError as exc:

@@ -8,6 +8,13 @@ The file holds a ``launch:`` section and, optionally, ROS parameter blocks
       mode: single          # single = one process (MultiThreadedExecutor); processes = one per node
       params_files: [window.yaml, recorder.yaml]   # relative to this file, else config/nodes/
       duration_s: 0         # stop after this long, s; 0 = until Ctrl-C or the sources are done
+      namespace: /          # the graph's namespace (topics and nodes move with it, e.g. /cell7)
+
+``--namespace /cell7`` (or ``launch.namespace``) puts every node in /cell7, as
+``--ros-args -r __ns:=/cell7`` does: topics become /cell7/rgf/pressure, ...
+Parameter blocks select nodes by fully-qualified name as in rcl: ``rgf_window:``
+is the node in the root namespace only; ``/**/rgf_window:`` (the shipped files)
+matches it in any namespace, ``/cell7/rgf_window:`` only in /cell7.
 
 Ctrl-C (SIGINT) or SIGTERM stops the graph cleanly: sources first, a short
 drain, then the processing nodes, the recorder last (its bag is closed).
@@ -28,7 +35,8 @@ from typing import Any
 import yaml
 
 from ..paths import config_dir
-from .common import NodeStartError, install_signal_handlers, interrupted_status, load_params
+from .common import (NodeStartError, install_signal_handlers, interrupted_status, load_params, normalize_namespace,
+                     qualify)
 from .graph import NODES, STOP_ORDER, Graph, node_class
 
 SOURCES = ("testcell", "player")
@@ -42,6 +50,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="override launch.duration_s (0 = until Ctrl-C / sources done)")
     parser.add_argument("--liveview", action="store_true",
                         help="add the Foxglove live view (rgf_liveview, ws://127.0.0.1:8765) to the graph")
+    parser.add_argument("--namespace", default=None, metavar="NS",
+                        help="override launch.namespace: run the whole graph in NS (e.g. /cell7), "
+                             "as -r __ns:=NS does; default /")
 
 
 def read_launch(path: str | os.PathLike) -> tuple[dict[str, Any], list[Path]]:
@@ -83,25 +94,38 @@ def run(args: argparse.Namespace) -> int:
     if args.liveview and "liveview" not in names:
         names.append("liveview")
         files.insert(0, config_dir() / "nodes" / "liveview.yaml")
+    try:
+        ns = normalize_namespace(args.namespace if args.namespace is not None else spec.get("namespace", "/"))
+    except ValueError as exc:
+        print(f"rgf launch: {exc}", file=sys.stderr)
+        return 2
     if mode == "processes":
-        return run_processes(names, files, duration)
-    return run_single(names, files, duration)
+        return run_processes(names, files, duration, ns)
+    return run_single(names, files, duration, ns)
 
 
-def run_single(names: list[str], files: list[Path], duration_s: float) -> int:
+def namespace_args(namespace: str) -> list[str]:
+    """ROS arguments that put every node of a process into ``namespace``."""
+    return [] if namespace == "/" else ["--ros-args", "-r", f"__ns:={namespace}"]
+
+
+def run_single(names: list[str], files: list[Path], duration_s: float, namespace: str = "/") -> int:
     """All nodes in this process on one MultiThreadedExecutor."""
     import rclpy
     from rclpy.signals import SignalHandlerOptions
 
-    params = {node_class(n).NODE_NAME: load_params(node_class(n).NODE_NAME, files) for n in names}
+    params = {node_class(n).NODE_NAME: load_params(qualify(node_class(n).NODE_NAME, namespace), files)
+              for n in names}
     ctx = rclpy.Context()
-    rclpy.init(context=ctx, signal_handler_options=SignalHandlerOptions.NO)
+    rclpy.init(args=["rgf", *namespace_args(namespace)], context=ctx,
+               signal_handler_options=SignalHandlerOptions.NO)
     stop = threading.Event()
     install_signal_handlers(stop)
     graph = None
     try:
         graph = Graph(ctx, names, params)
-        print(f"rgf launch: running {', '.join(graph.nodes)} in one process (Ctrl-C stops)", file=sys.stderr)
+        print(f"rgf launch: running {', '.join(graph.nodes)} in one process, namespace {namespace} "
+              f"(Ctrl-C stops)", file=sys.stderr)
         srcs = [graph.nodes[s] for s in SOURCES if s in graph.nodes]
 
         def sources_done() -> bool:
@@ -122,14 +146,14 @@ def run_single(names: list[str], files: list[Path], duration_s: float) -> int:
             rclpy.shutdown(context=ctx)
 
 
-def run_processes(names: list[str], files: list[Path], duration_s: float) -> int:
+def run_processes(names: list[str], files: list[Path], duration_s: float, namespace: str = "/") -> int:
     """One child process per node (same environment: discovery range and domain are inherited)."""
     stop = threading.Event()
     install_signal_handlers(stop)
     procs: dict[str, subprocess.Popen] = {}
     fargs = [a for f in files for a in ("--params-file", str(f))]
     for n in [x for x in NODES if x in names]:
-        cmd = [sys.executable, "-m", f"residual_estimator_ros.nodes.{n}_node", *fargs]
+        cmd = [sys.executable, "-m", f"residual_estimator_ros.nodes.{n}_node", *fargs, *namespace_args(namespace)]
         # own process group: a terminal Ctrl-C reaches only us, and we stop the children in order
         procs[n] = subprocess.Popen(cmd, start_new_session=True)
     print(f"rgf launch: started {', '.join(f'{n} (pid {p.pid})' for n, p in procs.items())}", file=sys.stderr)

@@ -10,6 +10,14 @@ filters. Playback runs on its own thread, never in an executor callback.
 Import mode: ``bag`` may instead name a test-cell file (MDF4, or ``angle.csv,cycle.csv``)
 with ``channel_map`` set; it is converted (``rgf import``, exchange/) into a temporary bag
 that is played and removed when the node closes.
+
+Namespaces: a bag topic that lies inside the namespace the bag was recorded in
+(``bag_namespace``; by default the recorder's, from metadata.yaml custom_data
+``rgf.namespace``, else "/") is published under its name relative to it, i.e. in
+the player's namespace: /cell1/rgf/pressure of a bag recorded in /cell1 goes to
+/cell2/rgf/pressure from a player in /cell2, and the shipped bags' /rgf/pressure
+(recorded in "/") to /rgf/pressure in "/" as always, or to /cell7/rgf/pressure
+from a player in /cell7. Topics outside that namespace keep their absolute name.
 """
 
 from __future__ import annotations
@@ -22,10 +30,11 @@ from typing import Any
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from ..replay.bag_reader import BagReader
+from ..replay.bag_reader import BagReader, bag_custom_data
 from ..replay.timing import ReplayConfig, filtered_counts, schedule
 from .common import (Diagnostics, NodeStartError, RateMeter, RgfNodeMixin, make_node_kwargs, msg_class,
-                     run_single_node)
+                     normalize_namespace, relative_to, run_single_node)
+from .recorder_node import NAMESPACE_KEY
 
 
 class PlayerNode(RgfNodeMixin, Node):
@@ -37,7 +46,8 @@ class PlayerNode(RgfNodeMixin, Node):
         "loop": False,
         "max_loops": 0,                  # passes when looping, 0 = forever
         "topics": [""],                  # include filter (glob patterns); [""] or [] = all
-        "exclude_topics": ["/diagnostics", "/rosout"],  # never replay other nodes' diagnostics by default
+        "exclude_topics": ["*/diagnostics", "/rosout"],  # never replay other nodes' diagnostics by default
+        "bag_namespace": "",             # namespace the bag was recorded in; "" = the bag's own (else "/")
         "wait_for_subscribers": 1,       # matched subscriptions per topic before starting
         "wait_timeout_s": 10.0,          # ... at most this long, s
         "queue_depth": 5000,             # publisher depth, messages (deep for rate 0)
@@ -67,10 +77,18 @@ class PlayerNode(RgfNodeMixin, Node):
         qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=int(self.p["queue_depth"]),
                          reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
         infos = self.reader.topics()
+        try:
+            self.bag_namespace = normalize_namespace(str(self.p["bag_namespace"])
+                                                     or bag_custom_data(bag).get(NAMESPACE_KEY, "/"))
+        except ValueError as exc:
+            raise NodeStartError(f"bag {bag}: {exc}") from exc
         self.pubs = {}
+        self.names: dict[str, str] = {}  # bag topic -> the name it is published under
         for t in self.counts:
+            rel = relative_to(t, self.bag_namespace)
             try:
-                self.pubs[t] = self.create_publisher(msg_class(infos[t].type_name), t, qos)
+                self.pubs[t] = self.create_publisher(msg_class(infos[t].type_name), rel or t, qos)
+                self.names[t] = self.pubs[t].topic_name
             except (ImportError, AttributeError, ValueError) as exc:
                 raise NodeStartError(f"cannot publish {t}: type {infos[t].type_name!r} not installed ({exc})")
         self.published = 0
@@ -145,6 +163,8 @@ class PlayerNode(RgfNodeMixin, Node):
 
     def _collect(self):
         vals = {"bag": str(self.reader.path), "state": self.state, "published": self.published,
+                "bag_namespace": self.bag_namespace,
+                **{f"topic.{t}": n for t, n in self.names.items() if t != n},
                 "rate_hz": self.rate_meter.rate_hz(), "replay_rate": self.cfg.rate,
                 "late_max_ms": self.late_s_max * 1e3,
                 **{f"bag_messages.{t}": n for t, n in self.counts.items()}}

@@ -4,7 +4,11 @@ Raw subscriptions (``raw=True``) hand over the wire bytes, which go into the bag
 unchanged (no deserialization, no re-encoding), so an invalid message is
 recorded exactly as it was sent. Topics: the configured list is subscribed at
 start (known project types), and every further topic matching
-``discover_prefixes`` is picked up by a graph scan. The channel's offered QoS
+``discover_prefixes`` is picked up by a graph scan. Names are resolved as rcl
+does (relative ones in the recorder's namespace, remaps applied) and recorded
+fully qualified, as the graph uses them (/cell7/rgf/pressure in /cell7); the
+recorder's namespace goes into metadata.yaml (custom_data ``rgf.namespace``)
+so that the player can move the bag's topics into another namespace. The channel's offered QoS
 and type hash come from the publishers discovered at the first message. The bag
 is closed by ``close()`` (on shutdown, SIGINT/SIGTERM); a SIGKILL loses at most
 the open chunk (see record/bag_writer.py).
@@ -25,7 +29,9 @@ from ..paths import work_dir
 from ..record.bag_writer import BagWriter
 from ..record.msgdef import qos_to_v9
 from .common import (DIAGNOSTICS, TOPIC_TYPES, Diagnostics, NodeStartError, RateMeter, RgfNodeMixin,
-                     make_node_kwargs, msg_class, run_single_node)
+                     make_node_kwargs, msg_class, qualify, run_single_node)
+
+NAMESPACE_KEY = "rgf.namespace"  # metadata.yaml custom_data: the namespace the bag was recorded in
 
 
 def default_bag_dir() -> Path:
@@ -38,8 +44,8 @@ class RecorderNode(RgfNodeMixin, Node):
     DEFAULTS: dict[str, Any] = {
         "output_dir": "",              # directory for bags; "" = bags/tmp of the checkout
         "bag_name": "",                # "" = rgf_<UTC date>_<time>
-        "topics": list(TOPIC_TYPES),   # subscribed at start
-        "discover_prefixes": ["/rgf/"],  # further topics picked up by the graph scan
+        "topics": list(TOPIC_TYPES),   # subscribed at start; relative names are in the node's namespace
+        "discover_prefixes": ["rgf/"],  # further topics picked up by the graph scan (relative: in the namespace)
         "discover_period_s": 0.5,
         "record_diagnostics": True,
         "queue_depth": 2000,           # per-topic subscription depth, messages
@@ -64,18 +70,22 @@ class RecorderNode(RgfNodeMixin, Node):
         self.writer = BagWriter(self.bag_dir, chunk_bytes=int(self.p["chunk_bytes"]),
                                 chunk_interval_s=float(self.p["chunk_interval_s"]),
                                 max_file_bytes=int(self.p["max_file_bytes"]),
-                                max_file_duration_s=float(self.p["max_file_duration_s"]), zstd=bool(self.p["zstd"]))
+                                max_file_duration_s=float(self.p["max_file_duration_s"]), zstd=bool(self.p["zstd"]),
+                                custom_data={NAMESPACE_KEY: self.get_namespace()})
         self._lock = threading.Lock()
         self._subs: dict[str, Any] = {}
         self._types: dict[str, str] = {}
         self.rates: dict[str, RateMeter] = {}
         self._t0 = time.monotonic()
         self.errors = 0
-        for topic in self.p["topics"]:
-            if topic == DIAGNOSTICS and not self.p["record_diagnostics"]:
+        known = {self.resolve_topic_name(t): type_name for t, type_name in TOPIC_TYPES.items()}
+        diagnostics = self.resolve_topic_name(DIAGNOSTICS)
+        self._prefixes = [qualify(p, self.get_namespace()) for p in self.p["discover_prefixes"] if p]
+        for topic in map(self.resolve_topic_name, self.p["topics"]):
+            if topic == diagnostics and not self.p["record_diagnostics"]:
                 continue
-            if topic in TOPIC_TYPES:
-                self._subscribe(topic, TOPIC_TYPES[topic], None)
+            if topic in known:
+                self._subscribe(topic, known[topic], None)
         self.create_timer(float(self.p["discover_period_s"]), self._discover)
         self.create_timer(max(0.05, float(self.p["chunk_interval_s"]) / 2), self.writer.tick)
         self.diag = Diagnostics(self, "recorder", self._collect, float(self.p["diagnostics_period_s"]))
@@ -103,9 +113,8 @@ class RecorderNode(RgfNodeMixin, Node):
         for topic in list(self._subs):
             if not self.writer.has_topic(topic) and self.count_publishers(topic):
                 self._register(topic)
-        prefixes = list(self.p["discover_prefixes"])
         for topic, types in self.get_topic_names_and_types():
-            if topic in self._subs or not any(topic.startswith(p) for p in prefixes) or not types:
+            if topic in self._subs or not any(topic.startswith(p) for p in self._prefixes) or not types:
                 continue
             infos = self.get_publishers_info_by_topic(topic)
             if not infos:

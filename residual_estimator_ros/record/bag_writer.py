@@ -74,8 +74,9 @@ class BagWriter:
 
     def __init__(self, bag_dir: str | os.PathLike, *, chunk_bytes: int = 256 * 1024,
                  chunk_interval_s: float = 0.5, max_file_bytes: int = 0, max_file_duration_s: float = 0.0,
-                 zstd: bool = False, ros_distro: str = "jazzy"):
+                 zstd: bool = False, ros_distro: str = "jazzy", custom_data: dict[str, str] | None = None):
         self.dir = Path(bag_dir)
+        self.custom_data = {str(k): str(v) for k, v in (custom_data or {}).items()}  # metadata.yaml custom_data
         self.dir.mkdir(parents=True, exist_ok=False)
         self.name = self.dir.name
         self.chunk_bytes = int(chunk_bytes)
@@ -230,7 +231,7 @@ class BagWriter:
                        "starting_time": {"nanoseconds_since_epoch": int(f.t0 or 0)},
                        "duration": {"nanoseconds": int((f.t1 - f.t0) if f.count else 0)},
                        "message_count": int(f.count)} for f in self._files],
-            "custom_data": {}, "ros_distro": self._distro,
+            "custom_data": dict(self.custom_data), "ros_distro": self._distro,
         }
 
     def _write_yaml(self) -> None:

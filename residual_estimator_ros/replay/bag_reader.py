@@ -66,6 +66,17 @@ def bag_files(path: str | os.PathLike) -> list[Path]:
     return files
 
 
+def bag_custom_data(path: str | os.PathLike) -> dict[str, str]:
+    """The ``custom_data`` map of a bag directory's metadata.yaml ({} for a bare .mcap file or
+    a bag without it)."""
+    meta = Path(path) / "metadata.yaml"
+    if not meta.is_file():
+        return {}
+    info = (yaml.safe_load(meta.read_text()) or {}).get("rosbag2_bagfile_information", {})
+    data = info.get("custom_data") or {}
+    return {str(k): str(v) for k, v in data.items()} if isinstance(data, dict) else {}
+
+
 def _has_summary(path: Path) -> bool:
     """True when the file ends with the MCAP footer+magic (i.e. was finished)."""
     magic = b"\x89MCAP0\r\n"

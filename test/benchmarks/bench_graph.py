@@ -133,9 +133,11 @@ def main() -> int:
     import numpy as np
     import rclpy
 
-    from residual_estimator_ros.nodes.common import AVERAGES, PRESSURE
+    from residual_estimator_ros.nodes.common import AVERAGES, PRESSURE, qualify
     from residual_estimator_ros.nodes.graph import Graph
     from residual_estimator_ros.paths import config_dir
+
+    AVERAGES, PRESSURE = qualify(AVERAGES), qualify(PRESSURE)  # the bag's names (root namespace)
 
     out = Path(tempfile.mkdtemp(prefix="bench_graph_"))
     cal = config_dir() / "calibration" / "gm42_l6_demo.json"

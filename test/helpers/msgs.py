@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from residual_estimator_ros.nodes.common import AVERAGES, PRESSURE
 from residual_estimator_ros.record import BagWriter
+from helpers.topics import AVERAGES, PRESSURE
 
 
 def pressure_cdr(cycle: int, cyl: int, n: int = 1440) -> bytes:

@@ -15,9 +15,10 @@ from pathlib import Path
 import pytest
 import yaml
 
-from residual_estimator_ros.nodes.common import AVERAGES, ESTIMATE, PRESSURE, WINDOW, load_params
+from residual_estimator_ros.nodes.common import load_params
 from residual_estimator_ros.paths import config_dir, repo_root
 
+from helpers.topics import AVERAGES, ESTIMATE, PRESSURE, WINDOW
 from helpers.rosutil import Collector, wait_for
 
 pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning:mcap_ros2.*")

@@ -10,9 +10,9 @@ import time
 import pytest
 import yaml
 
-from residual_estimator_ros.nodes.common import AVERAGES, PRESSURE
 from residual_estimator_ros.replay import BagReader
 
+from helpers.topics import AVERAGES, PRESSURE
 from helpers.msgs import make_bag
 
 pytestmark = pytest.mark.ros

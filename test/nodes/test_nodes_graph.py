@@ -5,10 +5,11 @@ import time
 
 import pytest
 
-from residual_estimator_ros.nodes.common import AVERAGES, DIAGNOSTICS, PRESSURE, REALTIME, WINDOW, data_qos
+from residual_estimator_ros.nodes.common import data_qos
 from residual_estimator_ros.nodes.convert import to_msg
 from residual_estimator_ros.replay import BagReader
 
+from helpers.topics import AVERAGES, DIAGNOSTICS, PRESSURE, REALTIME, WINDOW
 from helpers.rosutil import Collector, diag_values, tiny_rtmodel, wait_for
 from helpers.synth import averages, pressure_cycle
 

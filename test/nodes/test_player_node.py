@@ -4,8 +4,9 @@ import time
 
 import pytest
 
-from residual_estimator_ros.nodes.common import AVERAGES, PRESSURE, data_qos
+from residual_estimator_ros.nodes.common import data_qos
 
+from helpers.topics import AVERAGES, PRESSURE
 from helpers.msgs import SPACING_NS, make_bag
 from helpers.rosutil import wait_for
 
