@@ -181,3 +181,39 @@ def test_player_moves_a_namespaced_bag_into_its_namespace(tmp_path):
             sink.destroy_node()
     finally:
         rclpy.shutdown(context=ctx)
+
+
+@pytest.mark.ros
+def test_node_executable_takes_the_block_of_its_remapped_name(ros_context, tmp_path):
+    """rgf_window run as /cell7/my_win (-r __node / __ns): the '/cell7/my_win' block applies, not
+    'rgf_window' nor 'my_win' (the root's); seen on its diagnostics in /cell7."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.executors import SingleThreadedExecutor
+
+    from residual_estimator_ros.nodes.common import data_qos
+
+    f = tmp_path / "p.yaml"
+    f.write_text(yaml.safe_dump({
+        "rgf_window": {"ros__parameters": {"frame_id": "wrong_default_name"}},
+        "my_win": {"ros__parameters": {"frame_id": "wrong_root_namespace"}},
+        "/cell7/my_win": {"ros__parameters": {"frame_id": "cell7_my_win", "diagnostics_period_s": 0.2}},
+    }))
+    proc = subprocess.Popen([sys.executable, "-m", "residual_estimator_ros.nodes.window_node", "--params-file",
+                             str(f), "--ros-args", "-r", "__node:=my_win", "-r", "__ns:=/cell7"],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    sink = __import__("rclpy").create_node("diag_sink", context=ros_context)
+    got = []
+    sink.create_subscription(DiagnosticArray, "/cell7/diagnostics",
+                             lambda m: got.extend((s.name, s.hardware_id) for s in m.status), data_qos(10))
+    ex = SingleThreadedExecutor(context=ros_context)
+    ex.add_node(sink)
+    try:
+        t_end = time.monotonic() + 60.0                     # hang guard
+        while not got and time.monotonic() < t_end and proc.poll() is None:
+            ex.spin_once(timeout_sec=0.1)
+    finally:
+        proc.terminate()
+        out, _ = proc.communicate(timeout=30)
+        ex.shutdown()
+        sink.destroy_node()
+    assert got and got[0] == ("my_win: window", "cell7_my_win"), out
