@@ -51,8 +51,8 @@ _TOKEN = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 def normalize_namespace(namespace: str | None) -> str:
     """'' / None -> '/', 'cell7' or '/cell7/' -> '/cell7'; a token that rcl would refuse
     (empty, leading digit, characters outside [A-Za-z0-9_]) is a ValueError naming it."""
-    ns = (namespace or "/").strip()
-    tokens = [t for t in ns.strip("/").split("/")] if ns.strip("/") else []
+    body = (namespace or "/").strip().strip("/")
+    tokens = body.split("/") if body else []
     for t in tokens:
         if not _TOKEN.match(t):
             raise ValueError(f"invalid namespace {namespace!r}: token {t!r} (letters, digits, '_'; "
