@@ -19,7 +19,9 @@ from ..exchange.errors import ExchangeError
 from ..exchange.indicating import IndicatingRecord, read_indicating
 from ..exchange.results import EstimateRow, RealtimeRow, build_table, write_csv, write_mdf4
 from ..ingest.records import Averages, PressureCycle
-from .common import AVERAGES, ESTIMATE, PRESSURE, REALTIME, TOPIC_TYPES
+from .common import AVERAGES, ESTIMATE, PRESSURE, REALTIME, TOPIC_TYPES, qualify
+
+_AVERAGES, _REALTIME, _ESTIMATE = AVERAGES, REALTIME, ESTIMATE  # relative names (rows_from_bag)
 
 EXCHANGE_SUFFIXES = (".mf4", ".mdf", ".dat", ".csv")
 
@@ -51,15 +53,17 @@ def record_to_bag(rec: IndicatingRecord, bag_dir: str | Path, frame_id: str = "t
     try:
         w = BagWriter(staging / final.name)
         qos = [qos_to_v9(data_qos(500))]
+        # written as recorded in the root namespace (/rgf/pressure ...): the player moves them
+        # into its own namespace
         for topic in (PRESSURE, AVERAGES):
-            w.add_topic(topic, TOPIC_TYPES[topic], qos)
+            w.add_topic(qualify(topic), TOPIC_TYPES[topic], qos)
         by_cycle: dict[int, list[PressureCycle]] = {}
         for pc in rec.pressure:
             by_cycle.setdefault(pc.cycle, []).append(pc)
         for a in rec.averages:
             for pc in by_cycle.get(a.cycle, []):
-                w.write(PRESSURE, serialize_message(to_msg(pc, frame_id=frame_id)), pc.stamp_ns)
-            w.write(AVERAGES, serialize_message(to_msg(a, frame_id=frame_id)), a.stamp_ns)
+                w.write(qualify(PRESSURE), serialize_message(to_msg(pc, frame_id=frame_id)), pc.stamp_ns)
+            w.write(qualify(AVERAGES), serialize_message(to_msg(a, frame_id=frame_id)), a.stamp_ns)
         w.close()
         (staging / final.name).rename(final)
     finally:
@@ -69,15 +73,19 @@ def record_to_bag(rec: IndicatingRecord, bag_dir: str | Path, frame_id: str = "t
 
 # -- bag -> rows -------------------------------------------------------------------------------
 def rows_from_bag(bag: str | Path) -> tuple[list[Averages], list[RealtimeRow], list[EstimateRow]]:
-    """The averages, real-time RGF and estimates stored in a bag."""
+    """The averages, real-time RGF and estimates stored in a bag (its topics in the namespace it
+    was recorded in: /rgf/* for a bag of the root namespace, /cell7/rgf/* for one of /cell7)."""
     from rclpy.serialization import deserialize_message
 
-    from ..replay.bag_reader import BagReader
+    from ..replay.bag_reader import BagReader, bag_custom_data
     from .common import msg_class
     from .convert import from_msg
+    from .recorder_node import NAMESPACE_KEY
 
     reader = BagReader(bag)
-    cls = {t: msg_class(TOPIC_TYPES[t]) for t in (AVERAGES, REALTIME, ESTIMATE)}
+    ns = bag_custom_data(bag).get(NAMESPACE_KEY, "/")
+    AVERAGES, REALTIME, ESTIMATE = (qualify(t, ns) for t in (_AVERAGES, _REALTIME, _ESTIMATE))  # noqa: N806
+    cls = {qualify(t, ns): msg_class(TOPIC_TYPES[t]) for t in (_AVERAGES, _REALTIME, _ESTIMATE)}
     av: dict[int, Averages] = {}
     rt: dict[int, RealtimeRow] = {}
     est: dict[tuple[int, int], EstimateRow] = {}

@@ -50,7 +50,9 @@ class LiveViewNode(RgfNodeMixin, Node):
         for topic in FORWARDED:
             t = TOPIC_TYPES[topic]
             schema = foxglove.Schema(name=t, encoding="ros2msg", data=full_msg_definition(t).encode())
-            self.raw[topic] = foxglove.Channel(topic, schema=schema, message_encoding="cdr", context=self.fx)
+            # the channel carries the graph's (fully-qualified) name: /rgf/pressure in the root namespace
+            self.raw[topic] = foxglove.Channel(self.resolve_topic_name(topic), schema=schema,
+                                               message_encoding="cdr", context=self.fx)
         self.json = {topic: foxglove.Channel(topic, schema=s, context=self.fx) for topic, s in P.SCHEMAS.items()}
         self.forwarded = 0
         self.last_cycle = 0

@@ -11,8 +11,9 @@ import numpy as np
 import pytest
 
 from residual_estimator_ros.cli import main as rgf
-from residual_estimator_ros.nodes.common import AVERAGES, ESTIMATE, PRESSURE, REALTIME, TOPIC_TYPES
+from residual_estimator_ros.nodes.common import TOPIC_TYPES, relative_to
 
+from helpers.topics import AVERAGES, ESTIMATE, PRESSURE, REALTIME
 from helpers.mdfcell import map_for, physics_record, synthetic_record, write_kibox_mdf4
 
 pytestmark = pytest.mark.ros
@@ -25,7 +26,7 @@ def bag_messages(bag, topic):
     from residual_estimator_ros.nodes.common import msg_class
     from residual_estimator_ros.replay import BagReader
 
-    cls = msg_class(TOPIC_TYPES[topic])
+    cls = msg_class(TOPIC_TYPES[relative_to(topic, "/")])
     return [deserialize_message(m.data, cls) for m in BagReader(bag).messages([topic])]
 
 

@@ -13,9 +13,10 @@ import threading
 import pytest
 
 from residual_estimator_ros.liveview import payloads as P
-from residual_estimator_ros.nodes.common import DIAGNOSTICS, ESTIMATE, PRESSURE, REALTIME, WINDOW, data_qos
+from residual_estimator_ros.nodes.common import data_qos
 
 from helpers.rosutil import wait_for
+from helpers.topics import DIAGNOSTICS, ESTIMATE, PRESSURE, REALTIME, WINDOW
 
 pytestmark = pytest.mark.ros
 
