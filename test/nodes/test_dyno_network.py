@@ -153,7 +153,8 @@ def test_cell_and_analysis_on_two_hosts(host_pair, tmp_path):
             assert ana.poll() is None, (tmp_path / "analysis.log").read_text()
             time.sleep(0.5)   # polling the bag on disk, not waiting for DDS
         ana.send_signal(signal.SIGINT)
-        assert ana.wait(timeout=120) == 0, (tmp_path / "analysis.log").read_text()
+        # 130: stopped by SIGINT, cleanly (the bag is checked closed below)
+        assert ana.wait(timeout=120) == 130, (tmp_path / "analysis.log").read_text()
     finally:
         for p in (cell, ana):
             if p.poll() is None:
