@@ -92,6 +92,10 @@ imaginary_pipes:
   h_min_w_m2k: 20.0            # EC: floor of the pipe HT coefficient when the flow stops
 blowby:
   crankcase_pressure_pa: 1.0e5 # EC
+  nominal_fraction: 0.02       # source (SPEC sensitivity table): 2 % of the trapped mass per cycle;
+                               # the estimator's nominal, its sensitivity +/-0.02 around it
+input_uncertainty:             # 1-sigma input uncertainties of the published rgf_sigma, own units
+  compression_ratio: 0.1       # EC: production tolerance of a known compression ratio
 thermocouple:                  # exhaust thermocouple (EC: 1.5 mm exposed junction type K)
   bead_diameter_m: 1.5e-3
   bead_density_kg_m3: 8700.0

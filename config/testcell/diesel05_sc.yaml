@@ -82,3 +82,25 @@ convergence:
   rgf_tol: 2.0e-4             # change of RGF (fraction) between successive cycles
   mass_tol_rel: 1.0e-3        # relative change of trapped mass / airflow between cycles
   balance_tol_rel: 5.0e-4     # |mass in - mass out| / mass in over the cycle (storage settled)
+
+# The truth's own cylinder sub-models (issue 13). "shared" = the estimator's own sub-models
+# (Woschni, its wall temperatures, fixed-fraction blowby, the engine file's Cd, intake air
+# temperature at the air box): the intrinsic error against it is a lower bound. "independent"
+# = what a real engine does differently from the analyst's engine file (every value an EC,
+# each within what an analyst could plausibly have got wrong): the default of every
+# published accuracy figure (rgf intrinsic --truth independent). This file's default keeps
+# the shared truth so the code-vs-code tests compare like with like.
+truth: shared
+independent_truth:
+  heat_transfer: hohenberg    # Hohenberg (1979) instead of the estimator's Woschni (1967)
+  ht_multiplier: 1.0
+  t_wall_liner_k: 438.0        # EC: wall temperatures of the running engine, 12-20 K above the
+  t_wall_head_k: 490.0         #     engine file's nominal ones (thermal survey class)
+  t_wall_piston_k: 570.0
+  crevice_fraction_of_clearance: 0.02   # EC: ring-land + gasket crevice, 1-3 % of clearance
+                                        # volume (Namazian and Heywood 1982)
+  blowby_area_m2: 1.5e-7        # EC: effective ring-pack leak area (0.1-0.3 mm^2 class)
+  flow_bench_cd:              # EC: the engine's own flow-bench Cd / the engine file's table
+    l_over_d:      [0.0, 0.1, 0.2, 0.3]
+    intake_factor: [1.03, 1.00, 0.97, 0.96]
+    exhaust_factor: [0.97, 0.99, 1.02, 1.03]

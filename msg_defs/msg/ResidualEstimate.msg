@@ -10,11 +10,11 @@ uint64 first_cycle            # first engine cycle of the window, dimensionless
 uint64 last_cycle             # last engine cycle of the window (inclusive), dimensionless
 uint8 cylinder                # cylinder number 1..N, 0 = engine mean
 uint8 method                  # one of METHOD_*
-float64 rgf                   # residual gas fraction M_resid / M_trap at IVC, fraction 0..1
+float64 rgf                   # residual gas fraction: burned gas at IVC (less EGR) / M_trap, as CO2 sampling counts it, fraction 0..1
 float64 rgf_sigma             # 1-sigma uncertainty of rgf from input uncertainties, fraction
 float64 rgf_no_fuel           # RGF with M_trap = M_air + M_resid (late-injection definition), fraction
-float64 rgf_burned            # burned gas at IVC (less EGR) / M_trap: residual as CO2 sampling counts it; rgf also counts unburned mixture carried over, fraction
-float64 burned_gas_fraction   # total burned gas (residual + EGR) / M_trap, fraction
+float64 rgf_burned            # equal to rgf (kept for readers of the older field), fraction
+float64 burned_gas_fraction   # total burned gas at IVC (residual + EGR) / M_trap, fraction
 float64 trapped_air_kg        # trapped fresh air at IVC, kg
 float64 trapped_fuel_kg       # trapped fuel at IVC, kg
 float64 trapped_residual_kg   # trapped residual (internal burned gas) at IVC, kg
@@ -31,3 +31,4 @@ float64 exhaust_temperature_mismatch_k  # simulated - measured exhaust thermocou
 uint32 iterations                   # optimizer iterations used, dimensionless
 bool converged                      # true when every target is met within tolerance
 string status                       # "ok" or the reason the window failed / is doubtful
+float64 rgf_not_fresh               # M_resid / M_trap with unburned mixture carried over from the previous cycle counted as residual ("not fresh this cycle"), fraction

@@ -19,6 +19,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--record-dir", default=None,
                         help="cache directory for the test-cell records (reused by later runs)")
     parser.add_argument("--json", action="store_true", help="print the JSON list of results")
+    parser.add_argument("--truth", choices=("independent", "shared"), default="independent",
+                        help="test-cell truth: its own cylinder sub-models (independent, default) or "
+                             "the estimator's (shared: a lower bound of the error)")
+    parser.add_argument("--cases-file", default=None,
+                        help="other case file (YAML), e.g. config/heldout/gm42_l6_heldout.yaml")
     add_estimator_options(parser)
 
 
@@ -30,16 +35,18 @@ def run(args: argparse.Namespace) -> int:
         cases = [c.strip() for c in args.cases.split(",") if c.strip()]
     else:
         from residual_estimator_ros.testcell.cases import load_cases
-        cases = list(load_cases(args.engine).keys())
+        cases = list(load_cases(args.engine, args.cases_file).keys())
     kw = config_kwargs(args)
     kw["compute_sigma"] = True
-    rows = run_intrinsic(args.engine, cases, kw, args.cylinder, args.workers or None, args.record_dir)
+    rows = run_intrinsic(args.engine, cases, kw, args.cylinder, args.workers or None, args.record_dir,
+                         truth=args.truth, cases_file=args.cases_file)
     if args.plot:
         what = "port-pressure method" if args.method == "port-pressure" else f"mode {args.mode}, pegging {args.pegging}"
-        plot_intrinsic(rows, args.plot, f"{args.engine}: intrinsic error, {what}")
+        plot_intrinsic(rows, args.plot, f"{args.engine}: intrinsic error, {what}, {args.truth} truth")
     if args.json:
         print(json.dumps(rows, default=float, indent=1))
     else:
+        print(f"truth: {args.truth} (test-cell cylinder sub-models)")
         print(f"{'case':>5} {'true %':>8} {'est %':>8} {'err %':>7} {'Fox %':>7}  status")
         for r in rows:
             print(f"{r['case']:>5} {100 * r['rgf_true']:8.2f} {100 * r['rgf_est']:8.2f} "

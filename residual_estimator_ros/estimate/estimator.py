@@ -187,9 +187,11 @@ class Estimate:
     rgf_last_iterate: float = float("nan")   # diagnostic only when not converged
     max_mismatch_ratio: float = float("nan")  # largest |target mismatch| / tolerance
     sigma_reused: bool = False                # sensitivities taken from the warm-start estimate
-    # residual as burned species at IVC (less EGR) / trapped mass: what CO2 sampling (SPEC §5)
-    # and the test cell count; ``rgf`` counts unburned mixture carried over from the previous
-    # cycle as residual too ("not fresh this cycle"), 0.1-0.5 % RGF more at 2 % unburned
+    # ``rgf`` is the residual as burned species at IVC (less EGR) / trapped mass: what CO2
+    # sampling and the test cell count. ``rgf_not_fresh`` counts unburned mixture carried over
+    # from the previous cycle as residual too ("not fresh this cycle"), 0.1-0.5 % RGF more at
+    # 2 % unburned; ``rgf_burned`` is kept equal to ``rgf`` for readers of the older field.
+    rgf_not_fresh: float = float("nan")
     rgf_burned: float = float("nan")
     solver_state: Any = field(default=None, repr=False, compare=False)
 
@@ -417,6 +419,9 @@ class _Problem:
         return r, info
 
 
+BLOW_THROUGH_FLAG = 0.01   # fraction of the fresh charge that flags an estimate (status)
+
+
 class ResidualEstimator:
     """The on-line residual estimator for one engine (see module docstring)."""
 
@@ -547,6 +552,11 @@ class ResidualEstimator:
                 converged, status = False, f"unknown(s) {at_bound} at their bounds: inputs inconsistent"
         if converged and ht_note:
             status += ht_note
+        if converged and out.blow_through_fraction > BLOW_THROUGH_FLAG:
+            # the meter counts the short-circuited charge as air, the trapped charge does not:
+            # the estimate holds only as far as the simulation's overlap flow is right
+            status += (f"; blow-through: {100 * out.blow_through_fraction:.1f} % of the fresh charge "
+                       f"short-circuits to the exhaust during overlap (estimate less certain)")
         c = prob.controls(u)
         est = Estimate(
             first_cycle=window.first_cycle, last_cycle=window.last_cycle, cylinder=window.cylinder,
@@ -565,7 +575,8 @@ class ResidualEstimator:
             frame_id=window.frame_id, ca50_deg=prob.hr_meas[0], burn_10_90_deg=prob.hr_meas[1],
             backflow_area_scale=c["area_scale"], resid_source_kg=c["source_kg"],
             rgf_last_iterate=out.rgf, max_mismatch_ratio=worst_ratio,
-            rgf_burned=out.rgf_burned if converged else float("nan"),
+            rgf_burned=out.rgf if converged else float("nan"),
+            rgf_not_fresh=out.rgf_not_fresh if converged else float("nan"),
             solver_state=_SolverState(u.copy(), None if jac is None else jac.copy(), out.state,
                                       prob.burn_corr, prob.layout,
                                       held_ln_ht=prob.fixed_ln_ht if (self.config.fit_exhaust_ht and
@@ -587,7 +598,7 @@ class ResidualEstimator:
                 else:
                     sens = self._sensitivities(prob, u, r, out, jac)
                 est.solver_state.sens = sens
-                sig = self.config.sigmas or default_sigmas(self.config.method)
+                sig = self.config.sigmas or default_sigmas(self.config.method, self.engine)
                 est.rgf_sigma, est.rgf_sigma_contributions = combine_sigma(sens, sig)
             except (_Failure, ValueError) as exc:
                 est.status = f"{est.status}; uncertainty not available: {exc}"
@@ -808,7 +819,7 @@ class ResidualEstimator:
         finite-difference Jacobian, the x-derivatives one warm simulation each.
         """
         jac_u, g_u = self._fd_jacobian(prob, u, r, out)
-        sig = self.config.sigmas or default_sigmas(self.config.method)
+        sig = self.config.sigmas or default_sigmas(self.config.method, self.engine)
         res: dict[str, float] = {}
         for p in parameters_for(self.config.method):
             if sig.get(p.name, 0.0) <= 0.0:

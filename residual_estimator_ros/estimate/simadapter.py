@@ -30,9 +30,9 @@ class SimOutput:
     v_m3: np.ndarray
     airflow_kg_s: float
     t_exh_tc_k: float
-    rgf: float
+    rgf: float                  # burned-gas residual (less EGR) at IVC / M_trap: the published RGF
     rgf_no_fuel: float
-    burned_gas_fraction: float
+    burned_gas_fraction: float  # all burned gas (residual + EGR) at IVC / M_trap
     m_air_kg: float
     m_fuel_kg: float
     m_resid_kg: float
@@ -41,9 +41,12 @@ class SimOutput:
     cyclic_converged: bool
     cyc_residual: float
     state: Any
-    # burned-stream definition (CO2 sampling, test-cell truth): burned species at IVC less
-    # the EGR share / everything in the cylinder at IVC
-    rgf_burned: float = float("nan")
+    # "not fresh this cycle" definition: the core's M_resid (burned gas plus unburned mixture
+    # carried over from the previous cycle) / M_trap; 0.1-0.5 % RGF above ``rgf``
+    rgf_not_fresh: float = float("nan")
+    # fresh charge that leaves through the exhaust valve during the valve overlap (short-
+    # circuiting, "blow-through"), fraction of the fresh charge inducted per cycle
+    blow_through_fraction: float = 0.0
 
 
 def _wrap180(theta: np.ndarray) -> np.ndarray:
@@ -93,6 +96,23 @@ class SimAdapter:
         return {"ivo": ic.open_deg(si) % 720.0, "ivc": ic.close_deg(si) % 720.0,
                 "evo": ec.open_deg(se) % 720.0, "evc": ec.close_deg(se) % 720.0}
 
+    def blow_through_fraction(self, w, res) -> float:
+        """Fresh mass out through the exhaust valve between IVO and EVC / fresh mass inducted."""
+        ev = self.valve_events(w)
+        if ev["ivo"] > ev["evc"]:
+            return 0.0                       # negative overlap: nothing can short-circuit
+        th = np.asarray(res.theta_deg, dtype=float) % 720.0
+        inside = (th >= ev["ivo"]) & (th <= ev["evc"])
+        if not inside.any() or len(th) < 2:
+            return 0.0
+        out = np.clip(-np.asarray(res.mdot_exh_kg_s, dtype=float), 0.0, None)
+        fresh = out * np.clip(1.0 - np.asarray(res.burned_fraction, dtype=float), 0.0, 1.0)
+        dth = np.gradient(np.asarray(res.theta_deg, dtype=float))
+        dt = np.abs(dth) / (6.0 * w.rpm)
+        m_fresh_out = float(np.sum((fresh * dt)[inside]))
+        m_fresh_in = float(res.m_air_kg + res.m_fuel_kg) + m_fresh_out
+        return m_fresh_out / m_fresh_in if m_fresh_in > 0 else 0.0
+
     def has_negative_overlap(self, w) -> bool:
         ev = self.valve_events(w)
         return ev["ivo"] > ev["evc"]
@@ -126,7 +146,8 @@ class SimAdapter:
         kw["t_wall_piston_k"] = base.t_wall_piston_k + dtw
         kw["t_wall_int_port_k"] = base.t_wall_int_port_k + m.get("t_int_port", 0.0)
         kw["t_wall_exh_port_k"] = base.t_wall_exh_port_k + m.get("t_exh_port", 0.0)
-        # the engine file's nominal blowby may be 0: a negative perturbation stops at none
+        # the engine file's nominal blowby (blowby.nominal_fraction) +/- the perturbation; a
+        # perturbation larger than the nominal stops at none
         kw["blowby_fraction"] = max(0.0, base.blowby_fraction + m.get("blowby", 0.0))
         if m.get("valve_lash", 0.0) != 0.0:
             kw["valve_lash_m"] = self._int_cam(w).lash_m + m["valve_lash"]
@@ -152,17 +173,20 @@ class SimAdapter:
         th = _wrap180(res.theta_deg)
         order = np.argsort(th, kind="stable")
         m_egr = float(getattr(res, "m_egr_kg", 0.0))
+        blow = self.blow_through_fraction(w, res)
         return SimOutput(
             theta_deg=th[order], p_pa=np.asarray(res.p_pa)[order], v_m3=np.asarray(res.v_m3)[order],
-            airflow_kg_s=float(res.airflow_kg_s), t_exh_tc_k=float(res.t_exh_tc_k), rgf=float(res.rgf),
+            airflow_kg_s=float(res.airflow_kg_s), t_exh_tc_k=float(res.t_exh_tc_k),
+            # burned-stream definition (CO2 sampling, the test-cell truth): burned species at IVC
+            # less the EGR share, over the trapped mass (incl. fuel injected after IVC)
+            rgf=(float(res.m_burned_ivc_kg) - m_egr) / float(res.m_trap_kg),
             rgf_no_fuel=float(res.rgf_no_fuel),
-            burned_gas_fraction=(float(res.m_resid_kg) + m_egr) / float(res.m_trap_kg),
+            burned_gas_fraction=float(res.m_burned_ivc_kg) / float(res.m_trap_kg),
             m_air_kg=float(res.m_air_kg), m_fuel_kg=float(res.m_fuel_kg), m_resid_kg=float(res.m_resid_kg),
             m_egr_kg=m_egr, t_ivc_k=float(res.t_ivc_k),
             # a cycle residual within a few tolerances is converged for the estimator's purpose
             # (the core's adaptive sub-steps can keep it from settling exactly)
             cyclic_converged=bool(res.converged) or float(res.cyc_residual) <= 10.0 * float(res.tolerance),
             cyc_residual=float(res.cyc_residual), state=res.state,
-            # same denominator as rgf (trapped mass incl. fuel injected after IVC)
-            rgf_burned=(float(res.m_burned_ivc_kg) - m_egr) / float(res.m_trap_kg),
+            rgf_not_fresh=float(res.rgf), blow_through_fraction=blow,
         )

@@ -43,7 +43,7 @@ def fox_for_window(engine: Any, w: Window, fuel: str = "gasoline") -> float:
 
 
 def _intrinsic_case(args: tuple) -> dict:
-    engine_name, case, cfg_kw, cylinder, record_dir = args
+    engine_name, case, cfg_kw, cylinder, record_dir, truth_model, cases_file = args
     from residual_estimator_ros.physics.engine_config import load_engine
 
     t0 = time.perf_counter()
@@ -54,12 +54,14 @@ def _intrinsic_case(args: tuple) -> dict:
         from residual_estimator_ros.testcell.fingerprint import model_fingerprint
 
         # keyed by the model: an edited engine/test-cell/case file or physics never reuses a record
-        path = os.path.join(record_dir, f"{engine_name}_case{case}_{model_fingerprint()}.npz")
+        tag = "" if cases_file is None else f"_{os.path.splitext(os.path.basename(cases_file))[0]}"
+        path = os.path.join(record_dir, f"{engine_name}{tag}_case{case}_{truth_model}_{model_fingerprint()}.npz")
     if path and os.path.isfile(path):
         from residual_estimator_ros.estimate.testcell_bridge import load_record
         rec = load_record(path)          # cached perfect-sensor record of an earlier run
     if rec is None:
-        rec = record_case(engine_name, case, n_cycles=3, perfect=True)
+        rec = record_case(engine_name, case, n_cycles=3, perfect=True, truth=truth_model,
+                          cases_file=cases_file)
         if path:
             os.makedirs(record_dir, exist_ok=True)
             rec.save(path)
@@ -72,27 +74,45 @@ def _intrinsic_case(args: tuple) -> dict:
         progress(f"case {case}: Fox correlation unavailable: {exc}")
     return {
         "case": case, "mode": (truth.extra or {}).get("mode", ""),
-        # the truth is burned species at IVC: compare like with like (error); the
-        # estimator's "not fresh this cycle" RGF also counts carried-over unburned mixture
-        "rgf_true": truth.rgf, "rgf_est": est.rgf_burned, "error": est.rgf_burned - truth.rgf,
-        "rgf_est_not_fresh": est.rgf, "error_not_fresh": est.rgf - truth.rgf,
+        # the truth is burned species at IVC, as the published rgf: compare like with like;
+        # the "not fresh this cycle" RGF also counts carried-over unburned mixture
+        "truth_model": truth_model, "rgf_true": truth.rgf, "rgf_est": est.rgf, "error": est.rgf - truth.rgf,
+        "rgf_est_not_fresh": est.rgf_not_fresh, "error_not_fresh": est.rgf_not_fresh - truth.rgf,
         "converged": est.converged, "status": est.status, "rgf_sigma": est.rgf_sigma,
         "rgf_fox": fox, "fox_error": fox - truth.rgf, "pegging_offset_pa": est.pegging_offset_pa,
         "pegging_offset_true_pa": truth.pegging_offset_pa, "iterations": est.iterations,
         "simulations": est.simulations, "estimate_s": est.elapsed_s, "total_s": time.perf_counter() - t0,
+        "blow_through_flag": "blow-through" in est.status,
+        **_breathing(rec, eng),
     }
 
 
+def _breathing(rec: Any, eng: Any) -> dict:
+    """NMEP, MAP and volumetric efficiency (trapped-air based, on ambient density) of a record."""
+    try:
+        nmep = float(np.mean(rec.nmep_pa))
+        air = float(np.mean(rec.airflow_true_kg_s)) / eng.n_cylinders     # kg/s per cylinder
+        rpm = float(np.mean(rec.rpm))
+        m_cyc = air * 120.0 / rpm
+        rho = 1.0e5 / (287.0 * 298.15)
+        return {"nmep_bar": nmep / 1e5, "map_bar": float(np.mean(rec.map_true_pa)) / 1e5,
+                "ve_ambient": m_cyc / (rho * eng.geometry.displacement_m3),
+                "t_int_k": float(np.mean(rec.t_int_k))}
+    except (AttributeError, KeyError, TypeError, ValueError):
+        return {}
+
+
 def run_intrinsic(engine_name: str, cases: list[str], cfg_kw: dict, cylinder: int = 0,
-                  workers: int | None = None, record_dir: str | None = None) -> list[dict]:
+                  workers: int | None = None, record_dir: str | None = None,
+                  truth: str = "independent", cases_file: str | None = None) -> list[dict]:
     """Intrinsic-error study over the given cases with a process pool; rows in case order.
 
     ``record_dir``: cache of the test-cell records (written on the first run, read after by
     runs of the same model: the file name carries testcell.fingerprint.model_fingerprint())."""
     workers = workers or os.cpu_count() or 1
     rows: list[dict] = []
-    jobs = [(engine_name, c, cfg_kw, cylinder, record_dir) for c in cases]
-    progress(f"intrinsic study: {len(jobs)} cases on {workers} processes")
+    jobs = [(engine_name, c, cfg_kw, cylinder, record_dir, truth, cases_file) for c in cases]
+    progress(f"intrinsic study: {len(jobs)} cases on {workers} processes, {truth} truth")
     if workers == 1:
         for j in jobs:
             rows.append(_intrinsic_case(j))

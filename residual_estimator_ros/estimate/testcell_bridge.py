@@ -71,10 +71,13 @@ def window_from_record(rec: Any, cylinder: int = 0, first: int | None = None, la
         raise ValueError(f"cylinder {cylinder} not in 0..{n_cyl}")
     airflow = _cycle_avg(rec, "airflow_kg_s", idx) / n_cylinders
     fuel = _get(rec, "fuel_flow_kg_s", None)
+    # AFR as a cell knows it: metered air over metered fuel (the window's afr_value()); the
+    # record's set-point AFR only when the record has no fuel meter
     afr = None
-    if _get(rec, "afr", None) is not None:
-        afr = _cycle_avg(rec, "afr", idx)
     fuel_cyl = _cycle_avg(rec, "fuel_flow_kg_s", idx) / n_cylinders if fuel is not None else None
+    if (fuel_cyl is None or not fuel_cyl > 0) and _get(rec, "afr", None) is not None:
+        afr = _cycle_avg(rec, "afr", idx)
+        fuel_cyl = None
     cycles = _get(rec, "cycle", None)
     c0 = int(np.asarray(cycles).reshape(-1)[first]) if cycles is not None else first
     c1 = int(np.asarray(cycles).reshape(-1)[last]) if cycles is not None else last
@@ -120,14 +123,18 @@ def window_from_record(rec: Any, cylinder: int = 0, first: int | None = None, la
     return w, truth
 
 
-def record_case(engine_name: str, case: str, n_cycles: int = 3, perfect: bool = True) -> Any:
-    """Run the simulated test cell to convergence at a case and record n_cycles."""
+def record_case(engine_name: str, case: str, n_cycles: int = 3, perfect: bool = True,
+                truth: str | None = None, cases_file: str | None = None) -> Any:
+    """Run the simulated test cell to convergence at a case and record n_cycles.
+
+    truth: "independent" (the test cell's own cylinder sub-models) or "shared" (the
+    estimator's); None = the test-cell file's ``truth``."""
     from residual_estimator_ros.testcell.cases import load_cases
     from residual_estimator_ros.testcell.engine import MultiCylinderEngine
     from residual_estimator_ros.testcell.sensors import SensorConfig
 
-    cell = MultiCylinderEngine.from_config(engine_name)
-    op = load_cases(engine_name)[str(case)]
+    cell = MultiCylinderEngine.from_config(engine_name, truth=truth)
+    op = load_cases(engine_name, cases_file)[str(case)]
     sensors = SensorConfig.perfect() if perfect else SensorConfig()
     return cell.record(op, n_cycles=n_cycles, sensors=sensors)
 

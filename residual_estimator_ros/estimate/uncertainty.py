@@ -13,8 +13,12 @@ The same registry serves
   (see ``ResidualEstimator._sensitivities``), i.e. a finite-difference Jacobian
   of the converged RGF with respect to each input.
 
-The "error +/-" column of the table is used as the default 1-sigma value: an
-engineering choice (the paper quotes them as typical errors, not as sigma).
+The "error +/-" column of the table is the perturbation of the sensitivity study and the
+default 1-sigma value (an engineering choice: the paper quotes them as typical errors, not
+as sigma), except where a parameter states its own ``sigma``: the compression ratio of a
+production engine is known to about +/-0.1 (tolerance stack of bore, stroke, deck and
+chamber volume), not the study's +/-1.0. The engine file overrides any of them in its
+``input_uncertainty:`` section (parameter name -> 1-sigma in the parameter's unit).
 """
 
 from __future__ import annotations
@@ -37,6 +41,12 @@ class InputParameter:
     kind: str
     methods: tuple[str, ...] = ("cylinder-pressure", "port-pressure")
     delta_autopeg: float | None = None   # SPEC §3's auto-pegging table uses another size (encoder 0.2 deg)
+    sigma: float | None = None           # default 1-sigma when it differs from the study's delta
+
+    @property
+    def default_sigma(self) -> float:
+        """1-sigma used for the published uncertainty unless the engine file states one."""
+        return self.delta if self.sigma is None else self.sigma
 
     def study_delta(self, autopeg: bool) -> float:
         """Perturbation size of the sensitivity study."""
@@ -101,7 +111,7 @@ PARAMETERS: tuple[InputParameter, ...] = (
     InputParameter("ht_cyl", "cylinder HT coefficient", 0.1, "multiplier", "model"),
     InputParameter("cd_int_low", "intake port Cd (low lift)", 0.1, "Cd", "model"),
     InputParameter("cd_exh_low", "exhaust port Cd (low lift)", 0.1, "Cd", "model"),
-    InputParameter("compression_ratio", "compression ratio", 1.0, "-", "model"),
+    InputParameter("compression_ratio", "compression ratio", 1.0, "-", "model", sigma=0.1),
     InputParameter("blowby", "blowby", 0.02, "fraction", "model"),
     InputParameter("afr", "air-fuel ratio", 1.0, "ratio", "window"),
     # port-pressure method only (SPEC §4)
@@ -141,9 +151,21 @@ def parameters_for(method: str) -> list[InputParameter]:
     return [p for p in PARAMETERS if method in p.methods]
 
 
-def default_sigmas(method: str = "cylinder-pressure") -> dict[str, float]:
-    """Default 1-sigma input uncertainties: SPEC §3's error column (own units)."""
-    return {p.name: p.delta for p in parameters_for(method)}
+def default_sigmas(method: str = "cylinder-pressure", engine=None) -> dict[str, float]:
+    """Default 1-sigma input uncertainties (own units): each parameter's default sigma, then
+    the engine file's ``input_uncertainty`` entries (``engine``: an EngineConfig or None)."""
+    sig = {p.name: p.default_sigma for p in parameters_for(method)}
+    stated = dict(getattr(engine, "input_sigmas", {}) or {})
+    unknown = sorted(set(stated) - set(PARAMETER_BY_NAME))
+    if unknown:
+        raise ValueError(f"engine file input_uncertainty: unknown parameter(s) {unknown}; "
+                         f"known: {sorted(PARAMETER_BY_NAME)}")
+    for k, v in stated.items():
+        if k in sig:
+            if not v >= 0.0:
+                raise ValueError(f"engine file input_uncertainty.{k}: must be >= 0, got {v}")
+            sig[k] = float(v)
+    return sig
 
 
 def apply_perturbation(window, model: dict[str, float], name: str, delta: float):

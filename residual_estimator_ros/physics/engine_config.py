@@ -53,6 +53,10 @@ class EngineConfig:
     t_fuel_k: float = 300.0
     injection_start_deg: float = -10.0   # DI only, deg after firing TDC
     injection_duration_deg: float = 10.0
+    blowby_fraction: float = 0.0         # nominal blowby, fraction of trapped mass per cycle
+    # 1-sigma input uncertainties stated for this engine (parameter name -> own unit); inputs
+    # not named here take estimate.uncertainty's defaults
+    input_sigmas: dict[str, float] = field(default_factory=dict)
     raw: dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
 
     # ------------------------------------------------ valve events / phasers
@@ -155,6 +159,8 @@ def load_engine(name_or_path: str | Path) -> EngineConfig:
             exhaust_pipe_volume_m3=float(pipes["exhaust_volume_m3"]),
             pipe_h_min_w_m2k=float(pipes.get("h_min_w_m2k", 20.0)),
             crankcase_pressure_pa=float(d.get("blowby", {}).get("crankcase_pressure_pa", 1e5)),
+            blowby_fraction=float(d.get("blowby", {}).get("nominal_fraction", 0.0)),
+            input_sigmas={str(k): float(v) for k, v in (d.get("input_uncertainty") or {}).items()},
             thermocouple=tc,
             polyc_start_deg=float(d.get("polyc_window", {}).get("start_deg", -90.0)),
             polyc_length_deg=float(d.get("polyc_window", {}).get("length_deg", 30.0)),

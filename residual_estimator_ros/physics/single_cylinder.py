@@ -225,7 +225,7 @@ class SingleCylinderSim:
                          combustion_efficiency=e.combustion_efficiency, fuel=e.fuel, injection=e.injection,
                          injection_start_deg=e.injection_start_deg,
                          injection_duration_deg=e.injection_duration_deg,
-                         valve_lash_m=_common_lash(e))
+                         valve_lash_m=_common_lash(e), blowby_fraction=e.blowby_fraction)
         return dataclasses.replace(base, **kw)
 
     def gas(self, fuel: str, afr: float) -> GasModel:

@@ -9,7 +9,7 @@ from pathlib import Path
 from ..numba_cache import drop_if_stale
 
 # njit sources whose edits the hot loop's on-disk cache does not notice (cross-file calls)
-_DEPS_HERE = ("kernel.py", "layout.py", "pipe1d.py", "gasmix.py")
+_DEPS_HERE = ("kernel.py", "layout.py", "pipe1d.py", "gasmix.py", "cylinder_models.py")
 _DEPS_PHYSICS = ("heat_transfer.py", "valves.py", "gas.py", "borrow.py")
 
 

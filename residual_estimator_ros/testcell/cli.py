@@ -32,6 +32,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--perfect", action="store_true", help="switch every sensor error off")
     parser.add_argument("--ccv", action="store_true", help="cycle-to-cycle burn variation in the record")
     parser.add_argument("--quiet", action="store_true", help="no progress lines")
+    parser.add_argument("--truth", choices=("independent", "shared"), default=None,
+                        help="cylinder sub-models of the test cell (default: the test-cell file's)")
 
 
 def _f(x: float) -> float | None:
@@ -51,7 +53,7 @@ def run(args: argparse.Namespace) -> int:
             return 2
         op = cases[args.case]
         cell = MultiCylinderEngine.from_config(args.engine, dx_m=args.dx,
-                                               rec_step_deg=min(0.1, args.resolution))
+                                               rec_step_deg=min(0.1, args.resolution), truth=args.truth)
     except (ValueError, FileNotFoundError) as e:
         print(f"rgf simulate: {e}", file=sys.stderr)
         return 2
@@ -74,7 +76,7 @@ def run(args: argparse.Namespace) -> int:
         "converged": bool(r.converged), "cycles": int(r.cycles),
         "convergence": {k: _f(v) for k, v in r.convergence.items()},
         "controls": {k: _f(v) for k, v in r.controls.items()},
-        "wall_time_s": round(time.perf_counter() - t0, 3),
+        "wall_time_s": round(time.perf_counter() - t0, 3), "truth": cell.truth,
         "diagnostics": r.message,
     }
     # the thermocouple reading comes from the sensor layer: at least one recorded cycle

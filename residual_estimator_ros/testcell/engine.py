@@ -106,9 +106,14 @@ class MultiCylinderEngine:
     """The simulated engine on the test bed. Build with :meth:`from_config`."""
 
     def __init__(self, eng: EngineConfig, cell: dict[str, Any], dx_m: float | None = None,
-                 rec_step_deg: float = 0.1, verbose: bool = False) -> None:
+                 rec_step_deg: float = 0.1, verbose: bool = False, truth: str | None = None) -> None:
         self.eng = eng
         self.cell = cell
+        # which cylinder sub-models the truth runs: "independent" (the test cell's own, see
+        # IndependentTruth) or "shared" (the estimator's: Woschni, fixed-fraction blowby,
+        # the engine file's Cd and wall temperatures, intake temperature at the air box)
+        self.truth = IndependentTruth.resolve(truth or cell.get("truth", "shared"))
+        self.indep = IndependentTruth.from_cell(cell) if self.truth == "independent" else None
         self.ncyl = eng.n_cylinders
         self.dx_m = float(dx_m if dx_m is not None else _req(cell, "grid", "dx_m"))
         self.cfl = float(_req(cell, "grid", "cfl"))
@@ -287,6 +292,8 @@ class MultiCylinderEngine:
             self.cpar[k, L.C_HT_MODEL] = L.CylHeatTransfer.WOSCHNI
             self.cpar[k, L.C_BB_MODEL] = L.CylBlowby.PRESSURE_PROPORTIONAL
             self.cpar[k, L.C_PCRANK] = self.eng.crankcase_pressure_pa
+            if self.indep is not None:
+                self.indep.set_cylinder(self.cpar[k], g)
         self.ctr = np.zeros((n, L.NCH, self.nrec))
         self.ctr_done = np.zeros((n, L.NCH, self.nrec))
         self.done = np.zeros((n, L.NCS))
@@ -376,8 +383,13 @@ class MultiCylinderEngine:
     def _valve_tables(self, op: OperatingPoint) -> tuple[float, float]:
         ip, ep = op.phases(self.eng)
         th = self.theta_tab
-        _, self.aif, self.air_ = self.eng.intake.effective_areas(th, -ip, op.intake_cam)
-        _, self.aef, self.aer = self.eng.exhaust.effective_areas(th, ep, op.exhaust_cam)
+        li, self.aif, self.air_ = self.eng.intake.effective_areas(th, -ip, op.intake_cam)
+        le, self.aef, self.aer = self.eng.exhaust.effective_areas(th, ep, op.exhaust_cam)
+        if self.indep is not None:
+            # the test cell's own flow-bench Cd: the engine file's table times its correction
+            fi = self.indep.cd_factor("intake", li / self.eng.intake.diameter_m)
+            fe = self.indep.cd_factor("exhaust", le / self.eng.exhaust.diameter_m)
+            self.aif, self.air_, self.aef, self.aer = self.aif * fi, self.air_ * fi, self.aef * fe, self.aer * fe
         ivo, ivc = self.eng.intake_events(ip, op.intake_cam)
         evo, evc = self.eng.exhaust_events(ep, op.exhaust_cam)
         self.events = {"ivo_deg": ivo, "ivc_deg": ivc, "evo_deg": evo, "evc_deg": evc}
@@ -401,7 +413,8 @@ class MultiCylinderEngine:
     def storage_mass(self) -> float:
         """Mass held in all pipes and non-reservoir volumes (kg)."""
         vol = self.net.areac * self.net.dxc
-        return float(np.sum(self.q[:, 0] * vol) + self.vm[self.vfixed == 0].sum())
+        crev = self.cs[:, L.CREV_MA:L.CREV_MB + 1].sum()   # crevice gas (independent truth)
+        return float(np.sum(self.q[:, 0] * vol) + self.vm[self.vfixed == 0].sum() + crev)
 
     # ------------------------------------------------------------------ one cycle
     def _check_submodels(self) -> None:
@@ -454,7 +467,10 @@ class MultiCylinderEngine:
             blowby_kg=d[:, L.BB_M].copy(), int_backflow_kg=d[:, L.INT_OUT].copy(),
             exh_backflow_kg=d[:, L.EXH_IN].copy(),
             airflow_kg_s=self.eacc[L.E_SRC_MA] / t, fuel_flow_kg_s=self.eacc[L.E_FUEL] / t,
-            map_pa=self.eacc[L.E_PPLEN] / t, pexh_pa=self.eacc[L.E_PCOLL] / t, t_int_k=self.t_int,
+            map_pa=self.eacc[L.E_PPLEN] / t, pexh_pa=self.eacc[L.E_PCOLL] / t,
+            # intake air temperature where the cell measures it: the manifold (independent
+            # truth) or the air-box inlet (shared truth, the estimator's own assumption)
+            t_int_k=self.eacc[L.E_TPLEN] / t if self.indep is not None else self.t_int,
             mass_in_kg=self.eacc[L.E_SRC_M] + self.eacc[L.E_FUEL],
             mass_out_kg=self.eacc[L.E_SNK_M] + self.eacc[L.E_BB],
             storage_change_kg=self.storage_mass() - m0,
@@ -502,6 +518,8 @@ class MultiCylinderEngine:
         g = self.eng.geometry
         self.cpar[:, L.C_SP] = 2.0 * g.stroke_m * self.rpm / 60.0
         self.cpar[:, L.C_BB] = float(comb.get("blowby_fraction", 0.02))
+        if self.indep is not None:
+            self.cpar[:, L.C_BB] = 0.0     # blowby through the ring-pack orifice instead
         self.cpar[:, L.C_ETA] = self.eng.combustion_efficiency
         ip, ep = self._valve_tables(op)
         self.controls_ip, self.controls_ep = ip, ep
@@ -773,3 +791,70 @@ class MultiCylinderEngine:
             if progress:
                 print(f"[testcell] record {op.name}: cycle {i + 1}/{n_cycles}", file=sys.stderr, flush=True)
         return build_record(self, op, cycles, sensors, run)
+
+
+@dataclass(frozen=True)
+class IndependentTruth:
+    """The test cell's own cylinder sub-models (test-cell file, section ``independent_truth``).
+
+    A real engine differs from the analyst's engine file: its heat transfer follows another
+    law (Hohenberg here, Woschni in the estimator), its walls run at temperatures of their
+    own, it has a crevice volume, its blowby is a ring-pack leak driven by cylinder pressure,
+    its valves flow what its own flow bench measured, and its intake temperature is read in
+    the manifold. Every value is an engineering choice of the test-cell file."""
+
+    t_wall_liner_k: float
+    t_wall_head_k: float
+    t_wall_piston_k: float
+    ht_multiplier: float
+    crevice_fraction_of_clearance: float
+    blowby_area_m2: float
+    cd_l_over_d: tuple[float, ...]
+    cd_factor_intake: tuple[float, ...]
+    cd_factor_exhaust: tuple[float, ...]
+
+    CHOICES = ("shared", "independent")
+
+    @classmethod
+    def resolve(cls, name: str) -> str:
+        """Validated truth name."""
+        if name not in cls.CHOICES:
+            raise ValueError(f"truth must be one of {cls.CHOICES}, got {name!r}")
+        return name
+
+    @classmethod
+    def from_cell(cls, cell: dict[str, Any]) -> "IndependentTruth":
+        d = cell.get("independent_truth")
+        if not d:
+            raise ValueError("truth 'independent' needs an independent_truth section in the test-cell file")
+        if d.get("heat_transfer", "hohenberg") != "hohenberg":
+            raise ValueError(f"independent_truth.heat_transfer: only 'hohenberg', got {d['heat_transfer']!r}")
+        cd = d["flow_bench_cd"]
+        out = cls(float(d["t_wall_liner_k"]), float(d["t_wall_head_k"]), float(d["t_wall_piston_k"]),
+                  float(d.get("ht_multiplier", 1.0)), float(d["crevice_fraction_of_clearance"]),
+                  float(d["blowby_area_m2"]), tuple(map(float, cd["l_over_d"])),
+                  tuple(map(float, cd["intake_factor"])), tuple(map(float, cd["exhaust_factor"])))
+        n = len(out.cd_l_over_d)
+        if n < 1 or len(out.cd_factor_intake) != n or len(out.cd_factor_exhaust) != n:
+            raise ValueError("independent_truth.flow_bench_cd: l_over_d and the factors need equal lengths")
+        if not all(0.8 <= f <= 1.2 for f in out.cd_factor_intake + out.cd_factor_exhaust):
+            raise ValueError("independent_truth.flow_bench_cd: factors outside 0.8-1.2 are not a flow-bench difference")
+        if not (0.0 <= out.crevice_fraction_of_clearance < 0.2 and out.blowby_area_m2 >= 0.0):
+            raise ValueError("independent_truth: crevice fraction must be in [0, 0.2), blowby area >= 0")
+        return out
+
+    def set_cylinder(self, row: np.ndarray, g) -> None:
+        """Fill one cylinder's parameter row."""
+        row[L.C_TLINER] = self.t_wall_liner_k
+        row[L.C_THEAD] = self.t_wall_head_k
+        row[L.C_TPIST] = self.t_wall_piston_k
+        row[L.C_HTM] = self.ht_multiplier
+        row[L.C_HT_MODEL] = L.CylHeatTransfer.HOHENBERG
+        row[L.C_BB_MODEL] = L.CylBlowby.ORIFICE
+        row[L.C_BB_AREA] = self.blowby_area_m2
+        row[L.C_V_CREV] = self.crevice_fraction_of_clearance * g.clearance_m3
+
+    def cd_factor(self, side: str, l_over_d: np.ndarray) -> np.ndarray:
+        """Flow-bench Cd correction at each L/D (held constant outside the table)."""
+        f = self.cd_factor_intake if side == "intake" else self.cd_factor_exhaust
+        return np.interp(np.asarray(l_over_d, float), self.cd_l_over_d, f)

@@ -50,8 +50,10 @@ from numba import njit
 from ..physics.borrow import borrow
 from ..physics.heat_transfer import (WOSCHNI_C1_CLOSED, WOSCHNI_C1_GAS_EXCHANGE, WOSCHNI_C2_COMBUSTION,
                                      cylinder_wall_heat, woschni_h, woschni_velocity)
+from .cylinder_models import blowby_orifice_mdot, crevice_mass_kg, hohenberg_h
 from .gasmix import mix_e_cv, mix_r
-from .layout import (BB_M, C_AFR_TAB, C_AHEAD, C_APIST, C_BB, C_BB_MODEL, C_BORE, C_DTH, C_ETA,
+from .layout import (C_BB_AREA, C_V_CREV, CREV_H, CREV_MA, CREV_MB, CREV_MF,
+                     BB_M, C_AFR_TAB, C_AHEAD, C_APIST, C_BB, C_BB_MODEL, C_BORE, C_DTH, C_ETA,
                      C_EXH_END, C_HFUEL, C_HT_MODEL, C_HTM, C_INJ_DUR, C_INJ_MODE, C_INJ_START,
                      C_INT_END, C_MFUEL, C_OFF, C_PCRANK, C_PEXH_CELL, C_PINT_CELL, C_PORT_CELL,
                      C_PSI_EVO, C_PSI_IVC, C_SP, C_TC_CELL, C_TH0, C_THEAD, C_TLINER, C_TPIST, C_VD,
@@ -68,6 +70,8 @@ from .layout import (BB_M, C_AFR_TAB, C_AHEAD, C_APIST, C_BB, C_BB_MODEL, C_BORE
 from .pipe1d import NQ, compute_primitives, pipes_step, stable_dt
 
 _HT_WOSCHNI = int(CylHeatTransfer.WOSCHNI)
+_HT_HOHENBERG = int(CylHeatTransfer.HOHENBERG)
+_BB_ORIFICE = int(CylBlowby.ORIFICE)
 _BB_PRESSURE = int(CylBlowby.PRESSURE_PROPORTIONAL)
 _INJ_PORT = int(InjectionMode.PORT)
 _INJ_DIRECT = int(InjectionMode.DIRECT)
@@ -492,6 +496,8 @@ def _wall_heat_rate(cp_k, cs_k, closed, p, T, v, a_liner):
         else:
             wv = WOSCHNI_C1_GAS_EXCHANGE * sp
         h = woschni_h(cp_k[C_BORE], p, T, wv) * cp_k[C_HTM]
+    elif model == _HT_HOHENBERG:
+        h = hohenberg_h(v, p, T, cp_k[C_SP]) * cp_k[C_HTM]
     else:
         return math.nan      # unknown model: NaN stops the cycle at the divergence guard
     return cylinder_wall_heat(h, T, a_liner, cp_k[C_TLINER], cp_k[C_AHEAD], cp_k[C_THEAD],
@@ -499,10 +505,13 @@ def _wall_heat_rate(cp_k, cs_k, closed, p, T, v, a_liner):
 
 
 @njit(cache=True, inline="always")
-def _blowby_fraction(cp_k, cs_k, p, m, dt):
+def _blowby_fraction(cp_k, cs_k, p, m, dt, T, r, g):
     """Fraction of the cylinder's gas lost to the crankcase in this step (closed part only)
-    by its C_BB_MODEL, at most 1 %."""
+    by its C_BB_MODEL, at most 1 % (T, r, g: gas temperature, gas constant, gamma)."""
     model = int(cp_k[C_BB_MODEL])
+    if model == _BB_ORIFICE:
+        frac = blowby_orifice_mdot(p, T, r, g, cp_k[C_PCRANK], cp_k[C_BB_AREA]) * dt / m
+        return frac if frac < 0.01 else 0.01
     if model == _BB_PRESSURE:
         # C_BB of the previous cycle's trapped mass per cycle, distributed in proportion to
         # (p - p_crank) dt over the previous cycle's integral of p dt
@@ -514,6 +523,45 @@ def _blowby_fraction(cp_k, cs_k, p, m, dt):
                 return frac
         return 0.0
     return math.nan
+
+
+@njit(cache=True, inline="always")
+def _crevice_exchange(k, cp_k, cs_k, vm, vU, vol_st):
+    """Gas between cylinder k and its crevice, so that the crevice holds p V_crev / (R T_piston).
+    Gas enters with the cylinder's enthalpy and is cooled to the piston temperature at the
+    cylinder gas's cp (the heat counts as wall heat); it returns with the crevice's mean
+    enthalpy and composition, so mass, species and energy are conserved."""
+    tw = cp_k[C_TPIST]
+    r = vol_st[k, VS_R]
+    mc = cs_k[CREV_MA] + cs_k[CREV_MF] + cs_k[CREV_MB]
+    dm = crevice_mass_kg(vol_st[k, VS_P], cp_k[C_V_CREV], tw, r) - mc
+    m = vm[k, 0] + vm[k, 1] + vm[k, 2]
+    if dm > 0.0:
+        dm = min(dm, 0.01 * m)
+        ya = vol_st[k, VS_YA]
+        yf = vol_st[k, VS_YF]
+        yb = 1.0 - ya - yf
+        h = vol_st[k, VS_H]
+        q = dm * vol_st[k, VS_CP] * (vol_st[k, VS_T] - tw)
+        vU[k] -= dm * h
+        cs_k[QWALL] += q
+        vm[k, 0] -= dm * ya
+        vm[k, 1] -= dm * yf
+        vm[k, 2] -= dm * yb
+        cs_k[CREV_MA] += dm * ya
+        cs_k[CREV_MF] += dm * yf
+        cs_k[CREV_MB] += dm * yb
+        cs_k[CREV_H] += dm * h - q
+    elif dm < 0.0 and mc > 0.0:
+        f = min(-dm, mc) / mc
+        vU[k] += f * cs_k[CREV_H]
+        vm[k, 0] += f * cs_k[CREV_MA]
+        vm[k, 1] += f * cs_k[CREV_MF]
+        vm[k, 2] += f * cs_k[CREV_MB]
+        cs_k[CREV_MA] -= f * cs_k[CREV_MA]
+        cs_k[CREV_MF] -= f * cs_k[CREV_MF]
+        cs_k[CREV_MB] -= f * cs_k[CREV_MB]
+        cs_k[CREV_H] -= f * cs_k[CREV_H]
 
 
 @njit(cache=True, _nrt=False)
@@ -596,11 +644,13 @@ def _cylinders_step(phi, phi_new, dt, tstep, cpar, cs, vtab, altab, vm, vU, vV, 
         qw = _wall_heat_rate(cp_k, cs_k, closed, p, T, v_old, _tab(altab, tstep, th_old))
         vU[k] -= qw * dt
         cs_k[QWALL] += qw * dt
+        if cp_k[C_V_CREV] > 0.0:
+            _crevice_exchange(k, cp_k, cs_k, vm, vU, vol_st)
         if closed:
             _burn(k, th_new, cpar, cs, vm, vU, eacc)
             # blowby during the closed part (state before this step's blowby)
             cs_k[PDT] += p * dt
-            frac = _blowby_fraction(cp_k, cs_k, p, m, dt)
+            frac = _blowby_fraction(cp_k, cs_k, p, m, dt, T, vol_st[k, VS_R], g)
             if frac != 0.0:
                 dm = frac * m
                 vU[k] -= frac * m * vol_st[k, VS_H]

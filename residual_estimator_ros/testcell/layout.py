@@ -18,12 +18,14 @@ class CylHeatTransfer(IntEnum):
     """In-cylinder wall heat-transfer correlation (cpar[:, C_HT_MODEL])."""
 
     WOSCHNI = 0   # Woschni (1967), motored reference at IVC: physics.heat_transfer
+    HOHENBERG = 1  # Hohenberg (1979): testcell.cylinder_models (the independent truth)
 
 
 class CylBlowby(IntEnum):
     """Blowby model (cpar[:, C_BB_MODEL])."""
 
     PRESSURE_PROPORTIONAL = 0   # C_BB of the trapped mass per cycle, rate ~ (p - p_crank)
+    ORIFICE = 1                 # compressible flow through the ring-pack leak area C_BB_AREA
 
 
 class InjectionMode(IntEnum):
@@ -41,7 +43,8 @@ WORK, XB, MA_C0, MF_C0, FUEL_IN, BB_M, PDT, PDT_PREV, MTRAP_PREV = 10, 11, 12, 1
 INT_IN, INT_OUT, EXH_OUT, EXH_IN, QWALL = 19, 20, 21, 22, 23
 INT_IN_B, EXH_IN_B, INT_OUT_B, IVC_DONE, PSI_PREV = 24, 25, 26, 27, 28
 WORK_GROSS, M_EVO, QCOMB_FUEL, MIN_P = 29, 30, 31, 32
-NCS = MIN_P + 1
+CREV_MA, CREV_MF, CREV_MB, CREV_H = 33, 34, 35, 36   # crevice species masses (kg), enthalpy (J)
+NCS = CREV_H + 1
 # per-cycle accumulators, zeroed when a cylinder's cycle completes
 CYCLE_ACCUMULATORS = (WORK, WORK_GROSS, FUEL_IN, BB_M, PDT, INT_IN, INT_OUT, EXH_OUT, EXH_IN,
                       QWALL, INT_IN_B, EXH_IN_B, INT_OUT_B, IVC_DONE, XB, M_EVO, QCOMB_FUEL)
@@ -52,7 +55,8 @@ C_BB, C_BORE, C_SP, C_VD, C_TLINER, C_THEAD, C_TPIST, C_HTM, C_AHEAD, C_APIST = 
 C_PSI_IVC, C_PSI_EVO, C_HFUEL, C_INT_END, C_EXH_END, C_PORT_CELL, C_PINT_CELL, C_PEXH_CELL = range(20, 28)
 C_TC_CELL, C_PCRANK, C_AFR_TAB = 28, 29, 30
 C_HT_MODEL, C_BB_MODEL = 31, 32      # sub-model choices: CylHeatTransfer, CylBlowby
-NCPAR = C_BB_MODEL + 1
+C_BB_AREA, C_V_CREV = 33, 34         # ring-pack leak area (m^2, CylBlowby.ORIFICE), crevice volume (m^3)
+NCPAR = C_V_CREV + 1
 
 # ---- engine accumulators over one call (eacc)
 E_SRC_M, E_SRC_MA, E_SRC_MB, E_SNK_M, E_SNK_MA, E_SNK_MF, E_SNK_MB = range(7)

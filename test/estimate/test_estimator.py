@@ -105,7 +105,7 @@ def test_egr_burned_gas_fraction(engine, sim):
     est = ResidualEstimator(engine, EstimatorConfig(compute_sigma=False)).estimate(w)
     assert est.converged, est.status
     assert abs(est.rgf - truth.rgf) < 0.003
-    bgf_true = (truth.m_resid_kg + truth.m_egr_kg) / truth.m_trap_kg
+    bgf_true = truth.m_burned_ivc_kg / truth.m_trap_kg     # all burned gas at IVC
     assert est.burned_gas_fraction == pytest.approx(bgf_true, abs=0.003)
     assert est.burned_gas_fraction > est.rgf + 0.07
     assert est.rgf_no_fuel > est.rgf
@@ -128,18 +128,23 @@ def test_classic_pegging_methods(engine, windows, method):
     assert abs(auto.rgf - truth.rgf) <= abs(est.rgf - truth.rgf) + 1e-3
 
 
-def test_rgf_burned_species_definition(engine, sim):
-    """The burned-species RGF (CO2 sampling's and the test cell's) is recovered too, and lies
-    below the not-fresh RGF by the carried-over unburned mixture (combustion efficiency < 1)."""
-    w, truth = make_window(engine, sim, "eivc6")
+def test_rgf_burned_species_definition(engine):
+    """The published rgf is the burned-species RGF (CO2 sampling's and the test cell's), and lies
+    below the not-fresh RGF by the carried-over unburned mixture (combustion efficiency < 1).
+    Without blowby (it takes mostly unburned charge out before the exhaust, a second term)."""
+    from residual_estimator_ros.physics.single_cylinder import SingleCylinderSim
+
+    engine = dataclasses.replace(engine, blowby_fraction=0.0)
+    w, truth = make_window(engine, SingleCylinderSim(engine, step_deg=0.5), "eivc6")
     est = ResidualEstimator(engine, EstimatorConfig(compute_sigma=False)).estimate(w)
     assert est.converged, est.status
     rgf_b_true = (truth.m_burned_ivc_kg - truth.m_egr_kg) / truth.m_trap_kg
-    assert est.rgf_burned == pytest.approx(rgf_b_true, abs=0.003)
+    assert est.rgf == pytest.approx(rgf_b_true, abs=0.003)
+    assert est.rgf_burned == est.rgf           # the older field carries the same value
     eta = engine.combustion_efficiency
     assert eta < 1.0
     # residual mass times the unburned share of the exhaust gas, to first order
-    assert est.rgf - est.rgf_burned == pytest.approx((1.0 - eta) * est.rgf, rel=0.3)
+    assert est.rgf_not_fresh - est.rgf == pytest.approx((1.0 - eta) * est.rgf_not_fresh, rel=0.3)
 
 
 @pytest.mark.parametrize("bounds", [(2.2, 5.0), (0.3, 1.15)])

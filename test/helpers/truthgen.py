@@ -6,6 +6,14 @@ import numpy as np
 
 OFFSET_PA = 50e3     # unknown piezo offset of the synthetic "measured" traces
 
+
+def as_published(res):
+    """The truth SimResult with ``rgf`` in the published (burned-gas) definition: burned gas at
+    IVC less the EGR share over the trapped mass, what ResidualEstimate.rgf reports."""
+    import dataclasses
+
+    return dataclasses.replace(res, rgf=(res.m_burned_ivc_kg - res.m_egr_kg) / res.m_trap_kg)
+
 # (name, IVO, EVC, MAP Pa, rpm): SPEC §3 cases 8 (EIVC), 19 (DECP), 24 (NVO)
 POINTS = {
     "eivc8": (308.0, 443.0, 0.90e5, 1400.0),
@@ -40,7 +48,7 @@ def make_window(engine, sim, point: str, ht_exh: float = 1.6, map_error_pa: floa
                map_pa=map_pa + map_error_pa, pexh_pa=1.01e5, t_int_k=298.15, t_exh_tc_k=res.t_exh_tc_k,
                airflow_cyl_kg_s=res.airflow_kg_s, rpm=rpm, intake_phase_deg=ip, exhaust_phase_deg=ep,
                afr=14.6, egr_fraction=egr)
-    return w, res
+    return w, as_published(res)
 
 
 def make_port_window(engine, sim, point: str, amp_pa: float = 6e3):
@@ -70,4 +78,4 @@ def make_port_window(engine, sim, point: str, amp_pa: float = 6e3):
     w = dataclasses.replace(w, pressure_pa=p - OFFSET_PA, t_exh_tc_k=res.t_exh_tc_k,
                             airflow_cyl_kg_s=res.airflow_kg_s, p_int_port_pa=p_int, p_exh_port_pa=p_exh,
                             pexh_pa=float(p_exh.mean()))
-    return w, res
+    return w, as_published(res)

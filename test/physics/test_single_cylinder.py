@@ -341,7 +341,9 @@ def test_burned_species_residual_vs_not_fresh(sim, engine, eta):
     burned gas plus the unburned share 1 - eta of the charge (mass balance of the conversion),
     so the carried-over residual is that share unburned: m_burned = eta * m_resid."""
     from residual_estimator_ros.physics.gas import stoich_afr
-    inp = case_inputs(sim, engine, 335, 385, 0.89, 1400, afr=stoich_afr("gasoline"), combustion_efficiency=eta)
+    # without blowby: blowby takes mostly unburned charge out before the exhaust, a second term
+    inp = case_inputs(sim, engine, 335, 385, 0.89, 1400, afr=stoich_afr("gasoline"), combustion_efficiency=eta,
+                      blowby_fraction=0.0)
     res = sim.run(inp, tol=1e-8, max_cycles=80)
     assert res.m_trap_ivc_kg == pytest.approx(res.m_air_kg + res.m_fuel_kg + res.m_resid_kg, rel=1e-6)
     assert res.m_burned_ivc_kg == pytest.approx(eta * res.m_resid_kg, rel=0.01)
