@@ -2,8 +2,11 @@
 # source: mode, NMEP, rpm, IVO, EVC (the table's last valve column read as EVC), MAP.
 # Angles: threshold events, crank deg after firing TDC in [0, 720). Pressures in bar here
 # (*_bar keys, converted to Pa on loading). EC (engineering choices, not in the source):
-# which intake cam each mode uses (EIVC cam for EIVC/DECP/NVO modes, the conventional
-# cam for the two 'conventional cams' cases 14-15), AFR 14.5, CA50 9 deg, 10-90 30 deg
+# which intake cam each mode uses (EIVC cam for EIVC/NVO modes, the conventional cam for
+# the two 'conventional cams' cases 14-15 and for the dual-equal phasing cases 16-22: DECP is
+# the production phasing strategy of the conventional-cam engine; on the EIVC cam the test
+# cell made 17-30 % more NMEP than the paper at 18-22, on the conventional cam 0-7 %,
+# docs/findings/testcell_breathing.md), AFR 14.5, CA50 9 deg, 10-90 30 deg
 # (the SPEC sensitivity nominals), exhaust back pressure from the fixed restriction.
 defaults:
   intake_cam: eivc
@@ -27,13 +30,13 @@ cases:
   "13": {mode: EIVC+DICP, nmep_bar: 2.00, rpm: 1600, ivo_deg: 285, evc_deg: 446, map_bar: 0.97}
   "14": {mode: DICP_low_overlap, nmep_bar: 3.50, rpm: 1600, ivo_deg: 340, evc_deg: 406, map_bar: 0.40, intake_cam: conventional}
   "15": {mode: DICP_high_overlap, nmep_bar: 2.00, rpm: 1200, ivo_deg: 290, evc_deg: 406, map_bar: 0.55, intake_cam: conventional}
-  "16": {mode: DECP, nmep_bar: 3.50, rpm: 1400, ivo_deg: 330, evc_deg: 390, map_bar: 0.42}
-  "17": {mode: DECP, nmep_bar: 3.50, rpm: 1400, ivo_deg: 350, evc_deg: 410, map_bar: 0.42}
-  "18": {mode: DECP, nmep_bar: 3.50, rpm: 1400, ivo_deg: 370, evc_deg: 430, map_bar: 0.5}
-  "19": {mode: DECP, nmep_bar: 3.50, rpm: 1400, ivo_deg: 380, evc_deg: 450, map_bar: 0.61}
-  "20": {mode: DECP, nmep_bar: 3.50, rpm: 1400, ivo_deg: 380, evc_deg: 460, map_bar: 0.67}
-  "21": {mode: DECP, nmep_bar: 3.50, rpm: 1400, ivo_deg: 380, evc_deg: 470, map_bar: 0.74}
-  "22": {mode: DECP, nmep_bar: 3.50, rpm: 1400, ivo_deg: 380, evc_deg: 480, map_bar: 0.82}
+  "16": {mode: DECP, nmep_bar: 3.50, rpm: 1400, ivo_deg: 330, evc_deg: 390, map_bar: 0.42, intake_cam: conventional}
+  "17": {mode: DECP, nmep_bar: 3.50, rpm: 1400, ivo_deg: 350, evc_deg: 410, map_bar: 0.42, intake_cam: conventional}
+  "18": {mode: DECP, nmep_bar: 3.50, rpm: 1400, ivo_deg: 370, evc_deg: 430, map_bar: 0.5, intake_cam: conventional}
+  "19": {mode: DECP, nmep_bar: 3.50, rpm: 1400, ivo_deg: 380, evc_deg: 450, map_bar: 0.61, intake_cam: conventional}
+  "20": {mode: DECP, nmep_bar: 3.50, rpm: 1400, ivo_deg: 380, evc_deg: 460, map_bar: 0.67, intake_cam: conventional}
+  "21": {mode: DECP, nmep_bar: 3.50, rpm: 1400, ivo_deg: 380, evc_deg: 470, map_bar: 0.74, intake_cam: conventional}
+  "22": {mode: DECP, nmep_bar: 3.50, rpm: 1400, ivo_deg: 380, evc_deg: 480, map_bar: 0.82, intake_cam: conventional}
   "23": {mode: NVO, nmep_bar: 2.00, rpm: 1200, ivo_deg: 410, evc_deg: 360, map_bar: 0.42}
   "24": {mode: NVO, nmep_bar: 2.00, rpm: 1200, ivo_deg: 395, evc_deg: 375, map_bar: 0.33}
   "25": {mode: NVO, nmep_bar: 2.00, rpm: 1200, ivo_deg: 360, evc_deg: 365, map_bar: 0.4}

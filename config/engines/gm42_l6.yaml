@@ -29,15 +29,22 @@ valve_event_reference: cam       # ... on the cam lift before lash, so 0 = start
 # paper's NMEP with every choice (docs/findings/cam_convention.md).
 intake:
   n_valves: 2                  # source (4 valves per cylinder)
-  diameter_m: 0.035            # EC: inner seat diameter (reference for L/D and curtain area)
+  diameter_m: 0.033            # EC: inner seat diameter (reference for L/D and curtain area);
+                               # 0.355 bore (was 0.035), see the Cd note below
   port_diameter_m: 0.047       # SPEC §4 port-pressure method: intake pipe diameter 47 mm
   default_cam: eivc
   phase_min_deg: -70.0         # EC: intake advance authority, crank deg (negative = retard
   phase_max_deg: 90.0          #     beyond park, needed only by the NVO cases 23 and 26)
-  cd:                          # EC: Cd on the curtain area pi*D*L, forward = port -> cylinder
+  cd:                          # EC: Cd on the curtain area pi*D*L, forward = port -> cylinder.
+    # Above L/D 0.1 the open-port table (0.55 at L/D 0.2) is scaled down linearly to x0.6 at
+    # L/D >= 0.2: a masked (shrouded) intake valve, as low-lift EIVC heads use for charge
+    # motion, flows like an open port at low lift and loses the high-lift gain (seat-based
+    # flow coefficient 0.26 at L/D 0.2). Decided (2026-12-17) with the 33 mm seat, the 36 mm
+    # runner and the exhaust restriction on the test cell's NMEP at the SPEC MAP (cases 8-13:
+    # 4000 rpm +55 % -> +8 %), docs/findings/testcell_breathing.md.
     l_over_d:  [0.0, 0.025, 0.05, 0.075, 0.10, 0.125, 0.15, 0.20, 0.25, 0.30, 0.40]
-    forward:   [0.70, 0.70, 0.70, 0.69, 0.67, 0.64, 0.61, 0.55, 0.49, 0.44, 0.36]
-    reverse:   [0.65, 0.65, 0.65, 0.64, 0.62, 0.59, 0.56, 0.50, 0.45, 0.40, 0.33]
+    forward:   [0.70, 0.70, 0.70, 0.69, 0.67, 0.576, 0.488, 0.330, 0.294, 0.264, 0.216]
+    reverse:   [0.65, 0.65, 0.65, 0.64, 0.62, 0.531, 0.448, 0.300, 0.270, 0.240, 0.198]
   cams:
     eivc:                      # source: 7.0 mm lift, 210 crank deg (read as threshold duration)
       duration_deg: 210.0

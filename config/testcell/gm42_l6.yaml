@@ -32,8 +32,8 @@ intake:
     h_a_w_k: 2.0              # EC: wall conductance, W/K
   runner:                     # plenum -> intake valves, one per cylinder
     length_m: 0.42            # EC (tuned-length class of a truck L6)
-    d_in_m: 0.048             # plenum end (bell-mouth not modelled)
-    d_out_m: 0.042            # port end = engine port_diameter_m
+    d_in_m: 0.0411            # plenum end (bell-mouth not modelled); EC 2026-12-17: 41 -> 36 mm
+    d_out_m: 0.036            # port end (was 48 -> 42 mm; docs/findings/testcell_breathing.md)
     t_wall_in_k: 320.0        # EC: runner wall at the plenum
     t_wall_out_k: 393.15      # source: intake port surface 120 C nominal
     ht_mult: 1.0
@@ -70,7 +70,9 @@ exhaust:
     d_in_m: 0.060
     d_out_m: 0.060
     t_wall_k: 500.0
-  restriction_area_m2: 1.2e-3 # EC: effective area of cat + muffler to ambient
+  restriction_area_m2: 0.8e-3 # EC: effective area of cat + muffler to ambient (was 1.2e-3:
+                              # 2026-12-17, a production cat + muffler, back pressure ~ flow^2,
+                              # docs/findings/testcell_breathing.md)
 fuel_injection:
   pfi_start_deg: 60.0         # EC: closed-valve injection, deg after firing TDC
   pfi_duration_deg: 120.0

@@ -51,8 +51,24 @@ def run(args: argparse.Namespace) -> int:
         for r in rows:
             print(f"{r['case']:>5} {100 * r['rgf_true']:8.2f} {100 * r['rgf_est']:8.2f} "
                   f"{100 * r['error']:7.2f} {100 * r.get('rgf_fox', math.nan):7.2f}  {r['status']}")
-        ok = [abs(r["error"]) for r in rows if r["converged"]]
-        if ok:
-            print(f"converged {len(ok)}/{len(rows)}; max |error| {100 * max(ok):.2f} % RGF, "
-                  f"RMS {100 * (sum(e * e for e in ok) / len(ok)) ** 0.5:.2f} % RGF")
+        s = summarize(rows)
+        if s["n"]:
+            print(f"converged {s['n']}/{len(rows)}; RMS {100 * s['rms']:.2f} % RGF, bias {100 * s['bias']:+.2f} %, "
+                  f"worst {100 * s['worst']:+.2f} % (case {s['worst_case']}); within 1 sigma "
+                  f"{100 * s['within_1sigma']:.0f} % of {s['n_sigma']}")
     return 0 if all(r["converged"] for r in rows) else 1
+
+
+def summarize(rows: list[dict]) -> dict:
+    """RMS, bias (mean), worst error and 1-sigma coverage over the converged rows."""
+    ok = [r for r in rows if r.get("converged") and math.isfinite(r.get("error", math.nan))]
+    out = {"n": len(ok), "n_total": len(rows), "failed": [r["case"] for r in rows if r not in ok]}
+    if not ok:
+        return out
+    e = [r["error"] for r in ok]
+    w = max(ok, key=lambda r: abs(r["error"]))
+    sig = [r for r in ok if math.isfinite(r.get("rgf_sigma", math.nan)) and r["rgf_sigma"] > 0]
+    out.update(rms=(sum(x * x for x in e) / len(e)) ** 0.5, bias=sum(e) / len(e), worst=w["error"],
+               worst_case=w["case"], n_sigma=len(sig),
+               within_1sigma=(sum(abs(r["error"]) <= r["rgf_sigma"] for r in sig) / len(sig)) if sig else math.nan)
+    return out

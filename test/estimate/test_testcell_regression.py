@@ -1,16 +1,18 @@
 """Regression guard of the headline result: the estimator on test-cell records (issue 13).
 
-The estimator runs on perfect-sensor records of the simulated test cell at a few SPEC cases,
+The estimator runs on perfect-sensor records of the simulated GM test cell at a few SPEC cases,
 with both truths (the test cell's own cylinder sub-models and the estimator's shared ones),
 and the error estimate - truth must not grow by more than 0.3 % RGF over the value recorded
 here (measured with this code; update the table with the measurement when a change improves
-it, never to hide a regression). The records are cached under out/cache/regression/, keyed by
-the test-cell model's fingerprint, so only a changed test cell re-simulates them.
+it, never to hide a regression). The records are stored in test/data/regression/ (written by
+`rgf intrinsic --record-dir`, 3 cycles each), so the test costs four estimates and no test-cell
+run; they stay valid records of a test cell when the test cell changes (re-record them with
+`python test/estimate/test_testcell_regression.py` when the truth itself should move).
 """
 
 from __future__ import annotations
 
-import os
+import sys
 from pathlib import Path
 
 import pytest
@@ -18,9 +20,8 @@ import pytest
 from residual_estimator_ros.estimate.estimator import EstimatorConfig, ResidualEstimator
 from residual_estimator_ros.estimate.testcell_bridge import load_record, record_case, window_from_record
 from residual_estimator_ros.physics.engine_config import load_engine
-from residual_estimator_ros.testcell.fingerprint import model_fingerprint
 
-CACHE = Path(__file__).resolve().parents[2] / "out" / "cache" / "regression"
+DATA = Path(__file__).resolve().parents[1] / "data" / "regression"
 MARGIN = 0.003     # allowed growth of |error|, fraction (0.3 % RGF)
 
 # (case, truth) -> estimate - truth (fraction) measured with this code (see docs/results/)
@@ -32,20 +33,13 @@ RECORDED: dict[tuple[str, str], float] = {
 }
 
 
-def _record(case: str, truth: str):
-    path = CACHE / f"gm42_l6_case{case}_{truth}_{model_fingerprint()}.npz"
-    if path.is_file():
-        return load_record(str(path))
-    rec = record_case("gm42_l6", case, n_cycles=3, perfect=True, truth=truth)
-    os.makedirs(CACHE, exist_ok=True)
-    rec.save(str(path))
-    return rec
+def _path(case: str, truth: str) -> Path:
+    return DATA / f"gm42_l6_case{case}_{truth}.npz"
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("case,truth", sorted(RECORDED))
 def test_error_does_not_grow(case: str, truth: str):
-    rec = _record(case, truth)
+    rec = load_record(str(_path(case, truth)))
     w, t = window_from_record(rec, cylinder=0)
     est = ResidualEstimator(load_engine("gm42_l6"), EstimatorConfig(compute_sigma=False)).estimate(w)
     assert est.converged, est.status
@@ -55,3 +49,13 @@ def test_error_does_not_grow(case: str, truth: str):
     assert abs(err) <= abs(ref) + MARGIN, (
         f"case {case} ({truth} truth): error {100 * err:+.2f} % RGF, recorded {100 * ref:+.2f} %, "
         f"allowed growth {100 * MARGIN:.1f} %")
+
+
+if __name__ == "__main__":     # re-record (slow: one test-cell run per record) and print the errors
+    DATA.mkdir(parents=True, exist_ok=True)
+    for case, truth in sorted(RECORDED):
+        r = record_case("gm42_l6", case, n_cycles=3, perfect=True, truth=truth)
+        r.save(str(_path(case, truth)))
+        w, t = window_from_record(r, cylinder=0)
+        e = ResidualEstimator(load_engine("gm42_l6"), EstimatorConfig(compute_sigma=False)).estimate(w)
+        print(f"{case} {truth}: error {e.rgf - t.rgf:+.5f} ({e.status})", file=sys.stderr)

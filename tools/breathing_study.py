@@ -1,0 +1,170 @@
+"""Breathing study of the simulated test cell (issue 13, item 1).
+
+Runs the full test-cell engine at the SPEC cases (at the SPEC MAP, fuel follows air at
+the case AFR, so NMEP is a result) for named breathing variants of the engine / test-cell
+files, and writes one JSON line per (variant, case) to a results file (resumable: a line
+already present is not re-run). Progress goes to stderr.
+
+    .venv/bin/python tools/breathing_study.py --variants base,cd_hi --cases 8,12,13 \
+        --out out/breathing.jsonl
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import json
+import math
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _set(d: dict, dotted: str, value) -> None:
+    keys = dotted.split(".")
+    for k in keys[:-1]:
+        d = d[k]
+    d[keys[-1]] = value
+
+
+def _scale_cd_high(side: dict, ld0: float, ld1: float, factor: float) -> None:
+    """Scale Cd by a factor that ramps from 1 at L/D ld0 to `factor` at ld1 and above."""
+    cd = side["cd"]
+    for key in ("forward", "reverse"):
+        out = []
+        for ld, c in zip(cd["l_over_d"], cd[key]):
+            w = min(max((ld - ld0) / (ld1 - ld0), 0.0), 1.0)
+            out.append(round(c * (1.0 + w * (factor - 1.0)), 4))
+        cd[key] = out
+
+
+# variant name -> list of (target, path, value) edits; target "engine" or "cell"; value may be
+# a callable taking the sub-dict for in-place edits
+VARIANTS: dict[str, list] = {
+    "base": [],
+}
+
+
+def apply_variant(name: str, eng_raw: dict, cell: dict) -> None:
+    for part in name.split("+"):
+        if part == "base":
+            continue
+        key, _, val = part.partition("=")
+        v = float(val)
+        if key == "icdhi":      # intake Cd above L/D 0.1 scaled to v at L/D >= 0.2
+            _scale_cd_high(eng_raw["intake"], 0.10, 0.20, v)
+        elif key == "ecdhi":
+            _scale_cd_high(eng_raw["exhaust"], 0.10, 0.20, v)
+        elif key == "idia":
+            eng_raw["intake"]["diameter_m"] = v
+        elif key == "edia":
+            eng_raw["exhaust"]["diameter_m"] = v
+        elif key == "ilift":    # EIVC cam max lift
+            eng_raw["intake"]["cams"]["eivc"]["max_lift_m"] = v
+        elif key == "rlen":
+            cell["intake"]["runner"]["length_m"] = v
+        elif key == "rdia":     # runner diameter (both ends scaled)
+            r = cell["intake"]["runner"]
+            s = v / r["d_out_m"]
+            r["d_in_m"] *= s
+            r["d_out_m"] = v
+        elif key == "plen":
+            cell["intake"]["plenum"]["volume_m3"] = v
+        elif key == "eta":
+            eng_raw["combustion_defaults"]["combustion_efficiency"] = v
+        elif key == "iramp":    # ramp length of both intake cams, crank deg
+            for c in eng_raw["intake"]["cams"].values():
+                c["ramp_deg"] = v
+        elif key == "eramp":
+            for c in eng_raw["exhaust"]["cams"].values():
+                c["ramp_deg"] = v
+        elif key == "eexp":     # exhaust cam duration change, crank deg (both flanks)
+            eng_raw["exhaust"]["cams"]["standard"]["duration_deg"] += v
+        elif key in ("decpconv", "nvoconv"):  # handled on the operating point (case_override)
+            pass
+        elif key == "restr":    # exhaust restriction (cat + muffler) effective area, m^2
+            cell["exhaust"]["restriction_area_m2"] = v
+        elif key == "erlen":
+            cell["exhaust"]["runner"]["length_m"] = v
+        else:
+            raise ValueError(f"unknown variant key {key!r}")
+
+
+def case_override(variant: str, op):
+    """Operating-point part of a variant: decpconv=1 runs the DECP cases on the conventional cam."""
+    if "nvoconv" in variant and op.mode == "NVO":
+        return op.with_(intake_cam="conventional")
+    if "decpconv" in variant and op.mode == "DECP":
+        return op.with_(intake_cam="conventional")
+    return op
+
+
+def run_point(engine: str, variant: str, case: str, dx: float | None) -> dict:
+    from residual_estimator_ros.physics.engine_config import ENGINES_DIR, load_engine
+    from residual_estimator_ros.testcell.cases import load_cases
+    from residual_estimator_ros.testcell.engine import TESTCELL_DIR, MultiCylinderEngine
+
+    eng_raw = yaml.safe_load((ENGINES_DIR / f"{engine}.yaml").read_text())
+    cell = yaml.safe_load((TESTCELL_DIR / f"{engine}.yaml").read_text())
+    apply_variant(variant, eng_raw, cell)
+    with tempfile.TemporaryDirectory() as td:
+        p = Path(td) / f"{engine}.yaml"
+        p.write_text(yaml.safe_dump(eng_raw))
+        eng = load_engine(p)
+    mc = MultiCylinderEngine(eng, cell, dx_m=dx)
+    op = case_override(variant, load_cases(engine)[case])
+    t0 = time.perf_counter()
+    r = mc.run_to_convergence(op, nmep_control="afr")
+    L = r.last
+    g = eng.geometry
+    rho_amb = cell["ambient"]["p_pa"] / (287.0 * cell["ambient"]["t_k"])
+    ve = float(np.mean(L.m_air_kg)) / (rho_amb * g.displacement_m3)
+    rho_map = L.map_pa / (287.0 * L.t_int_k)
+    return {"variant": variant, "case": case, "rpm": op.rpm, "nmep_bar": float(np.mean(L.nmep_pa)) / 1e5,
+            "nmep_spec_bar": (op.nmep_pa or math.nan) / 1e5, "map_bar": L.map_pa / 1e5,
+            "map_spec_bar": (op.map_pa or math.nan) / 1e5, "rgf": float(r.rgf_true),
+            "pexh_bar": L.pexh_pa / 1e5,
+            "ve_ambient": ve, "ve_map": float(np.mean(L.m_air_kg)) / (rho_map * g.displacement_m3),
+            "converged": bool(r.converged), "cycles": int(r.cycles), "msg": r.message,
+            "wall_s": round(time.perf_counter() - t0, 1)}
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[1])
+    ap.add_argument("--engine", default="gm42_l6")
+    ap.add_argument("--variants", required=True, help="comma list; a variant is key=value+key=value")
+    ap.add_argument("--cases", default=",".join(str(i) for i in range(1, 27)))
+    ap.add_argument("--out", default="out/breathing.jsonl")
+    ap.add_argument("--dx", type=float, default=None)
+    a = ap.parse_args()
+    out = Path(a.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    done = set()
+    if out.is_file():
+        for line in out.read_text().splitlines():
+            d = json.loads(line)
+            done.add((d["variant"], d["case"]))
+    for v in a.variants.split(","):
+        for c in a.cases.split(","):
+            if (v, c) in done:
+                continue
+            try:
+                d = run_point(a.engine, v, c, a.dx)
+            except Exception as e:  # a failed point is a result too, with its reason
+                d = {"variant": v, "case": c, "error": f"{type(e).__name__}: {e}"}
+            with out.open("a") as f:
+                f.write(json.dumps(d) + "\n")
+            print(f"[breathing] {v} case {c}: NMEP {d.get('nmep_bar', float('nan')):.2f} / "
+                  f"{d.get('nmep_spec_bar', float('nan')):.2f} bar, RGF {d.get('rgf', float('nan')):.3f}, "
+                  f"{d.get('wall_s')} s {d.get('error', '')}", file=sys.stderr, flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
