@@ -4,9 +4,11 @@
 #   rgf intrinsic --engine gm42_l6 --cases-file config/heldout/gm42_l6.yaml
 #   rgf intrinsic --engine gdi16_i4          (all its test-cell points)
 #   rgf intrinsic --engine diesel05_sc       (D1-D8)
-# frozen_at_commit: the commit of the branch before the files below were added (the points
-# were written down before any of them was simulated); the commit adding them follows it.
-frozen_at_commit: ae2380e
+# frozen_at_commit: the branch commit that added the GM points (written down before any of
+# them was simulated; a later rebase may change the hash: `git log --diff-filter=A --
+# config/heldout/gm42_l6.yaml` finds it); sha256_16 pins the file's content.
+frozen_at_commit: 8cd19ca      # on branch i13, parent 067dff5 of main
+sha256_16: 4140ce4bd8eb5a0e    # of config/heldout/gm42_l6.yaml
 sets:
   - engine: gm42_l6
     cases_file: config/heldout/gm42_l6.yaml
