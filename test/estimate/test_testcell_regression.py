@@ -26,10 +26,10 @@ MARGIN = 0.003     # allowed growth of |error|, fraction (0.3 % RGF)
 
 # (case, truth) -> estimate - truth (fraction) measured with this code (see docs/results/)
 RECORDED: dict[tuple[str, str], float] = {
-    ("8", "shared"): float("nan"),
-    ("8", "independent"): float("nan"),
-    ("16", "shared"): float("nan"),
-    ("16", "independent"): float("nan"),
+    ("8", "shared"): +0.00355,
+    ("8", "independent"): +0.00437,
+    ("16", "shared"): +0.00695,
+    ("16", "independent"): +0.00727,
 }
 
 

@@ -1,0 +1,43 @@
+"""NMEP of the test cell / SPEC NMEP per case, before and after the breathing decision (issue 13).
+
+    .venv/bin/python tools/plot_breathing.py docs/results/intrinsic_gm42_l6.json docs/results/testcell_nmep_gm42_l6.png
+"""
+from __future__ import annotations
+
+import json
+import sys
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+from residual_estimator_ros.testcell.cases import load_cases  # noqa: E402
+
+# before: docs/findings/cam_convention.md, all 26 cases (shared truth, engine files of ae2380e)
+BEFORE = [1.78, 3.06, 3.31, 4.13, 5.01, 9.76, 3.96, 3.58, 4.26, 4.26, 4.95, 5.44, 3.25, 3.38, 2.06,
+          2.94, 3.43, 4.15, 4.54, 4.50, 4.33, 4.09, 2.31, 2.15, 2.56, 2.26]
+
+
+def main(src: str, out: str) -> int:
+    rows = {r["case"]: r for r in json.load(open(src))}
+    spec = {k: op.nmep_pa / 1e5 for k, op in load_cases("gm42_l6").items()}
+    cases = list(spec)
+    x = range(len(cases))
+    fig, ax = plt.subplots(figsize=(10, 4))
+    ax.axhspan(0.9, 1.1, color="0.9", label="+/-10 %")
+    ax.plot(x, [b / spec[c] for b, c in zip(BEFORE, cases)], "o", mfc="none", label="before (ae2380e)")
+    ax.plot(x, [rows[c].get("nmep_bar", float("nan")) / spec[c] if c in rows else float("nan") for c in cases],
+            "s", label=f"after ({rows[cases[0]].get('truth_model', '?')} truth)")
+    ax.set_xticks(list(x), cases)
+    ax.set_xlabel("SPEC case")
+    ax.set_ylabel("test-cell NMEP / SPEC NMEP at SPEC MAP")
+    ax.set_title("GM 4.2 L test cell vs the paper's NMEP")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(out, dpi=110)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main(*sys.argv[1:3]))
