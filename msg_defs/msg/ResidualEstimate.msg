@@ -31,4 +31,3 @@ float64 exhaust_temperature_mismatch_k  # simulated - measured exhaust thermocou
 uint32 iterations                   # optimizer iterations used, dimensionless
 bool converged                      # true when every target is met within tolerance
 string status                       # "ok" or the reason the window failed / is doubtful
-float64 rgf_not_fresh               # M_resid / M_trap with unburned mixture carried over from the previous cycle counted as residual ("not fresh this cycle"), fraction

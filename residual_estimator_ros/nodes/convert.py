@@ -238,7 +238,6 @@ ESTIMATE = Table("ResidualEstimate", "estimate.estimator:Estimate", (
     f64("rgf_sigma", "1"),
     f64("rgf_no_fuel", "1"),
     f64("rgf_burned", "1"),
-    f64("rgf_not_fresh", "1"),
     f64("burned_gas_fraction", "1"),
     f64("trapped_air_kg", "kg"),
     f64("trapped_fuel_kg", "kg"),
