@@ -7,7 +7,7 @@
 # frozen_at_commit: the branch commit that added the GM points (written down before any of
 # them was simulated; a later rebase may change the hash: `git log --diff-filter=A --
 # config/heldout/gm42_l6.yaml` finds it); sha256_16 pins the file's content.
-frozen_at_commit: 5ec5897      # on branch i13 (after rebasing onto main 1a081ae)
+frozen_at_commit: 441e07f      # on branch i13 (after rebasing onto main bb0e557)
 sha256_16: 4140ce4bd8eb5a0e    # of config/heldout/gm42_l6.yaml
 sets:
   - engine: gm42_l6
