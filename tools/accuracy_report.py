@@ -2,7 +2,7 @@
 
     .venv/bin/python tools/accuracy_report.py docs/results/intrinsic_gm42_l6.json [more.json ...]
 
-Prints, per file, a markdown table (case, mode, NMEP / SPEC NMEP, MAP, VE, true RGF, error,
+Prints, per file, a markdown table (case, mode, NMEP / paper NMEP, MAP, VE, true RGF, error,
 1-sigma) and the summary (RMS, bias, worst, 1-sigma coverage) over the converged rows.
 """
 from __future__ import annotations
@@ -25,10 +25,10 @@ def main(paths: list[str]) -> int:
             eng = "gm42_l6" if "gm42" in path else ("gdi16_i4" if "gdi" in path else "diesel05_sc")
             cf = "config/heldout/gm42_l6.yaml" if "heldout" in path else None
             spec = {k: (op.nmep_pa or math.nan) / 1e5 for k, op in load_cases(eng, cf).items()}
-        except Exception:  # noqa: BLE001 - a table without the SPEC column is still useful
+        except Exception:  # noqa: BLE001 - a table without the paper column is still useful
             pass
         print(f"\n### {path} ({rows[0].get('truth_model', '?')} truth)\n")
-        print("| case | mode | NMEP bar | / SPEC | MAP bar | VE | true RGF % | error % | 1-sigma % | status |")
+        print("| case | mode | NMEP bar | / paper | MAP bar | VE | true RGF % | error % | 1-sigma % | status |")
         print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
         for r in rows:
             n = r.get("nmep_bar", math.nan)
@@ -46,7 +46,7 @@ def main(paths: list[str]) -> int:
         if lr:
             rat = [math.exp(x) - 1 for x in lr]
             w = max(rat, key=abs)
-            nm = (f"; NMEP vs SPEC: worst {100 * w:+.0f} %, RMS {100 * (sum(x * x for x in rat) / len(rat)) ** 0.5:.1f} %, "
+            nm = (f"; NMEP vs paper: worst {100 * w:+.0f} %, RMS {100 * (sum(x * x for x in rat) / len(rat)) ** 0.5:.1f} %, "
                   f"{sum(abs(x) <= 0.10 for x in rat)}/{len(rat)} within +/-10 %")
         if su["n"]:
             print(f"\nconverged {su['n']}/{su['n_total']} (failed: {su['failed']}); RMS {100 * su['rms']:.2f} % RGF, "

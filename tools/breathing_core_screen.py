@@ -1,5 +1,5 @@
 """Cheap screen of breathing variants with the estimator's core (single cylinder, constant
-boundary pressures, runner-sized intake pipe): NMEP per SPEC case at the SPEC MAP.
+boundary pressures, runner-sized intake pipe): NMEP per paper case at the paper's MAP.
 Only a screen: the decision is taken on the test cell (tools/breathing_study.py).
 
     .venv/bin/python tools/breathing_core_screen.py --variants base,icdhi=0.8 --out out/core_screen.jsonl

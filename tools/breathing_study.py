@@ -1,6 +1,6 @@
 """Breathing study of the simulated test cell (issue 13, item 1).
 
-Runs the full test-cell engine at the SPEC cases (at the SPEC MAP, fuel follows air at
+Runs the full test-cell engine at the paper cases (docs/method.md §3) (at the paper's MAP, fuel follows air at
 the case AFR, so NMEP is a result) for named breathing variants of the engine / test-cell
 files, and writes one JSON line per (variant, case) to a results file (resumable: a line
 already present is not re-run). Progress goes to stderr.

@@ -1,4 +1,4 @@
-"""NMEP of the test cell / SPEC NMEP per case, before and after the breathing decision (issue 13).
+"""NMEP of the test cell / paper NMEP per case, before and after the breathing decision (issue 13).
 
     .venv/bin/python tools/plot_breathing.py docs/results/intrinsic_gm42_l6.json docs/results/testcell_nmep_gm42_l6.png
 """
@@ -30,8 +30,8 @@ def main(src: str, out: str) -> int:
     ax.plot(x, [rows[c].get("nmep_bar", float("nan")) / spec[c] if c in rows else float("nan") for c in cases],
             "s", label=f"after ({rows[cases[0]].get('truth_model', '?')} truth)")
     ax.set_xticks(list(x), cases)
-    ax.set_xlabel("SPEC case")
-    ax.set_ylabel("test-cell NMEP / SPEC NMEP at SPEC MAP")
+    ax.set_xlabel("paper case")
+    ax.set_ylabel("test-cell NMEP / paper NMEP at paper's MAP")
     ax.set_title("GM 4.2 L test cell vs the paper's NMEP")
     ax.legend()
     fig.tight_layout()

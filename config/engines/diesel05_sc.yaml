@@ -1,4 +1,4 @@
-# 0.5 L single-cylinder DI diesel research engine (SPEC.md sections 3 and 7).
+# 0.5 L single-cylinder DI diesel research engine (docs/method.md sections 3 and 7).
 # The source gives only: 0.5 L, single cylinder, DI diesel, valve-piston
 # clearance forbids large overlap, residual via exhaust cam advance (0/34/49/64
 # deg) and Pexh/Pint, 1500 rpm. Everything else is an engineering choice (EC).
@@ -71,7 +71,7 @@ imaginary_pipes:
   h_min_w_m2k: 20.0            # EC
 blowby:
   crankcase_pressure_pa: 1.0e5 # EC
-  nominal_fraction: 0.02       # source (SPEC sensitivity table): 2 % of the trapped mass per cycle;
+  nominal_fraction: 0.02       # source (the paper's sensitivity table, docs/method.md §3): 2 % of the trapped mass per cycle;
                                # the estimator's nominal, its sensitivity +/-0.02 around it
 input_uncertainty:             # 1-sigma input uncertainties of the published rgf_sigma, own units
   compression_ratio: 0.1       # EC: production tolerance of a known compression ratio

@@ -1,5 +1,5 @@
 # 1.6 L four-cylinder turbocharged homogeneous GDI with a 65-deg intake phaser
-# (SPEC.md sections 3 and 7). The source gives: 1.6 L, 4 cylinders, turbo,
+# (docs/method.md sections 3 and 7). The source gives: 1.6 L, 4 cylinders, turbo,
 # homogeneous GDI, 65 deg intake phaser, RGF 10-40 %, 1000/1500/2500 rpm at
 # 2.0/3.5/4.5 bar NMEP. Everything else is an engineering choice (EC).
 name: gdi16_i4
@@ -67,7 +67,7 @@ imaginary_pipes:
   h_min_w_m2k: 20.0            # EC
 blowby:
   crankcase_pressure_pa: 1.0e5 # EC
-  nominal_fraction: 0.02       # source (SPEC sensitivity table): 2 % of the trapped mass per cycle;
+  nominal_fraction: 0.02       # source (the paper's sensitivity table, docs/method.md §3): 2 % of the trapped mass per cycle;
                                # the estimator's nominal, its sensitivity +/-0.02 around it
 input_uncertainty:             # 1-sigma input uncertainties of the published rgf_sigma, own units
   compression_ratio: 0.1       # EC: production tolerance of a known compression ratio

@@ -1,5 +1,5 @@
 # Held-out validation sets (issue 13): the TEST SET. No modelling or estimator choice may look at
-# these points (the 26 SPEC cases of config/cases/gm42_l6.yaml are the fit/decision set); they are
+# these points (the 26 paper cases of config/cases/gm42_l6.yaml are the fit/decision set); they are
 # run and reported only:
 #   rgf intrinsic --engine gm42_l6 --cases-file config/heldout/gm42_l6.yaml
 #   rgf intrinsic --engine gdi16_i4          (all its test-cell points)

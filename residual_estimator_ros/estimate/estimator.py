@@ -1,4 +1,4 @@
-"""On-line residual estimator, the paper's "cylinder-pressure method" (SPEC.md §2).
+"""On-line residual estimator, the paper's "cylinder-pressure method" (docs/method.md §2).
 
 A single-cylinder simulation with constant boundary pressures is driven until
 it reproduces four measured quantities; the residual is then read off the
@@ -13,6 +13,10 @@ unknown                meaning                                        target (re
 ``ln_ht_exh``          ln of the exhaust-pipe HT multiplier           simulated = measured thermocouple T
 ``peg``                pegging offset added to the relative trace, Pa polyC(measured + peg) = polyC(sim)
 =====================  =============================================  ==========================
+
+In code each row is an ``unknowns.Unknown`` (name, scale, bounds, tolerance, initial value,
+the mismatch it is matched to), built in ``_Problem._unknown``; the order of the Newton
+system is one of the layout tuples of ``estimate/unknowns.py``.
 
 The last row is the paper's auto-pegging: instead of re-pegging the measured
 trace after each simulation, the offset is an unknown of the same Newton
@@ -44,7 +48,7 @@ thermocouple target lies beyond what the exhaust imaginary pipe can do (it only
 removes heat), the multiplier is held at its bound and the miss is at most
 ``t_exh_unmatched_max_k``. Anything else is a failure with its reason.
 
-Uncertainty: dRGF/dx for every input of SPEC §3 by the implicit-function
+Uncertainty: dRGF/dx for every input of docs/method.md §3 by the implicit-function
 theorem at the solution (one warm simulation per input plus a fresh Jacobian),
 combined with the 1-sigma values; reused on warm starts at the same operating
 point.
@@ -58,37 +62,50 @@ apparent burn points.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass, field
-from typing import Any
+from enum import Enum
+from typing import Any, NamedTuple
 
 import numpy as np
 
 from residual_estimator_ros.estimate import pegging as peg
-from residual_estimator_ros.estimate.simadapter import SimAdapter, SimOutput
+from residual_estimator_ros.estimate.options import Method, Pegging, ResidMode, option_values, parse_option
+from residual_estimator_ros.estimate.simadapter import Controls, SimAdapter, SimOutput
 from residual_estimator_ros.estimate.uncertainty import (
     apply_perturbation, combine_sigma, default_sigmas, parameters_for)
+from residual_estimator_ros.estimate.unknowns import (
+    AIRFLOW_MISMATCH, EXHAUST_TEMPERATURE_MISMATCH_K, LAYOUT_PORT_PRESSURE, LN_HT_EXH, P_INT, PEG,
+    POLYC_MISMATCH, PRESSURE_MISMATCH_PA, RESID, Unknown, cylinder_pressure_layout)
 from residual_estimator_ros.estimate.window import Window
 from residual_estimator_ros.physics.heat_release import apparent_heat_release
 
-METHODS = ("cylinder-pressure", "port-pressure")
-RESID_MODES = ("a", "b", "c", "bc")
-PEGGING = ("polyc", "bdc_map", "exhaust_window", "known")
+# the accepted option strings (CLI choices, error messages)
+METHODS = option_values(Method)
+RESID_MODES = option_values(ResidMode)
+PEGGING = option_values(Pegging)
+
+_NAN = float("nan")
 
 
 @dataclass
 class EstimatorConfig:
-    """Estimator settings (SI; crank angles deg). Engineering choices where SPEC is silent."""
+    """Estimator settings (SI; crank angles deg). Engineering choices where docs/method.md is silent.
 
-    method: str = "cylinder-pressure"
-    resid_mode: str = "bc"
+    ``method``, ``resid_mode`` and ``pegging`` accept their Enum or its string (config files,
+    CLI, ROS parameters) and hold the Enum member after construction."""
+
+    method: Method = Method.CYLINDER_PRESSURE
+    resid_mode: ResidMode = ResidMode.BC
     a_variant: str = "auto"            # "auto" | "a_intake_backflow" | "a_nvo" | "a_late_evc"
     bc_pexh_step_pa: float = 2.0e3     # P_exh change per unit of the b+c control, Pa
     bc_log_area_step: float = 0.25     # ln(backflow area scale) per unit of the b+c control
     bc_max_area_scale: float = 3.0     # the b part of b+c stays within [1/3, 3]
-    pegging: str = "polyc"
+    pegging: Pegging = Pegging.POLYC
     known_offset_pa: float = 0.0       # for pegging == "known": offset added to the relative trace, Pa
     polyc_start_deg: float = peg.POLYC_START_DEG
     polyc_length_deg: float = peg.POLYC_LENGTH_DEG
@@ -124,7 +141,7 @@ class EstimatorConfig:
     # model assumptions: offsets/overrides of the simulation's engine-file defaults,
     # keyed as in uncertainty.PARAMETERS ("ca50" deg, "t_wall_cyl" K, "ht_cyl" multiplier, ...)
     model: dict[str, float] = field(default_factory=dict)
-    # port-pressure method (SPEC §4 nominal): transducer-to-valve pipe lengths / diameters, m
+    # port-pressure method (docs/method.md §4 nominal): transducer-to-valve pipe lengths / diameters, m
     port_pipe_length_int_m: float = 0.105
     port_pipe_length_exh_m: float = 0.075
     port_pipe_diameter_int_m: float = 0.047
@@ -133,67 +150,78 @@ class EstimatorConfig:
     # the status names the one used. Empty = no fallback.
     fallbacks: tuple[dict, ...] = ({"bc_max_area_scale": 30.0}, {"resid_mode": "c"}, {"resid_mode": "a"})
     compute_sigma: bool = True
-    sigmas: dict[str, float] | None = None   # 1-sigma input uncertainties; None = SPEC §3 defaults
+    sigmas: dict[str, float] | None = None   # 1-sigma input uncertainties; None = docs/method.md §3 defaults
+
+    def __post_init__(self) -> None:
+        self.check()
 
     def check(self) -> None:
-        """Raise ValueError on an unknown option."""
-        if self.method not in METHODS:
-            raise ValueError(f"method must be one of {METHODS}, got {self.method!r}")
-        if self.resid_mode not in RESID_MODES:
-            raise ValueError(f"resid_mode must be one of {RESID_MODES}, got {self.resid_mode!r}")
-        if self.pegging not in PEGGING:
-            raise ValueError(f"pegging must be one of {PEGGING}, got {self.pegging!r}")
+        """Convert the option strings to their Enums; ValueError naming the allowed values."""
+        self.method = parse_option(Method, self.method, "method")
+        self.resid_mode = parse_option(ResidMode, self.resid_mode, "resid_mode")
+        self.pegging = parse_option(Pegging, self.pegging, "pegging")
 
 
 @dataclass
 class Estimate:
-    """One estimate; fields mirror msg ResidualEstimate. ``rgf`` is NaN unless converged."""
+    """One estimate; fields mirror msg ResidualEstimate. ``rgf`` is NaN unless converged.
+
+    Every number defaults to NaN (a field nobody set never reads as a plausible 0); a failed
+    window is ``Estimate.failed(status, ...)``."""
 
     first_cycle: int
     last_cycle: int
     cylinder: int
     method: str
-    rgf: float
-    rgf_sigma: float
-    rgf_no_fuel: float
-    burned_gas_fraction: float
-    trapped_air_kg: float
-    trapped_fuel_kg: float
-    trapped_residual_kg: float
-    temperature_ivc_k: float
-    fitted_intake_pressure_pa: float
-    fitted_exhaust_pressure_pa: float
-    exhaust_ht_multiplier: float
-    pegging_offset_pa: float
-    polyc_measured: float
-    polyc_simulated: float
-    airflow_mismatch: float
-    pressure_mismatch_pa: float
-    exhaust_temperature_mismatch_k: float
-    iterations: int
-    converged: bool
-    status: str
+    rgf: float = _NAN
+    rgf_sigma: float = _NAN
+    rgf_no_fuel: float = _NAN
+    burned_gas_fraction: float = _NAN
+    trapped_air_kg: float = _NAN
+    trapped_fuel_kg: float = _NAN
+    trapped_residual_kg: float = _NAN
+    temperature_ivc_k: float = _NAN
+    fitted_intake_pressure_pa: float = _NAN
+    fitted_exhaust_pressure_pa: float = _NAN
+    exhaust_ht_multiplier: float = _NAN
+    pegging_offset_pa: float = _NAN
+    polyc_measured: float = _NAN
+    polyc_simulated: float = _NAN
+    airflow_mismatch: float = _NAN
+    pressure_mismatch_pa: float = _NAN
+    exhaust_temperature_mismatch_k: float = _NAN
+    iterations: int = 0
+    converged: bool = False
+    status: str = ""
     stamp_s: float = 0.0
     frame_id: str = ""
     # beyond the message
     simulations: int = 0
     sim_cycles: int = 0                     # engine cycles simulated for this estimate
     elapsed_s: float = 0.0
-    ca50_deg: float = float("nan")          # burn points used (measured, heat release)
-    burn_10_90_deg: float = float("nan")
+    ca50_deg: float = _NAN                  # burn points used (measured, heat release)
+    burn_10_90_deg: float = _NAN
     backflow_area_scale: float = 1.0
     resid_source_kg: float = 0.0
     rgf_sigma_contributions: dict[str, float] = field(default_factory=dict)
-    rgf_last_iterate: float = float("nan")   # diagnostic only when not converged
-    max_mismatch_ratio: float = float("nan")  # largest |target mismatch| / tolerance
+    rgf_last_iterate: float = _NAN           # diagnostic only when not converged
+    max_mismatch_ratio: float = _NAN         # largest |target mismatch| / tolerance
     sigma_reused: bool = False                # sensitivities taken from the warm-start estimate
     # ``rgf`` is the residual as burned species at IVC (less EGR) / trapped mass: what CO2
-    # sampling and the test cell count. ``rgf_not_fresh`` counts unburned mixture carried over
-    # from the previous cycle as residual too ("not fresh this cycle"), 0.1-0.5 % RGF more at
-    # 2 % unburned; ``rgf_burned`` is kept equal to ``rgf`` for readers of the older field.
-    rgf_not_fresh: float = float("nan")
-    rgf_burned: float = float("nan")
+    # sampling (docs/method.md §5) and the test cell count. ``rgf_not_fresh`` counts unburned
+    # mixture carried over from the previous cycle as residual too ("not fresh this cycle"),
+    # 0.1-0.5 % RGF more at 2 % unburned; ``rgf_burned`` is kept equal to ``rgf`` for readers
+    # of the older field.
+    rgf_not_fresh: float = _NAN
+    rgf_burned: float = _NAN
     solver_state: Any = field(default=None, repr=False, compare=False)
+
+    @classmethod
+    def failed(cls, status: str, first_cycle: int, last_cycle: int, cylinder: int, method: str,
+               **fields: Any) -> "Estimate":
+        """A failed estimate: not converged, every number NaN, the reason in ``status``;
+        ``fields`` sets others by name (stamp_s, frame_id, simulations, elapsed_s, ...)."""
+        return cls(first_cycle, last_cycle, cylinder, method, converged=False, status=status, **fields)
 
     def as_dict(self) -> dict:
         """Plain dict (JSON-able), without the warm-start state."""
@@ -218,7 +246,54 @@ class _SolverState:
 
 
 class _Failure(Exception):
-    pass
+    """The window cannot be estimated with this set-up; the message is the status."""
+
+
+class _Abort(Exception):
+    """Ends an estimate as failed; the message is the full status."""
+
+
+# what a simulation or the target evaluation may raise on unusable inputs
+_SIM_ERRORS = (ValueError, ArithmeticError, RuntimeError, IndexError)
+_SOLVE_ERRORS = (_Failure, *_SIM_ERRORS)
+
+
+@contextlib.contextmanager
+def _failing_as(prefix: str, failure_prefix: str | None = None) -> Iterator[None]:
+    """Turn a solve's exceptions into _Abort with status ``prefix + message``
+    (``failure_prefix`` instead for the estimator's own _Failure, default the same)."""
+    try:
+        yield
+    except _Failure as exc:
+        raise _Abort(f"{prefix if failure_prefix is None else failure_prefix}{exc}") from exc
+    except _SIM_ERRORS as exc:
+        raise _Abort(f"{prefix}{exc}") from exc
+
+
+class _ResidKind(Enum):
+    """What the residual-modulation unknown moves in the simulation (from ResidMode and NVO)."""
+
+    SOURCE = "source"   # burned-gas source/sink, kg/cycle
+    AREA = "area"       # ln of the backflow area scale
+    PEXH = "pexh"       # exhaust boundary pressure, Pa
+    BC = "bc"           # b+c control, see EstimatorConfig.bc_*
+
+
+# one Newton unit of the residual-modulation unknown, in its own unit
+_RESID_SCALE = {_ResidKind.SOURCE: 1e-6, _ResidKind.AREA: 0.05, _ResidKind.PEXH: 1e3, _ResidKind.BC: 0.2}
+# SimInputs.resid_mode per kind (SOURCE: the source variant, see _Problem.source_variant)
+_SIM_RESID_MODE = {_ResidKind.AREA: "b", _ResidKind.PEXH: "c", _ResidKind.BC: "bc"}
+
+
+class _Fit(NamedTuple):
+    """One solve's result."""
+
+    u: np.ndarray
+    r: np.ndarray
+    info: dict[str, float]
+    out: SimOutput
+    jac: np.ndarray | None
+    iters: int
 
 
 class _Problem:
@@ -229,14 +304,36 @@ class _Problem:
         self.est, self.cfg, self.w, self.model = est, est.config, window, model
         self.adapter: SimAdapter = est.adapter
         self.fixed_ln_ht = 0.0 if fixed_ln_ht is None else fixed_ln_ht
-        cfg, w = self.cfg, window
-        self.theta = w.theta_deg()
-        self.p_rel = w.mean_trace()
+        self.theta = window.theta_deg()
+        self.p_rel = window.mean_trace()
         self.cr = self.adapter.compression_ratio + model.get("compression_ratio", 0.0)
         self.v = self.adapter.volume(self.theta, self.cr)
-        self.afr = w.afr_value()
-        self.nvo = self.adapter.has_negative_overlap(w)
-        ivc = self.adapter.ivc_deg(w, model)          # deg after firing TDC, in (-360, 0)
+        self.afr = window.afr_value()
+        self.nvo = self.adapter.has_negative_overlap(window)
+        self._set_target_window()
+        # pegging fixed before the solve for classic methods (fixed_peg None: auto-pegging)
+        self.fixed_peg, self.first_peg = self._pegging()
+        # burn parameters from the measured trace
+        self.burn_corr = burn_corr
+        self.set_burn_from_measured(self.first_peg)
+        self.port = self.cfg.method == Method.PORT_PRESSURE
+        if self.port:
+            self._set_port_traces(model)
+            layout = LAYOUT_PORT_PRESSURE
+        else:
+            layout = cylinder_pressure_layout(fit_ht=self.cfg.fit_exhaust_ht and fixed_ln_ht is None,
+                                              auto_peg=self.fixed_peg is None)
+        self.unknowns = tuple(self._unknown(name) for name in layout)
+        self.layout = tuple(x.name for x in self.unknowns)
+        self.scale = np.array([x.scale for x in self.unknowns])
+        self.lo = np.array([x.bounds[0] for x in self.unknowns])
+        self.hi = np.array([x.bounds[1] for x in self.unknowns])
+        self.tol = np.array([x.tolerance for x in self.unknowns])
+
+    def _set_target_window(self) -> None:
+        """Early-compression pressure target window; checks the trace covers what is used."""
+        cfg = self.cfg
+        ivc = self.adapter.ivc_deg(self.w, self.model)          # deg after firing TDC, in (-360, 0)
         self.win = (ivc + cfg.pressure_window_after_ivc_deg, cfg.pressure_window_end_deg)
         if self.win[1] - self.win[0] < cfg.pressure_window_min_deg:
             raise _Failure(f"pressure target window {self.win[0]:.0f}..{self.win[1]:.0f} deg too short "
@@ -245,55 +342,55 @@ class _Problem:
         if not (th0 <= min(self.win[0], cfg.polyc_start_deg) and th1 >= 60.0):
             raise _Failure(f"trace {th0:.0f}..{th1:.0f} deg does not cover compression and combustion")
         self.sel_win = (self.theta >= self.win[0]) & (self.theta <= self.win[1])
-        # pegging fixed before the solve for classic methods
-        if cfg.pegging == "polyc":
-            self.fixed_peg = None
-            first_peg = peg.peg_offset_bdc_map(self.theta, self.p_rel, w.map_pa)
-        elif cfg.pegging == "bdc_map":
-            self.fixed_peg = first_peg = peg.peg_offset_bdc_map(self.theta, self.p_rel, w.map_pa)
-        elif cfg.pegging == "exhaust_window":
-            if th1 < cfg.exhaust_window_deg[1]:
+
+    def _pegging(self) -> tuple[float | None, float]:
+        """(fixed offset or None for auto-pegging, first offset), Pa."""
+        cfg, w = self.cfg, self.w
+        if cfg.pegging == Pegging.POLYC:
+            return None, peg.peg_offset_bdc_map(self.theta, self.p_rel, w.map_pa)
+        if cfg.pegging == Pegging.BDC_MAP:
+            p0 = peg.peg_offset_bdc_map(self.theta, self.p_rel, w.map_pa)
+        elif cfg.pegging == Pegging.EXHAUST_WINDOW:
+            if self.theta[-1] < cfg.exhaust_window_deg[1]:
                 raise _Failure("trace does not cover the exhaust-stroke pegging window")
-            self.fixed_peg = first_peg = peg.peg_offset_exhaust_window(
-                self.theta, self.p_rel, w.pexh_pa, cfg.exhaust_window_deg)
+            p0 = peg.peg_offset_exhaust_window(self.theta, self.p_rel, w.pexh_pa, cfg.exhaust_window_deg)
         else:
-            self.fixed_peg = first_peg = cfg.known_offset_pa
-        self.first_peg = first_peg
-        # burn parameters from the measured trace
-        self.burn_corr = burn_corr
-        self.set_burn_from_measured(first_peg)
-        # unknown layout
-        self.port = cfg.method == "port-pressure"
-        if self.port:
-            # SPEC §4: port traces are the boundaries; only the mean intake pressure is fitted
-            if w.p_int_port_pa is None or w.p_exh_port_pa is None:
-                raise _Failure("port-pressure method needs intake and exhaust port pressure traces")
-            pi_tr = np.asarray(w.p_int_port_pa, dtype=float)
-            pe_tr = np.asarray(w.p_exh_port_pa, dtype=float)
-            if pi_tr.shape != self.theta.shape or pe_tr.shape != self.theta.shape:
-                raise _Failure("port pressure traces must be on the cylinder-pressure grid")
-            if not (np.all(np.isfinite(pi_tr)) and np.all(np.isfinite(pe_tr))
-                    and pi_tr.min() > 1e3 and pe_tr.min() > 1e3):
-                raise _Failure("port pressure traces invalid (NaN, non-absolute or bar/Pa slip)")
-            self.port_int, self.port_exh = pi_tr, pe_tr
-            self.port_pipes = self._port_pipes(model)
-            layout = ["p_int"]
-        else:
-            layout = ["p_int", "resid"]
-            if cfg.fit_exhaust_ht and fixed_ln_ht is None:
-                layout.append("ln_ht_exh")
-            if self.fixed_peg is None:
-                layout.append("peg")
-        self.layout = tuple(layout)
-        self.scale = np.array([{"p_int": 1e3, "resid": self._resid_scale(), "ln_ht_exh": 0.1,
-                                "peg": 200.0}[k] for k in layout])
-        ln_ht_lo, ln_ht_hi = (math.log(b) for b in cfg.ht_exh_mult_bounds)
-        self.lo = np.array([{"p_int": 0.2 * w.map_pa, "resid": self._resid_bounds()[0], "ln_ht_exh": ln_ht_lo,
-                             "peg": -2e6}[k] for k in layout])
-        self.hi = np.array([{"p_int": 3.0 * w.map_pa + 2e4, "resid": self._resid_bounds()[1], "ln_ht_exh": ln_ht_hi,
-                             "peg": 2e6}[k] for k in layout])
-        self.tol = np.array([{"p_int": cfg.tol_airflow, "resid": cfg.tol_pressure_pa, "ln_ht_exh": cfg.tol_t_exh_k,
-                              "peg": cfg.tol_polyc}[k] for k in layout])
+            p0 = cfg.known_offset_pa
+        return p0, p0
+
+    def _set_port_traces(self, model: dict[str, float]) -> None:
+        """docs/method.md §4: the port traces are the boundaries; only the mean intake pressure is fitted."""
+        w = self.w
+        if w.p_int_port_pa is None or w.p_exh_port_pa is None:
+            raise _Failure("port-pressure method needs intake and exhaust port pressure traces")
+        pi_tr = np.asarray(w.p_int_port_pa, dtype=float)
+        pe_tr = np.asarray(w.p_exh_port_pa, dtype=float)
+        if pi_tr.shape != self.theta.shape or pe_tr.shape != self.theta.shape:
+            raise _Failure("port pressure traces must be on the cylinder-pressure grid")
+        if not (np.all(np.isfinite(pi_tr)) and np.all(np.isfinite(pe_tr))
+                and pi_tr.min() > 1e3 and pe_tr.min() > 1e3):
+            raise _Failure("port pressure traces invalid (NaN, non-absolute or bar/Pa slip)")
+        self.port_int, self.port_exh = pi_tr, pe_tr
+        self.port_pipes = self._port_pipes(model)
+
+    def _unknown(self, name: str) -> Unknown:
+        """The unknown ``name`` for this window and config: its one definition."""
+        cfg, w = self.cfg, self.w
+        if name == P_INT:
+            p0 = float(self.port_int.mean()) if self.port else w.map_pa
+            return Unknown(P_INT, 1e3, (0.2 * w.map_pa, 3.0 * w.map_pa + 2e4), cfg.tol_airflow, p0,
+                           AIRFLOW_MISMATCH)
+        if name == RESID:
+            kind = self.resid_kind()
+            z0 = w.pexh_pa if kind is _ResidKind.PEXH else 0.0
+            return Unknown(RESID, _RESID_SCALE[kind], self._resid_bounds(), cfg.tol_pressure_pa, z0,
+                           PRESSURE_MISMATCH_PA)
+        if name == LN_HT_EXH:
+            ln_lo, ln_hi = (math.log(b) for b in cfg.ht_exh_mult_bounds)
+            return Unknown(LN_HT_EXH, 0.1, (ln_lo, ln_hi), cfg.tol_t_exh_k, 0.0, EXHAUST_TEMPERATURE_MISMATCH_K)
+        if name == PEG:
+            return Unknown(PEG, 200.0, (-2e6, 2e6), cfg.tol_polyc, self.first_peg, POLYC_MISMATCH)
+        raise KeyError(f"no unknown {name!r}")
 
     def _port_pipes(self, model: dict[str, float]) -> dict[str, float]:
         """Imaginary pipes of the port-pressure method: the transducer-to-valve pipes."""
@@ -308,25 +405,22 @@ class _Problem:
                 "int_port_diameter_m": di, "exh_port_diameter_m": de}
 
     # ---- residual modulation
-    def resid_kind(self) -> str:
+    def resid_kind(self) -> _ResidKind:
+        """What the ``resid`` unknown moves: mode b with negative valve overlap uses the source."""
         m = self.cfg.resid_mode
-        if m == "a" or (m == "b" and self.nvo):
-            return "source"
-        return {"b": "area", "c": "pexh", "bc": "bc"}[m] if m != "a" else "source"
-
-    def _resid_scale(self) -> float:
-        k = self.resid_kind()
-        return {"source": 1e-6, "area": 0.05, "pexh": 1e3, "bc": 0.2}[k]
+        if m == ResidMode.A or (m == ResidMode.B and self.nvo):
+            return _ResidKind.SOURCE
+        return {ResidMode.B: _ResidKind.AREA, ResidMode.C: _ResidKind.PEXH, ResidMode.BC: _ResidKind.BC}[m]
 
     def _resid_bounds(self) -> tuple[float, float]:
         k = self.resid_kind()
-        if k == "source":
+        if k is _ResidKind.SOURCE:
             return -2e-3, 2e-3
-        if k == "area":
+        if k is _ResidKind.AREA:
             return -4.0, 3.0
-        if k == "pexh":
+        if k is _ResidKind.PEXH:
             return 0.3 * self.w.pexh_pa, 3.0 * self.w.pexh_pa + 5e4
-        # P_exh between 0.3x and 3x the measured value; the area part saturates (below)
+        # P_exh between 0.3x and 3x the measured value; the area part saturates (controls)
         return (-0.7 * self.w.pexh_pa / self.cfg.bc_pexh_step_pa, 2.0 * self.w.pexh_pa / self.cfg.bc_pexh_step_pa)
 
     def source_variant(self) -> str:
@@ -335,38 +429,36 @@ class _Problem:
         return "a_nvo" if self.nvo else "a_intake_backflow"
 
     def initial_u(self) -> np.ndarray:
-        vals = {"p_int": float(self.port_int.mean()) if self.port else self.w.map_pa, "resid": self.w.pexh_pa if self.resid_kind() == "pexh" else 0.0,
-                "ln_ht_exh": 0.0, "peg": self.first_peg}
-        return np.array([vals[k] for k in self.layout])
+        return np.array([x.initial for x in self.unknowns])
 
-    def controls(self, u: np.ndarray) -> dict[str, float]:
+    def controls(self, u: np.ndarray) -> Controls:
         """Simulation controls from the unknowns."""
         d = dict(zip(self.layout, u))
         if self.port:
-            return {"p_int_pa": d["p_int"], "p_exh_pa": float(self.port_exh.mean()), "area_scale": 1.0,
-                    "source_kg": 0.0, "resid_mode": "none", "ht_mult_exh_pipe": 1.0,
-                    "peg": self.fixed_peg if self.fixed_peg is not None else self.first_peg,
-                    "port": {"trace_theta_deg": self.theta, "p_int_trace_pa": self.port_int,
-                             "p_exh_trace_pa": self.port_exh, **self.port_pipes}}
+            return Controls(p_int_pa=d[P_INT], p_exh_pa=float(self.port_exh.mean()), resid_mode="none",
+                            ht_mult_exh_pipe=1.0,
+                            peg_pa=self.fixed_peg if self.fixed_peg is not None else self.first_peg,
+                            port={"trace_theta_deg": self.theta, "p_int_trace_pa": self.port_int,
+                                  "p_exh_trace_pa": self.port_exh, **self.port_pipes})
         kind = self.resid_kind()
-        c = {"p_int_pa": d["p_int"], "p_exh_pa": self.w.pexh_pa, "area_scale": 1.0, "source_kg": 0.0,
-             "resid_mode": {"source": self.source_variant(), "area": "b", "pexh": "c", "bc": "bc"}[kind],
-             "ht_mult_exh_pipe": math.exp(d.get("ln_ht_exh", self.fixed_ln_ht))}
-        z = d["resid"]
-        if kind == "source":
-            c["source_kg"] = z
-        elif kind == "area":
-            c["area_scale"] = math.exp(z)
-        elif kind == "pexh":
-            c["p_exh_pa"] = z
+        z = d[RESID]
+        p_exh_pa, area_scale, source_kg = self.w.pexh_pa, 1.0, 0.0
+        if kind is _ResidKind.SOURCE:
+            source_kg = z
+        elif kind is _ResidKind.AREA:
+            area_scale = math.exp(z)
+        elif kind is _ResidKind.PEXH:
+            p_exh_pa = z
         else:
-            c["p_exh_pa"] = self.w.pexh_pa + z * self.cfg.bc_pexh_step_pa
+            p_exh_pa = self.w.pexh_pa + z * self.cfg.bc_pexh_step_pa
             # the backflow-area part saturates at bc_max_area_scale: beyond it only P_exh
             # moves (large area factors are unphysical; NVO needs P_exh anyway)
             lim = math.log(self.cfg.bc_max_area_scale)
-            c["area_scale"] = math.exp(min(max(z * self.cfg.bc_log_area_step, -lim), lim))
-        c["peg"] = d.get("peg", self.fixed_peg)
-        return c
+            area_scale = math.exp(min(max(z * self.cfg.bc_log_area_step, -lim), lim))
+        return Controls(p_int_pa=d[P_INT], p_exh_pa=p_exh_pa,
+                        resid_mode=self.source_variant() if kind is _ResidKind.SOURCE else _SIM_RESID_MODE[kind],
+                        ht_mult_exh_pipe=math.exp(d.get(LN_HT_EXH, self.fixed_ln_ht)),
+                        peg_pa=d.get(PEG, self.fixed_peg), area_scale=area_scale, source_kg=source_kg)
 
     # ---- burn
     def set_burn_from_measured(self, peg_pa: float) -> None:
@@ -390,8 +482,8 @@ class _Problem:
         return self.adapter.run(self.w, self.model, c, self.afr, self.burn_in, self.cr, warm, max_cycles)
 
     def residuals(self, u: np.ndarray, out: SimOutput) -> tuple[np.ndarray, dict[str, float]]:
-        c = self.controls(u)
-        pg = c["peg"]
+        """Scaled residuals (layout order) and the target mismatches by name (unknowns module)."""
+        pg = self.controls(u).peg_pa
         if self.port and self.fixed_peg is None:
             # cylinder pressure only gives the burn points here; auto-peg it for reporting
             try:
@@ -407,19 +499,62 @@ class _Problem:
                                              self.cfg.polyc_length_deg)
         polyc_sim = peg.polytropic_exponent(out.theta_deg, out.p_pa, out.v_m3, self.cfg.polyc_start_deg,
                                             self.cfg.polyc_length_deg)
-        info = {"airflow_mismatch": (out.airflow_kg_s - self.w.airflow_cyl_kg_s) / self.w.airflow_cyl_kg_s,
-                "pressure_mismatch_pa": win_sim - win_meas,
-                "exhaust_temperature_mismatch_k": out.t_exh_tc_k - self.w.t_exh_tc_k,
+        info = {AIRFLOW_MISMATCH: (out.airflow_kg_s - self.w.airflow_cyl_kg_s) / self.w.airflow_cyl_kg_s,
+                PRESSURE_MISMATCH_PA: win_sim - win_meas,
+                EXHAUST_TEMPERATURE_MISMATCH_K: out.t_exh_tc_k - self.w.t_exh_tc_k,
+                POLYC_MISMATCH: polyc_meas - polyc_sim,
                 "polyc_measured": polyc_meas, "polyc_simulated": polyc_sim, "peg": pg}
-        raw = {"p_int": info["airflow_mismatch"], "resid": info["pressure_mismatch_pa"],
-               "ln_ht_exh": info["exhaust_temperature_mismatch_k"], "peg": polyc_meas - polyc_sim}
-        r = np.array([raw[k] for k in self.layout]) / self.tol
+        r = np.array([info[x.residual] for x in self.unknowns]) / self.tol
         if not np.all(np.isfinite(r)):
             raise _Failure("simulation or target evaluation gave NaN (trace or inputs unusable)")
         return r, info
 
 
+@dataclass
+class _Solution:
+    """The estimate's current solution; the steps of ``_estimate_once`` refine it in place."""
+
+    prob: _Problem
+    fit: _Fit
+    iters: int                            # Newton iterations of every solve so far
+    state: _SolverState | None = None     # the warm start used (None: cold)
+    held_ln_ht: float | None = None       # HT multiplier the warm start held at a bound
+    ht_note: str = ""                     # status caveat when the multiplier is held
+
+    def adopt(self, prob: _Problem, fit: _Fit) -> None:
+        """Take a new solve's result as the solution."""
+        self.prob, self.fit = prob, fit
+        self.iters += fit.iters
+
+
+def _warm_state(warm: "Estimate | _SolverState | None") -> _SolverState | None:
+    state = warm.solver_state if isinstance(warm, Estimate) else warm
+    return state if isinstance(state, _SolverState) else None
+
+
+def _same_operating_point(op: tuple[float, float, float, float], ref: tuple | None) -> bool:
+    """Speed within 1 %, cams within 0.5 deg, MAP within 2 %."""
+    return (ref is not None and abs(op[0] - ref[0]) <= 0.01 * ref[0]
+            and abs(op[1] - ref[1]) <= 0.5 and abs(op[2] - ref[2]) <= 0.5
+            and abs(op[3] - ref[3]) <= 0.02 * ref[3])
+
+
 BLOW_THROUGH_FLAG = 0.01   # fraction of the fresh charge that flags an estimate (status)
+
+
+def _blow_through_note(fraction: float) -> str:
+    """Status caveat when the fitted simulation short-circuits fresh charge during overlap:
+    the meter counts it as air, the trapped charge does not, so the estimate holds only as far
+    as the simulation's overlap flow is right."""
+    if not fraction > BLOW_THROUGH_FLAG:
+        return ""
+    return (f"; blow-through: {100 * fraction:.1f} % of the fresh charge short-circuits to the "
+            f"exhaust during overlap (estimate less certain)")
+
+
+def _held_note(miss_k: float, ln_ht: float) -> str:
+    return (f"; exhaust temperature not matched ({miss_k:+.1f} K, HT multiplier held at its "
+            f"bound {math.exp(ln_ht):.3g})")
 
 
 class ResidualEstimator:
@@ -445,167 +580,182 @@ class ResidualEstimator:
 
     def _estimate_once(self, window: Window, warm: "Estimate | _SolverState | None" = None,
                        model: dict[str, float] | None = None, compute_sigma: bool | None = None) -> Estimate:
+        """One estimate with the configured set-up, as a sequence of named steps."""
         t0 = time.perf_counter()
         self.adapter.n_sims = 0
         self.adapter.n_cycles = 0
         model = dict(self.config.model if model is None else model)
-        do_sigma = self.config.compute_sigma if compute_sigma is None else compute_sigma
-        probs = window.problems()
-        if probs:
-            return self._failed(window, "invalid input: " + "; ".join(probs), t0)
-        state = warm.solver_state if isinstance(warm, Estimate) else warm
-        if not isinstance(state, _SolverState):
-            state = None
+        problems = window.problems()
+        if problems:
+            return self._failed(window, "invalid input: " + "; ".join(problems), t0)
         try:
-            held = state.held_ln_ht if state is not None else None
-            prob = _Problem(self, window, model, state.burn_corr if state else (0.0, 0.0), fixed_ln_ht=held)
-            if state is not None and state.layout != prob.layout:
-                state, held = None, None
-                prob = _Problem(self, window, model, (0.0, 0.0))
-            if state is not None and "peg" in prob.layout:
-                # burn points at the previous window's pegging, not the rough first guess
-                prob.set_burn_from_measured(float(state.u[prob.layout.index("peg")]))
-            u, r, info, out, jac, iters = self._solve_with_burn_closure(prob, state)
-        except _Failure as exc:
+            sol = self._first_solve(window, model, _warm_state(warm))
+            self._retry_cold_if_far(window, model, sol)
+            self._review_held_ht(window, model, sol)
+        except _Abort as exc:
             return self._failed(window, str(exc), t0)
-        except (ValueError, ArithmeticError, RuntimeError, IndexError) as exc:
-            return self._failed(window, f"simulation failed: {exc}", t0)
-        if not np.all(np.abs(r) <= self.config.accept_factor) and state is not None:
-            # a warm start that ends far off is retried cold once
-            held = None
-            try:
-                prob = _Problem(self, window, model, (0.0, 0.0))
-                u, r, info, out, jac, iters2 = self._solve_with_burn_closure(prob, None)
-                iters += iters2
-            except (_Failure, ValueError, ArithmeticError, RuntimeError, IndexError) as exc:
-                return self._failed(window, f"warm start failed and cold retry failed: {exc}", t0)
-        ht_note = ""
-        if held is not None:
-            # the previous window held the HT multiplier at a bound: keep holding only while
-            # the thermocouple miss still points beyond that bound and stays within the limit
-            miss = info["exhaust_temperature_mismatch_k"]
-            beyond = miss > 0 if held > 0 else miss < 0
-            if beyond and abs(miss) <= self.config.t_exh_unmatched_max_k:
-                ht_note = (f"; exhaust temperature not matched ({miss:+.1f} K, HT multiplier held at its "
-                           f"bound {math.exp(held):.3g})")
-            else:
-                try:
-                    prob = _Problem(self, window, model, (0.0, 0.0))
-                    u, r, info, out, jac, iters2 = self._solve_with_burn_closure(prob, None)
-                    iters += iters2
-                except (_Failure, ValueError, ArithmeticError, RuntimeError, IndexError) as exc:
-                    return self._failed(window, f"simulation failed: {exc}", t0)
-        if "ln_ht_exh" in prob.layout and not np.all(np.abs(r) <= 1.0):
-            k = prob.layout.index("ln_ht_exh")
-            at_b = u[k] <= prob.lo[k] + 1e-6 or u[k] >= prob.hi[k] - 1e-6
-            # at either bound, also when the miss is inside the acceptance band: a
-            # multiplier clipped at its bound cannot be reported as a converged unknown
-            if at_b and int(np.argmax(np.abs(r))) == k:
-                # the thermocouple target is out of the imaginary pipe's reach (it can only
-                # remove heat): hold the multiplier at its bound, solve the other targets
-                try:
-                    p2 = _Problem(self, window, model, prob.burn_corr, fixed_ln_ht=float(u[k]))
-                    st2 = _SolverState(np.delete(u, k), None, out.state, prob.burn_corr, p2.layout)
-                    u2, r2, info2, out2, jac2, it2 = self._solve_with_burn_closure(p2, st2)
-                    iters += it2
-                    miss_s = info2["exhaust_temperature_mismatch_k"]
-                    miss = abs(miss_s)
-                    at_hi = u[k] >= prob.hi[k] - 1e-6
-                    if not (miss_s > 0 if at_hi else miss_s < 0):
-                        # with the other unknowns re-solved the bound no longer binds (the miss
-                        # points inside the range): free the multiplier again from there
-                        u3 = np.insert(u2, k, u[k] + (-0.05 if at_hi else 0.05))
-                        st3 = _SolverState(u3, None, out2.state, p2.burn_corr, prob.layout)
-                        u3, r3, info3, out3, jac3, it3 = self._solve_with_burn_closure(prob, st3)
-                        iters += it3
-                        if np.all(np.abs(r3) <= 1.0):
-                            u, r, info, out, jac = u3, r3, info3, out3, jac3
-                            miss = math.inf     # solved inside the range: do not hold
-                        # else: the clipped Newton keeps returning to the bound; the held
-                        # solution stands if its miss is within the limit (reported)
-                    if np.all(np.abs(r2) <= self.config.accept_factor) and miss <= self.config.t_exh_unmatched_max_k:
-                        ht_note = (f"; exhaust temperature not matched ({info2['exhaust_temperature_mismatch_k']:+.1f} K,"
-                                   f" HT multiplier held at its bound {math.exp(u[k]):.3g})")
-                        prob, u, r, info, out, jac = p2, u2, r2, info2, out2, jac2
-                except (_Failure, ValueError, ArithmeticError, RuntimeError, IndexError):
-                    pass
-        worst_ratio = float(np.max(np.abs(r)))
-        converged = bool(worst_ratio <= 1.0)
-        status = "ok"
-        if not converged and worst_ratio <= self.config.accept_factor:
-            converged = True
-            worst = prob.layout[int(np.argmax(np.abs(r)))]
-            status = (f"ok: solver stalled with the {worst} target at {worst_ratio:.1f} x tolerance "
-                      f"(accepted up to {self.config.accept_factor:g} x; simulation not smooth there)")
-        if not converged:
-            worst = prob.layout[int(np.argmax(np.abs(r)))]
-            status = (f"not converged after {iters} iterations: target of {worst} off by "
-                      f"{abs(r).max():.1f} x tolerance")
-        elif not out.cyclic_converged:
-            converged, status = False, "simulation not cyclically converged at the solution"
-        else:
-            at_bound = [k for k, x, lo, hi, rk in zip(prob.layout, u, prob.lo, prob.hi, r)
-                        if (x <= lo + 1e-9 * abs(lo) or x >= hi - 1e-9 * abs(hi))
-                        # a multiplier that meets its target exactly at the bound is fine
-                        and not (k == "ln_ht_exh" and abs(rk) <= 1.0)]
-            if at_bound:
-                converged, status = False, f"unknown(s) {at_bound} at their bounds: inputs inconsistent"
-        if converged and ht_note:
-            status += ht_note
-        if converged and out.blow_through_fraction > BLOW_THROUGH_FLAG:
-            # the meter counts the short-circuited charge as air, the trapped charge does not:
-            # the estimate holds only as far as the simulation's overlap flow is right
-            status += (f"; blow-through: {100 * out.blow_through_fraction:.1f} % of the fresh charge "
-                       f"short-circuits to the exhaust during overlap (estimate less certain)")
-        c = prob.controls(u)
-        est = Estimate(
-            first_cycle=window.first_cycle, last_cycle=window.last_cycle, cylinder=window.cylinder,
-            method=self.config.method,
-            rgf=out.rgf if converged else float("nan"),
-            rgf_sigma=float("nan"), rgf_no_fuel=out.rgf_no_fuel if converged else float("nan"),
-            burned_gas_fraction=out.burned_gas_fraction if converged else float("nan"),
-            trapped_air_kg=out.m_air_kg, trapped_fuel_kg=out.m_fuel_kg, trapped_residual_kg=out.m_resid_kg,
-            temperature_ivc_k=out.t_ivc_k, fitted_intake_pressure_pa=c["p_int_pa"],
-            fitted_exhaust_pressure_pa=c["p_exh_pa"], exhaust_ht_multiplier=c["ht_mult_exh_pipe"],
-            pegging_offset_pa=c["peg"], polyc_measured=info["polyc_measured"],
-            polyc_simulated=info["polyc_simulated"], airflow_mismatch=info["airflow_mismatch"],
-            pressure_mismatch_pa=info["pressure_mismatch_pa"],
-            exhaust_temperature_mismatch_k=info["exhaust_temperature_mismatch_k"],
-            iterations=iters, converged=converged, status=status, stamp_s=window.stamp_s,
-            frame_id=window.frame_id, ca50_deg=prob.hr_meas[0], burn_10_90_deg=prob.hr_meas[1],
-            backflow_area_scale=c["area_scale"], resid_source_kg=c["source_kg"],
-            rgf_last_iterate=out.rgf, max_mismatch_ratio=worst_ratio,
-            rgf_burned=out.rgf if converged else float("nan"),
-            rgf_not_fresh=out.rgf_not_fresh if converged else float("nan"),
-            solver_state=_SolverState(u.copy(), None if jac is None else jac.copy(), out.state,
-                                      prob.burn_corr, prob.layout,
-                                      held_ln_ht=prob.fixed_ln_ht if (self.config.fit_exhaust_ht and
-                                                                      "ln_ht_exh" not in prob.layout and
-                                                                      not prob.port) else None),
-        )
-        op = (window.rpm, window.intake_phase_deg, window.exhaust_phase_deg, window.map_pa)
-        est.solver_state.op = op
+        self._hold_ht_if_out_of_reach(window, model, sol)
+        converged, status = self._verdict(sol)
+        est = self._make_estimate(window, sol, converged, status)
+        do_sigma = self.config.compute_sigma if compute_sigma is None else compute_sigma
         if converged and do_sigma:
-            try:
-                # the input sensitivities change slowly: a warm start at the same operating
-                # point (speed within 1 %, cams within 0.5 deg, MAP within 2 %) reuses them
-                if (state is not None and state.sens is not None and state.op is not None
-                        and abs(op[0] - state.op[0]) <= 0.01 * state.op[0]
-                        and abs(op[1] - state.op[1]) <= 0.5 and abs(op[2] - state.op[2]) <= 0.5
-                        and abs(op[3] - state.op[3]) <= 0.02 * state.op[3]):
-                    sens = state.sens
-                    est.sigma_reused = True
-                else:
-                    sens = self._sensitivities(prob, u, r, out, jac)
-                est.solver_state.sens = sens
-                sig = self.config.sigmas or default_sigmas(self.config.method, self.engine)
-                est.rgf_sigma, est.rgf_sigma_contributions = combine_sigma(sens, sig)
-            except (_Failure, ValueError) as exc:
-                est.status = f"{est.status}; uncertainty not available: {exc}"
+            self._add_uncertainty(est, sol)
         est.simulations = self.adapter.n_sims
         est.sim_cycles = self.adapter.n_cycles
         est.elapsed_s = time.perf_counter() - t0
         return est
+
+    # ---- the steps of _estimate_once
+    def _first_solve(self, window: Window, model: dict[str, float], state: _SolverState | None) -> _Solution:
+        """Solve warm from ``state`` when its layout fits this window, else cold."""
+        with _failing_as("simulation failed: ", failure_prefix=""):
+            held = state.held_ln_ht if state is not None else None
+            prob = _Problem(self, window, model, state.burn_corr if state is not None else (0.0, 0.0),
+                            fixed_ln_ht=held)
+            if state is not None and state.layout != prob.layout:
+                state, held = None, None
+                prob = _Problem(self, window, model, (0.0, 0.0))
+            if state is not None and PEG in prob.layout:
+                # burn points at the previous window's pegging, not the rough first guess
+                prob.set_burn_from_measured(float(state.u[prob.layout.index(PEG)]))
+            fit = self._solve_with_burn_closure(prob, state)
+        return _Solution(prob, fit, fit.iters, state, held)
+
+    def _solve_cold(self, window: Window, model: dict[str, float], sol: _Solution) -> None:
+        prob = _Problem(self, window, model, (0.0, 0.0))
+        sol.adopt(prob, self._solve_with_burn_closure(prob, None))
+
+    def _retry_cold_if_far(self, window: Window, model: dict[str, float], sol: _Solution) -> None:
+        """A warm start that ends outside the acceptance band is retried cold once."""
+        if sol.state is None or np.all(np.abs(sol.fit.r) <= self.config.accept_factor):
+            return
+        sol.held_ln_ht = None
+        with _failing_as("warm start failed and cold retry failed: "):
+            self._solve_cold(window, model, sol)
+
+    def _review_held_ht(self, window: Window, model: dict[str, float], sol: _Solution) -> None:
+        """The previous window held the HT multiplier at a bound: keep holding only while the
+        thermocouple miss still points beyond that bound and stays within the limit, else solve cold."""
+        held = sol.held_ln_ht
+        if held is None:
+            return
+        miss = sol.fit.info[EXHAUST_TEMPERATURE_MISMATCH_K]
+        beyond = miss > 0 if held > 0 else miss < 0
+        if beyond and abs(miss) <= self.config.t_exh_unmatched_max_k:
+            sol.ht_note = _held_note(miss, held)
+            return
+        with _failing_as("simulation failed: "):
+            self._solve_cold(window, model, sol)
+
+    def _hold_ht_if_out_of_reach(self, window: Window, model: dict[str, float], sol: _Solution) -> None:
+        """The HT multiplier clipped at a bound with the thermocouple target the worst one: the
+        target is out of the imaginary pipe's reach (it can only remove heat), so hold the
+        multiplier there and solve the other targets. The solution stands when that fails."""
+        prob, fit = sol.prob, sol.fit
+        if LN_HT_EXH not in prob.layout or np.all(np.abs(fit.r) <= 1.0):
+            return
+        k = prob.layout.index(LN_HT_EXH)
+        at_b = fit.u[k] <= prob.lo[k] + 1e-6 or fit.u[k] >= prob.hi[k] - 1e-6
+        # at either bound, also when the miss is inside the acceptance band: a
+        # multiplier clipped at its bound cannot be reported as a converged unknown
+        if at_b and int(np.argmax(np.abs(fit.r))) == k:
+            with contextlib.suppress(*_SOLVE_ERRORS):
+                self._solve_ht_held(window, model, sol, k)
+
+    def _solve_ht_held(self, window: Window, model: dict[str, float], sol: _Solution, k: int) -> None:
+        prob, u, out = sol.prob, sol.fit.u, sol.fit.out
+        at_hi = u[k] >= prob.hi[k] - 1e-6
+        p2 = _Problem(self, window, model, prob.burn_corr, fixed_ln_ht=float(u[k]))
+        held = self._solve_with_burn_closure(p2, _SolverState(np.delete(u, k), None, out.state, prob.burn_corr,
+                                                              p2.layout))
+        sol.iters += held.iters
+        miss_k = held.info[EXHAUST_TEMPERATURE_MISMATCH_K]
+        if not (miss_k > 0 if at_hi else miss_k < 0):
+            # with the other unknowns re-solved the bound no longer binds (the miss points
+            # inside the range): free the multiplier again from there
+            u3 = np.insert(held.u, k, u[k] + (-0.05 if at_hi else 0.05))
+            free = self._solve_with_burn_closure(prob, _SolverState(u3, None, held.out.state, p2.burn_corr,
+                                                                    prob.layout))
+            sol.iters += free.iters
+            if np.all(np.abs(free.r) <= 1.0):
+                sol.fit = free      # solved inside the range: do not hold
+                return
+            # else: the clipped Newton keeps returning to the bound; the held solution
+            # stands if its miss is within the limit (reported)
+        if (np.all(np.abs(held.r) <= self.config.accept_factor)
+                and abs(miss_k) <= self.config.t_exh_unmatched_max_k):
+            sol.ht_note = _held_note(miss_k, u[k])
+            sol.prob, sol.fit = p2, held
+
+    def _verdict(self, sol: _Solution) -> tuple[bool, str]:
+        """(converged, status) of the solution (module docstring: status rules)."""
+        cfg, prob, r = self.config, sol.prob, sol.fit.r
+        worst_ratio = float(np.max(np.abs(r)))
+        worst = prob.layout[int(np.argmax(np.abs(r)))]
+        if worst_ratio > cfg.accept_factor:
+            return False, (f"not converged after {sol.iters} iterations: target of {worst} off by "
+                           f"{worst_ratio:.1f} x tolerance")
+        if not sol.fit.out.cyclic_converged:
+            return False, "simulation not cyclically converged at the solution"
+        at_bound = [x.name for x, ux, rx, lo, hi in zip(prob.unknowns, sol.fit.u, r, prob.lo, prob.hi)
+                    if (ux <= lo + 1e-9 * abs(lo) or ux >= hi - 1e-9 * abs(hi))
+                    # a multiplier that meets its target exactly at the bound is fine
+                    and not (x.name == LN_HT_EXH and abs(rx) <= 1.0)]
+        if at_bound:
+            return False, f"unknown(s) {at_bound} at their bounds: inputs inconsistent"
+        note = sol.ht_note + _blow_through_note(sol.fit.out.blow_through_fraction)
+        if worst_ratio <= 1.0:
+            return True, "ok" + note
+        return True, (f"ok: solver stalled with the {worst} target at {worst_ratio:.1f} x tolerance "
+                      f"(accepted up to {cfg.accept_factor:g} x; simulation not smooth there)" + note)
+
+    def _make_estimate(self, window: Window, sol: _Solution, converged: bool, status: str) -> Estimate:
+        prob, (u, r, info, out, jac, _) = sol.prob, sol.fit
+        c = prob.controls(u)
+
+        def good(x: float) -> float:    # the RGF figures are NaN unless converged
+            return x if converged else _NAN
+
+        held = prob.fixed_ln_ht if (self.config.fit_exhaust_ht and LN_HT_EXH not in prob.layout
+                                    and not prob.port) else None
+        est = Estimate(
+            first_cycle=window.first_cycle, last_cycle=window.last_cycle, cylinder=window.cylinder,
+            method=self.config.method.value, rgf=good(out.rgf), rgf_no_fuel=good(out.rgf_no_fuel),
+            burned_gas_fraction=good(out.burned_gas_fraction),
+            trapped_air_kg=out.m_air_kg, trapped_fuel_kg=out.m_fuel_kg, trapped_residual_kg=out.m_resid_kg,
+            temperature_ivc_k=out.t_ivc_k, fitted_intake_pressure_pa=c.p_int_pa,
+            fitted_exhaust_pressure_pa=c.p_exh_pa, exhaust_ht_multiplier=c.ht_mult_exh_pipe,
+            pegging_offset_pa=c.peg_pa, polyc_measured=info["polyc_measured"],
+            polyc_simulated=info["polyc_simulated"], airflow_mismatch=info[AIRFLOW_MISMATCH],
+            pressure_mismatch_pa=info[PRESSURE_MISMATCH_PA],
+            exhaust_temperature_mismatch_k=info[EXHAUST_TEMPERATURE_MISMATCH_K],
+            iterations=sol.iters, converged=converged, status=status, stamp_s=window.stamp_s,
+            frame_id=window.frame_id, ca50_deg=prob.hr_meas[0], burn_10_90_deg=prob.hr_meas[1],
+            backflow_area_scale=c.area_scale, resid_source_kg=c.source_kg,
+            rgf_last_iterate=out.rgf, max_mismatch_ratio=float(np.max(np.abs(r))),
+            rgf_burned=good(out.rgf), rgf_not_fresh=good(out.rgf_not_fresh),
+            solver_state=_SolverState(u.copy(), None if jac is None else jac.copy(), out.state,
+                                      prob.burn_corr, prob.layout, held_ln_ht=held),
+        )
+        est.solver_state.op = (window.rpm, window.intake_phase_deg, window.exhaust_phase_deg, window.map_pa)
+        return est
+
+    def _add_uncertainty(self, est: Estimate, sol: _Solution) -> None:
+        """1-sigma RGF; a warm start at the same operating point reuses the sensitivities
+        (they change slowly)."""
+        state = sol.state
+        try:
+            if state is not None and state.sens is not None and _same_operating_point(est.solver_state.op,
+                                                                                      state.op):
+                sens = state.sens
+                est.sigma_reused = True
+            else:
+                sens = self._sensitivities(sol.prob, sol.fit.u, sol.fit.r, sol.fit.out, sol.fit.jac)
+            est.solver_state.sens = sens
+            sig = self.config.sigmas or default_sigmas(self.config.method, self.engine)
+            est.rgf_sigma, est.rgf_sigma_contributions = combine_sigma(sens, sig)
+        except (_Failure, ValueError) as exc:
+            est.status = f"{est.status}; uncertainty not available: {exc}"
 
     def _sub(self, overrides: dict) -> "ResidualEstimator":
         """This estimator with some config fields overridden (sharing the simulation)."""
@@ -652,13 +802,11 @@ class ResidualEstimator:
 
     # ------------------------------------------------------------ internals
     def _failed(self, window: Window, reason: str, t0: float) -> Estimate:
-        nan = float("nan")
-        return Estimate(window.first_cycle, window.last_cycle, window.cylinder, self.config.method,
-                        nan, nan, nan, nan, nan, nan, nan, nan, nan, nan, nan, nan, nan, nan, nan, nan,
-                        nan, 0, False, reason, window.stamp_s, window.frame_id,
-                        simulations=self.adapter.n_sims, elapsed_s=time.perf_counter() - t0)
+        return Estimate.failed(reason, window.first_cycle, window.last_cycle, window.cylinder,
+                               self.config.method.value, stamp_s=window.stamp_s, frame_id=window.frame_id,
+                               simulations=self.adapter.n_sims, elapsed_s=time.perf_counter() - t0)
 
-    def _solve_with_burn_closure(self, prob: _Problem, state: _SolverState | None):
+    def _solve_with_burn_closure(self, prob: _Problem, state: _SolverState | None) -> _Fit:
         u0 = state.u.copy() if state is not None else prob.initial_u()
         jac = state.jac if state is not None else None
         warm = state.sim_state if state is not None else None
@@ -699,7 +847,7 @@ class ResidualEstimator:
                 prob.set_burn_from_measured(info["peg"])
                 break
             u0, warm = u, out.state
-        return u, r, info, out, jac, total_iters
+        return _Fit(u, r, info, out, jac, total_iters)
 
     def _fd_jacobian(self, prob: _Problem, u: np.ndarray, r: np.ndarray, out: SimOutput,
                      h: float = 0.5) -> tuple[np.ndarray, np.ndarray]:
@@ -761,9 +909,9 @@ class ResidualEstimator:
         cfg = self.config
         u = np.clip(u, prob.lo, prob.hi)
         out = prob.run(u, warm)
-        if "peg" in prob.layout and warm is None:
+        if PEG in prob.layout and warm is None:
             # first re-peg (the paper's step): measured polyC := simulated polyC
-            k = prob.layout.index("peg")
+            k = prob.layout.index(PEG)
             pc_sim = peg.polytropic_exponent(out.theta_deg, out.p_pa, out.v_m3, cfg.polyc_start_deg,
                                              cfg.polyc_length_deg)
             try:
@@ -827,14 +975,14 @@ class ResidualEstimator:
             h = sig[p.name]
             w2, m2 = apply_perturbation(prob.w, prob.model, p.name, h)
             try:
-                held = None if ("ln_ht_exh" in prob.layout or not self.config.fit_exhaust_ht) else prob.fixed_ln_ht
+                held = None if (LN_HT_EXH in prob.layout or not self.config.fit_exhaust_ht) else prob.fixed_ln_ht
                 p2 = _Problem(self, w2, m2, prob.burn_corr, fixed_ln_ht=held)
             except _Failure:
                 continue
             if p2.layout != prob.layout:
                 continue
             # burn points of the perturbed window at the converged pegging (as the nominal's)
-            p2.set_burn_from_measured(prob.controls(u)["peg"])
+            p2.set_burn_from_measured(prob.controls(u).peg_pa)
             o2 = p2.run(u, out.state)
             r2, _ = p2.residuals(u, o2)
             dr_dx = (r2 - r) / h

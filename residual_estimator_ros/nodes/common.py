@@ -259,13 +259,30 @@ def spin(nodes: Sequence, context, stop: threading.Event | None = None, threads:
         ex.shutdown(timeout_sec=2.0)
 
 
+# Set by the signal handlers below: long start-up waits (the estimator worker's warm-up)
+# poll it so that Ctrl-C during set-up stops at once instead of after the warm-up.
+SHUTDOWN_REQUESTED = threading.Event()
+
+
 def install_signal_handlers(stop: threading.Event) -> None:
-    """SIGINT/SIGTERM set ``stop`` so the caller can close bags and shut down in order."""
+    """SIGINT/SIGTERM set ``stop`` (and SHUTDOWN_REQUESTED) so the caller can close bags and shut
+    down in order (the signal number is kept for :func:`interrupted_status`)."""
+    SHUTDOWN_REQUESTED.clear()
+
     def handler(signum, frame):  # noqa: ARG001
+        stop.signum = signum  # type: ignore[attr-defined]
         stop.set()
+        SHUTDOWN_REQUESTED.set()
 
     signal.signal(signal.SIGINT, handler)
     signal.signal(signal.SIGTERM, handler)
+
+
+def interrupted_status(stop: threading.Event, default: int = 0) -> int:
+    """Exit status of a run: 128 + the signal number when a signal stopped it (130 for Ctrl-C,
+    143 for SIGTERM, as shells report them), else ``default``."""
+    signum = getattr(stop, "signum", None)
+    return 128 + int(signum) if stop.is_set() and signum else default
 
 
 def run_single_node(node_cls, default_file: str, argv: Sequence[str] | None = None,
@@ -292,10 +309,10 @@ def run_single_node(node_cls, default_file: str, argv: Sequence[str] | None = No
     try:
         node = node_cls(context=ctx, params=params)
         spin([node], ctx, stop, threads=threads, until=getattr(node, "finished", None))
-        return 0
+        return interrupted_status(stop)
     except NodeStartError as exc:
         print(f"rgf_{default_file}: {exc}", file=sys.stderr)
-        return 1
+        return interrupted_status(stop, 1)
     finally:
         if node is not None:
             node.close()

@@ -19,7 +19,8 @@ import time
 from pathlib import Path
 from typing import Any
 
-from .common import ESTIMATE, REALTIME, NodeStartError, data_qos, install_signal_handlers, load_params
+from .common import (ESTIMATE, REALTIME, NodeStartError, data_qos, install_signal_handlers, interrupted_status,
+                     load_params)
 from .graph import Graph, node_class
 from .launch import read_launch
 
@@ -32,6 +33,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="seconds of streaming after the first cycle (default: the schedule's length)")
     parser.add_argument("--out", default=None, metavar="DIR", help="bag directory parent (default bags/tmp)")
     parser.add_argument("--speedup", type=float, default=None, help="test-cell speed-up over real time")
+    parser.add_argument("--no-liveview", action="store_true",
+                        help="no Foxglove live view (rgf_liveview, ws://127.0.0.1:8765 by default)")
 
 
 class _Monitor:
@@ -101,7 +104,7 @@ def run(args: argparse.Namespace) -> int:
     except (FileNotFoundError, ValueError) as exc:
         print(f"rgf demo: {exc}", file=sys.stderr)
         return 1
-    names = list(spec.get("nodes") or NODES)
+    names = [n for n in (spec.get("nodes") or NODES) if not (args.no_liveview and n == "liveview")]
     params = {node_class(n).NODE_NAME: load_params(node_class(n).NODE_NAME, files) for n in names}
     if args.out:
         params.setdefault("rgf_recorder", {})["output_dir"] = args.out
@@ -165,6 +168,9 @@ def run(args: argparse.Namespace) -> int:
             summary += f", real-time - estimate {100 * sum(rt_err) / len(rt_err):+.2f} % RGF mean"
         summary += f", bag {size:.1f} MB"
         print(summary)
+        if stop.is_set():
+            print("rgf demo: interrupted (graph stopped in order, bag closed)", file=sys.stderr)
+            return interrupted_status(stop)
         if tc.cycles_published == 0:
             print("rgf demo: FAILED: the test cell published no cycles", file=sys.stderr)
             return 1
@@ -173,6 +179,9 @@ def run(args: argparse.Namespace) -> int:
             return 1
         return 0
     except NodeStartError as exc:
+        if stop.is_set():
+            print(f"rgf demo: interrupted ({exc})", file=sys.stderr)
+            return interrupted_status(stop)
         print(f"rgf demo: FAILED: {exc}", file=sys.stderr)
         return 1
     finally:

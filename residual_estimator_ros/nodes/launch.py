@@ -28,7 +28,7 @@ from typing import Any
 import yaml
 
 from ..paths import config_dir
-from .common import NodeStartError, install_signal_handlers, load_params
+from .common import NodeStartError, install_signal_handlers, interrupted_status, load_params
 from .graph import NODES, STOP_ORDER, Graph, node_class
 
 SOURCES = ("testcell", "player")
@@ -40,6 +40,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="override launch.mode: one process, or one process per node")
     parser.add_argument("--duration", type=float, default=None, metavar="S",
                         help="override launch.duration_s (0 = until Ctrl-C / sources done)")
+    parser.add_argument("--liveview", action="store_true",
+                        help="add the Foxglove live view (rgf_liveview, ws://127.0.0.1:8765) to the graph")
 
 
 def read_launch(path: str | os.PathLike) -> tuple[dict[str, Any], list[Path]]:
@@ -78,6 +80,9 @@ def run(args: argparse.Namespace) -> int:
     mode = args.mode or spec.get("mode", "single")
     duration = float(args.duration if args.duration is not None else spec.get("duration_s", 0) or 0)
     names = list(spec["nodes"])
+    if args.liveview and "liveview" not in names:
+        names.append("liveview")
+        files.insert(0, config_dir() / "nodes" / "liveview.yaml")
     if mode == "processes":
         return run_processes(names, files, duration)
     return run_single(names, files, duration)
@@ -105,10 +110,10 @@ def run_single(names: list[str], files: list[Path], duration_s: float) -> int:
         graph.spin(stop, until=sources_done, timeout_s=duration_s or None)
         if sources_done() and not stop.is_set():
             graph.drain(stop)      # the last window and its estimate are still on their way
-        return 0
+        return interrupted_status(stop)
     except NodeStartError as exc:
         print(f"rgf launch: {exc}", file=sys.stderr)
-        return 1
+        return interrupted_status(stop, 1)
     finally:
         if graph is not None:
             graph.close()
@@ -155,9 +160,11 @@ def run_processes(names: list[str], files: list[Path], duration_s: float) -> int
             p.wait()
         if n in SOURCES:
             time.sleep(0.3)  # let in-flight messages reach the recorder
-    bad = {n: p.returncode for n, p in procs.items() if p.returncode not in (0, -signal.SIGINT)}
+    # 130 / -SIGINT: the child stopped on the SIGINT we sent it, cleanly
+    clean = (0, -signal.SIGINT, 128 + signal.SIGINT)
+    bad = {n: p.returncode for n, p in procs.items() if p.returncode not in clean}
     if bad:
         rc = 1
         print(f"rgf launch: exit codes {bad}", file=sys.stderr)
     print("rgf launch: stopped", file=sys.stderr)
-    return rc
+    return interrupted_status(stop, rc) if rc == 0 else rc

@@ -8,10 +8,13 @@ from typing import Any
 
 import yaml
 
+from ..paths import config_dir
 from .geometry import CylinderGeometry
 from .valves import CamProfile, CdTable, ValveSet
 
-ENGINES_DIR = Path(__file__).resolve().parents[2] / "config" / "engines"
+# Resolved through paths.config_dir() (checkout, installed share/ or RGF_CONFIG_DIR); the
+# functions below look it up again at call time so a later RGF_CONFIG_DIR is honoured.
+ENGINES_DIR = config_dir() / "engines"
 
 
 @dataclass(frozen=True)
@@ -79,7 +82,7 @@ class EngineConfig:
     def phases_from_events(self, ivo_deg: float, evc_deg: float, intake_cam: str | None = None,
                            exhaust_cam: str | None = None, check_range: bool = True) -> tuple[float, float]:
         """Phaser positions (intake advance, exhaust retard; crank deg) that put
-        the threshold IVO and EVC at the given angles (SPEC.md section 3 table).
+        the threshold IVO and EVC at the given angles (docs/method.md section 3 table).
 
         Raises ValueError when a position lies outside the phaser authority of
         the engine file (with check_range)."""
@@ -128,10 +131,11 @@ def _valveset(d: dict[str, Any], side: str, threshold: float, reference: str = "
 def load_engine(name_or_path: str | Path) -> EngineConfig:
     """Load an engine by name (config/engines/<name>.yaml) or by file path."""
     p = Path(name_or_path)
+    engines_dir = config_dir() / "engines"
     if not p.suffix:
-        p = ENGINES_DIR / f"{name_or_path}.yaml"
+        p = engines_dir / f"{name_or_path}.yaml"
     if not p.is_file():
-        have = sorted(x.stem for x in ENGINES_DIR.glob("*.yaml"))
+        have = sorted(x.stem for x in engines_dir.glob("*.yaml"))
         raise FileNotFoundError(f"engine file {p} not found; known engines: {have}")
     d = yaml.safe_load(p.read_text())
     try:

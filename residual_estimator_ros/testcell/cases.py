@@ -8,7 +8,9 @@ from typing import Any
 
 import yaml
 
-CASES_DIR = Path(__file__).resolve().parents[2] / "config" / "cases"
+from ..paths import config_dir
+
+CASES_DIR = config_dir() / "cases"   # see paths.config_dir(); looked up again at call time
 
 
 @dataclass(frozen=True)
@@ -16,7 +18,7 @@ class OperatingPoint:
     """One operating point (SI except rpm and crank degrees).
 
     Valve timing is given either by threshold events (ivo_deg, evc_deg in [0, 720),
-    deg after firing TDC, SPEC.md section 3) or directly by phaser positions
+    deg after firing TDC, docs/method.md section 3) or directly by phaser positions
     (intake_phase_deg = advance, exhaust_phase_deg = retard). Targets left None are
     not controlled: map_pa None and no load target = throttle wide open at ambient;
     map_pa None with nmep_pa (or gimep_pa) = the throttle sets the load at fixed AFR;
@@ -99,9 +101,10 @@ def load_cases(engine: str, path: str | Path | None = None) -> dict[str, Operati
     File layout: ``defaults: {...}`` and ``cases: {name: {...}}``; pressures may be
     given in bar with *_bar keys (converted to Pa here, at the edge).
     """
-    p = Path(path) if path else CASES_DIR / f"{engine}.yaml"
+    cases_dir = config_dir() / "cases"
+    p = Path(path) if path else cases_dir / f"{engine}.yaml"
     if not p.is_file():
-        have = sorted(x.stem for x in CASES_DIR.glob("*.yaml"))
+        have = sorted(x.stem for x in cases_dir.glob("*.yaml"))
         raise FileNotFoundError(f"case file {p} not found; have {have}")
     d = yaml.safe_load(p.read_text())
     defaults = d.get("defaults", {}) or {}

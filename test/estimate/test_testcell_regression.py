@@ -1,6 +1,6 @@
 """Regression guard of the headline result: the estimator on test-cell records (issue 13).
 
-The estimator runs on perfect-sensor records of the simulated GM test cell at a few SPEC cases,
+The estimator runs on perfect-sensor records of the simulated GM test cell at a few paper cases (docs/method.md §3),
 with both truths (the test cell's own cylinder sub-models and the estimator's shared ones),
 and the error estimate - truth must not grow by more than 0.3 % RGF over the value recorded
 here (measured with this code; update the table with the measurement when a change improves

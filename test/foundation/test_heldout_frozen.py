@@ -1,5 +1,5 @@
 """The held-out validation set stays frozen: its content matches the manifest's hash, and it
-has at least 20 GM points off the SPEC Table 1 grid (issue 13)."""
+has at least 20 GM points off the paper's case grid (docs/method.md §3) (issue 13)."""
 
 from __future__ import annotations
 
