@@ -13,3 +13,6 @@ float64 exhaust_pressure_pa   # input: exhaust manifold pressure, Pa
 bool in_range                 # false when any input was outside the calibration and clamped
 bool valid                    # false when inputs were missing/invalid (rgf is NaN then)
 string calibration_id         # identity of the calibration file used
+builtin_interfaces/Time input_stamp  # header stamp of the CycleAverages this value was computed from (source time)
+float64 input_to_publish_latency_s   # publish time minus input_stamp (source -> this publish), s; NaN when the input had no stamp
+string reason                        # "" when valid; else why not (check reason, cycle_outlier, cycle_counter_reset ...)

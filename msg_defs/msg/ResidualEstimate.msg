@@ -31,3 +31,11 @@ float64 exhaust_temperature_mismatch_k  # simulated - measured exhaust thermocou
 uint32 iterations                   # optimizer iterations used, dimensionless
 bool converged                      # true when every target is met within tolerance
 string status                       # "ok" or the reason the window failed / is doubtful
+builtin_interfaces/Time input_stamp       # source stamp of the newest input of the window (its last cycle's averages)
+float64 input_age_s                       # publish time minus input_stamp, s (NaN without a source stamp)
+float64 pressure_residual_rms_pa          # RMS of simulated - measured (pegged) pressure over the compression target window, Pa
+float64 trace_residual_rms_pa             # RMS of simulated - measured pressure from IVC to TDC, Pa (shape of the whole compression)
+float64 polyc_expansion_measured          # expansion polytropic exponent of the pegged measured trace, dimensionless
+float64 polyc_expansion_simulated         # expansion polytropic exponent of the simulation, dimensionless
+float64 noise_rms_pa                      # high-pass RMS of the measured ensemble trace (sensor noise estimate), Pa
+bool suspect                              # true when a plausibility check failed (then converged = false and status says why)

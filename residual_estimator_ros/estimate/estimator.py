@@ -74,6 +74,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from residual_estimator_ros.estimate import pegging as peg
+from residual_estimator_ros.estimate import plausibility as plaus
 from residual_estimator_ros.estimate.options import Method, Pegging, ResidMode, option_values, parse_option
 from residual_estimator_ros.estimate.simadapter import Controls, SimAdapter, SimOutput
 from residual_estimator_ros.estimate.uncertainty import (
@@ -134,6 +135,13 @@ class EstimatorConfig:
     # tolerances. A stalled solution within accept_factor x tolerance on every
     # target is accepted, with the status saying so; beyond it the window fails.
     accept_factor: float = 5.0
+    # a stalled solution is published as converged only when this is true (default: it is
+    # reported, with converged = false and the stall in the status)
+    accept_stalled: bool = False
+    # ... but a stall is within tolerance when the remaining target miss, carried through the
+    # linearised system at the solution (one fresh Jacobian), moves RGF by at most this much:
+    # the tolerance is then met where it matters, on the estimate, fraction RGF
+    stall_rgf_tol: float = 0.002
     # largest exhaust-temperature miss accepted when the HT multiplier is held at a bound, K
     t_exh_unmatched_max_k: float = 15.0
     fast_cycles: int = 2        # cycles per simulation in warm-started chord iterations
@@ -151,6 +159,11 @@ class EstimatorConfig:
     fallbacks: tuple[dict, ...] = ({"bc_max_area_scale": 30.0}, {"resid_mode": "c"}, {"resid_mode": "a"})
     compute_sigma: bool = True
     sigmas: dict[str, float] | None = None   # 1-sigma input uncertainties; None = SPEC §3 defaults
+    # reuse the previous window's input sensitivities at the same operating point (faster,
+    # but the published 1-sigma is then not this window's own): off by default
+    reuse_sensitivities: bool = False
+    # plausibility checks of a converged fit (estimate/plausibility.py); PlausibilityConfig fields
+    plausibility: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         self.check()
@@ -160,6 +173,7 @@ class EstimatorConfig:
         self.method = parse_option(Method, self.method, "method")
         self.resid_mode = parse_option(ResidMode, self.resid_mode, "resid_mode")
         self.pegging = parse_option(Pegging, self.pegging, "pegging")
+        plaus.PlausibilityConfig.from_dict(self.plausibility)
 
 
 @dataclass
@@ -211,6 +225,17 @@ class Estimate:
     # and the test cell count; ``rgf`` counts unburned mixture carried over from the previous
     # cycle as residual too ("not fresh this cycle"), 0.1-0.5 % RGF more at 2 % unburned
     rgf_burned: float = _NAN
+    # plausibility of the fit (estimate/plausibility.py); suspect = a check failed (then
+    # converged is false and the status names the check)
+    suspect: bool = False
+    noise_rms_pa: float = _NAN
+    pressure_residual_rms_pa: float = _NAN
+    trace_residual_rms_pa: float = _NAN
+    polyc_expansion_measured: float = _NAN
+    polyc_expansion_simulated: float = _NAN
+    # freshness (set by the node): source stamp of the window's newest input and its age
+    input_stamp_ns: int = 0
+    input_age_s: float = _NAN
     solver_state: Any = field(default=None, repr=False, compare=False)
 
     @classmethod
@@ -580,7 +605,16 @@ class ResidualEstimator:
             return self._failed(window, str(exc), t0)
         self._hold_ht_if_out_of_reach(window, model, sol)
         converged, status = self._verdict(sol)
+        fit = self._plausibility(sol.prob, sol.fit.u, sol.fit.out)
+        suspect = converged and not fit.ok
+        if suspect:
+            converged, status = False, f"suspect: {fit.reason()} (fit: {status})"
         est = self._make_estimate(window, sol, converged, status)
+        est.suspect = suspect
+        est.noise_rms_pa, est.pressure_residual_rms_pa = fit.noise_rms_pa, fit.pressure_residual_rms_pa
+        est.trace_residual_rms_pa = fit.trace_residual_rms_pa
+        est.polyc_expansion_measured = fit.polyc_expansion_measured
+        est.polyc_expansion_simulated = fit.polyc_expansion_simulated
         do_sigma = self.config.compute_sigma if compute_sigma is None else compute_sigma
         if converged and do_sigma:
             self._add_uncertainty(est, sol)
@@ -689,8 +723,12 @@ class ResidualEstimator:
             return False, f"unknown(s) {at_bound} at their bounds: inputs inconsistent"
         if worst_ratio <= 1.0:
             return True, "ok" + sol.ht_note
-        return True, (f"ok: solver stalled with the {worst} target at {worst_ratio:.1f} x tolerance "
-                      f"(accepted up to {cfg.accept_factor:g} x; simulation not smooth there)" + sol.ht_note)
+        # a stall is converged only when the remaining miss is within tolerance on RGF itself
+        d_rgf = self._stall_rgf_error(prob, sol.fit.u, r, sol.fit.out)
+        ok = cfg.accept_stalled or abs(d_rgf) <= cfg.stall_rgf_tol
+        return ok, (f"{'ok: ' if ok else ''}solver stalled with the {worst} target at {worst_ratio:.1f} x tolerance "
+                    f"(simulation not smooth there); the remaining miss moves RGF by {100 * d_rgf:+.3f} % "
+                    f"(tolerance {100 * cfg.stall_rgf_tol:g} %)" + (sol.ht_note if ok else ""))
 
     def _make_estimate(self, window: Window, sol: _Solution, converged: bool, status: str) -> Estimate:
         prob, (u, r, info, out, jac, _) = sol.prob, sol.fit
@@ -728,7 +766,8 @@ class ResidualEstimator:
         (they change slowly)."""
         state = sol.state
         try:
-            if state is not None and state.sens is not None and _same_operating_point(est.solver_state.op,
+            if (self.config.reuse_sensitivities and state is not None and state.sens is not None
+                    and _same_operating_point(est.solver_state.op,
                                                                                       state.op):
                 sens = state.sens
                 est.sigma_reused = True
@@ -749,17 +788,13 @@ class ResidualEstimator:
 
     def _with_fallbacks(self, window: Window, warm, model, compute_sigma) -> Estimate:
         st = warm.solver_state if isinstance(warm, Estimate) else warm
-        used = getattr(st, "overrides", None) if isinstance(st, _SolverState) else None
-        if used:
-            # the previous window needed a fallback: start there, warm
-            e = self._sub(used)._estimate_once(window, warm, model, compute_sigma)
-            if e.converged:
-                e.status = f"{e.status} [fallback {used}, kept from the previous window]"
-                e.solver_state.overrides = used
-                return e
+        if isinstance(st, _SolverState) and st.overrides:
+            # the previous window needed a fallback: every window starts again from the
+            # configured set-up (cold: the fallback's unknowns mean something else)
             warm = None
         est = self._estimate_once(window, warm, model, compute_sigma)
-        if est.converged or not self.config.fallbacks or window.problems():
+        # a suspect fit is a data problem, not a solver one: another set-up would not cure it
+        if est.converged or est.suspect or not self.config.fallbacks or window.problems():
             return est
         t_total, sims, cycles = est.elapsed_s, est.simulations, est.sim_cycles
         for fb in self.config.fallbacks:
@@ -767,6 +802,9 @@ class ResidualEstimator:
                 continue
             e2 = self._sub(fb)._estimate_once(window, None, model, compute_sigma)
             t_total, sims, cycles = t_total + e2.elapsed_s, sims + e2.simulations, cycles + e2.sim_cycles
+            if e2.suspect and not est.suspect:
+                est = e2          # the data, not the set-up, is the problem: report that
+                break
             if e2.converged:
                 e2.status = f"{e2.status} [fallback {fb} after: {est.status}]"
                 e2.solver_state.overrides = dict(fb)
@@ -774,6 +812,28 @@ class ResidualEstimator:
                 break
         est.elapsed_s, est.simulations, est.sim_cycles = t_total, sims, cycles
         return est
+
+    def _stall_rgf_error(self, prob: _Problem, u: np.ndarray, r: np.ndarray, out: SimOutput) -> float:
+        """RGF change the Newton step from a stalled point would make: dRGF/du (dr/du)^-1 (-r)."""
+        try:
+            jac_u, g_u = self._fd_jacobian(prob, u, r, out)
+            du = np.linalg.lstsq(jac_u, -r, rcond=None)[0]
+            d = float(g_u @ du)
+        except (_Failure, ValueError, ArithmeticError, RuntimeError, np.linalg.LinAlgError):
+            return math.inf
+        return d if math.isfinite(d) else math.inf
+
+    def _plausibility(self, prob: _Problem, u: np.ndarray, out: SimOutput) -> plaus.Plausibility:
+        """The plausibility checks of estimate/plausibility.py on this fit (pegged measured trace)."""
+        cfg = plaus.PlausibilityConfig.from_dict(self.config.plausibility)
+        if prob.port:
+            cfg.enabled = False      # the port method does not fit the compression trace
+        p_meas = prob.p_rel + prob.controls(u).peg_pa
+        try:
+            return plaus.assess(prob.theta, p_meas, prob.v, out.theta_deg, out.p_pa, out.v_m3, prob.win,
+                                self.config.polyc_start_deg, self.config.polyc_length_deg, cfg)
+        except (ValueError, FloatingPointError) as exc:
+            return plaus.Plausibility(failed=[f"plausibility not assessable: {exc}"])
 
     def sensitivities(self, window: Window, estimate: Estimate) -> dict[str, float]:
         """dRGF/dx for every applicable input (own units) at a converged estimate."""

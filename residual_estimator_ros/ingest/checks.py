@@ -5,7 +5,9 @@ Reason codes (stable strings, counted on /diagnostics):
 pressure: ``cylinder_out_of_range``, ``speed_invalid``, ``crank_step_mismatch``,
 ``crank_start_mismatch``, ``wrong_length``, ``nan_or_inf``,
 ``pressure_unit_slip`` (values that look like bar, kPa or MPa instead of Pa),
-``pressure_out_of_range``.
+``pressure_out_of_range``, ``trace_shape_implausible`` (the trace does not rise over
+compression, or its peak is not near firing TDC: sign-inverted, shifted by a wrong
+crank reference, or not a cylinder-pressure trace).
 
 averages: ``averages_missing`` (a required field is NaN/inf), ``averages_unit_slip``
 (a value that looks like bar instead of Pa, deg C instead of K, g/s instead of
@@ -55,6 +57,11 @@ class IngestConfig:
     air_flow_max_kg_s: float = 2.0       # above this an air flow is g/s, not kg/s
     fuel_flow_max_kg_s: float = 0.2      # above this a fuel flow is g/s, not kg/s
     cam_phase_abs_max_deg: float = 120.0 # largest plausible phaser travel, crank deg
+    # Trace shape (sign and crank reference): over compression (BDC -> TDC) the pressure must
+    # rise by at least compression_rise_min_fraction of the trace span, and the peak must lie
+    # in peak_window_deg (a motored trace peaks just before TDC, a fired one 5-40 deg after)
+    compression_rise_min_fraction: float = 0.3   # fraction of max - min
+    peak_window_deg: tuple[float, ...] = (-20.0, 60.0)  # deg after firing TDC
 
     @property
     def samples_per_trace(self) -> int:
@@ -132,6 +139,30 @@ def check_pressure(pc: PressureCycle, cfg: IngestConfig) -> CheckResult:
         return CheckResult.bad("pressure_out_of_range",
                                f"{where}: absolute (pegged) pressure down to {pmin:.4g} Pa "
                                f"< {cfg.p_abs_min_pa:.3g} Pa")
+    return check_trace_shape(p, pc.theta_start_deg, pc.theta_step_deg, cfg, where)
+
+
+def check_trace_shape(p: np.ndarray, theta_start_deg: float, theta_step_deg: float, cfg: IngestConfig,
+                      where: str = "") -> CheckResult:
+    """Sign and crank-reference sanity: compression rises, the peak is near firing TDC."""
+    theta = theta_start_deg + theta_step_deg * np.arange(p.size)
+    lo, hi = float(cfg.peak_window_deg[0]), float(cfg.peak_window_deg[1])
+    if theta[0] > -180.0 or theta[-1] < hi:
+        return CheckResult.good()   # the trace does not cover compression: nothing to judge
+    span = float(p.max() - p.min())
+    p_bdc = float(np.interp(-180.0, theta, p))
+    p_tdc = float(np.interp(0.0, theta, p))
+    rise = p_tdc - p_bdc
+    if rise < cfg.compression_rise_min_fraction * span:
+        return CheckResult.bad("trace_shape_implausible",
+                               f"{where}: pressure rises {rise:.4g} Pa from BDC to TDC, less than "
+                               f"{cfg.compression_rise_min_fraction:g} x the span {span:.4g} Pa "
+                               f"(sign-inverted trace or wrong crank reference)")
+    peak = float(theta[int(np.argmax(p))])
+    if not lo <= peak <= hi:
+        return CheckResult.bad("trace_shape_implausible",
+                               f"{where}: peak pressure at {peak:.1f} deg, outside {lo:g}..{hi:g} deg "
+                               f"after firing TDC (wrong crank reference or not a cylinder trace)")
     return CheckResult.good()
 
 

@@ -81,9 +81,11 @@ class RejectCounter:
 
     counts: Counter = field(default_factory=Counter)
     last_detail: dict[str, str] = field(default_factory=dict)
+    last_reason: str = ""
 
     def add(self, reason: str, detail: str = "", n: int = 1) -> None:
         self.counts[reason] += n
+        self.last_reason = reason
         if detail:
             self.last_detail[reason] = detail
 

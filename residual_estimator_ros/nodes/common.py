@@ -219,6 +219,18 @@ def reject_values(counter, prefix: str = "rejected") -> dict[str, Any]:
     return out
 
 
+def worst_reason(counter) -> str:
+    """Summary naming the most frequent reason and, when different, the latest one."""
+    if not counter.total():
+        return "none"
+    most = max(counter.counts, key=counter.counts.get)
+    txt = f"most: {most} ({int(counter.counts[most])})"
+    last = getattr(counter, "last_reason", "")
+    if last and last != most:
+        txt += f", latest: {last}"
+    return txt
+
+
 # -- running ---------------------------------------------------------------------------
 def add_common_arguments(parser: argparse.ArgumentParser, default_name: str) -> None:
     parser.add_argument("--params-file", action="append", default=None, metavar="YAML",

@@ -255,6 +255,14 @@ ESTIMATE = Table("ResidualEstimate", "estimate.estimator:Estimate", (
     uint("iterations"),
     flag("converged"),
     text("status"),
+    stamp_field("input_stamp", "input_stamp_ns"),
+    f64("input_age_s", "s"),
+    f64("pressure_residual_rms_pa", "Pa"),
+    f64("trace_residual_rms_pa", "Pa"),
+    f64("polyc_expansion_measured", "1"),
+    f64("polyc_expansion_simulated", "1"),
+    f64("noise_rms_pa", "Pa"),
+    flag("suspect"),
 ), stamp="stamp_s", frame="frame_id")
 
 REALTIME = Table("RealTimeRgf", "rtmodel.model:RtResult", (
@@ -268,6 +276,9 @@ REALTIME = Table("RealTimeRgf", "rtmodel.model:RtResult", (
     flag("in_range"),
     flag("valid"),
     text("calibration_id"),
+    stamp_field("input_stamp", "input_stamp_ns"),
+    f64("input_to_publish_latency_s", "s"),
+    text("reason"),
 ), stamp="stamp_ns", frame="frame_id")
 
 TABLES: tuple[Table, ...] = (PRESSURE, AVERAGES, WINDOW, ESTIMATE, REALTIME)

@@ -137,9 +137,13 @@ def window_for_cylinder(w: EnsembleWindow, cyl: int, n_cylinders: int, intake_ca
                   last_cycle=w.last_cycle, cylinder=cyl)
 
 
-def estimate_window(w: EnsembleWindow, n_cylinders: int, cylinders: list[int]) -> WindowResult:
-    """Estimate every requested cylinder of a window, warm-starting each from its previous estimate."""
+def estimate_window(w: EnsembleWindow, n_cylinders: int, cylinders: list[int],
+                    reset_warm: bool = False) -> WindowResult:
+    """Estimate every requested cylinder of a window, warm-starting each from its previous estimate
+    (``reset_warm``: forget the warm starts first, e.g. after a cycle-counter restart)."""
     est = _STATE["est"]
+    if reset_warm:
+        _STATE["warm"].clear()
     t0 = time.perf_counter()
     out = WindowResult(w.first_cycle, w.last_cycle)
     for cyl in cylinders:

@@ -3,7 +3,12 @@
 Subscribes /rgf/averages (reliable, shallow queue: latency matters more than
 history), evaluates the calibrated table model (``rtmodel/``) and publishes
 /rgf/realtime at once. Invalid inputs give ``valid = false`` and NaN, counted
-by reason; duplicate and out-of-order cycles are dropped, gaps are counted.
+by reason; duplicate and out-of-order cycles are dropped, gaps are counted (as
+events, ``gap``, and as lost messages, ``messages_lost``). The cycle counter is
+tracked by ``ingest.cycle_counter``: a wild cycle number is published as
+invalid and quarantined, a restart / wrap / jump is adopted once the next cycle
+confirms it (``cycle_counter_reset`` / ``cycle_jump``), so the node recovers
+within one cycle.
 Latency is measured from the middleware's receipt of the CycleAverages
 (``received_timestamp`` of the message info) to the return of publish(), so it
 includes waiting in the executor; ``compute_*`` is callback entry to publish.
@@ -19,11 +24,12 @@ from typing import Any
 from rclpy.node import Node
 
 from ..ingest.checks import IngestConfig, check_averages
+from ..ingest.cycle_counter import OUTLIER, CycleCounterConfig, CycleCounterTracker, CycleVerdict
 from ..ingest.records import RejectCounter
 from ..paths import config_dir
 from ..rtmodel.model import RtResult
 from .common import (AVERAGES, REALTIME, Diagnostics, LatencyStats, NodeStartError, RateMeter, RgfNodeMixin,
-                     data_qos, guarded, make_node_kwargs, reject_values, run_single_node)
+                     data_qos, guarded, make_node_kwargs, reject_values, run_single_node, worst_reason)
 from .convert import from_msg, stamp_ns, to_msg
 
 RT_REQUIRED = ["engine_speed_rpm", "intake_manifold_pressure_pa", "exhaust_manifold_pressure_pa",
@@ -58,6 +64,7 @@ class RtModelNode(RgfNodeMixin, Node):
         "calibration": "gm42_l6_demo.json",   # file, or name in config/calibration/
         "frame_id": "testcell",
         "queue_depth": 500,                   # averages subscription depth, messages (catch up, never lose)
+        "cycle_max_jump_cycles": 8,           # larger cycle-number steps need confirmation by the next cycle
         "diagnostics_period_s": 1.0,
         "log_throttle_s": 2.0,
     }
@@ -82,7 +89,10 @@ class RtModelNode(RgfNodeMixin, Node):
         self.transport = LatencyStats()
         self.published = 0
         self.out_of_range = 0
-        self._last_cycle: int | None = None
+        n_jump = int(self.p["cycle_max_jump_cycles"])
+        self.track = CycleCounterTracker(CycleCounterConfig(max_forward_cycles=n_jump, max_back_cycles=n_jump,
+                                                            discard_after=2), "averages")
+        self.messages_lost = 0
         self.diag = Diagnostics(self, "realtime model", self._collect, float(self.p["diagnostics_period_s"]),
                                 hardware_id=str(self.p["frame_id"]))
 
@@ -95,23 +105,18 @@ class RtModelNode(RgfNodeMixin, Node):
         if sent:
             self.transport.add((now_ns - sent) * 1e-9)
         cyc = int(msg.cycle)
-        if self._last_cycle is not None:
-            if cyc == self._last_cycle:
-                self.counter.add("duplicate", f"cycle {cyc} received twice")
-                return
-            if cyc < self._last_cycle:
-                self.counter.add("out_of_order", f"cycle {cyc} after {self._last_cycle}")
-                return
-            if cyc > self._last_cycle + 1:
-                self.counter.add("gap", f"cycles {self._last_cycle + 1}..{cyc - 1} missing")
-        self._last_cycle = cyc
+        reason = self._order(cyc)
+        if reason in ("duplicate", "out_of_order"):
+            return
         av = from_msg(msg)
         out = RtResult(cycle=cyc, engine_speed_rpm=av.engine_speed_rpm, intake_cam_phase_deg=av.intake_cam_phase_deg,
                        exhaust_cam_phase_deg=av.exhaust_cam_phase_deg, intake_pressure_pa=av.intake_manifold_pressure_pa,
                        exhaust_pressure_pa=av.exhaust_manifold_pressure_pa, calibration_id=self.cal_id,
-                       frame_id=msg.header.frame_id or str(self.p["frame_id"]))
+                       frame_id=msg.header.frame_id or str(self.p["frame_id"]), input_stamp_ns=sent)
         chk = check_averages(av, self.ingest)
-        if chk.ok:
+        if reason:       # quarantined cycle number: never a valid value
+            out.rgf, out.in_range, out.valid, out.reason = math.nan, False, False, reason
+        elif chk.ok:
             rgf, in_range = self.model.evaluate(av.engine_speed_rpm, av.intake_cam_phase_deg,
                                                 av.exhaust_cam_phase_deg, av.intake_manifold_pressure_pa,
                                                 av.exhaust_manifold_pressure_pa)
@@ -120,13 +125,16 @@ class RtModelNode(RgfNodeMixin, Node):
             out.valid = math.isfinite(out.rgf)
             if not out.valid:
                 self.counter.add("model_nan", f"cycle {cyc}: model returned NaN")
+                out.reason = "model_nan"
             elif not in_range:
                 self.out_of_range += 1
         else:
+            out.reason = chk.reason
             self.counter.add(chk.reason, chk.detail)
             self.get_logger().warning(f"invalid averages [{chk.reason}] {chk.detail}",
                                       throttle_duration_sec=float(self.p["log_throttle_s"]))
         out.stamp_ns = time.time_ns()
+        out.input_to_publish_latency_s = (out.stamp_ns - sent) * 1e-9 if sent else math.nan
         self.pub.publish(to_msg(out))
         self.published += 1
         t_done = time.perf_counter()
@@ -134,12 +142,38 @@ class RtModelNode(RgfNodeMixin, Node):
         # receipt -> publish: the rmw receive stamp is on the system clock
         self.latency.add((now_ns - recv_ns) * 1e-9 + (t_done - t_in) if recv_ns else t_done - t_in)
 
+    def _order(self, cyc: int) -> str:
+        """Cycle-order verdict: "" (use it), "duplicate"/"out_of_order" (drop), or the
+        quarantine reason (publish as invalid). Counts every case."""
+        ref = self.track.reference
+        res = self.track.observe(cyc)
+        if res.discarded:
+            self.counter.add(res.discarded_reason, f"{len(res.discarded)} message(s) with a cycle number the stream never "
+                                      f"confirmed (published invalid)", n=len(res.discarded))
+        if res.verdict is CycleVerdict.QUARANTINED:
+            return OUTLIER
+        if res.verdict is CycleVerdict.ADOPTED:
+            self.counter.add(res.reason, res.detail)
+            return ""
+        if ref is not None and cyc == ref:
+            self.counter.add("duplicate", f"cycle {cyc} received twice")
+            return "duplicate"
+        if ref is not None and cyc < ref:
+            self.counter.add("out_of_order", f"cycle {cyc} after {ref}")
+            return "out_of_order"
+        if res.gap_cycles:
+            self.counter.add("gap", f"cycles {ref + 1}..{cyc - 1} missing")
+            self.messages_lost += res.gap_cycles
+        return ""
+
     def _collect(self):
         vals = {
             "calibration_id": self.cal_id,
             "averages_received": self.rate.count,
             "averages_rate_hz": self.rate.rate_hz(),
             "published": self.published,
+            "messages_lost": self.messages_lost,
+            "cycles_quarantined": self.track.quarantined,
             "out_of_calibrated_range": self.out_of_range,
             "latency_p50_ms": self.latency.percentile_ms(50),
             "latency_p99_ms": self.latency.percentile_ms(99),
@@ -150,7 +184,7 @@ class RtModelNode(RgfNodeMixin, Node):
             **reject_values(self.counter, "invalid"),
         }
         if self.counter.total():
-            return Diagnostics.WARN, f"{self.counter.total()} invalid/dropped input(s)", vals
+            return Diagnostics.WARN, f"{self.counter.total()} invalid/dropped input(s), {worst_reason(self.counter)}", vals
         return Diagnostics.OK, "ok", vals
 
 

@@ -18,7 +18,7 @@ from ..ingest.checks import IngestConfig
 from ..window.builder import WindowConfig
 from ..window.pipeline import WindowPipeline
 from .common import (AVERAGES, PRESSURE, WINDOW, Diagnostics, RateMeter, RgfNodeMixin, data_qos, guarded,
-                     make_node_kwargs, reject_values, run_single_node, sub_dict)
+                     make_node_kwargs, reject_values, run_single_node, sub_dict, worst_reason)
 from .convert import from_msg, to_msg
 
 _ING = IngestConfig()
@@ -95,6 +95,7 @@ class WindowNode(RgfNodeMixin, Node):
             "averages_received": self.pipeline.received_averages,
             "averages_rate_hz": self.rate_a.rate_hz(),
             "cycles_aligned": self.pipeline.aligner.released_count,
+            "messages_lost": self.pipeline.aligner.lost_messages,
             "windows_ok": self.published_ok,
             "windows_rejected": self.published_rejected,
             "window_cycles": self.pipeline.window.n_cycles,
@@ -103,8 +104,7 @@ class WindowNode(RgfNodeMixin, Node):
         if self.rate_p.count == 0 and self.rate_a.count == 0:
             return Diagnostics.WARN, "no input yet", vals
         if c.total():
-            worst = max(c.counts, key=c.counts.get)
-            return Diagnostics.WARN, f"{c.total()} input problem(s), most: {worst}", vals
+            return Diagnostics.WARN, f"{c.total()} input problem(s), {worst_reason(c)}", vals
         return Diagnostics.OK, "ok", vals
 
 

@@ -64,6 +64,9 @@ class RtResult:
     calibration_id: str = ""
     stamp_ns: int = 0                         # time of publication, ns
     frame_id: str = ""
+    input_stamp_ns: int = 0                   # source stamp of the CycleAverages it came from, ns (0 = none)
+    input_to_publish_latency_s: float = math.nan   # stamp_ns - input_stamp_ns, s
+    reason: str = ""                          # why not valid ("" when valid)
 
 
 @dataclass

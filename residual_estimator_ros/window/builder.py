@@ -33,7 +33,11 @@ class WindowConfig:
     max_pending_cycles: int = 8        # newer cycles on both streams before an incomplete cycle is dropped
     max_lead_cycles: int = 128         # cycles one stream may run ahead of the other (a replay burst)
                                        # before the other is taken for dead and its cycles dropped
+    max_jump_cycles: int = 32          # a stream stepping further ahead (or more than max_pending_cycles
+                                       # back) is held until its next cycle confirms it (cycle counter)
     speed_tol_rpm: float = 30.0        # max - min engine speed allowed inside a window, rev/min
+                                       # (averages and trace speeds together)
+    trace_speed_tol_rpm: float = 50.0  # largest |trace speed - averages speed| of one cycle, rev/min
     cam_tol_deg: float = 1.0           # max - min of either cam phase allowed inside a window, crank deg
     map_tol_fraction: float = 0.05     # (max - min) / mean MAP allowed inside a window, fraction
 
@@ -74,6 +78,7 @@ class EnsembleWindow:
     intake_cam_spread_deg: float = float("nan")
     exhaust_cam_spread_deg: float = float("nan")
     operating_point_changed: bool = False
+    stamp_ns: int = 0                  # source stamp of the newest averages of the window, ns (0 = unknown)
 
     @property
     def cylinders(self) -> list[int]:
@@ -119,7 +124,8 @@ class WindowBuilder:
         cfg = self.cfg
         avs = [c.averages for c in cycles]
         first, last = cycles[0].cycle, cycles[-1].cycle
-        sp = _spread([a.engine_speed_rpm for a in avs])
+        sp = _spread([a.engine_speed_rpm for a in avs]
+                     + [p.engine_speed_rpm for c in cycles for p in c.pressures.values()])
         ic = _spread([a.intake_cam_phase_deg for a in avs])
         ec = _spread([a.exhaust_cam_phase_deg for a in avs])
         maps = [a.intake_manifold_pressure_pa for a in avs]
@@ -165,4 +171,5 @@ class WindowBuilder:
         self.windows_ok += 1
         return EnsembleWindow(ok=True, status="ok", theta_start_deg=p0.theta_start_deg,
                               theta_step_deg=p0.theta_step_deg, pressure_pa=traces, pressure_cov=cov,
-                              pegged=pegged.pop(), averages=mean_av, operating_point_changed=changed, **base)
+                              pegged=pegged.pop(), averages=mean_av, operating_point_changed=changed,
+                              stamp_ns=int(mean_av.stamp_ns), **base)

@@ -30,7 +30,9 @@ class WindowPipeline:
         self.window = window
         self.counter = RejectCounter()
         self.aligner = CycleAligner(ingest.n_cylinders, self.counter, window.max_pending_cycles,
-                                    max_lead_cycles=window.max_lead_cycles)
+                                    max_lead_cycles=window.max_lead_cycles,
+                                    speed_match_tol_rpm=window.trace_speed_tol_rpm,
+                                    max_jump_cycles=window.max_jump_cycles)
         self.builder = WindowBuilder(window, self.counter)
         self.received_pressure = 0
         self.received_averages = 0
@@ -50,7 +52,8 @@ class WindowPipeline:
         res = check_averages(av, self.ingest)
         if not res.ok:
             self.counter.add(res.reason, res.detail)
-            return Outcome(res, self._windows(self.aligner.add_rejected(av.cycle, f"{res.reason}: {res.detail}")))
+            return Outcome(res, self._windows(self.aligner.add_rejected(av.cycle, f"{res.reason}: {res.detail}",
+                                                                               "averages")))
         return Outcome(res, self._windows(self.aligner.add_averages(av)))
 
     def flush(self) -> list[EnsembleWindow]:

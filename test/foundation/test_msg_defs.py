@@ -5,7 +5,7 @@ from pathlib import Path
 
 MSG_DIR = Path(__file__).resolve().parents[2] / "msg_defs" / "msg"
 NUMERIC = re.compile(r"^(float64|float32|u?int\d+)(\[\])?\s+[a-z_0-9]+\s*(#.*)?$")
-UNITISH = re.compile(r"\b(Pa|K|kg|kg/s|deg|rev/min|fraction|dimensionless|0\.\.1|1\.\.N|one of)\b")
+UNITISH = re.compile(r"\b(Pa|K|kg|kg/s|deg|rev/min|fraction|dimensionless|0\.\.1|1\.\.N|one of|s|ns)\b")
 
 
 def test_every_numeric_field_has_a_unit_comment():

@@ -90,15 +90,16 @@ def test_bag_size_and_two_readers(name):
 @pytest.mark.ros
 @pytest.mark.parametrize("name", list(BAGS))
 def test_replay_reproduces_recorded_estimates(name, ros_context):
-    from rclpy.serialization import deserialize_message
+    from mcap_ros2.reader import read_ros2_messages
     from residual_estimator_msgs.msg import ResidualEstimate
 
     from residual_estimator_ros.nodes.graph import Graph
-    from residual_estimator_ros.replay import BagReader
 
     bag = bag_dir(name)
-    recorded = {(m.first_cycle, m.cylinder): m for m in
-                (deserialize_message(x.data, ResidualEstimate) for x in BagReader(bag).messages([ESTIMATE]))}
+    # decoded with the schema stored in the bag: messages gain fields over time (appended),
+    # and a bag recorded before keeps its own definition
+    recorded = {(m.ros_msg.first_cycle, m.ros_msg.cylinder): m.ros_msg
+                for f in sorted(bag.glob("*.mcap")) for m in read_ros2_messages(str(f), topics=[ESTIMATE])}
     params = {
         "rgf_window": session_params(name, "rgf_window"),
         "rgf_estimator": {**session_params(name, "rgf_estimator"), "worker": "thread", "skip_when_busy": False},

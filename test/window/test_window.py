@@ -147,7 +147,7 @@ def test_speed_or_cam_change_inside_window_rejected():
     assert len(w) == 1 and not w[0].ok and "intake cam phase moved 4.00 deg" in w[0].status
     assert w[0].status.startswith("operating_point_change") and w[0].pressure_pa == {}
     for c, rpm in zip(range(4, 7), (1400.0, 1450.0, 1500.0)):
-        w += feed_cycle(pl, c, av=averages(c, rpm=rpm))
+        w += feed_cycle(pl, c, av=averages(c, rpm=rpm), rpm=rpm)
     assert not w[1].ok and "speed moved 100.0 rpm" in w[1].status
     for c in range(7, 10):
         w += feed_cycle(pl, c, av=averages(c, exhaust_phase=5.0 + 0.5 * (c == 8)))
@@ -164,10 +164,14 @@ def test_operating_point_changed_flag_between_windows():
 
 
 def test_cycle_counter_reset():
+    # the restart is adopted once the next cycle confirms it; its first cycle is not lost
     pl = make(n_cycles=1)
     feed_cycle(pl, 5000)
     w = feed_cycle(pl, 1)
-    assert pl.counter.counts["cycle_counter_reset"] == 1 and [x.first_cycle for x in w] == [1]
+    assert w == []
+    w += feed_cycle(pl, 2)
+    assert pl.counter.counts["cycle_counter_reset"] == 2          # once per stream
+    assert [x.first_cycle for x in w] == [1, 2]
 
 
 def test_burst_on_one_topic_does_not_drop_cycles():
