@@ -255,7 +255,8 @@ class EstimatorNode(RgfNodeMixin, Node):
                         self._publish_failed(w, "dropped: estimator shut down before estimating it")
                     except Exception:  # noqa: BLE001 - the context may already be gone
                         pass
-            self.pool.shutdown(wait=True, cancel_futures=True)
+            # the window in flight (submitted, maybe not started yet) is drained, not cancelled
+            self.pool.shutdown(wait=True, cancel_futures=False)
 
     def _collect(self):
         n = self.estimates_converged + self.estimates_failed

@@ -47,15 +47,21 @@ def test_every_message_type_across_processes(ros_context):
     try:
         executor = rclpy.executors.SingleThreadedExecutor(context=ros_context)
         executor.add_node(node)
-        deadline = time.monotonic() + 20.0  # discovery is typically < 0.3 s; allow for a loaded machine
+        # hang guard only (generous: on a loaded machine the child needs seconds to import rclpy);
+        # discovery itself is typically < 0.3 s
+        deadline = time.monotonic() + 120.0
         while len(received) < len(expected) and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.1)
             assert child.poll() is None, "publisher child died"
     finally:
         child.terminate()
-        child.wait(timeout=10)
+        try:
+            child.wait(timeout=60)
+        except subprocess.TimeoutExpired:   # a child stuck in start-up under load: kill it
+            child.kill()
+            child.wait(timeout=60)
     missing = sorted(set(expected) - set(received))
-    assert not missing, f"not received within 20 s: {missing}"
+    assert not missing, f"not received within 120 s: {missing}"
     for topic, msg in expected.items():
         assert _fields_equal(msg, received[topic]), topic
     node.destroy_node()

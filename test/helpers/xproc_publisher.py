@@ -14,7 +14,7 @@ def main() -> int:
     node = rclpy.create_node("xproc_publisher")
     qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
     pubs = [(node.create_publisher(type(msg), topic, qos), msg) for topic, msg in samples().items()]
-    deadline = time.monotonic() + 30.0
+    deadline = time.monotonic() + 150.0   # the parent terminates it once everything arrived
     while time.monotonic() < deadline:
         for pub, msg in pubs:
             if pub.get_subscription_count() > 0:
