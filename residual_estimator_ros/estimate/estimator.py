@@ -762,13 +762,12 @@ class ResidualEstimator:
         return est
 
     def _add_uncertainty(self, est: Estimate, sol: _Solution) -> None:
-        """1-sigma RGF; a warm start at the same operating point reuses the sensitivities
-        (they change slowly)."""
+        """1-sigma RGF, this window's own; with ``reuse_sensitivities`` a warm start at the same
+        operating point reuses the previous sensitivities (they change slowly)."""
         state = sol.state
         try:
             if (self.config.reuse_sensitivities and state is not None and state.sens is not None
-                    and _same_operating_point(est.solver_state.op,
-                                                                                      state.op):
+                    and _same_operating_point(est.solver_state.op, state.op)):
                 sens = state.sens
                 est.sigma_reused = True
             else:
