@@ -24,6 +24,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "rtmodel": ("residual_estimator_ros.rtmodel.cli", "real-time model: map, fit, report, export, eval"),
     "import": ("residual_estimator_ros.nodes.import_cli", "MDF4/CSV indicating data -> bag or the graph's topics"),
     "export": ("residual_estimator_ros.nodes.export_cli", "bag -> MDF4/CSV: estimates, real-time RGF, cycle averages"),
+    "bag": ("residual_estimator_ros.record.cli", "bags: reindex a killed bag, info"),
     "launch": ("residual_estimator_ros.nodes.launch", "start a configured graph of nodes (ros2 launch stand-in)"),
     "demo": ("residual_estimator_ros.nodes.demo", "run the whole graph on the simulated test cell"),
     "info": ("residual_estimator_ros.nodes.selftest", "print versions and the install check"),

@@ -2,9 +2,9 @@
 rgf_recorder:
   ros__parameters:
     output_dir: ""                # "" = bags/tmp of the checkout (gitignored)
-    bag_name: ""                  # "" = rgf_<UTC date>_<time>
+    bag_name: ""                  # "" = rgf_<UTC date>_<time>; one plain name (no '/', no '..')
     topics: [/rgf/pressure, /rgf/averages, /rgf/window, /rgf/estimate, /rgf/realtime, /diagnostics]
-    discover_prefixes: [/rgf/]    # further topics picked up by a graph scan
+    discover_prefixes: [""]       # further topics picked up by a graph scan: [""] = none (only `topics`), [/] = all
     discover_period_s: 0.5        # graph scan period, s
     record_diagnostics: true
     queue_depth: 2000             # subscription depth per topic, messages
@@ -13,4 +13,6 @@ rgf_recorder:
     max_file_bytes: 0             # split the bag at this file size, bytes (0 = never)
     max_file_duration_s: 0.0      # split the bag after this much log time, s (0 = never)
     zstd: false                   # zstd-compress chunks
+    on_write_error: retry         # disk fault (ENOSPC, EIO, directory gone): retry = new bag <bag_name>_r<k>, stop = stay stopped
+    retry_period_s: 5.0           # s between attempts to start a new bag after a disk fault
     diagnostics_period_s: 1.0     # /diagnostics period, s

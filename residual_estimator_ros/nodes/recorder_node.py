@@ -2,16 +2,24 @@
 
 Raw subscriptions (``raw=True``) hand over the wire bytes, which go into the bag
 unchanged (no deserialization, no re-encoding), so an invalid message is
-recorded exactly as it was sent. Topics: the configured list is subscribed at
-start (known project types), and every further topic matching
-``discover_prefixes`` is picked up by a graph scan. The channel's offered QoS
+recorded exactly as it was sent. Topics: only the configured list by default
+(known project types); ``discover_prefixes`` (default empty, ``["/"]`` = all)
+opens the graph scan to further topics, whose type must be a valid
+``pkg/msg/Name`` of an installed interface package. The channel's offered QoS
 and type hash come from the publishers discovered at the first message. The bag
 is closed by ``close()`` (on shutdown, SIGINT/SIGTERM); a SIGKILL loses at most
 the open chunk (see record/bag_writer.py).
+
+Disk faults (ENOSPC, EIO, the bag directory removed) never leave the callback:
+the writer closes what it can, /diagnostics turns ERROR with the reason and the
+messages lost, and the node keeps running; ``on_write_error`` = retry starts a
+new bag ``<bag_name>_r<k>`` every ``retry_period_s`` until the disk takes it,
+``stop`` stays stopped (messages counted as lost).
 """
 
 from __future__ import annotations
 
+import shutil
 import threading
 import time
 from datetime import datetime, timezone
@@ -21,9 +29,11 @@ from typing import Any
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from ..guard.params import ParamRule
 from ..paths import work_dir
-from ..record.bag_writer import BagWriter
+from ..record.bag_writer import BagWriteError, BagWriter, describe_os_error
 from ..record.msgdef import qos_to_v9
+from ..record.names import UnsafeNameError, is_importable_type, validate_output_name
 from .common import (DIAGNOSTICS, TOPIC_TYPES, Diagnostics, NodeStartError, RateMeter, RgfNodeMixin,
                      make_node_kwargs, msg_class, run_single_node)
 
@@ -39,7 +49,7 @@ class RecorderNode(RgfNodeMixin, Node):
         "output_dir": "",              # directory for bags; "" = bags/tmp of the checkout
         "bag_name": "",                # "" = rgf_<UTC date>_<time>
         "topics": list(TOPIC_TYPES),   # subscribed at start
-        "discover_prefixes": ["/rgf/"],  # further topics picked up by the graph scan
+        "discover_prefixes": [""],     # further topics picked up by the graph scan; [""] = none, ["/"] = all
         "discover_period_s": 0.5,
         "record_diagnostics": True,
         "queue_depth": 2000,           # per-topic subscription depth, messages
@@ -48,26 +58,43 @@ class RecorderNode(RgfNodeMixin, Node):
         "max_file_bytes": 0,           # split size, bytes (0 = no split)
         "max_file_duration_s": 0.0,    # split duration, s (0 = no split)
         "zstd": False,
+        "on_write_error": "retry",     # disk fault: "retry" (new bag every retry_period_s) or "stop"
+        "retry_period_s": 5.0,         # s between attempts to start a new bag after a disk fault
         "diagnostics_period_s": 1.0,
     }
+    RUNTIME_PARAMS = {"on_write_error": ParamRule(str, choices=("retry", "stop")),
+                      "retry_period_s": ParamRule(float, 0.1, 3600.0)}
 
     def __init__(self, context=None, params: dict[str, Any] | None = None, name: str | None = None):
         params = params or {}
         super().__init__(name or self.NODE_NAME, context=context, **make_node_kwargs(params, self.DEFAULTS))
         self.p = self._init_params(params)
-        out = Path(self.p["output_dir"]) if self.p["output_dir"] else default_bag_dir()
-        bag_name = self.p["bag_name"] or datetime.now(timezone.utc).strftime("rgf_%Y%m%d_%H%M%S")
-        self.bag_dir = out / bag_name
+        if self.p["on_write_error"] not in ("retry", "stop"):
+            raise NodeStartError(f"on_write_error must be 'retry' or 'stop', got {self.p['on_write_error']!r}")
+        self.out_dir = Path(self.p["output_dir"]) if self.p["output_dir"] else default_bag_dir()
+        self.bag_name = self.p["bag_name"] or datetime.now(timezone.utc).strftime("rgf_%Y%m%d_%H%M%S")
+        try:
+            validate_output_name(self.bag_name, "bag_name")
+        except UnsafeNameError as exc:
+            raise NodeStartError(str(exc)) from exc
+        self.bag_dir = self.out_dir / self.bag_name
         if self.bag_dir.exists():
             raise NodeStartError(f"bag {self.bag_dir} exists already; choose another bag_name")
-        out.mkdir(parents=True, exist_ok=True)
-        self.writer = BagWriter(self.bag_dir, chunk_bytes=int(self.p["chunk_bytes"]),
-                                chunk_interval_s=float(self.p["chunk_interval_s"]),
-                                max_file_bytes=int(self.p["max_file_bytes"]),
-                                max_file_duration_s=float(self.p["max_file_duration_s"]), zstd=bool(self.p["zstd"]))
+        try:
+            self.out_dir.mkdir(parents=True, exist_ok=True)
+            self.writer = self._new_writer(self.bag_dir)
+        except OSError as exc:
+            raise NodeStartError(f"cannot create bag {self.bag_dir}: {describe_os_error(exc)}") from exc
+        self.bags = [self.bag_dir]
+        self.fault: str | None = None        # reason while the writer is stopped by a disk fault
+        self.faults = 0
+        self.dropped = 0                     # messages that arrived while the writer was stopped
+        self._lost_closed = 0                # open-chunk losses of writers already replaced
+        self._t_fault = 0.0
         self._lock = threading.Lock()
         self._subs: dict[str, Any] = {}
         self._types: dict[str, str] = {}
+        self._qos: dict[str, tuple] = {}
         self.rates: dict[str, RateMeter] = {}
         self._t0 = time.monotonic()
         self.errors = 0
@@ -77,9 +104,66 @@ class RecorderNode(RgfNodeMixin, Node):
             if topic in TOPIC_TYPES:
                 self._subscribe(topic, TOPIC_TYPES[topic], None)
         self.create_timer(float(self.p["discover_period_s"]), self._discover)
-        self.create_timer(max(0.05, float(self.p["chunk_interval_s"]) / 2), self.writer.tick)
+        self.create_timer(max(0.05, float(self.p["chunk_interval_s"]) / 2), self._tick)
+        self.guard_topics([], [t for t in self._subs if t != DIAGNOSTICS])
         self.diag = Diagnostics(self, "recorder", self._collect, float(self.p["diagnostics_period_s"]))
         self.get_logger().info(f"recording to {self.bag_dir}")
+
+    def _new_writer(self, bag_dir: Path) -> BagWriter:
+        return BagWriter(bag_dir, chunk_bytes=int(self.p["chunk_bytes"]),
+                         chunk_interval_s=float(self.p["chunk_interval_s"]),
+                         max_file_bytes=int(self.p["max_file_bytes"]),
+                         max_file_duration_s=float(self.p["max_file_duration_s"]), zstd=bool(self.p["zstd"]))
+
+    # -- disk faults ---------------------------------------------------------------------
+    def _on_fault(self, exc: BagWriteError) -> None:
+        with self._lock:
+            if self.fault is not None:
+                return
+            self.fault = exc.reason
+            self.faults += 1
+            self._t_fault = time.monotonic()
+        self.get_logger().error(f"bag {self.bag_dir}: write failed ({exc.reason}); recording stopped, "
+                                f"{'retrying every ' + str(self.p['retry_period_s']) + ' s' if self.p['on_write_error'] == 'retry' else 'staying stopped (on_write_error=stop)'}")
+
+    def _tick(self) -> None:
+        """Flush an old chunk; after a disk fault, retry a new bag when the policy says so."""
+        if self.fault is None:
+            try:
+                self.writer.tick()
+            except BagWriteError as exc:
+                self._on_fault(exc)
+            return
+        if self.p["on_write_error"] == "retry" and time.monotonic() - self._t_fault >= float(self.p["retry_period_s"]):
+            self._retry()
+
+    def _retry(self) -> None:
+        self._t_fault = time.monotonic()
+        bag_dir = self.out_dir / f"{self.bag_name}_r{len(self.bags)}"
+        existed = bag_dir.exists()
+        try:
+            self.out_dir.mkdir(parents=True, exist_ok=True)
+            writer = self._new_writer(bag_dir)
+        except OSError as exc:
+            if not existed:
+                shutil.rmtree(bag_dir, ignore_errors=True)   # the same name is tried again next time
+            why = exc.reason if isinstance(exc, BagWriteError) else describe_os_error(exc)
+            self.get_logger().warning(f"new bag {bag_dir} not possible yet: {why}",
+                                      throttle_duration_sec=30.0)
+            return
+        with self._lock:
+            old, self.writer = self.writer, writer
+            self._lost_closed += old.stats.messages_lost
+            old.close()
+            self.bags.append(bag_dir)
+            self.bag_dir = bag_dir
+            self.fault = None
+        self.get_logger().warning(f"recording again to {bag_dir} after a disk fault "
+                                  f"({self.messages_lost()} messages lost)")
+
+    def messages_lost(self) -> int:
+        """Messages that never reached a disk because of disk faults."""
+        return self.dropped + self._lost_closed + self.writer.stats.messages_lost
 
     # -- subscriptions ---------------------------------------------------------------------
     def _subscribe(self, topic: str, type_name: str, reliable: bool | None) -> None:
@@ -89,7 +173,7 @@ class RecorderNode(RgfNodeMixin, Node):
                          durability=DurabilityPolicy.VOLATILE)
         try:
             cls = msg_class(type_name)
-        except (ImportError, AttributeError) as exc:
+        except (ImportError, AttributeError, ValueError) as exc:
             self.get_logger().warning(f"cannot record {topic} ({type_name}): {exc}")
             return
         self._types[topic] = type_name
@@ -100,12 +184,21 @@ class RecorderNode(RgfNodeMixin, Node):
     def _discover(self) -> None:
         # topics subscribed but still silent: register them once a publisher shows up, so the
         # bag lists them (with their QoS) even when they never carry a message
-        for topic in list(self._subs):
+        for topic, sub in list(self._subs.items()):
+            if sub is None or self.fault is not None:
+                continue
             if not self.writer.has_topic(topic) and self.count_publishers(topic):
                 self._register(topic)
-        prefixes = list(self.p["discover_prefixes"])
+        prefixes = [p for p in self.p["discover_prefixes"] if p]
+        if not prefixes:
+            return
         for topic, types in self.get_topic_names_and_types():
             if topic in self._subs or not any(topic.startswith(p) for p in prefixes) or not types:
+                continue
+            if not is_importable_type(types[0]):
+                self._subs[topic] = None   # never again: a type name that is not an installed interface
+                self.get_logger().warning(f"not recording {topic}: type {types[0]!r} is not a valid installed "
+                                          f"message type")
                 continue
             infos = self.get_publishers_info_by_topic(topic)
             if not infos:
@@ -117,11 +210,16 @@ class RecorderNode(RgfNodeMixin, Node):
     def _on_raw(self, topic: str, raw: bytes, info: dict) -> None:
         recv = int(info.get("received_timestamp") or time.time_ns())
         src = int(info.get("source_timestamp") or recv)
+        if self.fault is not None:
+            self.dropped += 1
+            return
         try:
             if not self.writer.has_topic(topic):
                 self._register(topic)
             self.writer.write(topic, raw, recv, src)
             self.rates[topic].tick()
+        except BagWriteError as exc:  # the writer counts what it lost
+            self._on_fault(exc)
         except RuntimeError:
             self.errors += 1  # message after close(): shutting down
 
@@ -133,12 +231,16 @@ class RecorderNode(RgfNodeMixin, Node):
             pubs = self.get_publishers_info_by_topic(topic)
             qos = [qos_to_v9(p.qos_profile) for p in pubs]
             h = str(pubs[0].topic_type_hash) if pubs else ""
-            self.writer.add_topic(topic, self._types[topic], qos, h if h.startswith("RIHS") else None)
+            self._qos[topic] = (qos, h if h.startswith("RIHS") else None)
+            self.writer.add_topic(topic, self._types[topic], *self._qos[topic])
 
     def close(self) -> None:
         """Close the bag (summary, statistics, metadata record, metadata.yaml)."""
         if not self.writer.closed:
-            self.writer.close()
+            try:
+                self.writer.close()
+            except BagWriteError as exc:
+                self._on_fault(exc)
             s = self.writer.stats
             self.get_logger().info(f"bag closed: {self.bag_dir} ({s.messages} messages, "
                                    f"{s.bytes_payload / 1e6:.2f} MB, {s.files} file(s))")
@@ -153,12 +255,23 @@ class RecorderNode(RgfNodeMixin, Node):
             "mb_per_s_mean": s.bytes_payload / el / 1e6,
             "files": s.files,
             "chunks_flushed": s.chunks_flushed,
-            "topics": len(self._subs),
+            "topics": len([s for s in self._subs.values() if s is not None]),
             "write_errors": self.errors,
+            "disk_faults": self.faults,
+            "messages_lost": self.messages_lost(),
+            "bags": len(self.bags),
         }
         for t, n in self.writer.topic_counts().items():
             vals[f"messages.{t}"] = n
             vals[f"rate_hz.{t}"] = self.rates[t].rate_hz() if t in self.rates else 0.0
+        if self.fault is not None:
+            vals["fault"] = self.fault
+            how = "retrying" if self.p["on_write_error"] == "retry" else "stopped (on_write_error=stop)"
+            return (Diagnostics.ERROR, f"disk fault: {self.fault}; {self.messages_lost()} messages lost; {how}",
+                    vals)
+        if self.faults:
+            return (Diagnostics.WARN, f"recording again after {self.faults} disk fault(s); "
+                                      f"{self.messages_lost()} messages lost", vals)
         return (Diagnostics.OK if not self.errors else Diagnostics.WARN), "recording", vals
 
 

@@ -20,6 +20,9 @@ SEP = "=" * 80
 _PRIMITIVES = {"bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16",
                "int32", "uint32", "int64", "uint64", "string", "wstring"}
 # The field-type regex rosbag2 itself uses to find dependencies.
+# package and message names as rosidl allows them: the names build file paths, never '..'
+_PKG_RE = re.compile(r"^[a-z][a-z0-9_]*$")
+_MSG_RE = re.compile(r"^[A-Z][A-Za-z0-9]*$")
 _FIELD_RE = re.compile(r"(?:^|\n)\s*([a-zA-Z0-9_/]+)(?:\[[^\]]*\])?\s+")
 
 
@@ -41,7 +44,8 @@ def _msg_file(pkg: str, name: str) -> Path:
 def split_type(type_name: str) -> tuple[str, str]:
     """'pkg/msg/Type' (or 'pkg/Type') -> ('pkg', 'Type')."""
     parts = type_name.split("/")
-    if len(parts) not in (2, 3) or (len(parts) == 3 and parts[1] != "msg"):
+    if len(parts) not in (2, 3) or (len(parts) == 3 and parts[1] != "msg") \
+            or not _PKG_RE.match(parts[0]) or not _MSG_RE.match(parts[-1]):
         raise ValueError(f"not a ROS 2 message type name: {type_name!r}")
     return parts[0], parts[-1]
 

@@ -1,0 +1,150 @@
+"""Killed bags readable by everyone: metadata.yaml current at every chunk, `rgf bag reindex`, then
+mcap's default reader and rosbags' AnyReader read every recovered message."""
+
+import os
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+
+from residual_estimator_ros.record.reindex import BagFormatError, describe_bag, reindex_bag
+from residual_estimator_ros.replay import BagReader
+
+from . import msgs
+
+HERE = Path(__file__).resolve().parent
+pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning:mcap_ros2.*")
+
+
+def kill_writer_mid_recording(bag: Path) -> int:
+    """Run kill_child.py (3 flushed chunks, then an open one) and SIGKILL it; returns messages flushed."""
+    proc = subprocess.Popen([sys.executable, str(HERE / "kill_child.py"), str(bag)], stdout=subprocess.PIPE,
+                            text=True)
+    flushed = 0
+    try:
+        for line in proc.stdout:
+            if line.startswith("flushed"):
+                flushed = int(line.split()[1])
+            if line.startswith("ready"):
+                break
+        else:
+            pytest.fail(f"child ended early, rc={proc.wait()}")
+        os.kill(proc.pid, signal.SIGKILL)
+    finally:
+        proc.wait(timeout=30)
+    assert proc.returncode == -signal.SIGKILL
+    return flushed
+
+
+def read_mcap_default(f: Path) -> list:
+    from mcap.reader import make_reader
+    with open(f, "rb") as fh:
+        return list(make_reader(fh).iter_messages())
+
+
+def read_anyreader(target: Path) -> list:
+    from rosbags.highlevel import AnyReader
+    from rosbags.typesys import Stores, get_typestore
+    with AnyReader([target], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as ar:
+        return [(c.topic, ar.deserialize(raw, c.msgtype)) for c, _, raw in ar.messages()]
+
+
+def test_kill9_then_reindex_every_reader_reads_everything(tmp_path):
+    bag = tmp_path / "killed"
+    flushed = kill_writer_mid_recording(bag)
+    assert flushed == 60
+    f = bag / "killed_0.mcap"
+    # before: the recorder kept metadata.yaml current at every chunk (counts of the flushed ones)
+    info = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert info["message_count"] == 60
+    assert {t["topic_metadata"]["name"]: t["message_count"] for t in info["topics_with_message_count"]} == \
+        {"/rgf/pressure": 30, "/rgf/averages": 30}
+    # ... but the file has no footer: mcap's default reader reads nothing
+    with pytest.raises(Exception):
+        read_mcap_default(f)
+    assert describe_bag(bag).files[0].complete is False
+
+    rep = reindex_bag(bag)
+    assert rep.message_count == 60 and rep.files[0].stopped  # stopped at the open (lost) chunk
+    assert not f.with_name(f.name + ".reindex.tmp").exists()
+
+    got = read_mcap_default(f)
+    assert len(got) == 60
+    from mcap.reader import make_reader
+    with open(f, "rb") as fh:
+        summ = make_reader(fh).get_summary()
+    assert summ.statistics.message_count == 60
+    assert all(ch.metadata["topic_type_hash"].startswith("RIHS01_") for ch in summ.channels.values())
+
+    for target in (bag, f):
+        vals = read_anyreader(target)
+        assert len(vals) == 60
+        assert [v.cycle for t, v in vals if t == "/rgf/averages"] == list(range(30))
+        assert max(v.cycle for t, v in vals if t == "/rgf/pressure") == 29
+
+    info = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert info["message_count"] == 60 and info["relative_file_paths"] == ["killed_0.mcap"]
+    assert info["files"][0]["message_count"] == 60 and info["duration"]["nanoseconds"] > 0
+    # idempotent: a second run finds a complete file and changes nothing
+    again = reindex_bag(bag)
+    assert again.files[0].complete and again.message_count == 60
+    assert len(list(BagReader(bag).messages())) == 60
+
+
+def test_reindex_cli_and_errors(tmp_path):
+    from residual_estimator_ros.cli import main
+
+    bag = tmp_path / "k"
+    kill_writer_mid_recording(bag)
+    assert main(["bag", "info", str(bag)]) == 0
+    assert main(["bag", "reindex", str(bag)]) == 0
+    assert len(read_mcap_default(bag / "k_0.mcap")) == 60
+    (tmp_path / "empty").mkdir()
+    assert main(["bag", "reindex", str(tmp_path / "empty")]) == 1
+    with pytest.raises(BagFormatError, match="no .mcap"):
+        reindex_bag(tmp_path / "empty")
+    (tmp_path / "junk").mkdir()
+    (tmp_path / "junk" / "junk_0.mcap").write_bytes(b"not an mcap file at all" * 10)
+    with pytest.raises(BagFormatError, match="not a readable MCAP"):
+        reindex_bag(tmp_path / "junk")
+
+
+@pytest.mark.ros
+def test_kill9_of_the_recorder_node_then_reindex(tmp_path):
+    """The real rgf_recorder, killed with SIGKILL while a feeder publishes; after reindex both readers
+    read every message that reached the disk, and that is all but at most the open chunk."""
+    feeder = subprocess.Popen([sys.executable, str(HERE / "feed_child.py"), "400"], stdout=subprocess.PIPE, text=True)
+    rec = subprocess.Popen([sys.executable, "-m", "residual_estimator_ros.nodes.recorder_node",
+                            "-p", f"output_dir:={tmp_path}", "-p", "bag_name:=live", "-p", "chunk_interval_s:=0.2",
+                            "-p", "topics:=[/rgf/averages]"], stderr=subprocess.PIPE, text=True)
+    bag = tmp_path / "live"
+    try:
+        import time
+        t_end = time.monotonic() + 60
+        while time.monotonic() < t_end:  # wait until a few chunks are on disk
+            m = bag / "metadata.yaml"
+            if m.is_file():
+                info = yaml.safe_load(m.read_text()) or {}
+                if info.get("rosbag2_bagfile_information", {}).get("message_count", 0) >= 50:
+                    break
+            time.sleep(0.1)
+        else:
+            pytest.fail("recorder wrote nothing")
+        os.kill(rec.pid, signal.SIGKILL)
+        rec.wait(timeout=30)
+    finally:
+        feeder.kill()
+        feeder.wait(timeout=30)
+        if rec.poll() is None:
+            rec.kill()
+    before = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]["message_count"]
+    rep = reindex_bag(bag)
+    assert rep.message_count >= before >= 50
+    got = read_mcap_default(bag / "live_0.mcap")
+    vals = read_anyreader(bag)
+    assert len(got) == len(vals) == rep.message_count
+    cycles = [v.cycle for _, v in vals]
+    assert cycles == list(range(cycles[0], cycles[0] + len(cycles)))  # nothing lost in between
