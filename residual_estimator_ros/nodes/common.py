@@ -40,10 +40,27 @@ TOPIC_TYPES = {
 }
 
 
+# Who the graph expects on each topic (the topic guard's default for input topics).
+EXPECTED_PUBLISHERS = {
+    PRESSURE: ["rgf_testcell", "rgf_player"],
+    AVERAGES: ["rgf_testcell", "rgf_player"],
+    WINDOW: ["rgf_window", "rgf_player"],
+    ESTIMATE: ["rgf_estimator", "rgf_player"],
+    REALTIME: ["rgf_rtmodel", "rgf_player"],
+}
+
+
 def msg_class(type_name: str):
-    """'pkg/msg/Type' -> the generated Python class."""
+    """'pkg/msg/Type' -> the generated Python class.
+
+    Only a valid name of an installed interface package is imported (names come from bags and
+    the live graph): anything else raises ``record.names.UnsafeNameError`` (a ValueError).
+    """
     import importlib
 
+    from ..record.names import installed_msg_file
+
+    installed_msg_file(type_name)
     pkg, _, name = type_name.split("/")
     return getattr(importlib.import_module(f"{pkg}.msg"), name)
 
@@ -191,6 +208,9 @@ class Diagnostics:
         from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
         level, message, values = self.collect()
+        guard = getattr(self.node, "topic_guard", None)
+        if guard is not None:  # a foreign publisher on the node's topics makes it ERROR
+            level, message, values = guard.merge(level, message, values)
         arr = DiagnosticArray()
         arr.header.stamp = self.node.get_clock().now().to_msg()
         st = DiagnosticStatus()
@@ -299,6 +319,7 @@ def run_single_node(node_cls, default_file: str, argv: Sequence[str] | None = No
                              "or CAP_SYS_NICE")
     args, ros_args = parser.parse_known_args(sys.argv[1:] if argv is None else argv)
     params = params_from_args(node_cls.NODE_NAME, default_file, args)
+    discovery_defaults(f"rgf_{default_file}")
     if args.sched_fifo:
         set_realtime_priority(args.sched_fifo, f"rgf_{default_file}")
     ctx = rclpy.Context()
@@ -309,7 +330,7 @@ def run_single_node(node_cls, default_file: str, argv: Sequence[str] | None = No
     try:
         node = node_cls(context=ctx, params=params)
         spin([node], ctx, stop, threads=threads, until=getattr(node, "finished", None))
-        return interrupted_status(stop)
+        return interrupted_status(stop, int(getattr(node, "exit_code", lambda: 0)()))
     except NodeStartError as exc:
         print(f"rgf_{default_file}: {exc}", file=sys.stderr)
         return interrupted_status(stop, 1)
@@ -319,6 +340,26 @@ def run_single_node(node_cls, default_file: str, argv: Sequence[str] | None = No
             node.destroy_node()
         if ctx.ok():
             rclpy.shutdown(context=ctx)
+
+
+DISCOVERY_ENV = "ROS_AUTOMATIC_DISCOVERY_RANGE"
+
+
+def discovery_defaults(who: str, stream=None) -> tuple[str, str]:
+    """Loopback DDS discovery unless ROS_AUTOMATIC_DISCOVERY_RANGE is set; log range and domain id.
+
+    Call before rclpy.init (rcl reads the variables there); child processes inherit them.
+    Returns (range, domain id).
+    """
+    explicit = bool(os.environ.get(DISCOVERY_ENV))
+    if not explicit:
+        os.environ[DISCOVERY_ENV] = "LOCALHOST"
+    rng = os.environ[DISCOVERY_ENV]
+    dom = os.environ.get("ROS_DOMAIN_ID") or "0"
+    how = ("set in the environment" if explicit else
+           "default: this machine only; set ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET to reach a dyno network")
+    print(f"{who}: DDS discovery range {rng} ({how}), ROS domain id {dom}", file=stream or sys.stderr, flush=True)
+    return rng, dom
 
 
 def set_realtime_priority(priority: int, who: str) -> bool:
@@ -350,15 +391,72 @@ class RgfNodeMixin:
 
     NODE_NAME = ""
     DEFAULTS: dict[str, Any] = {}
+    # parameters that may change at run time (name -> guard.params.ParamRule); all others read-only
+    RUNTIME_PARAMS: dict[str, Any] = {}
+    # parameters every node has (topic guard, use_sim_time switch); fixed at start
+    COMMON_DEFAULTS: dict[str, Any] = {
+        "guard.allowed_input_publishers": [""],   # node names allowed on input topics; [""] = the graph's
+        "guard.allowed_output_publishers": [""],  # besides this node, on its outputs; [""] = none
+        "guard.period_s": 1.0,                     # graph scan for foreign publishers, s (0 = off)
+        "allow_sim_time_switch": False,            # rgf launch --allow-sim-time-switch: use_sim_time settable
+    }
 
     def _init_params(self, params: dict[str, Any]) -> dict[str, Any]:
         from rcl_interfaces.msg import ParameterDescriptor
 
-        desc = ParameterDescriptor(dynamic_typing=True)
-        unknown = sorted(set(params) - set(self.DEFAULTS))
+        fixed = ParameterDescriptor(dynamic_typing=True, read_only=True,
+                                    description="fixed at start: restart the node to change it")
+        live = ParameterDescriptor(dynamic_typing=True, description="may be set at run time (validated)")
+        unknown = sorted(set(params) - set(self.DEFAULTS) - set(self.COMMON_DEFAULTS))
         if unknown:
             self.get_logger().warning(f"unknown parameter(s) ignored: {', '.join(unknown)}")
-        return {k: self.declare_parameter(k, v, desc).value for k, v in self.DEFAULTS.items()}
+        out = {k: self.declare_parameter(k, v, live if k in self.RUNTIME_PARAMS else fixed).value
+               for k, v in self.DEFAULTS.items()}
+        for k, v in self.COMMON_DEFAULTS.items():
+            out[k] = self.declare_parameter(k, params.get(k, v), fixed).value
+        self._live_params = out
+        self._guard_remote_sim_time(bool(out["allow_sim_time_switch"]))
+        self.add_on_set_parameters_callback(self._validate_runtime_params)
+        self.add_post_set_parameters_callback(self._apply_runtime_params)
+        return out
+
+    def _guard_remote_sim_time(self, allow: bool) -> None:
+        """use_sim_time (declared by rclpy) becomes read-only unless the launch allowed switching it."""
+        from rcl_interfaces.msg import ParameterDescriptor, ParameterType
+
+        if not allow:
+            self.set_descriptor("use_sim_time", ParameterDescriptor(
+                type=ParameterType.PARAMETER_BOOL, read_only=True,
+                description="fixed at start; rgf launch --allow-sim-time-switch makes it settable"))
+
+    def _validate_runtime_params(self, plist):
+        from rcl_interfaces.msg import SetParametersResult
+
+        for prm in plist:
+            rule = self.RUNTIME_PARAMS.get(prm.name)
+            if rule is None:
+                continue
+            why = rule.problem(prm.name, prm.value)
+            if why:
+                return SetParametersResult(successful=False, reason=why)
+        return SetParametersResult(successful=True)
+
+    def _apply_runtime_params(self, plist) -> None:
+        for prm in plist:
+            if prm.name in self.RUNTIME_PARAMS:
+                self._live_params[prm.name] = prm.value
+                self.get_logger().info(f"parameter {prm.name} set to {prm.value!r}")
+
+    def guard_topics(self, outputs: Iterable[str], inputs: Iterable[str]):
+        """Start the topic guard (``nodes/stream_guard.py``) on this node's output and input topics."""
+        from .stream_guard import TopicGuard
+
+        p = self._live_params
+        allowed_in = [a for a in p["guard.allowed_input_publishers"] if a]
+        ins = {t: (allowed_in or EXPECTED_PUBLISHERS.get(t, ["*"])) for t in inputs}
+        self.topic_guard = TopicGuard(self, outputs, ins, p["guard.allowed_output_publishers"],
+                                      float(p["guard.period_s"]))
+        return self.topic_guard
 
     def close(self) -> None:
         """Release resources (bags, workers) before destroy_node(); idempotent."""

@@ -268,6 +268,8 @@ REALTIME = Table("RealTimeRgf", "rtmodel.model:RtResult", (
     flag("in_range"),
     flag("valid"),
     text("calibration_id"),
+    text("publisher_id"),
+    uint("sequence"),
 ), stamp="stamp_ns", frame="frame_id")
 
 TABLES: tuple[Table, ...] = (PRESSURE, AVERAGES, WINDOW, ESTIMATE, REALTIME)

@@ -19,7 +19,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from .common import (ESTIMATE, REALTIME, NodeStartError, data_qos, install_signal_handlers, interrupted_status,
+from .common import (ESTIMATE, REALTIME, NodeStartError, data_qos, discovery_defaults, install_signal_handlers, interrupted_status,
                      load_params)
 from .graph import Graph, node_class
 from .launch import read_launch
@@ -112,6 +112,7 @@ def run(args: argparse.Namespace) -> int:
         params.setdefault("rgf_testcell", {})["speedup"] = args.speedup
     duration = args.duration if args.duration is not None else float(spec.get("duration_s", 0) or 0)
     ctx = rclpy.Context()
+    discovery_defaults("rgf demo")
     rclpy.init(context=ctx, signal_handler_options=SignalHandlerOptions.NO)
     stop = threading.Event()
     install_signal_handlers(stop)

@@ -99,6 +99,7 @@ class EstimatorNode(RgfNodeMixin, Node):
         self.estimates_failed = 0
         self.last_rgf = math.nan
         self._closed = False
+        self.guard_topics([ESTIMATE], [WINDOW])
         self.diag = Diagnostics(self, "estimator", self._collect, float(self.p["diagnostics_period_s"]),
                                 hardware_id=str(self.p["frame_id"]))
 

@@ -8,6 +8,10 @@ The file holds a ``launch:`` section and, optionally, ROS parameter blocks
       mode: single          # single = one process (MultiThreadedExecutor); processes = one per node
       params_files: [window.yaml, recorder.yaml]   # relative to this file, else config/nodes/
       duration_s: 0         # stop after this long, s; 0 = until Ctrl-C or the sources are done
+      allow_sim_time_switch: false   # true: use_sim_time may be set remotely (else read-only)
+
+DDS discovery stays on loopback unless ROS_AUTOMATIC_DISCOVERY_RANGE is set;
+the effective range and domain id are logged at start.
 
 Ctrl-C (SIGINT) or SIGTERM stops the graph cleanly: sources first, a short
 drain, then the processing nodes, the recorder last (its bag is closed).
@@ -28,7 +32,7 @@ from typing import Any
 import yaml
 
 from ..paths import config_dir
-from .common import NodeStartError, install_signal_handlers, interrupted_status, load_params
+from .common import NodeStartError, discovery_defaults, install_signal_handlers, interrupted_status, load_params
 from .graph import NODES, STOP_ORDER, Graph, node_class
 
 SOURCES = ("testcell", "player")
@@ -42,6 +46,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="override launch.duration_s (0 = until Ctrl-C / sources done)")
     parser.add_argument("--liveview", action="store_true",
                         help="add the Foxglove live view (rgf_liveview, ws://127.0.0.1:8765) to the graph")
+    parser.add_argument("--allow-sim-time-switch", action="store_true",
+                        help="let other participants set use_sim_time on the nodes (read-only otherwise)")
 
 
 def read_launch(path: str | os.PathLike) -> tuple[dict[str, Any], list[Path]]:
@@ -83,17 +89,22 @@ def run(args: argparse.Namespace) -> int:
     if args.liveview and "liveview" not in names:
         names.append("liveview")
         files.insert(0, config_dir() / "nodes" / "liveview.yaml")
+    allow_sim = bool(args.allow_sim_time_switch or spec.get("allow_sim_time_switch", False))
+    discovery_defaults("rgf launch")
     if mode == "processes":
-        return run_processes(names, files, duration)
-    return run_single(names, files, duration)
+        return run_processes(names, files, duration, allow_sim)
+    return run_single(names, files, duration, allow_sim)
 
 
-def run_single(names: list[str], files: list[Path], duration_s: float) -> int:
+def run_single(names: list[str], files: list[Path], duration_s: float, allow_sim_time_switch: bool = False) -> int:
     """All nodes in this process on one MultiThreadedExecutor."""
     import rclpy
     from rclpy.signals import SignalHandlerOptions
 
     params = {node_class(n).NODE_NAME: load_params(node_class(n).NODE_NAME, files) for n in names}
+    if allow_sim_time_switch:
+        for p in params.values():
+            p["allow_sim_time_switch"] = True
     ctx = rclpy.Context()
     rclpy.init(context=ctx, signal_handler_options=SignalHandlerOptions.NO)
     stop = threading.Event()
@@ -122,12 +133,15 @@ def run_single(names: list[str], files: list[Path], duration_s: float) -> int:
             rclpy.shutdown(context=ctx)
 
 
-def run_processes(names: list[str], files: list[Path], duration_s: float) -> int:
+def run_processes(names: list[str], files: list[Path], duration_s: float,
+                  allow_sim_time_switch: bool = False) -> int:
     """One child process per node (same environment: discovery range and domain are inherited)."""
     stop = threading.Event()
     install_signal_handlers(stop)
     procs: dict[str, subprocess.Popen] = {}
     fargs = [a for f in files for a in ("--params-file", str(f))]
+    if allow_sim_time_switch:
+        fargs += ["-p", "allow_sim_time_switch:=true"]
     for n in [x for x in NODES if x in names]:
         cmd = [sys.executable, "-m", f"residual_estimator_ros.nodes.{n}_node", *fargs]
         # own process group: a terminal Ctrl-C reaches only us, and we stop the children in order

@@ -10,6 +10,18 @@ filters. Playback runs on its own thread, never in an executor callback.
 Import mode: ``bag`` may instead name a test-cell file (MDF4, or ``angle.csv,cycle.csv``)
 with ``channel_map`` set; it is converted (``rgf import``, exchange/) into a temporary bag
 that is played and removed when the node closes.
+
+Checks (``replay/checks.py``, ``replay/bag_reader.py``): every topic's type must be
+an installed interface whose hash and schema match the bag's, and the first
+message of each topic must decode; otherwise the player does not start (one-line
+error naming topic and type, exit 1). A truncated or damaged file is played up to
+its last intact chunk, with a warning and the count. Messages that do not decode
+are skipped and counted. After the last message the player waits (at most
+``ack_timeout_s``) until every reliable subscriber has acknowledged everything
+and names the topics that were not acknowledged. Exit code of ``rgf_player``:
+0 = everything played and acknowledged, 3 = played with losses (truncated or
+damaged bag, undecodable messages, not acknowledged), 1 = could not start or
+playback failed.
 """
 
 from __future__ import annotations
@@ -22,7 +34,8 @@ from typing import Any
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from ..replay.bag_reader import BagReader
+from ..replay.bag_reader import BagError, BagReader
+from ..replay.checks import check_topics
 from ..replay.timing import ReplayConfig, filtered_counts, schedule
 from .common import (Diagnostics, NodeStartError, RateMeter, RgfNodeMixin, make_node_kwargs, msg_class,
                      run_single_node)
@@ -43,6 +56,7 @@ class PlayerNode(RgfNodeMixin, Node):
         "queue_depth": 5000,             # publisher depth, messages (deep for rate 0)
         "start_delay_s": 0.0,            # extra delay after subscribers matched, s
         "exit_when_done": False,         # standalone: end the process after the last message
+        "ack_timeout_s": 10.0,           # wait at most this long for reliable subscribers' acks at the end, s
         "diagnostics_period_s": 1.0,
     }
 
@@ -56,29 +70,42 @@ class PlayerNode(RgfNodeMixin, Node):
             bag = self._import(bag, str(self.p["channel_map"]))
         if not bag or not Path(bag).exists():
             raise NodeStartError(f"bag {bag!r} not found (parameter 'bag')")
-        self.reader = BagReader(bag)
         topics = [t for t in self.p["topics"] if t]
-        self.cfg = ReplayConfig(rate=float(self.p["rate"]), loop=bool(self.p["loop"]),
-                                max_loops=int(self.p["max_loops"]), topics=topics,
-                                exclude_topics=[t for t in self.p["exclude_topics"] if t])
-        self.counts = filtered_counts(self.reader, self.cfg)
+        try:
+            self.cfg = ReplayConfig(rate=float(self.p["rate"]), loop=bool(self.p["loop"]),
+                                    max_loops=int(self.p["max_loops"]), topics=topics,
+                                    exclude_topics=[t for t in self.p["exclude_topics"] if t])
+            self.reader = BagReader(bag)
+            self.counts = filtered_counts(self.reader, self.cfg)   # one pass: finds damaged files
+        except (BagError, OSError, ValueError) as exc:
+            raise NodeStartError(f"cannot read bag {bag}: {exc}") from None
+        except Exception as exc:  # anything a malformed file makes the MCAP library raise
+            raise NodeStartError(f"cannot read bag {bag}: {type(exc).__name__}: {exc}") from None
         if not self.counts:
-            raise NodeStartError(f"bag {bag} has no messages on the selected topics")
+            damage = "; ".join(f"{f.name}: {why}" for f, why in self.reader.damaged.items())
+            raise NodeStartError(f"bag {bag} has no readable messages on the selected topics"
+                                 + (f" ({damage})" if damage else ""))
+        infos = self.reader.topics()
+        problems = check_topics({t: infos[t] for t in self.counts})
+        if problems:
+            raise NodeStartError("type check failed: " + "; ".join(str(p) for p in problems))
         qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=int(self.p["queue_depth"]),
                          reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
-        infos = self.reader.topics()
-        self.pubs = {}
-        for t in self.counts:
-            try:
-                self.pubs[t] = self.create_publisher(msg_class(infos[t].type_name), t, qos)
-            except (ImportError, AttributeError, ValueError) as exc:
-                raise NodeStartError(f"cannot publish {t}: type {infos[t].type_name!r} not installed ({exc})")
+        self.classes = {t: msg_class(infos[t].type_name) for t in self.counts}
+        self._check_first_messages(infos)
+        for f, why in self.reader.damaged.items():
+            self.get_logger().warning(f"{f.name}: damaged or truncated, played up to its last intact chunk "
+                                      f"({why}); {sum(self.counts.values())} messages readable")
+        self.pubs = {t: self.create_publisher(cls, t, qos) for t, cls in self.classes.items()}
+        self.malformed = 0          # messages that did not decode: skipped
+        self.not_acked: list[str] = []
         self.published = 0
         self.rate_meter = RateMeter()
         self.state = "waiting for subscribers"
         self.late_s_max = 0.0
         self._stop = threading.Event()
         self.done = threading.Event()
+        self.guard_topics(list(self.pubs), [])
         self.diag = Diagnostics(self, "player", self._collect, float(self.p["diagnostics_period_s"]))
         self._thread = threading.Thread(target=self._play, name="rgf_player", daemon=True)
         self._thread.start()
@@ -98,6 +125,47 @@ class PlayerNode(RgfNodeMixin, Node):
             raise NodeStartError(f"import of {files} failed: {exc}")
         self.get_logger().info(f"imported {len(rec.averages)} cycles x {rec.n_cylinders} cylinders from {files}")
         return str(bag)
+
+    def _check_first_messages(self, infos) -> None:
+        """The first message of every topic must decode as the installed type (garbage bytes do not)."""
+        from rclpy.serialization import deserialize_message
+
+        todo = set(self.counts)
+        try:
+            for m in self.reader.messages(list(todo)):
+                if m.topic not in todo:
+                    continue
+                try:
+                    deserialize_message(m.data, self.classes[m.topic])
+                except Exception as exc:  # noqa: BLE001 - any decode failure is a mismatch
+                    raise NodeStartError(f"type check failed: topic {m.topic} (type {infos[m.topic].type_name}): "
+                                         f"its first message does not decode ({type(exc).__name__}: {exc})") from None
+                todo.discard(m.topic)
+                if not todo:
+                    return
+        except NodeStartError:
+            raise
+        except Exception as exc:
+            raise NodeStartError(f"cannot read bag {self.reader.path}: {type(exc).__name__}: {exc}") from None
+
+    def _decodes(self, topic: str, data: bytes) -> bool:
+        from rclpy.serialization import deserialize_message
+
+        try:
+            deserialize_message(data, self.classes[topic])
+            return True
+        except Exception:  # noqa: BLE001
+            return False
+
+    def lost(self) -> int:
+        """Reasons for a non-zero exit: damaged files + undecodable messages + unacknowledged topics."""
+        return len(self.reader.damaged) + self.malformed + len(self.not_acked)
+
+    def exit_code(self) -> int:
+        """0 = all played and acknowledged, 3 = played with losses, 1 = playback failed."""
+        if self.state.startswith("failed"):
+            return 1
+        return 3 if self.lost() else 0
 
     def finished(self) -> bool:
         """For the standalone executable: stop spinning when done and exit_when_done is set."""
@@ -126,15 +194,46 @@ class PlayerNode(RgfNodeMixin, Node):
                     if wait > 0 and self._stop.wait(wait):
                         break
                     self.late_s_max = max(self.late_s_max, -wait)
+                if not self._decodes(s.msg.topic, s.msg.data):
+                    self.malformed += 1
+                    self.get_logger().warning(f"{s.msg.topic}: message {s.msg.sequence} does not decode; skipped",
+                                              throttle_duration_sec=2.0)
+                    continue
                 self.pubs[s.msg.topic].publish(s.msg.data)  # raw CDR, unchanged
                 self.published += 1
                 self.rate_meter.tick()
-            self.state = "stopped" if self._stop.is_set() else "done"
+            if not self._stop.is_set():
+                self._wait_acked()
+            self.state = "stopped" if self._stop.is_set() else self._done_state()
         except Exception as exc:  # keep the node alive and say why playback ended
             self.state = f"failed: {type(exc).__name__}: {exc}"
             self.get_logger().error(f"playback failed: {exc}")
         finally:
             self.done.set()
+
+    def _wait_acked(self) -> None:
+        """Block until every reliable subscriber acknowledged everything (at most ack_timeout_s)."""
+        from rclpy.duration import Duration
+
+        self.state = "waiting for acknowledgements"
+        t_end = time.monotonic() + float(self.p["ack_timeout_s"])
+        for topic, pub in self.pubs.items():
+            left = max(0.0, t_end - time.monotonic())
+            if not pub.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9))):
+                self.not_acked.append(topic)
+        if self.not_acked:
+            self.get_logger().error(f"not acknowledged by every reliable subscriber within "
+                                    f"{self.p['ack_timeout_s']} s: {', '.join(self.not_acked)}")
+
+    def _done_state(self) -> str:
+        parts = []
+        if self.reader.damaged:
+            parts.append(f"{len(self.reader.damaged)} damaged/truncated file(s) played up to the last intact chunk")
+        if self.malformed:
+            parts.append(f"{self.malformed} undecodable message(s) skipped")
+        if self.not_acked:
+            parts.append(f"not acknowledged on {', '.join(self.not_acked)}")
+        return "done" + (": " + "; ".join(parts) if parts else "")
 
     def close(self) -> None:
         self._stop.set()
@@ -146,9 +245,11 @@ class PlayerNode(RgfNodeMixin, Node):
     def _collect(self):
         vals = {"bag": str(self.reader.path), "state": self.state, "published": self.published,
                 "rate_hz": self.rate_meter.rate_hz(), "replay_rate": self.cfg.rate,
-                "late_max_ms": self.late_s_max * 1e3,
+                "late_max_ms": self.late_s_max * 1e3, "malformed": self.malformed,
+                "damaged_files": len(self.reader.damaged), "not_acked": ",".join(self.not_acked),
                 **{f"bag_messages.{t}": n for t, n in self.counts.items()}}
-        level = Diagnostics.ERROR if self.state.startswith("failed") else Diagnostics.OK
+        level = (Diagnostics.ERROR if self.state.startswith("failed") or self.not_acked
+                 else Diagnostics.WARN if self.lost() else Diagnostics.OK)
         return level, self.state, vals
 
 

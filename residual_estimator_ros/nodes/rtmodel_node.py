@@ -18,6 +18,8 @@ from typing import Any
 
 from rclpy.node import Node
 
+from ..guard.params import ParamRule
+from ..guard.stream import make_publisher_id
 from ..ingest.checks import IngestConfig, check_averages
 from ..ingest.records import RejectCounter
 from ..paths import config_dir
@@ -61,6 +63,7 @@ class RtModelNode(RgfNodeMixin, Node):
         "diagnostics_period_s": 1.0,
         "log_throttle_s": 2.0,
     }
+    RUNTIME_PARAMS = {"log_throttle_s": ParamRule(float, 0.0, 3600.0)}
 
     def __init__(self, context=None, params: dict[str, Any] | None = None, name: str | None = None,
                  model=None):
@@ -83,6 +86,9 @@ class RtModelNode(RgfNodeMixin, Node):
         self.published = 0
         self.out_of_range = 0
         self._last_cycle: int | None = None
+        self.publisher_id = make_publisher_id(self.get_name())   # RealTimeRgf.publisher_id
+        self.sequence = 0                                          # RealTimeRgf.sequence of the last message
+        self.guard_topics([REALTIME], [AVERAGES])
         self.diag = Diagnostics(self, "realtime model", self._collect, float(self.p["diagnostics_period_s"]),
                                 hardware_id=str(self.p["frame_id"]))
 
@@ -109,7 +115,9 @@ class RtModelNode(RgfNodeMixin, Node):
         out = RtResult(cycle=cyc, engine_speed_rpm=av.engine_speed_rpm, intake_cam_phase_deg=av.intake_cam_phase_deg,
                        exhaust_cam_phase_deg=av.exhaust_cam_phase_deg, intake_pressure_pa=av.intake_manifold_pressure_pa,
                        exhaust_pressure_pa=av.exhaust_manifold_pressure_pa, calibration_id=self.cal_id,
+                       publisher_id=self.publisher_id, sequence=self.sequence + 1,
                        frame_id=msg.header.frame_id or str(self.p["frame_id"]))
+        self.sequence += 1
         chk = check_averages(av, self.ingest)
         if chk.ok:
             rgf, in_range = self.model.evaluate(av.engine_speed_rpm, av.intake_cam_phase_deg,
@@ -137,6 +145,7 @@ class RtModelNode(RgfNodeMixin, Node):
     def _collect(self):
         vals = {
             "calibration_id": self.cal_id,
+            "publisher_id": self.publisher_id,
             "averages_received": self.rate.count,
             "averages_rate_hz": self.rate.rate_hz(),
             "published": self.published,

@@ -105,6 +105,7 @@ class TestCellNode(RgfNodeMixin, Node):
         self.error = ""
         self._stop = threading.Event()
         self.done = threading.Event()
+        self.guard_topics([PRESSURE, AVERAGES], [])
         self.diag = Diagnostics(self, "test cell", self._collect, float(self.p["diagnostics_period_s"]),
                                 hardware_id=str(self.p["frame_id"]))
         self._thread = threading.Thread(target=self._run, name="rgf_testcell", daemon=True)

@@ -55,6 +55,7 @@ class WindowNode(RgfNodeMixin, Node):
         self.rate_p, self.rate_a = RateMeter(), RateMeter()
         self.published_ok = 0
         self.published_rejected = 0
+        self.guard_topics([WINDOW], [PRESSURE, AVERAGES])
         self.diag = Diagnostics(self, "window", self._collect, float(self.p["diagnostics_period_s"]),
                                 hardware_id=str(self.p["frame_id"]))
 

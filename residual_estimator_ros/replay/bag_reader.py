@@ -4,7 +4,10 @@ A complete file is read through its summary (indexed, in log-time order). A
 file without a summary (its writer was killed) is read record by record from
 the start until the first incomplete record; everything in complete chunks is
 returned. A bag directory lists its files in ``metadata.yaml`` (or, missing
-that, every ``*.mcap`` in split order).
+that, every ``*.mcap`` in split order); every listed path must stay inside the
+bag directory. A malformed ``metadata.yaml`` or file raises :class:`BagError`
+(one line, no traceback needed); a chunk that fails its CRC or cannot be
+decoded ends the reading of its file there, with the reason in ``damaged``.
 """
 
 from __future__ import annotations
@@ -18,6 +21,12 @@ from typing import Iterable, Iterator
 import yaml
 from mcap.records import Channel, Message, Schema
 from mcap.stream_reader import StreamReader
+
+from ..record.names import UnsafeNameError, path_inside
+
+
+class BagError(ValueError):
+    """Not a readable bag: missing, malformed metadata.yaml, a path outside the bag, not MCAP."""
 
 
 @dataclass
@@ -41,6 +50,8 @@ class TopicInfo:
     offered_qos: list[dict]
     type_hash: str
     message_count: int = 0
+    schema_encoding: str = ""      # of the bag's schema record ("ros2msg")
+    schema_text: str = ""          # the bag's schema text (root type and its dependencies)
 
 
 def bag_files(path: str | os.PathLike) -> list[Path]:
@@ -52,9 +63,7 @@ def bag_files(path: str | os.PathLike) -> list[Path]:
         raise FileNotFoundError(f"no bag at {p}")
     meta = p / "metadata.yaml"
     if meta.is_file():
-        info = yaml.safe_load(meta.read_text()).get("rosbag2_bagfile_information", {})
-        rel = info.get("relative_file_paths") or [f["path"] for f in info.get("files", [])]
-        files = [p / r for r in rel if (p / r).is_file()]
+        files = [f for f in _listed_files(p, meta) if f.is_file()]
         if files:
             return files
     def idx(f: Path) -> tuple[int, str]:
@@ -64,6 +73,30 @@ def bag_files(path: str | os.PathLike) -> list[Path]:
     if not files:
         raise FileNotFoundError(f"no .mcap files in {p}")
     return files
+
+
+def _listed_files(bag: Path, meta: Path) -> list[Path]:
+    """Files metadata.yaml lists, each checked to resolve inside the bag directory."""
+    try:
+        data = yaml.safe_load(meta.read_text())
+    except (yaml.YAMLError, UnicodeDecodeError) as exc:
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise BagError(f"{meta}: malformed YAML ({first})") from None
+    info = data.get("rosbag2_bagfile_information") if isinstance(data, dict) else None
+    if not isinstance(info, dict):
+        raise BagError(f"{meta}: no 'rosbag2_bagfile_information' mapping")
+    rel = info.get("relative_file_paths")
+    if not rel:
+        entries = info.get("files") or []
+        if not isinstance(entries, list) or not all(isinstance(f, dict) for f in entries):
+            raise BagError(f"{meta}: 'files' must be a list of mappings")
+        rel = [f.get("path") for f in entries]
+    if not isinstance(rel, list):
+        raise BagError(f"{meta}: 'relative_file_paths' must be a list")
+    try:
+        return [path_inside(bag, r, "metadata.yaml file path") for r in rel]
+    except UnsafeNameError as exc:
+        raise BagError(f"{meta}: {exc}") from None
 
 
 def _has_summary(path: Path) -> bool:
@@ -77,19 +110,45 @@ def _has_summary(path: Path) -> bool:
         return fh.read() == magic
 
 
-def _stream_records(path: Path) -> Iterator[object]:
-    """Records of a possibly truncated file; stops quietly at the first incomplete record."""
+def _stream_records(path: Path, damaged: dict[Path, str] | None = None) -> Iterator[object]:
+    """Records of a possibly truncated file; stops at the first incomplete or CRC-invalid record
+    (the reason goes into ``damaged[path]``)."""
     with open(path, "rb") as fh:
-        reader = StreamReader(fh, skip_magic=False)
+        reader = StreamReader(fh, skip_magic=False, validate_crcs=True)
         it = reader.records
         while True:
             try:
                 rec = next(it)
             except StopIteration:
                 return
-            except Exception:  # truncated record / chunk: the writer died here
+            except Exception as exc:  # truncated record / chunk: the writer died here
+                if damaged is not None:
+                    damaged[path] = _reason(exc)
                 return
             yield rec
+
+
+def _reason(exc: BaseException) -> str:
+    text = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
+    return f"{type(exc).__name__}: {text}"[:200] if text else type(exc).__name__
+
+
+def _qos(ch: Channel) -> list[dict]:
+    text = ch.metadata.get("offered_qos_profiles", "")
+    try:
+        q = yaml.safe_load(text) if text else []
+    except yaml.YAMLError:
+        return []
+    return q if isinstance(q, list) else []
+
+
+def _text(sch: Schema | None) -> str:
+    if sch is None:
+        return ""
+    try:
+        return bytes(sch.data).decode()
+    except UnicodeDecodeError:
+        return "\ufffd"  # not text: never equal to an installed definition
 
 
 class BagReader:
@@ -99,6 +158,7 @@ class BagReader:
         self.path = Path(path)
         self.files = bag_files(self.path)
         self.truncated_files: list[Path] = [f for f in self.files if not _has_summary(f)]
+        self.damaged: dict[Path, str] = {}   # file -> why reading stopped before its end
         self._topics: dict[str, TopicInfo] | None = None
 
     def topics(self) -> dict[str, TopicInfo]:
@@ -108,10 +168,10 @@ class BagReader:
             for f in self.files:
                 for kind, ch, sch, _msg in self._records(f, None):
                     if ch.topic not in topics:
-                        qos = ch.metadata.get("offered_qos_profiles", "")
-                        topics[ch.topic] = TopicInfo(ch.topic, sch.name if sch else "",
-                                                     (yaml.safe_load(qos) or []) if qos else [],
-                                                     ch.metadata.get("topic_type_hash", ""))
+                        topics[ch.topic] = TopicInfo(ch.topic, sch.name if sch else "", _qos(ch),
+                                                     ch.metadata.get("topic_type_hash", ""),
+                                                     schema_encoding=sch.encoding if sch else "",
+                                                     schema_text=_text(sch))
                     if kind == "message":
                         topics[ch.topic].message_count += 1
             self._topics = topics
@@ -131,18 +191,28 @@ class BagReader:
         if f not in self.truncated_files:
             from mcap.reader import make_reader
             with open(f, "rb") as fh:
-                reader = make_reader(fh)
-                summary = reader.get_summary()
+                try:
+                    reader = make_reader(fh, validate_crcs=True)
+                    summary = reader.get_summary()
+                except Exception as exc:  # a footer but a broken summary: read it as a stream
+                    self.damaged.setdefault(f, f"summary unreadable ({_reason(exc)})")
+                    summary = None
                 if summary is not None:
                     for ch in summary.channels.values():
                         yield "channel", ch, summary.schemas.get(ch.schema_id), None
-                    for sch, ch, msg in reader.iter_messages(topics=list(wanted) if wanted else None,
-                                                             log_time_order=True):
+                    it = reader.iter_messages(topics=list(wanted) if wanted else None, log_time_order=True)
+                    while True:
+                        try:
+                            sch, ch, msg = next(it)
+                        except StopIteration:
+                            return
+                        except Exception as exc:  # corrupt chunk: play what is intact, say where it ended
+                            self.damaged[f] = _reason(exc)
+                            return
                         yield "message", ch, sch, msg
-                    return
         schemas: dict[int, Schema] = {}
         channels: dict[int, Channel] = {}
-        for rec in _stream_records(f):
+        for rec in _stream_records(f, self.damaged):
             if isinstance(rec, Schema):
                 schemas[rec.id] = rec
             elif isinstance(rec, Channel):

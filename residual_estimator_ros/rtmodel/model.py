@@ -62,6 +62,8 @@ class RtResult:
     in_range: bool = False
     valid: bool = False
     calibration_id: str = ""
+    publisher_id: str = ""                    # "<node>/<token per start>" (guard/stream.py)
+    sequence: int = 0                         # message number in the publisher's stream, dimensionless
     stamp_ns: int = 0                         # time of publication, ns
     frame_id: str = ""
 
