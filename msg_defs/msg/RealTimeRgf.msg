@@ -14,4 +14,4 @@ bool in_range                 # false when any input was outside the calibration
 bool valid                    # false when inputs were missing/invalid (rgf is NaN then)
 string calibration_id         # identity of the calibration file used
 string publisher_id           # who published this stream: node name + '/' + a random id per node start (see nodes/stream_guard.py)
-uint64 sequence               # message number in this publisher's stream, 1, 2, 3 ... (0 = not set); a consumer rejects repeats and older numbers
+uint64 sequence               # message number in this publisher's stream, dimensionless: 1, 2, 3 ... (0 = not set); a consumer rejects repeats and older numbers

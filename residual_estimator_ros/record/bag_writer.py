@@ -34,6 +34,7 @@ Splitting: a new file is started when the current one reaches
 from __future__ import annotations
 
 import errno
+import json
 import os
 import threading
 import time
@@ -236,7 +237,7 @@ class BagWriter:
             except OSError:
                 pass
         try:
-            self._write_yaml()  # the counts of what did reach the disk, if the disk takes it
+            self._write_yaml(fast=True)  # the counts of what did reach the disk, if the disk takes it
         except OSError:
             pass
 
@@ -283,7 +284,7 @@ class BagWriter:
         self._last_flush = time.monotonic()
         self.stats.chunks_flushed += 1
         self._flushed_counts()
-        self._write_yaml()  # a kill now leaves correct counts of every flushed message
+        self._write_yaml(fast=True)  # a kill now leaves correct counts of every flushed message
 
     def _flushed_counts(self) -> None:
         """Remember the counts of what is on disk (metadata.yaml must not list the open chunk)."""
@@ -313,8 +314,8 @@ class BagWriter:
             [FileMeta(f.path, f.t0 if f.flushed else None, f.t1_flushed, f.flushed) for f in self._files],
             self._distro)
 
-    def _write_yaml(self) -> None:
-        write_metadata_yaml(self.dir, self._metadata())
+    def _write_yaml(self, fast: bool = False) -> None:
+        write_metadata_yaml(self.dir, self._metadata(), fast)
 
 
 @dataclass
@@ -363,9 +364,14 @@ def bag_metadata(topics: list[TopicMeta], files: list[FileMeta], distro: str = "
     }
 
 
-def write_metadata_yaml(bag_dir: str | os.PathLike, info: dict) -> None:
-    """Write <bag>/metadata.yaml atomically (temporary file, then rename)."""
+def write_metadata_yaml(bag_dir: str | os.PathLike, info: dict, fast: bool = False) -> None:
+    """Write <bag>/metadata.yaml atomically (temporary file, then rename).
+
+    ``fast`` (at every chunk while recording) writes the same content as JSON, which is valid
+    YAML (flow style) and some hundred times cheaper to produce than PyYAML's block style;
+    closed bags get block-style YAML."""
     d = Path(bag_dir)
     tmp = d / "metadata.yaml.tmp"
-    tmp.write_text(yaml.safe_dump({"rosbag2_bagfile_information": info}, sort_keys=False))
+    doc = {"rosbag2_bagfile_information": info}
+    tmp.write_text(json.dumps(doc, indent=1) + "\n" if fast else yaml.safe_dump(doc, sort_keys=False))
     os.replace(tmp, d / "metadata.yaml")

@@ -87,6 +87,7 @@ def test_recorder_process_sigkill(ros_context, tmp_path):
             ex.spin_once(timeout_sec=0.05)
             n_before = sum(1 for _ in BagReader(tmp_path / "killed").messages())
         assert n_before >= 40
+        sent_at_kill = player.published   # the player goes on while the kill takes effect (load)
         os.kill(rec.pid, signal.SIGKILL)
         rec.wait(timeout=10)
         sent = player.published
@@ -101,4 +102,4 @@ def test_recorder_process_sigkill(ros_context, tmp_path):
     n_after = sum(1 for _ in r.messages())
     # everything flushed before the kill survives; at most the open chunk (0.2 s at 80 msg/s) is lost
     assert n_before <= n_after <= sent
-    assert sent - n_after <= 80 * 0.2 * 2 + 10
+    assert sent_at_kill - n_after <= 80 * 0.2 * 2 + 10
