@@ -13,4 +13,5 @@ rgf_player:
     queue_depth: 5000             # publisher depth, messages
     start_delay_s: 0.0            # extra wait after subscribers matched, s
     exit_when_done: true          # standalone executable ends after the last message
+    ack_timeout_s: 10.0           # then waits at most this long for every reliable subscriber's acknowledgement, s
     diagnostics_period_s: 1.0     # /diagnostics period, s

@@ -3,6 +3,7 @@ its node name) and never reaches a consumer using the package's helper; paramete
 unless they may change at run time (validated), use_sim_time is not switchable remotely."""
 
 import time
+from pathlib import Path
 
 import pytest
 
@@ -186,3 +187,15 @@ def test_parameters_read_only_validated_and_sim_time(ros_context):
         assert allowed.set_parameters([Parameter("use_sim_time", value=True)])[0].successful
     finally:
         allowed.destroy_node()
+
+
+@pytest.mark.parametrize("name", ["../../x", "/tmp/evil_bag", "a/b", "..", "x/../../y"])
+def test_recorder_refuses_bag_names_outside_output_dir(ros_context, tmp_path, name):
+    from residual_estimator_ros.nodes.common import NodeStartError
+    from residual_estimator_ros.nodes.recorder_node import RecorderNode
+
+    out = tmp_path / "a" / "b" / "out"
+    with pytest.raises(NodeStartError, match="bag_name"):
+        RecorderNode(context=ros_context, params={"output_dir": str(out), "bag_name": name})
+    assert not (tmp_path / "x").exists() and not (tmp_path / "a" / "x").exists()
+    assert not Path("/tmp/evil_bag").exists()

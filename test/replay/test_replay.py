@@ -59,3 +59,6 @@ def test_reads_a_bag_written_by_rosbags(tmp_path):
     got = [deserialize_message(m.data, CycleAverages) for m in r.messages()]
     assert [g.cycle for g in got] == list(range(5)) and got[3].intake_manifold_pressure_pa == 9e4 + 3
     assert r.topics()["/rgf/averages"].type_name == msgs.AVERAGES_T
+    # the player's type check accepts the independent writer's schema text as the same definition
+    from residual_estimator_ros.replay.checks import check_topics
+    assert r.topics()["/rgf/averages"].schema_text and check_topics(r.topics()) == []
