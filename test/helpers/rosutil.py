@@ -13,7 +13,7 @@ def wait_for(pred: Callable[[], bool], spin_once: Callable[[], None], timeout_s:
     t_end = time.monotonic() + timeout_s
     while not pred():
         if time.monotonic() > t_end:
-            raise AssertionError(f"timed out after {timeout_s} s waiting for {what}")
+            raise AssertionError(f"timed out after {timeout_s} s waiting for {what() if callable(what) else what}")
         spin_once()
 
 

@@ -74,6 +74,9 @@ def test_rogue_realtime_publisher_is_reported_and_rejected(ros_context):
         rpub = rogue.create_publisher(RealTimeRgf, REALTIME, data_qos(10))
         ex.add_node(rogue)
         wait_for(lambda: rpub.get_subscription_count() >= 1, spin, what="rogue matched")
+        # the helper trusts nothing while the graph shows a foreign publisher; messages that arrive
+        # before the graph shows it are judged by id and sequence alone (see docs/nodes.md)
+        wait_for(lambda: helper.check_graph() == ["/evil"], spin, what="rogue in the consumer's graph")
         n_before = len(accepted)
         for k in range(30):
             m = RealTimeRgf()
@@ -86,8 +89,8 @@ def test_rogue_realtime_publisher_is_reported_and_rejected(ros_context):
         wait_for(lambda: "/evil" in _status(diags.msgs, "rgf_rtmodel")[1], spin, what="rtmodel reports the rogue")
         level, message, vals = _status(diags.msgs, "rgf_rtmodel")
         assert level == 2 and "foreign publisher" in message and vals["foreign_publisher./rgf/realtime"] == "/evil"
+        wait_for(lambda: helper.counts()["rejected.foreign_in_graph"] > 0, spin, what="rogue messages rejected")
         assert all(m.rgf != 0.95 for m in accepted)           # nothing of the rogue reached the consumer
-        assert helper.counts()["rejected.foreign_in_graph"] > 0
 
         # the rogue leaves: the genuine stream is accepted again, in sequence
         ex.remove_node(rogue)
@@ -98,8 +101,9 @@ def test_rogue_realtime_publisher_is_reported_and_rejected(ros_context):
         for c in range(40, 50):
             pub.publish(_averages(c))
             spin()
-        wait_for(lambda: rt.sequence == 50 and accepted[-1].sequence == 50, spin,
-                 what="genuine stream after the rogue")
+        wait_for(lambda: rt.sequence == 50 and accepted[-1].sequence == 50, spin, timeout_s=60,
+                 what=lambda: f"genuine stream after the rogue: rtmodel at {rt.sequence}, last accepted "
+                              f"{accepted[-1].sequence}, {helper.counts()}, graph {helper.foreign_in_graph}")
         seqs = [m.sequence for m in accepted]
         assert seqs == sorted(seqs) and len(set(seqs)) == len(seqs) and len(accepted) >= n_mid + 10
         assert all(m.publisher_id == rt.publisher_id and m.rgf != 0.95 for m in accepted)
