@@ -9,7 +9,8 @@ start>`` and ``sequence`` = 1, 2, 3 ... A consumer accepts a message only when
   (a restarted publisher), so two interleaved streams are never mixed;
 - its sequence is higher than the last accepted one (a repeat or an older number
   is a replayed or duplicated message); a jump forward is accepted and counted as
-  a gap.
+  a gap, unless it is more than ``max_jump`` while the stream is alive (a copied id
+  with a made-up number must not lock the genuine stream out).
 
 This is no cryptography (the PyPI ROS build has no SROS2): a rogue that copies the
 id and stays ahead in sequence is caught by the graph check of the rclpy part
@@ -52,6 +53,7 @@ class StreamGuard:
 
     allowed_nodes: frozenset[str] = frozenset({"rgf_rtmodel"})
     switch_after_s: float = 2.0
+    max_jump: int = 1000                             # largest sequence jump of a live stream (25 Hz: 40 s)
     current_id: str = ""
     last_sequence: int = 0
     last_accept_s: float = float("-inf")
@@ -83,7 +85,10 @@ class StreamGuard:
         if pid != self.current_id:
             alive = self.current_id and now_s - self.last_accept_s < self.switch_after_s
             return Verdict.FOREIGN if alive else Verdict.ACCEPT
-        return Verdict.ACCEPT if seq > self.last_sequence else Verdict.REPLAYED
+        if seq <= self.last_sequence:
+            return Verdict.REPLAYED
+        alive = now_s - self.last_accept_s < self.switch_after_s
+        return Verdict.FOREIGN if alive and seq > self.last_sequence + self.max_jump else Verdict.ACCEPT
 
     def rejected_total(self) -> int:
         return sum(self.rejected.values())

@@ -11,7 +11,8 @@ with the topic and the publisher's node name.
 it subscribes ``/rgf/realtime`` and calls back only with messages of the
 followed rtmodel stream (``guard.stream.StreamGuard``: publisher id, sequence),
 and only while no foreign publisher is in the graph on the topic (checked at
-every message: a control loop then gets nothing rather than a mixed stream);
+every message, and for ``quarantine_s`` after it left, so its queued messages
+are dropped too: a control loop then gets nothing rather than a mixed stream);
 everything else is counted by reason.
 """
 
@@ -80,7 +81,7 @@ class GuardedRealtimeSubscription:
     """Subscribe /rgf/realtime and deliver only the genuine rtmodel stream to ``callback(msg)``."""
 
     def __init__(self, node, callback: Callable[[Any], None], allowed_nodes: Iterable[str] = ("rgf_rtmodel",),
-                 depth: int = 10, switch_after_s: float = 2.0):
+                 depth: int = 10, switch_after_s: float = 2.0, quarantine_s: float = 2.0):
         from residual_estimator_msgs.msg import RealTimeRgf
 
         self.node = node
@@ -90,6 +91,8 @@ class GuardedRealtimeSubscription:
         self.accepted = 0
         self.foreign_in_graph: list[str] = []
         self.rejected_graph = 0          # messages dropped while a foreign publisher was on the topic
+        self.quarantine_s = quarantine_s  # ... and this long after it left (its queued messages)
+        self._foreign_until = float("-inf")
         self.sub = node.create_subscription(RealTimeRgf, REALTIME, self._on_msg, data_qos(depth))
 
     def check_graph(self) -> list[str]:
@@ -98,12 +101,15 @@ class GuardedRealtimeSubscription:
         return self.foreign_in_graph
 
     def _on_msg(self, msg) -> None:
+        now = time.monotonic()
         if self.check_graph():
+            self._foreign_until = now + self.quarantine_s
+        if now < self._foreign_until:
             # someone else publishes here and may copy the id: nothing is trusted (and the followed
             # stream's state is not touched, so a copied id with a high sequence cannot lock it out)
             self.rejected_graph += 1
             return
-        if self.guard.check(str(msg.publisher_id), int(msg.sequence), time.monotonic()) is not Verdict.ACCEPT:
+        if self.guard.check(str(msg.publisher_id), int(msg.sequence), now) is not Verdict.ACCEPT:
             return
         self.accepted += 1
         self.callback(msg)

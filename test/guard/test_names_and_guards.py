@@ -73,6 +73,10 @@ def test_stream_guard_follows_one_stream():
     assert g.check(a, 6, 3.1) is Verdict.FOREIGN          # the old stream now is foreign
     assert g.rejected == {"foreign": 3, "replayed": 2, "unstamped": 2}
     assert g.rejected_total() == 7 and g.last_rejected.startswith("foreign: rgf_rtmodel/")
+    # a copied id with a made-up number cannot lock the live stream out ...
+    assert g.check(b, 5000, 3.2) is Verdict.FOREIGN and g.check(b, 2, 3.25) is Verdict.ACCEPT
+    # ... but after a silence (a stalled consumer) a big jump is a gap
+    assert g.check(b, 5000, 10.0) is Verdict.ACCEPT and g.last_sequence == 5000
 
 
 def test_foreign_publishers():

@@ -48,7 +48,7 @@ def test_rogue_realtime_publisher_is_reported_and_rejected(ros_context):
     cell = Node("rgf_testcell", context=ros_context)
     control = Node("control", context=ros_context)
     accepted = []
-    helper = GuardedRealtimeSubscription(control, accepted.append)
+    helper = GuardedRealtimeSubscription(control, accepted.append, quarantine_s=0.5)
     diags = Collector(control, DiagnosticArray, DIAGNOSTICS, 100)
     pub = cell.create_publisher(CycleAverages, AVERAGES, data_qos(100))
     ex = MultiThreadedExecutor(4, context=ros_context)
@@ -98,14 +98,19 @@ def test_rogue_realtime_publisher_is_reported_and_rejected(ros_context):
         rogue = None
         wait_for(lambda: not helper.check_graph(), spin, what="rogue gone from the graph")
         n_mid = len(accepted)
-        for c in range(40, 50):
-            pub.publish(_averages(c))
-            spin()
-        wait_for(lambda: rt.sequence == 50 and accepted[-1].sequence == 50, spin, timeout_s=60,
+        cyc = [40]
+
+        def feed_one():  # the genuine stream goes on; the helper trusts it again after its quarantine
+            pub.publish(_averages(cyc[0]))
+            cyc[0] += 1
+            for _ in range(2):
+                spin()
+
+        wait_for(lambda: len(accepted) >= n_mid + 10, feed_one, timeout_s=60,
                  what=lambda: f"genuine stream after the rogue: rtmodel at {rt.sequence}, last accepted "
                               f"{accepted[-1].sequence}, {helper.counts()}, graph {helper.foreign_in_graph}")
         seqs = [m.sequence for m in accepted]
-        assert seqs == sorted(seqs) and len(set(seqs)) == len(seqs) and len(accepted) >= n_mid + 10
+        assert seqs == sorted(seqs) and len(set(seqs)) == len(seqs)   # late genuine ones may come first
         assert all(m.publisher_id == rt.publisher_id and m.rgf != 0.95 for m in accepted)
         assert n_before == 10
     finally:

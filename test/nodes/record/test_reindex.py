@@ -141,10 +141,14 @@ def test_kill9_of_the_recorder_node_then_reindex(tmp_path):
         if rec.poll() is None:
             rec.kill()
     before = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]["message_count"]
+    with pytest.raises(Exception):
+        read_mcap_default(bag / "live_0.mcap")   # killed: no footer
     rep = reindex_bag(bag)
     assert rep.message_count >= before >= 50
     got = read_mcap_default(bag / "live_0.mcap")
     vals = read_anyreader(bag)
     assert len(got) == len(vals) == rep.message_count
+    print(f"killed recorder: metadata.yaml listed {before}, after reindex mcap reads {len(got)}, "
+          f"rosbags {len(vals)}")
     cycles = [v.cycle for _, v in vals]
     assert cycles == list(range(cycles[0], cycles[0] + len(cycles)))  # nothing lost in between
