@@ -9,7 +9,7 @@ import pytest
 
 from residual_estimator_ros.nodes.common import AVERAGES, DIAGNOSTICS, REALTIME, data_qos
 
-from .rosutil import Collector, tiny_rtmodel, wait_for
+from helpers.rosutil import Collector, tiny_rtmodel, wait_for
 
 pytestmark = pytest.mark.ros
 

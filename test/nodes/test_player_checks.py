@@ -12,11 +12,11 @@ import pytest
 from residual_estimator_ros.nodes.common import AVERAGES, PRESSURE, NodeStartError, data_qos
 from residual_estimator_ros.record import BagWriter, full_msg_definition, type_hash
 
-from .record import msgs
-from .rosutil import wait_for
+from helpers import msgs
+from helpers.killed import kill_writer_mid_recording
+from helpers.rosutil import wait_for
 
 pytestmark = pytest.mark.ros
-HERE = Path(__file__).resolve().parent
 
 
 def good_bag(path, n=10, **kw):
@@ -129,8 +129,6 @@ def _play_all(ctx, p, expected_min=0):
 
 
 def test_truncated_bag_plays_what_is_intact_and_warns(ros_context, tmp_path):
-    from .record.test_reindex import kill_writer_mid_recording
-
     bag = tmp_path / "killed"
     assert kill_writer_mid_recording(bag) == 60
     p = player(ros_context, bag, wait_for_subscribers=1)

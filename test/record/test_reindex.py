@@ -13,30 +13,9 @@ import yaml
 from residual_estimator_ros.record.reindex import BagFormatError, describe_bag, reindex_bag
 from residual_estimator_ros.replay import BagReader
 
-from . import msgs
-
-HERE = Path(__file__).resolve().parent
+from helpers import child_env
+from helpers.killed import kill_writer_mid_recording
 pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning:mcap_ros2.*")
-
-
-def kill_writer_mid_recording(bag: Path) -> int:
-    """Run kill_child.py (3 flushed chunks, then an open one) and SIGKILL it; returns messages flushed."""
-    proc = subprocess.Popen([sys.executable, str(HERE / "kill_child.py"), str(bag)], stdout=subprocess.PIPE,
-                            text=True)
-    flushed = 0
-    try:
-        for line in proc.stdout:
-            if line.startswith("flushed"):
-                flushed = int(line.split()[1])
-            if line.startswith("ready"):
-                break
-        else:
-            pytest.fail(f"child ended early, rc={proc.wait()}")
-        os.kill(proc.pid, signal.SIGKILL)
-    finally:
-        proc.wait(timeout=30)
-    assert proc.returncode == -signal.SIGKILL
-    return flushed
 
 
 def read_mcap_default(f: Path) -> list:
@@ -116,7 +95,8 @@ def test_reindex_cli_and_errors(tmp_path):
 def test_kill9_of_the_recorder_node_then_reindex(tmp_path):
     """The real rgf_recorder, killed with SIGKILL while a feeder publishes; after reindex both readers
     read every message that reached the disk, and that is all but at most the open chunk."""
-    feeder = subprocess.Popen([sys.executable, str(HERE / "feed_child.py"), "400"], stdout=subprocess.PIPE, text=True)
+    feeder = subprocess.Popen([sys.executable, "-m", "helpers.feed_child", "400"], stdout=subprocess.PIPE, text=True,
+                              env=child_env())
     rec = subprocess.Popen([sys.executable, "-m", "residual_estimator_ros.nodes.recorder_node",
                             "-p", f"output_dir:={tmp_path}", "-p", "bag_name:=live", "-p", "chunk_interval_s:=0.2",
                             "-p", "topics:=[/rgf/averages]"], stderr=subprocess.PIPE, text=True)

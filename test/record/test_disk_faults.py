@@ -21,7 +21,7 @@ import pytest
 from residual_estimator_ros.record import BagWriteError, BagWriter
 from residual_estimator_ros.replay import BagReader
 
-from . import msgs
+from helpers import msgs
 
 
 @contextlib.contextmanager
