@@ -26,6 +26,9 @@ from ..guard.stream import StreamGuard, Verdict
 from .common import REALTIME, data_qos
 
 
+UNKNOWN_NODE = "_NODE_NAME_UNKNOWN_"   # the graph knows the endpoint but not yet its node's name
+
+
 def _refs(node, topic: str) -> list[PublisherRef]:
     return [PublisherRef(i.node_name, i.node_namespace) for i in node.get_publishers_info_by_topic(topic)]
 
@@ -34,7 +37,7 @@ class TopicGuard:
     """Foreign publishers on a node's own output and input topics, for its diagnostics."""
 
     def __init__(self, node, outputs: Iterable[str], inputs: dict[str, list[str]],
-                 allowed_outputs: Iterable[str] = (), period_s: float = 1.0):
+                 allowed_outputs: Iterable[str] = (), period_s: float = 1.0, unknown_grace_s: float = 5.0):
         self.node = node
         self.outputs = list(outputs)
         self.inputs = dict(inputs)
@@ -42,17 +45,17 @@ class TopicGuard:
         self.foreign: dict[str, list[str]] = {}      # topic -> foreign publisher fqns (current)
         self.seen_total = 0                           # foreign (topic, publisher) pairs ever seen
         self._seen: set[tuple[str, str]] = set()
+        # a publisher whose node name discovery has not delivered yet is foreign only when it stays
+        # unnamed this long (under load the name arrives seconds after the endpoint)
+        self.unknown_grace_s = unknown_grace_s
+        self._unknown_since: dict[str, float] = {}
         self.timer = node.create_timer(period_s, self.check) if period_s > 0 else None
 
     def check(self) -> dict[str, list[str]]:
         """Scan the graph now; returns topic -> foreign publishers."""
         found: dict[str, list[str]] = {}
-        for topic in self.outputs:
-            bad = foreign_publishers(_refs(self.node, topic), self.allowed_outputs)
-            if bad:
-                found[topic] = bad
-        for topic, allowed in self.inputs.items():
-            bad = foreign_publishers(_refs(self.node, topic), allowed)
+        for topic, allowed in [(t, self.allowed_outputs) for t in self.outputs] + list(self.inputs.items()):
+            bad = foreign_publishers(self._named(topic), allowed)
             if bad:
                 found[topic] = sorted(set(found.get(topic, [])) | set(bad))
         for topic, names in found.items():
@@ -64,6 +67,17 @@ class TopicGuard:
                                                  f"(not in the graph's allowed publishers)")
         self.foreign = found
         return found
+
+    def _named(self, topic: str) -> list[PublisherRef]:
+        """Publishers on the topic; unnamed ones only after unknown_grace_s."""
+        refs = _refs(self.node, topic)
+        if not any(r.node_name == UNKNOWN_NODE for r in refs):
+            self._unknown_since.pop(topic, None)
+            return refs
+        t0 = self._unknown_since.setdefault(topic, time.monotonic())
+        if time.monotonic() - t0 >= self.unknown_grace_s:
+            return refs
+        return [r for r in refs if r.node_name != UNKNOWN_NODE]
 
     def merge(self, level: int, message: str, values: dict[str, Any]) -> tuple[int, str, dict[str, Any]]:
         """Diagnostics with the guard's findings: ERROR naming topic and node while one is present."""

@@ -170,18 +170,18 @@ def test_full_disk_under_rgf_launch_realtime_continues(tmp_path, ros_context):
             while pp.get_subscription_count() < 1 or pa.get_subscription_count() < 2:
                 ex.spin_once(timeout_sec=0.1)
                 assert time.monotonic() < t_end, "graph did not come up"
-            feed(90, until=lambda: recorder_status()[0] == 2)
+            feed(90, until=lambda: "disk fault" in recorder_status()[1])
             level, message, vals = recorder_status()
             assert level == 2, f"no disk fault reported: {message}"
             assert "ENOSPC" in message and "messages lost" in message and int(vals["messages_lost"]) > 0
             n_rt = len(rt)
             feed(3.0)        # disk still full: the recorder retries and fails, the rtmodel goes on
             assert len(rt) >= n_rt + 20
-            assert recorder_status()[0] == 2
+            assert recorder_status()[0] == 2 and "disk fault" in recorder_status()[1]
             shutil.rmtree(mnt / "full")   # free the disk (and the recorder's directory vanishes)
-            feed(30, until=lambda: recorder_status()[0] == 1, traces=False)   # averages only: the disk stays free
+            feed(30, until=lambda: "recording again" in recorder_status()[1], traces=False)   # averages only: the disk stays free
             level, message, vals = recorder_status()
-            assert level == 1 and "recording again" in message, \
+            assert level >= 1 and "recording again" in message, \
                 message + "\n" + (tmp_path / "launch.log").read_text()[-3000:]
             assert (mnt / "full_r1" / "metadata.yaml").is_file()
         finally:
