@@ -193,4 +193,4 @@ def test_full_disk_under_rgf_launch_realtime_continues(tmp_path, ros_context):
                 rc = proc.wait()
             ex.shutdown()
             node.destroy_node()
-        assert rc == 0
+        assert rc == 130   # stopped by the SIGINT it was sent (128 + 2), cleanly
