@@ -28,7 +28,10 @@ def test_ctrl_c_stops_the_graph_cleanly(tmp_path):
         "launch": {"nodes": ["player", "window", "estimator", "rtmodel", "recorder"], "mode": "single",
                    "params_files": ["window.yaml", "estimator.yaml", "rtmodel.yaml", "recorder.yaml"]},
         "rgf_player": {"ros__parameters": {"bag": str(repo_root() / "bags" / "case8_steady"), "rate": 1.0,
-                                           "loop": True, "wait_for_subscribers": 1, "exit_when_done": False}},
+                                           "loop": True, "wait_for_subscribers": 1, "exit_when_done": False,
+                                           # the graph's inputs only: it computes the rest itself (and the
+                                           # bag's /rgf/realtime predates RealTimeRgf's publisher_id/sequence)
+                                           "topics": ["/rgf/pressure", "/rgf/averages"]}},
         "rgf_estimator": {"ros__parameters": {"cylinders": [1]}},
         "rgf_recorder": {"ros__parameters": {"output_dir": str(tmp_path), "bag_name": "session",
                                              "chunk_interval_s": 0.1}},
