@@ -279,6 +279,8 @@ REALTIME = Table("RealTimeRgf", "rtmodel.model:RtResult", (
     stamp_field("input_stamp", "input_stamp_ns"),
     f64("input_to_publish_latency_s", "s"),
     text("reason"),
+    text("publisher_id"),
+    uint("sequence"),
 ), stamp="stamp_ns", frame="frame_id")
 
 TABLES: tuple[Table, ...] = (PRESSURE, AVERAGES, WINDOW, ESTIMATE, REALTIME)

@@ -23,6 +23,8 @@ from typing import Any
 
 from rclpy.node import Node
 
+from ..guard.params import ParamRule
+from ..guard.stream import make_publisher_id
 from ..ingest.checks import IngestConfig, check_averages
 from ..ingest.cycle_counter import OUTLIER, CycleCounterConfig, CycleCounterTracker, CycleVerdict
 from ..ingest.records import RejectCounter
@@ -68,6 +70,7 @@ class RtModelNode(RgfNodeMixin, Node):
         "diagnostics_period_s": 1.0,
         "log_throttle_s": 2.0,
     }
+    RUNTIME_PARAMS = {"log_throttle_s": ParamRule(float, 0.0, 3600.0)}
 
     def __init__(self, context=None, params: dict[str, Any] | None = None, name: str | None = None,
                  model=None):
@@ -93,6 +96,9 @@ class RtModelNode(RgfNodeMixin, Node):
         self.track = CycleCounterTracker(CycleCounterConfig(max_forward_cycles=n_jump, max_back_cycles=n_jump,
                                                             discard_after=2), "averages")
         self.messages_lost = 0
+        self.publisher_id = make_publisher_id(self.get_name())   # RealTimeRgf.publisher_id
+        self.sequence = 0                                          # RealTimeRgf.sequence of the last message
+        self.guard_topics([REALTIME], [AVERAGES])
         self.diag = Diagnostics(self, "realtime model", self._collect, float(self.p["diagnostics_period_s"]),
                                 hardware_id=str(self.p["frame_id"]))
 
@@ -112,7 +118,9 @@ class RtModelNode(RgfNodeMixin, Node):
         out = RtResult(cycle=cyc, engine_speed_rpm=av.engine_speed_rpm, intake_cam_phase_deg=av.intake_cam_phase_deg,
                        exhaust_cam_phase_deg=av.exhaust_cam_phase_deg, intake_pressure_pa=av.intake_manifold_pressure_pa,
                        exhaust_pressure_pa=av.exhaust_manifold_pressure_pa, calibration_id=self.cal_id,
+                       publisher_id=self.publisher_id, sequence=self.sequence + 1,
                        frame_id=msg.header.frame_id or str(self.p["frame_id"]), input_stamp_ns=sent)
+        self.sequence += 1
         chk = check_averages(av, self.ingest)
         if reason:       # quarantined cycle number: never a valid value
             out.rgf, out.in_range, out.valid, out.reason = math.nan, False, False, reason
@@ -169,6 +177,7 @@ class RtModelNode(RgfNodeMixin, Node):
     def _collect(self):
         vals = {
             "calibration_id": self.cal_id,
+            "publisher_id": self.publisher_id,
             "averages_received": self.rate.count,
             "averages_rate_hz": self.rate.rate_hz(),
             "published": self.published,
