@@ -9,12 +9,16 @@ The file holds a ``launch:`` section and, optionally, ROS parameter blocks
       params_files: [window.yaml, recorder.yaml]   # relative to this file, else config/nodes/
       duration_s: 0         # stop after this long, s; 0 = until Ctrl-C or the sources are done
       namespace: /          # the graph's namespace (topics and nodes move with it, e.g. /cell7)
+      allow_sim_time_switch: false   # true: use_sim_time may be set remotely (else read-only)
 
 ``--namespace /cell7`` (or ``launch.namespace``) puts every node in /cell7, as
 ``--ros-args -r __ns:=/cell7`` does: topics become /cell7/rgf/pressure, ...
 Parameter blocks select nodes by fully-qualified name as in rcl: ``rgf_window:``
 is the node in the root namespace only; ``/**/rgf_window:`` (the shipped files)
 matches it in any namespace, ``/cell7/rgf_window:`` only in /cell7.
+
+DDS discovery stays on loopback unless ROS_AUTOMATIC_DISCOVERY_RANGE is set;
+the effective range and domain id are logged at start.
 
 Ctrl-C (SIGINT) or SIGTERM stops the graph cleanly: sources first, a short
 drain, then the processing nodes, the recorder last (its bag is closed).
@@ -35,8 +39,8 @@ from typing import Any
 import yaml
 
 from ..paths import config_dir
-from .common import (NodeStartError, install_signal_handlers, interrupted_status, load_params, normalize_namespace,
-                     qualify)
+from .common import (NodeStartError, discovery_defaults, install_signal_handlers, interrupted_status, load_params,
+                     normalize_namespace, qualify)
 from .graph import NODES, STOP_ORDER, Graph, node_class
 
 SOURCES = ("testcell", "player")
@@ -53,6 +57,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--namespace", default=None, metavar="NS",
                         help="override launch.namespace: run the whole graph in NS (e.g. /cell7), "
                              "as -r __ns:=NS does; default /")
+    parser.add_argument("--allow-sim-time-switch", action="store_true",
+                        help="let other participants set use_sim_time on the nodes (read-only otherwise)")
 
 
 def read_launch(path: str | os.PathLike) -> tuple[dict[str, Any], list[Path]]:
@@ -99,9 +105,11 @@ def run(args: argparse.Namespace) -> int:
     except ValueError as exc:
         print(f"rgf launch: {exc}", file=sys.stderr)
         return 2
+    allow_sim = bool(args.allow_sim_time_switch or spec.get("allow_sim_time_switch", False))
+    discovery_defaults("rgf launch")
     if mode == "processes":
-        return run_processes(names, files, duration, ns)
-    return run_single(names, files, duration, ns)
+        return run_processes(names, files, duration, ns, allow_sim)
+    return run_single(names, files, duration, ns, allow_sim)
 
 
 def namespace_args(namespace: str) -> list[str]:
@@ -109,13 +117,17 @@ def namespace_args(namespace: str) -> list[str]:
     return [] if namespace == "/" else ["--ros-args", "-r", f"__ns:={namespace}"]
 
 
-def run_single(names: list[str], files: list[Path], duration_s: float, namespace: str = "/") -> int:
+def run_single(names: list[str], files: list[Path], duration_s: float, namespace: str = "/",
+               allow_sim_time_switch: bool = False) -> int:
     """All nodes in this process on one MultiThreadedExecutor."""
     import rclpy
     from rclpy.signals import SignalHandlerOptions
 
     params = {node_class(n).NODE_NAME: load_params(qualify(node_class(n).NODE_NAME, namespace), files)
               for n in names}
+    if allow_sim_time_switch:
+        for p in params.values():
+            p["allow_sim_time_switch"] = True
     ctx = rclpy.Context()
     rclpy.init(args=["rgf", *namespace_args(namespace)], context=ctx,
                signal_handler_options=SignalHandlerOptions.NO)
@@ -146,12 +158,15 @@ def run_single(names: list[str], files: list[Path], duration_s: float, namespace
             rclpy.shutdown(context=ctx)
 
 
-def run_processes(names: list[str], files: list[Path], duration_s: float, namespace: str = "/") -> int:
+def run_processes(names: list[str], files: list[Path], duration_s: float, namespace: str = "/",
+                  allow_sim_time_switch: bool = False) -> int:
     """One child process per node (same environment: discovery range and domain are inherited)."""
     stop = threading.Event()
     install_signal_handlers(stop)
     procs: dict[str, subprocess.Popen] = {}
     fargs = [a for f in files for a in ("--params-file", str(f))]
+    if allow_sim_time_switch:
+        fargs += ["-p", "allow_sim_time_switch:=true"]
     for n in [x for x in NODES if x in names]:
         cmd = [sys.executable, "-m", f"residual_estimator_ros.nodes.{n}_node", *fargs, *namespace_args(namespace)]
         # own process group: a terminal Ctrl-C reaches only us, and we stop the children in order

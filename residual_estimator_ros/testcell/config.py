@@ -149,6 +149,37 @@ class Convergence:
     balance_tol_rel: float = 5e-4       # |mass in - mass out| / mass in over the cycle
 
 
+class TruthModel(enum.Enum):
+    """Which cylinder sub-models the test cell's truth runs."""
+
+    SHARED = "shared"              # the estimator's own (Woschni, fixed-fraction blowby, file Cd)
+    INDEPENDENT = "independent"    # the test cell's own: section independent_truth
+
+
+@dataclass(frozen=True)
+class FlowBenchCd:
+    """The engine's own flow-bench Cd over the engine file's table, as factors at L/D points."""
+
+    l_over_d: tuple[float, ...]
+    intake_factor: tuple[float, ...]
+    exhaust_factor: tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class IndependentTruthConfig:
+    """What the real engine does differently from the analyst's engine file (every value an
+    engineering choice of the test-cell file)."""
+
+    t_wall_liner_k: float
+    t_wall_head_k: float
+    t_wall_piston_k: float
+    crevice_fraction_of_clearance: float    # crevice volume / clearance volume
+    blowby_area_m2: float                   # effective ring-pack leak area
+    flow_bench_cd: FlowBenchCd
+    heat_transfer: str = "hohenberg"        # in-cylinder correlation (only Hohenberg so far)
+    ht_multiplier: float = 1.0
+
+
 @dataclass(frozen=True)
 class TestCellConfig:
     """The test cell around an engine: ambient, pipes and volumes, controllers, convergence."""
@@ -164,6 +195,8 @@ class TestCellConfig:
     combustion: Combustion = field(default_factory=Combustion)
     controllers: Controllers = field(default_factory=Controllers)
     convergence: Convergence = field(default_factory=Convergence)
+    truth: TruthModel = TruthModel.SHARED
+    independent_truth: IndependentTruthConfig | None = None
     source: str = field(default="<dict>", compare=False)   # file it was read from (for errors)
 
     @classmethod
