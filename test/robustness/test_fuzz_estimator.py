@@ -2,7 +2,7 @@
 converged (NaN rgf and sigma, a reason in the status), never as a number marked good, and
 the estimator must not raise. The clean window of the same point converges (the control).
 
-The window is SPEC case 8 from the core simulation (estimate/synthetic.py), 40 kPa piezo
+The window is paper case 8 (docs/method.md §3) from the core simulation (estimate/synthetic.py), 40 kPa piezo
 offset. Kinds that pass the window node's checks (a window node would refuse the others
 before they reach the estimator) are the ones that matter most; a few that the window node
 refuses are included to show the estimator refuses them on its own too.
