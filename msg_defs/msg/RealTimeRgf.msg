@@ -13,3 +13,10 @@ float64 exhaust_pressure_pa   # input: exhaust manifold pressure, Pa
 bool in_range                 # false when any input was outside the calibration and clamped
 bool valid                    # false when inputs were missing/invalid (rgf is NaN then)
 string calibration_id         # identity of the calibration file used
+# Which inputs were clamped, and to what (all empty / equal to the inputs when in_range is true):
+string clamped_inputs                 # comma-separated input field names that were clamped ("" = none)
+float64 model_engine_speed_rpm        # speed the model was evaluated at, rev/min (NaN when not valid)
+float64 model_intake_cam_phase_deg    # intake cam advance the model used, crank deg (NaN when not valid)
+float64 model_exhaust_cam_phase_deg   # exhaust cam retard the model used, crank deg (NaN when not valid)
+float64 model_intake_pressure_pa      # intake pressure the model used, Pa (NaN when not valid)
+float64 model_exhaust_pressure_pa     # exhaust pressure the model used, Pa (NaN when not valid)

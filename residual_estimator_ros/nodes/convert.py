@@ -268,6 +268,12 @@ REALTIME = Table("RealTimeRgf", "rtmodel.model:RtResult", (
     flag("in_range"),
     flag("valid"),
     text("calibration_id"),
+    text("clamped_inputs"),
+    f64("model_engine_speed_rpm", "rev/min"),
+    f64("model_intake_cam_phase_deg", "deg"),
+    f64("model_exhaust_cam_phase_deg", "deg"),
+    f64("model_intake_pressure_pa", "Pa"),
+    f64("model_exhaust_pressure_pa", "Pa"),
 ), stamp="stamp_ns", frame="frame_id")
 
 TABLES: tuple[Table, ...] = (PRESSURE, AVERAGES, WINDOW, ESTIMATE, REALTIME)

@@ -65,14 +65,17 @@ class _Monitor:
             for old in [c for c in self.rt if c < int(m.cycle) - 2000]:
                 del self.rt[old]
 
-    def _truth(self, cycle: int) -> float:
-        tc = self.testcell
-        steps = sorted(tc.step_first_cycle.items(), key=lambda kv: kv[1])
-        t = math.nan
+    def _step(self, cycle: int) -> int:
+        """Schedule step of a cycle (-1 before the first)."""
+        steps = sorted(self.testcell.step_first_cycle.items(), key=lambda kv: kv[1])
+        step = -1
         for i, first in steps:
             if cycle >= first:
-                t = tc.truth.get(i, math.nan)
-        return t
+                step = i
+        return step
+
+    def _truth(self, cycle: int) -> float:
+        return self.testcell.truth.get(self._step(cycle), math.nan)
 
     def _on_est(self, m) -> None:
         if m.cylinder != 0:
@@ -86,12 +89,39 @@ class _Monitor:
         row = {"first": int(m.first_cycle), "last": int(m.last_cycle), "rt": rt, "rgf": m.rgf,
                "rgf_burned": m.rgf_burned,
                "sigma": m.rgf_sigma, "converged": bool(m.converged), "truth": truth, "status": m.status,
-               "intake": ip}
+               "intake": ip, "step": self._step(int(m.last_cycle))}
         self.rows.append(row)
         est = f"{100 * m.rgf:8.2f} +/- {100 * m.rgf_sigma:5.2f}" if m.converged else f"{'--':>21}"
         status = "ok" if m.converged else m.status[:60]
         print(f"{m.first_cycle:>6}-{m.last_cycle:<6} {ip:7.1f} {100 * rt:7.2f} {est:>21} "
               f"{'yes' if m.converged else 'no':>5} {100 * truth:6.2f}  {status}", file=self.stream, flush=True)
+
+
+def _mean(xs: list[float]) -> float:
+    return sum(xs) / len(xs) if xs else math.nan
+
+
+def truth_table(rows: list[dict[str, Any]]) -> list[str]:
+    """Summary lines: real-time minus truth next to estimate (burned gas) minus truth, per
+    schedule step (phaser point) and overall, over converged windows with a known truth."""
+    good = [r for r in rows if r["converged"] and math.isfinite(r["truth"]) and math.isfinite(r["rt"])]
+    if not good:
+        return []
+    out = ["rgf demo: against the test cell's truth (converged windows; % RGF; mean, max abs):",
+           f"{'step':>6} {'intake':>7} {'windows':>8} {'true':>6} {'real-time - truth':>20} {'estimate - truth':>20}"]
+
+    def line(label: str, intake: float, rs: list[dict[str, Any]]) -> str:
+        rt = [100 * (r["rt"] - r["truth"]) for r in rs]
+        est = [100 * (r["rgf_burned"] - r["truth"]) for r in rs]
+        truth = _mean([100 * r["truth"] for r in rs])
+        return (f"{label:>6} {intake:7.1f} {len(rs):8d} {truth:6.2f} {_mean(rt):+9.2f} {max(map(abs, rt)):9.2f}"
+                f"  {_mean(est):+9.2f} {max(map(abs, est)):9.2f}")
+
+    for step in sorted({r["step"] for r in good}):
+        rs = [r for r in good if r["step"] == step]
+        out.append(line(str(step), _mean([r["intake"] for r in rs]), rs))
+    out.append(line("all", math.nan, good))
+    return out
 
 
 def run(args: argparse.Namespace) -> int:
@@ -167,6 +197,8 @@ def run(args: argparse.Namespace) -> int:
         if rt_err:
             summary += f", real-time - estimate {100 * sum(rt_err) / len(rt_err):+.2f} % RGF mean"
         summary += f", bag {size:.1f} MB"
+        for ln in truth_table(rows):
+            print(ln)
         print(summary)
         if stop.is_set():
             print("rgf demo: interrupted (graph stopped in order, bag closed)", file=sys.stderr)

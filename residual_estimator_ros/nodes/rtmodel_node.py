@@ -122,6 +122,11 @@ class RtModelNode(RgfNodeMixin, Node):
                 self.counter.add("model_nan", f"cycle {cyc}: model returned NaN")
             elif not in_range:
                 self.out_of_range += 1
+                self._say_clamped(out)
+            else:
+                out.model_engine_speed_rpm, out.model_intake_cam_phase_deg = out.engine_speed_rpm, out.intake_cam_phase_deg
+                out.model_exhaust_cam_phase_deg = out.exhaust_cam_phase_deg
+                out.model_intake_pressure_pa, out.model_exhaust_pressure_pa = out.intake_pressure_pa, out.exhaust_pressure_pa
         else:
             self.counter.add(chk.reason, chk.detail)
             self.get_logger().warning(f"invalid averages [{chk.reason}] {chk.detail}",
@@ -133,6 +138,14 @@ class RtModelNode(RgfNodeMixin, Node):
         self.compute.add(t_done - t_in)
         # receipt -> publish: the rmw receive stamp is on the system clock
         self.latency.add((now_ns - recv_ns) * 1e-9 + (t_done - t_in) if recv_ns else t_done - t_in)
+
+    def _say_clamped(self, out: RtResult) -> None:
+        """Which inputs were clamped and the inputs the model used (only on the out-of-range path)."""
+        clamps, used = self.model.clamps(out.engine_speed_rpm, out.intake_cam_phase_deg, out.exhaust_cam_phase_deg,
+                                         out.intake_pressure_pa, out.exhaust_pressure_pa)
+        out.clamped_inputs = ",".join(c.name for c in clamps)
+        (out.model_engine_speed_rpm, out.model_intake_cam_phase_deg, out.model_exhaust_cam_phase_deg,
+         out.model_intake_pressure_pa, out.model_exhaust_pressure_pa) = used
 
     def _collect(self):
         vals = {

@@ -1,7 +1,7 @@
 """``rgf rtmodel {map,fit,report,export,eval}``: the real-time model's command line.
 
 map     run the mapping sweep (or N random held-out points) of a data source into a JSONL file
-fit     regress the coefficient tables from a sweep file into a calibration JSON
+fit     regress the coefficient tables from a sweep file (or recorded session bags) into a calibration JSON
 report  accuracy on held-out points (JSON stats, Figure-13 style plot)
 export  write the calibration as C header + source
 eval    evaluate the model at one point
@@ -40,7 +40,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     p.add_argument("--retry-failed", action="store_true", help="re-run points recorded as failed")
 
     p = sub.add_parser("fit", help="fit the coefficient tables; write a calibration JSON")
-    p.add_argument("--data", required=True, nargs="+", help="sweep JSONL file(s) of one source")
+    src = p.add_mutually_exclusive_group(required=True)
+    src.add_argument("--data", nargs="+", help="sweep JSONL file(s) of one source")
+    src.add_argument("--from-bags", nargs="+", metavar="BAG",
+                     help="recorded sessions (rosbag2 MCAP, e.g. from `rgf doe`): fit the steady, converged "
+                          "engine-mean ResidualEstimate windows and their CycleAverages")
+    p.add_argument("--target", default="rgf_burned", choices=["rgf_burned", "rgf"],
+                   help="--from-bags: estimate fitted (rgf_burned: burned gas at IVC, the test cell's definition)")
+    p.add_argument("--validation-fraction", type=float, default=0.2,
+                   help="--from-bags: fraction of operating points for validation (form choice)")
+    p.add_argument("--test-fraction", type=float, default=0.2,
+                   help="--from-bags: fraction of operating points for test (reported only)")
+    p.add_argument("--speed-tol", type=float, default=20.0, help="--from-bags: rev/min to a calibrated speed")
+    p.add_argument("--phase-tol", type=float, default=1.0, help="--from-bags: crank deg to a table node")
     p.add_argument("--grid", required=True, help="grid YAML: its rpm and phase lists are the table axes")
     p.add_argument("--form", default="auto", choices=["auto", *FORMS],
                    help="regression form; auto = best held-out (else in-sample) RMS of all forms")
@@ -130,6 +142,8 @@ def _cmd_fit(args) -> int:
     from .grid import MapGrid
 
     grid = MapGrid.load(args.grid)
+    if args.from_bags:
+        return _cmd_fit_bags(args, grid)
     header, data, files = _load_data(args.data)
     test = None
     if args.heldout:
@@ -163,6 +177,71 @@ def _cmd_fit(args) -> int:
     print(json.dumps(summary) if args.json else
           f"wrote {args.out} ({model.calibration_id}): {n_used} of {len(data)} points used, in-sample std "
           f"{100 * st['std']:.3f} % RGF, max {100 * st['max_abs']:.2f} % RGF")
+    return 0
+
+
+def _bag_digest(bag: str) -> dict[str, Any]:
+    from ..replay.bag_reader import bag_files
+
+    files = bag_files(bag)
+    return {"path": str(bag), "files": [{"name": f.name, "sha256": _sha256(f)} for f in files]}
+
+
+def _cmd_fit_bags(args, grid) -> int:
+    """``fit --from-bags``: calibration from recorded sessions, with a fit/validation/test split."""
+    from ..nodes.session_bags import read_session  # ROS glue: CDR decoding needs rclpy
+    from .fit import best_form, compare_forms, evaluate_on, error_stats, fit_model
+    from .sessions import SPLITS, SplitFractions, assign_splits, fit_data, session_windows, snap_to_axes
+
+    windows, bags = [], []
+    for bag in args.from_bags:
+        est, avs = read_session(bag)
+        ws = session_windows(str(bag), est, avs, target=args.target)
+        windows += ws
+        bags.append({**_bag_digest(bag), "estimates": len(est), "averages": len(avs), "windows": len(ws),
+                     "windows_used": sum(w.used for w in ws)})
+        print(f"[fit] {bag}: {len(ws)} engine-mean windows, {sum(w.used for w in ws)} steady and converged",
+              file=sys.stderr)
+    snap_to_axes(windows, grid.rpm, grid.intake_phase_deg, grid.exhaust_phase_deg, args.speed_tol, args.phase_tol)
+    points = assign_splits(windows, SplitFractions(args.validation_fraction, args.test_fraction))
+    data = {s: fit_data(windows, s) for s in SPLITS}
+    if len(data["fit"]) == 0:
+        raise ValueError(f"no steady, converged window in the fit split of {len(args.from_bags)} bag(s) "
+                         f"({len(windows)} windows; reasons: {sorted({w.reason for w in windows if not w.used})[:5]})")
+    val = data["validation"] if len(data["validation"]) else None
+    form, comparison = args.form, None
+    if form == "auto":
+        comparison = compare_forms(data["fit"], val, grid.rpm, grid.intake_phase_deg, grid.exhaust_phase_deg,
+                                   list(FORMS), lam=args.lam, max_rgf=args.max_rgf)
+        form = best_form(comparison)
+        print(f"[fit] chosen form on {'validation' if val is not None else 'in-sample'} RMS: {form}", file=sys.stderr)
+    prov: dict[str, Any] = {
+        "grid": grid.to_dict(), "data_source": {"kind": "recorded sessions (ResidualEstimate windows)",
+                                                "target": args.target, "engine": grid.engine},
+        "bags": bags, "n_points_fit": len(data["fit"]),
+        "split": {"method": "whole operating points by sha256 of the point key",
+                  "fractions": {"validation": args.validation_fraction, "test": args.test_fraction},
+                  "points": points, "windows": {s: len(data[s]) for s in SPLITS},
+                  "use": {"fit": "regression", "validation": "every choice (form)", "test": "reported only"}},
+        "windows": [w.to_dict() for w in windows],
+    }
+    if comparison is not None:
+        prov["form_comparison"] = {"basis": "validation" if val is not None else "in_sample", "results": comparison}
+    model = fit_model(data["fit"], grid.rpm, grid.intake_phase_deg, grid.exhaust_phase_deg, form=form,
+                      lam=args.lam, engine=grid.engine, provenance=prov, max_rgf=args.max_rgf)
+    for s in ("validation", "test"):
+        if len(data[s]):
+            ev = evaluate_on(model, data[s])
+            model.provenance[f"{s}_stats"] = {"all": ev["all"], "in_range": ev["in_range"],
+                                              "n_out_of_range": ev["n_out_of_range"]}
+    model.save(args.out)
+    st = model.provenance["fit"]["stats_in_sample"]
+    test_st = model.provenance.get("test_stats", {}).get("all", error_stats([]))
+    summary = {"calibration": args.out, "calibration_id": model.calibration_id, "form": form,
+               "windows": {s: len(data[s]) for s in SPLITS}, "in_sample": st, "test": test_st}
+    print(json.dumps(summary) if args.json else
+          f"wrote {args.out} ({model.calibration_id}): {len(data['fit'])} fit windows, in-sample rms "
+          f"{100 * st['rms']:.3f} % RGF; test ({len(data['test'])} windows) rms {100 * test_st['rms']:.3f} % RGF")
     return 0
 
 
@@ -229,11 +308,16 @@ def _cmd_eval(args) -> int:
     from .model import RtModel
 
     m = RtModel.load(args.calibration)
-    rgf, ok = m.evaluate(args.rpm, args.intake, args.exhaust, args.p_int, args.p_exh)
+    x = (args.rpm, args.intake, args.exhaust, args.p_int, args.p_exh)
+    rgf, ok = m.evaluate(*x)
+    clamps, _used = m.clamps(*x)
     if args.json:
-        print(json.dumps({"rgf": rgf, "in_range": ok, "calibration_id": m.calibration_id}))
+        print(json.dumps({"rgf": rgf, "in_range": ok, "calibration_id": m.calibration_id,
+                          "clamped": [{"input": c.name, "value": c.value, "clamped_to": c.clamped_to,
+                                       "reason": c.reason} for c in clamps]}))
     else:
-        print(f"RGF {100 * rgf:.2f} %" + ("" if ok else " (inputs clamped to the calibrated range)"))
+        print(f"RGF {100 * rgf:.2f} %" + ("" if ok else " (inputs clamped to the calibrated range: "
+                                          + "; ".join(c.describe() for c in clamps) + ")"))
     return 0
 
 

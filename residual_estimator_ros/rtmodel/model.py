@@ -64,6 +64,32 @@ class RtResult:
     calibration_id: str = ""
     stamp_ns: int = 0                         # time of publication, ns
     frame_id: str = ""
+    # which inputs were clamped (comma-separated input field names, "" when in range) and the
+    # inputs the model was evaluated at (equal to the inputs unless clamped; NaN when not valid)
+    clamped_inputs: str = ""
+    model_engine_speed_rpm: float = math.nan        # rev/min
+    model_intake_cam_phase_deg: float = math.nan    # crank deg
+    model_exhaust_cam_phase_deg: float = math.nan   # crank deg
+    model_intake_pressure_pa: float = math.nan      # Pa
+    model_exhaust_pressure_pa: float = math.nan     # Pa
+
+
+# RtResult / RealTimeRgf input field names, in the order of RtModel.evaluate's arguments
+RT_INPUTS = ("engine_speed_rpm", "intake_cam_phase_deg", "exhaust_cam_phase_deg", "intake_pressure_pa",
+             "exhaust_pressure_pa")
+
+
+@dataclass(frozen=True)
+class Clamp:
+    """One input clamped to the calibrated range: which, from what, to what and why."""
+
+    name: str          # input field name (RT_INPUTS)
+    value: float       # the input, in its unit
+    clamped_to: float  # the value the model used, same unit
+    reason: str        # "below range", "above range" or "below the mapped P_int limit"
+
+    def describe(self) -> str:
+        return f"{self.name} {self.value:.6g} -> {self.clamped_to:.6g} ({self.reason})"
 
 
 @dataclass
@@ -192,6 +218,47 @@ class RtModel:
                 r = 0.0 if s < 0.0 else (1.0 if s > 1.0 else s)
             out += wk * r
         return out, ok
+
+    def clamps(self, rpm: float, intake_phase_deg: float, exhaust_phase_deg: float,
+               p_int_pa: float, p_exh_pa: float) -> tuple[list[Clamp], tuple[float, ...]]:
+        """Which inputs :meth:`evaluate` clamps, and the five inputs it evaluates the model at.
+
+        Empty list exactly when ``evaluate`` says in range (finite inputs); kept apart from
+        ``evaluate`` so the per-cycle path pays for it only when an input is out of range."""
+        x = [float(v) for v in (rpm, intake_phase_deg, exhaust_phase_deg, p_int_pa, p_exh_pa)]
+        if not all(math.isfinite(v) for v in x):
+            return [], (math.nan,) * 5
+        limits = ((self._rpm_l[0], self._rpm_l[-1]), (self._ip_l[0], self._ip_l[-1]),
+                  (self._ep_l[0], self._ep_l[-1]), self.p_int_range_pa, self.p_exh_range_pa)
+        out: list[Clamp] = []
+        used = list(x)
+        for n, (lo, hi) in enumerate(limits):
+            if x[n] < lo:
+                used[n] = lo
+                out.append(Clamp(RT_INPUTS[n], x[n], lo, "below range"))
+            elif x[n] > hi:
+                used[n] = hi
+                out.append(Clamp(RT_INPUTS[n], x[n], hi, "above range"))
+        plo = self._p_int_min_at(used[0], used[1], used[2])
+        if used[3] < plo:
+            out = [c for c in out if c.name != "intake_pressure_pa"]
+            out.append(Clamp("intake_pressure_pa", x[3], plo, "below the mapped P_int limit"))
+            used[3] = plo
+        return out, tuple(used)
+
+    def _p_int_min_at(self, rpm: float, ip: float, ep: float) -> float:
+        """Lowest mapped P_int at clamped (rpm, phases), interpolated like the coefficients, Pa."""
+        ig, eg, rg = self._ip_l, self._ep_l, self._rpm_l
+        i, ti = _bracket(ig, ip)
+        j, tj = _bracket(eg, ep)
+        k, tk = _bracket(rg, rpm)
+        q = self.p_int_min_pa
+        i1, j1, k1 = min(i + 1, len(ig) - 1), min(j + 1, len(eg) - 1), min(k + 1, len(rg) - 1)
+        out = 0.0
+        for kk, wk in ((k, 1.0 - tk), (k1, tk)):
+            out += wk * ((1 - ti) * (1 - tj) * q[kk, i, j] + (1 - ti) * tj * q[kk, i, j1]
+                         + ti * (1 - tj) * q[kk, i1, j] + ti * tj * q[kk, i1, j1])
+        return float(out)
 
     def evaluate_compiled(self, rpm: float, intake_phase_deg: float, exhaust_phase_deg: float,
                           p_int_pa: float, p_exh_pa: float) -> tuple[float, bool]:

@@ -6,8 +6,10 @@ a header with the source description: resuming with a different source is an
 error, so one file never mixes data from two models.
 
 Backends: ``serial``, ``process`` (local cores, concurrent.futures; default),
-``ray`` and ``dask`` (optional packages, imported only when chosen; set
-``RAY_ADDRESS`` / ``DASK_SCHEDULER_ADDRESS`` to use an existing cluster).
+``dask`` (dask.distributed: a LocalCluster of worker processes on loopback, or an
+existing cluster at ``DASK_SCHEDULER_ADDRESS``; pinned in requirements/python.txt and
+tested) and ``ray`` (optional package, imported only when chosen; ``RAY_ADDRESS``
+selects an existing cluster; not installed or tested here).
 """
 
 from __future__ import annotations
@@ -146,13 +148,25 @@ def _iter_dask(source, points, workers):
         raise BackendUnavailable("sweep backend 'dask' needs the optional package 'dask[distributed]' "
                                  "(pip install 'dask[distributed]'); it is not installed") from None
     addr = os.environ.get("DASK_SCHEDULER_ADDRESS")
-    client = Client(addr) if addr else Client(n_workers=workers or os.cpu_count(), threads_per_worker=1)
+    cluster = None
+    if addr:
+        client = Client(addr)
+    else:
+        from dask.distributed import LocalCluster
+
+        # worker processes (the sources hold the GIL), loopback only, no dashboard web server
+        cluster = LocalCluster(n_workers=workers or os.cpu_count(), threads_per_worker=1, processes=True,
+                               host="127.0.0.1", dashboard_address=None)
+        client = Client(cluster)
     try:
-        futs = [client.submit(evaluate_point, source, p, pure=False) for p in points]
+        src = client.scatter(source, broadcast=True)  # sent once per worker, not once per point
+        futs = [client.submit(evaluate_point, src, p, pure=False) for p in points]
         for f in dask_completed(futs):
             yield f.result()
     finally:
         client.close()
+        if cluster is not None:
+            cluster.close()
 
 
 def code_version() -> dict[str, Any]:
@@ -194,6 +208,16 @@ def check_backend(backend: str) -> None:
                                      "(pip install 'dask[distributed]'); it is not installed") from None
 
 
+def _drop_torn_tail(path: Path) -> None:
+    """Cut a last line without its newline (a run killed mid-write), so appended records start clean."""
+    if not path.exists():
+        return
+    data = path.read_bytes()
+    if data and not data.endswith(b"\n"):
+        with path.open("r+b") as fh:
+            fh.truncate(data.rfind(b"\n") + 1)
+
+
 def run_sweep(points: Iterable[MapPoint], source: RgfSource, out_path: str | Path, *,
               backend: str = "process", workers: int | None = None, progress: bool = True,
               retry_failed: bool = False, label: str = "sweep",
@@ -220,6 +244,7 @@ def run_sweep(points: Iterable[MapPoint], source: RgfSource, out_path: str | Pat
             todo.append(p)
     t0 = time.perf_counter()
     out_path.parent.mkdir(parents=True, exist_ok=True)
+    _drop_torn_tail(out_path)
     n_ok = n_fail = 0
     with out_path.open("a") as fh:
         if header is None:

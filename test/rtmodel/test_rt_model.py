@@ -160,3 +160,29 @@ def test_bad_grids_are_rejected():
         RtModel(form="fox", rpm=np.array([1000.0]), intake_phase_deg=np.array([0.0]),
                 exhaust_phase_deg=np.array([0.0]), coef=np.zeros((2, 1, 1, 3)),
                 p_int_range_pa=(5e4, 9e4), p_exh_range_pa=(1e5, 1e5))
+
+
+def test_clamps_name_exactly_what_evaluate_clamps():
+    """``clamps`` lists an input iff ``evaluate`` flags the point, and evaluating the model at the
+    values it reports gives the same RGF, in range."""
+    m = random_model("flow_log", seed=5)
+    rng = np.random.default_rng(11)
+    lo = np.array([m.rpm[0], m.intake_phase_deg[0], m.exhaust_phase_deg[0], m.p_int_range_pa[0], m.p_exh_range_pa[0]])
+    hi = np.array([m.rpm[-1], m.intake_phase_deg[-1], m.exhaust_phase_deg[-1], m.p_int_range_pa[1],
+                   m.p_exh_range_pa[1]])
+    n_out = 0
+    for _ in range(400):
+        x = lo + (hi - lo) * rng.uniform(-0.2, 1.2, 5)
+        r, ok = m.evaluate(*x)
+        clamps, used = m.clamps(*x)
+        assert ok == (not clamps)
+        n_out += not ok
+        r_used, ok_used = m.evaluate(*used)
+        assert ok_used and r_used == pytest.approx(r, abs=1e-12)
+        for c in clamps:
+            assert c.clamped_to == used[["engine_speed_rpm", "intake_cam_phase_deg", "exhaust_cam_phase_deg",
+                                         "intake_pressure_pa", "exhaust_pressure_pa"].index(c.name)]
+            assert c.name in c.describe() and c.reason
+    assert 50 < n_out < 400
+    clamps, used = m.clamps(2000.0, math.nan, 20.0, 6e4, 1e5)  # non-finite: invalid, not a clamp
+    assert clamps == [] and all(math.isnan(v) for v in used)

@@ -64,3 +64,18 @@ def test_demo_values_are_plausible_and_monotone_in_map(demo):
 def test_file_is_plain_json_with_units():
     d = json.loads(CAL.read_text())
     assert d["units"]["pressure"] == "Pa" and d["format"] == "rgf-rtmodel-calibration"
+
+
+def test_readme_eval_example_is_an_in_range_point(capsys):
+    """The README's `rgf rtmodel eval` example runs in range (no input clamped)."""
+    import re
+    import shlex
+
+    from residual_estimator_ros.cli import main
+
+    line = next(ln for ln in (repo_root() / "README.md").read_text().splitlines() if "rtmodel eval --" in ln)
+    argv = shlex.split(re.sub(r"^\$R\s+", "", line.split("#")[0].strip()))
+    capsys.readouterr()
+    assert main(argv + ["--json"]) == 0
+    ev = json.loads(capsys.readouterr().out)
+    assert ev["in_range"] and ev["clamped"] == [] and 0 < ev["rgf"] < 1

@@ -46,6 +46,8 @@ def test_sweep_writes_and_resumes(tmp_path):
     out.write_text("\n".join(text[:-1]) + "\n" + text[-1][:20])
     s3 = run_sweep(pts, SyntheticSource(), out, backend="serial", progress=False)
     assert s3.done == 1
+    _h, recs = read_records(out)  # the torn fragment was cut, not glued to the new record
+    assert sorted(r["key"] for r in recs) == sorted(p.key() for p in pts)
 
 
 def test_resume_with_another_source_is_refused(tmp_path):
