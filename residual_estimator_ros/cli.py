@@ -26,6 +26,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "export": ("residual_estimator_ros.nodes.export_cli", "bag -> MDF4/CSV: estimates, real-time RGF, cycle averages"),
     "launch": ("residual_estimator_ros.nodes.launch", "start a configured graph of nodes (ros2 launch stand-in)"),
     "demo": ("residual_estimator_ros.nodes.demo", "run the whole graph on the simulated test cell"),
+    "doe": ("residual_estimator_ros.nodes.doe", "record a design-of-experiments session (rtmodel calibration)"),
     "info": ("residual_estimator_ros.nodes.selftest", "print versions and the install check"),
 }
 

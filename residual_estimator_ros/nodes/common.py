@@ -164,6 +164,13 @@ class LatencyStats:
     def percentile_ms(self, q: float) -> float:
         return float(np.percentile(np.fromiter(self._v, float), q) * 1e3) if self._v else math.nan
 
+    def percentiles_ms(self, qs: Sequence[float]) -> list[float]:
+        """Several percentiles from one copy of the values (a diagnostics timer on a real-time
+        executor must be short: every callback waits behind it)."""
+        if not self._v:
+            return [math.nan] * len(qs)
+        return [float(v) * 1e3 for v in np.percentile(np.fromiter(self._v, float, len(self._v)), qs)]
+
     def values(self) -> np.ndarray:
         return np.fromiter(self._v, float)
 

@@ -60,6 +60,7 @@ class RtModelNode(RgfNodeMixin, Node):
         "queue_depth": 500,                   # averages subscription depth, messages (catch up, never lose)
         "diagnostics_period_s": 1.0,
         "log_throttle_s": 2.0,
+        "stats_window": 2000,                 # cycles the latency percentiles cover (80 s at 25 cycles/s)
     }
 
     def __init__(self, context=None, params: dict[str, Any] | None = None, name: str | None = None,
@@ -77,9 +78,10 @@ class RtModelNode(RgfNodeMixin, Node):
         self.create_subscription(CycleAverages, AVERAGES, guarded(self, self.counter, self._on_averages),
                                  data_qos(int(self.p["queue_depth"])))
         self.rate = RateMeter()
-        self.latency = LatencyStats()
-        self.compute = LatencyStats()
-        self.transport = LatencyStats()
+        keep = int(self.p["stats_window"])  # bounded: the diagnostics timer's cost grows with it
+        self.latency = LatencyStats(keep)
+        self.compute = LatencyStats(keep)
+        self.transport = LatencyStats(keep)
         self.published = 0
         self.out_of_range = 0
         self._last_cycle: int | None = None
@@ -148,18 +150,20 @@ class RtModelNode(RgfNodeMixin, Node):
          out.model_intake_pressure_pa, out.model_exhaust_pressure_pa) = used
 
     def _collect(self):
+        lat50, lat99, lat100 = self.latency.percentiles_ms((50, 99, 100))
+        c50, c99 = self.compute.percentiles_ms((50, 99))
         vals = {
             "calibration_id": self.cal_id,
             "averages_received": self.rate.count,
             "averages_rate_hz": self.rate.rate_hz(),
             "published": self.published,
             "out_of_calibrated_range": self.out_of_range,
-            "latency_p50_ms": self.latency.percentile_ms(50),
-            "latency_p99_ms": self.latency.percentile_ms(99),
-            "latency_max_ms": self.latency.percentile_ms(100),
-            "compute_p50_ms": self.compute.percentile_ms(50),
-            "compute_p99_ms": self.compute.percentile_ms(99),
-            "transport_latency_p50_ms": self.transport.percentile_ms(50),
+            "latency_p50_ms": lat50,
+            "latency_p99_ms": lat99,
+            "latency_max_ms": lat100,
+            "compute_p50_ms": c50,
+            "compute_p99_ms": c99,
+            "transport_latency_p50_ms": self.transport.percentiles_ms((50,))[0],
             **reject_values(self.counter, "invalid"),
         }
         if self.counter.total():
@@ -167,9 +171,23 @@ class RtModelNode(RgfNodeMixin, Node):
         return Diagnostics.OK, "ok", vals
 
 
+class _FrozenHeapRtModelNode(RtModelNode):
+    """The node of the rgf_rtmodel executable: after start-up its objects (rclpy, numpy, the
+    calibration: ~36k objects, a 70 ms full collection) move to the permanent generation, so a
+    cyclic-GC pass on the per-cycle path does not walk them."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        import gc
+
+        self._collect()  # first-call costs (numpy percentile set-up) before the first cycle, not on it
+        gc.collect()
+        gc.freeze()
+
+
 def main(argv=None) -> int:
     # one subscription and a timer: the single-threaded executor has the least latency
-    return run_single_node(RtModelNode, "rtmodel", argv, __doc__.splitlines()[0], threads=1)
+    return run_single_node(_FrozenHeapRtModelNode, "rtmodel", argv, __doc__.splitlines()[0], threads=1)
 
 
 if __name__ == "__main__":

@@ -43,6 +43,8 @@ class TestCellNode(RgfNodeMixin, Node):
         "schedule.exhaust_phase_deg": [math.nan],  # per step, crank deg retard; NaN = the case's
         "schedule.map_pa": [math.nan],     # per step, Pa; NaN = the case's (load steps)
         "schedule.duration_s": [10.0],     # per step, s of engine time
+        "schedule.rpm": [math.nan],        # per step, rev/min; set (with p_exh_pa) = a DOE step (`rgf doe`)
+        "schedule.p_exh_pa": [math.nan],   # per step, Pa: the exhaust back-pressure target of a DOE step
         "loop_schedule": False,            # start the schedule again at the end
         "precompute_all": False,           # simulate every point before streaming (else stream while the next converges)
         "n_record_cycles": 20,             # distinct cycles simulated per point, dimensionless

@@ -33,9 +33,18 @@ class StepSpec:
     exhaust_phase_deg: float | None = None
     map_pa: float | None = None
     duration_s: float = 10.0                  # s of engine time (cycles = duration * rpm / 120)
+    rpm: float | None = None                  # DOE step: speed, rev/min (with p_exh_pa)
+    p_exh_pa: float | None = None             # DOE step: exhaust pressure target, Pa (with rpm)
 
     def key(self) -> dict[str, Any]:
-        return {"case": self.case, "ip": self.intake_phase_deg, "ep": self.exhaust_phase_deg, "map": self.map_pa}
+        k = {"case": self.case, "ip": self.intake_phase_deg, "ep": self.exhaust_phase_deg, "map": self.map_pa}
+        if self.is_doe:  # only then: the cache keys of ordinary steps stay what they were
+            k.update(rpm=self.rpm, pexh=self.p_exh_pa)
+        return k
+
+    @property
+    def is_doe(self) -> bool:
+        return self.rpm is not None or self.p_exh_pa is not None
 
 
 def _opt(v: Any) -> float | None:
@@ -64,7 +73,14 @@ def schedule_from_params(p: dict[str, Any]) -> list[StepSpec]:
 
     ip, ep = arr("schedule.intake_phase_deg", math.nan), arr("schedule.exhaust_phase_deg", math.nan)
     mp, du = arr("schedule.map_pa", math.nan), arr("schedule.duration_s", 10.0)
-    return [StepSpec(c, _opt(a), _opt(b), _opt(m), float(d)) for c, a, b, m, d in zip(cases, ip, ep, mp, du)]
+    rpm, pe = arr("schedule.rpm", math.nan), arr("schedule.p_exh_pa", math.nan)
+    steps = [StepSpec(c, _opt(a), _opt(b), _opt(m), float(d), _opt(r), _opt(x))
+             for c, a, b, m, d, r, x in zip(cases, ip, ep, mp, du, rpm, pe)]
+    for n, s in enumerate(steps):
+        if s.is_doe and None in (s.rpm, s.p_exh_pa, s.intake_phase_deg, s.exhaust_phase_deg, s.map_pa):
+            raise ValueError(f"step {n}: a DOE step (schedule.rpm / schedule.p_exh_pa set) needs speed, both "
+                             "phases, MAP and P_exh")
+    return steps
 
 
 def build_point(engine: str, step: StepSpec):
@@ -73,6 +89,14 @@ def build_point(engine: str, step: StepSpec):
     from ..testcell.cases import load_cases
 
     cases = load_cases(engine)
+    if step.is_doe:
+        # a DOE step is a mapping point: built exactly as the mapping sweep's test-cell source
+        # builds it (template case's cams, AFR, burn; MAP and P_exh controlled, fuel follows air)
+        from ..rtmodel.grid import MapPoint
+        from ..rtmodel.sources import TestCellSource
+
+        return TestCellSource(engine=engine, template_case=step.case).operating_point(
+            MapPoint(step.rpm, step.intake_phase_deg, step.exhaust_phase_deg, step.map_pa, step.p_exh_pa))
     if step.case not in cases:
         raise ValueError(f"case {step.case!r} not in config/cases/{engine}.yaml (have {sorted(cases)[:10]}...)")
     op = cases[step.case]

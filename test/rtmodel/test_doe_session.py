@@ -1,0 +1,88 @@
+"""Calibration from a recorded session, end to end: a simulated DOE session (test cell, window,
+estimator, recorder) -> bag -> `rgf rtmodel fit --from-bags` -> the calibration evaluated
+against the test cell's own truth at operating points the DOE did not visit.
+
+The truth is the test cell (testcell/: 1-D wave action), the fit target the estimator's
+burned-gas RGF (estimate/: single-cylinder simulation fitted to the recorded signals), so
+the figure is the whole chain's error: estimator error + the real-time form + interpolation
+on a 2 x 2 phaser table. Test-cell runs are cached (out/cache/testcell, and the truth points
+in out/cache/doe_truth.jsonl), so only a first run pays the seconds per point."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from residual_estimator_ros.cli import main
+from residual_estimator_ros.paths import config_dir, repo_root
+from residual_estimator_ros.rtmodel.doe import DoePlan
+from residual_estimator_ros.rtmodel.grid import MapPoint
+from residual_estimator_ros.rtmodel.model import RtModel
+from residual_estimator_ros.rtmodel.sessions import SPLITS
+from residual_estimator_ros.rtmodel.sources import TestCellSource
+from residual_estimator_ros.rtmodel.sweep import read_records, run_sweep
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
+PLAN = config_dir() / "doe" / "gm42_l6_small.yaml"
+GRID = config_dir() / "doe" / "gm42_l6_small_grid.yaml"
+# inside the DOE's box, none of them visited: phases between the table nodes, MAP between the levels
+UNVISITED = [MapPoint(1400.0, 40.0, 50.0, 0.75e5, 1.05e5), MapPoint(1400.0, 35.0, 55.0, 0.8e5, 1.05e5),
+             MapPoint(1400.0, 45.0, 45.0, 0.7e5, 1.05e5)]
+
+
+@pytest.fixture(scope="module")
+def doe_calibration(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("doe")
+    assert main(["doe", "--plan", str(PLAN), "--out", str(tmp), "--bag-name", "doe"]) == 0
+    cal = tmp / "doe_cal.json"
+    assert main(["rtmodel", "fit", "--from-bags", str(tmp / "doe"), "--grid", str(GRID), "--form", "auto",
+                 "--validation-fraction", "0.15", "--test-fraction", "0.15", "--out", str(cal), "--json"]) == 0
+    return tmp / "doe", RtModel.load(cal)
+
+
+def test_provenance_records_bags_windows_and_a_disjoint_split(doe_calibration):
+    bag, model = doe_calibration
+    prov = model.provenance
+    assert prov["bags"][0]["path"] == str(bag) and all(len(f["sha256"]) == 64 for f in prov["bags"][0]["files"])
+    ws = prov["windows"]
+    used = [w for w in ws if w["used"]]
+    assert used and all(w["split"] in SPLITS for w in used)
+    assert all(w["reason"] for w in ws if not w["used"])  # every unused window says why
+    pts = prov["split"]["points"]
+    assert not (set(pts["fit"]) & set(pts["validation"]) or set(pts["fit"]) & set(pts["test"])
+                or set(pts["validation"]) & set(pts["test"]))
+    for w in used:  # whole operating points go to one split
+        assert w["point"] in pts[w["split"]]
+    assert prov["fit"]["n_points_used"] == prov["split"]["windows"]["fit"] > 0
+    plan = DoePlan.load(PLAN)
+    visited = {(p.intake_phase_deg, p.exhaust_phase_deg) for p in plan.points}
+    assert {(w["intake_phase_deg"], w["exhaust_phase_deg"]) for w in used} <= visited
+
+
+def test_fit_from_the_session_against_truth_at_unvisited_points(doe_calibration, capsys):
+    _bag, model = doe_calibration
+    visited = DoePlan.load(PLAN).visited()
+    assert not {p.key() for p in UNVISITED} & visited
+    truth_file = repo_root() / "out" / "cache" / "doe_truth.jsonl"
+    run_sweep(UNVISITED, TestCellSource(engine="gm42_l6", template_case="8"), truth_file, backend="serial",
+              progress=False, label="doe truth")
+    _h, recs = read_records(truth_file)
+    by_key = {r["key"]: r for r in recs}
+    rows = [by_key[p.key()] for p in UNVISITED]
+    assert all(r["ok"] for r in rows), [r.get("error") for r in rows]
+    err, in_range = [], []
+    for p, r in zip(UNVISITED, rows):
+        rgf, ok = model.evaluate(p.rpm, p.intake_phase_deg, p.exhaust_phase_deg, r["p_int_pa"], r["p_exh_pa"])
+        err.append(rgf - r["rgf"])
+        in_range.append(ok)
+    err = np.array(err)
+    rms, bias, worst = float(np.sqrt(np.mean(err**2))), float(err.mean()), float(np.abs(err).max())
+    with capsys.disabled():
+        print(f"\nDOE fit vs test-cell truth at {len(err)} unvisited points: RMS {100 * rms:.2f} % RGF, "
+              f"bias {100 * bias:+.2f}, worst {100 * worst:.2f}, in range {sum(in_range)}/{len(err)}; "
+              f"errors {[round(100 * e, 2) for e in err]}")
+    assert all(math.isfinite(e) for e in err)
+    # the whole chain (estimator + form + 2 x 2 table) must stay within a few % RGF of the truth
+    assert rms < 0.03 and worst < 0.05
