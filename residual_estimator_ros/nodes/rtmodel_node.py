@@ -74,6 +74,7 @@ class RtModelNode(RgfNodeMixin, Node):
         from residual_estimator_msgs.msg import CycleAverages, RealTimeRgf
 
         self.pub = self.create_publisher(RealTimeRgf, REALTIME, data_qos(10))
+        self._msg = RealTimeRgf()  # reused per cycle (to_msg sets every field): saves the constructor
         self.counter = RejectCounter()
         self.create_subscription(CycleAverages, AVERAGES, guarded(self, self.counter, self._on_averages),
                                  data_qos(int(self.p["queue_depth"])))
@@ -134,7 +135,7 @@ class RtModelNode(RgfNodeMixin, Node):
             self.get_logger().warning(f"invalid averages [{chk.reason}] {chk.detail}",
                                       throttle_duration_sec=float(self.p["log_throttle_s"]))
         out.stamp_ns = time.time_ns()
-        self.pub.publish(to_msg(out))
+        self.pub.publish(to_msg(out, self._msg))  # filled in place: publish() serializes it at once
         self.published += 1
         t_done = time.perf_counter()
         self.compute.add(t_done - t_in)
