@@ -18,6 +18,7 @@ rgf_testcell:
 rgf_estimator:
   ros__parameters:
     cylinders: [1, 4]
+    startup_timeout_s: 900.0      # a first session on a fresh clone compiles the numba kernels (minutes under load)
 
 rgf_window:
   ros__parameters:

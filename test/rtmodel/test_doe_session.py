@@ -6,7 +6,7 @@ The truth is the test cell (testcell/: 1-D wave action), the fit target the esti
 burned-gas RGF (estimate/: single-cylinder simulation fitted to the recorded signals), so
 the figure is the whole chain's error: estimator error + the real-time form + interpolation
 on a 2 x 2 phaser table. Test-cell runs are cached (out/cache/testcell, and the truth points
-in out/cache/doe_truth.jsonl), so only a first run pays the seconds per point."""
+in out/cache/doe_truth_<test-cell fingerprint>.jsonl), so only a first run pays the seconds per point."""
 
 import json
 import math
@@ -65,7 +65,10 @@ def test_fit_from_the_session_against_truth_at_unvisited_points(doe_calibration,
     _bag, model = doe_calibration
     visited = DoePlan.load(PLAN).visited()
     assert not {p.key() for p in UNVISITED} & visited
-    truth_file = repo_root() / "out" / "cache" / "doe_truth.jsonl"
+    from residual_estimator_ros.nodes.testcell_worker import code_fingerprint
+
+    # cached per test-cell model (fingerprint of its sources and config files): never a stale truth
+    truth_file = repo_root() / "out" / "cache" / f"doe_truth_{code_fingerprint()[:16]}.jsonl"
     run_sweep(UNVISITED, TestCellSource(engine="gm42_l6", template_case="8"), truth_file, backend="serial",
               progress=False, label="doe truth")
     _h, recs = read_records(truth_file)
