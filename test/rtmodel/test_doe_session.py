@@ -88,8 +88,8 @@ def test_fit_from_the_session_against_truth_at_unvisited_points(doe_calibration,
               f"bias {100 * bias:+.2f}, worst {100 * worst:.2f}, in range {sum(in_range)}/{len(err)}; "
               f"errors {[round(100 * e, 2) for e in err]}")
     assert all(math.isfinite(e) for e in err) and all(in_range)
-    # A sanity bound, not the accuracy goal: on 2026-12-17 (load 20) the session gave 7 usable
-    # windows (6 of 22 estimates converged; 5 fit, 2 test), too few for a 2 x 2 x 3-coefficient
-    # table, and the calibration read RMS 7.2 % RGF high (bias +7.2, worst 7.9) at these points.
+    # A sanity bound, not the accuracy goal: on 2026-12-17 (load 20) the session gave 7-14 usable
+    # windows, too few for a 2 x 2 x 3-coefficient table: RMS 2.9 % RGF (bias -0.15, worst 4.1) at
+    # half real time, 7.2 % (bias +7.2, worst 7.9) when streamed at real time (docs/rtmodel.md).
     # A broken chain (wrong window attribution, wrong pressures, a mixed-up target) gives tens of %.
     assert rms < 0.12 and worst < 0.15
