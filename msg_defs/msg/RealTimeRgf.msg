@@ -20,3 +20,8 @@ float64 model_intake_cam_phase_deg    # intake cam advance the model used, crank
 float64 model_exhaust_cam_phase_deg   # exhaust cam retard the model used, crank deg (NaN when not valid)
 float64 model_intake_pressure_pa      # intake pressure the model used, Pa (NaN when not valid)
 float64 model_exhaust_pressure_pa     # exhaust pressure the model used, Pa (NaN when not valid)
+builtin_interfaces/Time input_stamp  # header stamp of the CycleAverages this value was computed from (source time)
+float64 input_to_publish_latency_s   # publish time minus input_stamp (source -> this publish), s; NaN when the input had no stamp
+string reason                        # "" when valid; else why not (check reason, cycle_outlier, cycle_counter_reset ...)
+string publisher_id           # who published this stream: node name + '/' + a random id per node start (see nodes/stream_guard.py)
+uint64 sequence               # message number in this publisher's stream, dimensionless: 1, 2, 3 ... (0 = not set); a consumer rejects repeats and older numbers

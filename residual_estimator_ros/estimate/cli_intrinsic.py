@@ -19,6 +19,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--record-dir", default=None,
                         help="cache directory for the test-cell records (reused by later runs)")
     parser.add_argument("--json", action="store_true", help="print the JSON list of results")
+    parser.add_argument("--truth", choices=("independent", "shared"), default="independent",
+                        help="test-cell truth: its own cylinder sub-models (independent, default) or "
+                             "the estimator's (shared: a lower bound of the error)")
+    parser.add_argument("--cases-file", default=None,
+                        help="other case file (YAML), e.g. config/heldout/gm42_l6_heldout.yaml")
     add_estimator_options(parser)
 
 
@@ -30,22 +35,40 @@ def run(args: argparse.Namespace) -> int:
         cases = [c.strip() for c in args.cases.split(",") if c.strip()]
     else:
         from residual_estimator_ros.testcell.cases import load_cases
-        cases = list(load_cases(args.engine).keys())
+        cases = list(load_cases(args.engine, args.cases_file).keys())
     kw = config_kwargs(args)
     kw["compute_sigma"] = True
-    rows = run_intrinsic(args.engine, cases, kw, args.cylinder, args.workers or None, args.record_dir)
+    rows = run_intrinsic(args.engine, cases, kw, args.cylinder, args.workers or None, args.record_dir,
+                         truth=args.truth, cases_file=args.cases_file)
     if args.plot:
         what = "port-pressure method" if args.method == "port-pressure" else f"mode {args.mode}, pegging {args.pegging}"
-        plot_intrinsic(rows, args.plot, f"{args.engine}: intrinsic error, {what}")
+        plot_intrinsic(rows, args.plot, f"{args.engine}: intrinsic error, {what}, {args.truth} truth")
     if args.json:
         print(json.dumps(rows, default=float, indent=1))
     else:
+        print(f"truth: {args.truth} (test-cell cylinder sub-models)")
         print(f"{'case':>5} {'true %':>8} {'est %':>8} {'err %':>7} {'Fox %':>7}  status")
         for r in rows:
             print(f"{r['case']:>5} {100 * r['rgf_true']:8.2f} {100 * r['rgf_est']:8.2f} "
                   f"{100 * r['error']:7.2f} {100 * r.get('rgf_fox', math.nan):7.2f}  {r['status']}")
-        ok = [abs(r["error"]) for r in rows if r["converged"]]
-        if ok:
-            print(f"converged {len(ok)}/{len(rows)}; max |error| {100 * max(ok):.2f} % RGF, "
-                  f"RMS {100 * (sum(e * e for e in ok) / len(ok)) ** 0.5:.2f} % RGF")
+        s = summarize(rows)
+        if s["n"]:
+            print(f"converged {s['n']}/{len(rows)}; RMS {100 * s['rms']:.2f} % RGF, bias {100 * s['bias']:+.2f} %, "
+                  f"worst {100 * s['worst']:+.2f} % (case {s['worst_case']}); within 1 sigma "
+                  f"{100 * s['within_1sigma']:.0f} % of {s['n_sigma']}")
     return 0 if all(r["converged"] for r in rows) else 1
+
+
+def summarize(rows: list[dict]) -> dict:
+    """RMS, bias (mean), worst error and 1-sigma coverage over the converged rows."""
+    ok = [r for r in rows if r.get("converged") and math.isfinite(r.get("error", math.nan))]
+    out = {"n": len(ok), "n_total": len(rows), "failed": [r["case"] for r in rows if r not in ok]}
+    if not ok:
+        return out
+    e = [r["error"] for r in ok]
+    w = max(ok, key=lambda r: abs(r["error"]))
+    sig = [r for r in ok if math.isfinite(r.get("rgf_sigma", math.nan)) and r["rgf_sigma"] > 0]
+    out.update(rms=(sum(x * x for x in e) / len(e)) ** 0.5, bias=sum(e) / len(e), worst=w["error"],
+               worst_case=w["case"], n_sigma=len(sig),
+               within_1sigma=(sum(abs(r["error"]) <= r["rgf_sigma"] for r in sig) / len(sig)) if sig else math.nan)
+    return out

@@ -62,8 +62,13 @@ class RtResult:
     in_range: bool = False
     valid: bool = False
     calibration_id: str = ""
+    publisher_id: str = ""                    # "<node>/<token per start>" (guard/stream.py)
+    sequence: int = 0                         # message number in the publisher's stream, dimensionless
     stamp_ns: int = 0                         # time of publication, ns
     frame_id: str = ""
+    input_stamp_ns: int = 0                   # source stamp of the CycleAverages it came from, ns (0 = none)
+    input_to_publish_latency_s: float = math.nan   # stamp_ns - input_stamp_ns, s
+    reason: str = ""                          # why not valid ("" when valid)
     # which inputs were clamped (comma-separated input field names, "" when in range) and the
     # inputs the model was evaluated at (equal to the inputs unless clamped; NaN when not valid)
     clamped_inputs: str = ""
