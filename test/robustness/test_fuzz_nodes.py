@@ -8,6 +8,8 @@ physics (that is test/estimate/ and test/estimate/test_plausibility.py).
 
 from __future__ import annotations
 
+import copy
+
 import dataclasses
 import math
 import threading
@@ -37,7 +39,8 @@ class _Pub:
         self.msgs = []
 
     def publish(self, m):
-        self.msgs.append(m)
+        # a copy: rclpy serializes at publish, and the real-time node reuses its message object
+        self.msgs.append(copy.deepcopy(m))
 
     def get_subscription_count(self):
         return 1
