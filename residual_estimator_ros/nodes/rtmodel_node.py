@@ -69,6 +69,7 @@ class RtModelNode(RgfNodeMixin, Node):
         "cycle_max_jump_cycles": 8,           # larger cycle-number steps need confirmation by the next cycle
         "diagnostics_period_s": 1.0,
         "log_throttle_s": 2.0,
+        "stats_window": 2000,                 # cycles the latency percentiles cover (80 s at 25 cycles/s)
     }
     RUNTIME_PARAMS = {"log_throttle_s": ParamRule(float, 0.0, 3600.0)}
 
@@ -83,13 +84,15 @@ class RtModelNode(RgfNodeMixin, Node):
         from residual_estimator_msgs.msg import CycleAverages, RealTimeRgf
 
         self.pub = self.create_publisher(RealTimeRgf, REALTIME, data_qos(10))
+        self._msg = RealTimeRgf()  # reused per cycle (to_msg sets every field): saves the constructor
         self.counter = RejectCounter()
         self.create_subscription(CycleAverages, AVERAGES, guarded(self, self.counter, self._on_averages),
                                  data_qos(int(self.p["queue_depth"])))
         self.rate = RateMeter()
-        self.latency = LatencyStats()
-        self.compute = LatencyStats()
-        self.transport = LatencyStats()
+        keep = int(self.p["stats_window"])  # bounded: the diagnostics timer's cost grows with it
+        self.latency = LatencyStats(keep)
+        self.compute = LatencyStats(keep)
+        self.transport = LatencyStats(keep)
         self.published = 0
         self.out_of_range = 0
         n_jump = int(self.p["cycle_max_jump_cycles"])
@@ -136,6 +139,11 @@ class RtModelNode(RgfNodeMixin, Node):
                 out.reason = "model_nan"
             elif not in_range:
                 self.out_of_range += 1
+                self._say_clamped(out)
+            else:
+                out.model_engine_speed_rpm, out.model_intake_cam_phase_deg = out.engine_speed_rpm, out.intake_cam_phase_deg
+                out.model_exhaust_cam_phase_deg = out.exhaust_cam_phase_deg
+                out.model_intake_pressure_pa, out.model_exhaust_pressure_pa = out.intake_pressure_pa, out.exhaust_pressure_pa
         else:
             out.reason = chk.reason
             self.counter.add(chk.reason, chk.detail)
@@ -143,12 +151,20 @@ class RtModelNode(RgfNodeMixin, Node):
                                       throttle_duration_sec=float(self.p["log_throttle_s"]))
         out.stamp_ns = time.time_ns()
         out.input_to_publish_latency_s = (out.stamp_ns - sent) * 1e-9 if sent else math.nan
-        self.pub.publish(to_msg(out))
+        self.pub.publish(to_msg(out, self._msg))  # filled in place: publish() serializes it at once
         self.published += 1
         t_done = time.perf_counter()
         self.compute.add(t_done - t_in)
         # receipt -> publish: the rmw receive stamp is on the system clock
         self.latency.add((now_ns - recv_ns) * 1e-9 + (t_done - t_in) if recv_ns else t_done - t_in)
+
+    def _say_clamped(self, out: RtResult) -> None:
+        """Which inputs were clamped and the inputs the model used (only on the out-of-range path)."""
+        clamps, used = self.model.clamps(out.engine_speed_rpm, out.intake_cam_phase_deg, out.exhaust_cam_phase_deg,
+                                         out.intake_pressure_pa, out.exhaust_pressure_pa)
+        out.clamped_inputs = ",".join(c.name for c in clamps)
+        (out.model_engine_speed_rpm, out.model_intake_cam_phase_deg, out.model_exhaust_cam_phase_deg,
+         out.model_intake_pressure_pa, out.model_exhaust_pressure_pa) = used
 
     def _order(self, cyc: int) -> str:
         """Cycle-order verdict: "" (use it), "duplicate"/"out_of_order" (drop), or the
@@ -175,6 +191,8 @@ class RtModelNode(RgfNodeMixin, Node):
         return ""
 
     def _collect(self):
+        lat50, lat99, lat100 = self.latency.percentiles_ms((50, 99, 100))
+        c50, c99 = self.compute.percentiles_ms((50, 99))
         vals = {
             "calibration_id": self.cal_id,
             "publisher_id": self.publisher_id,
@@ -184,12 +202,12 @@ class RtModelNode(RgfNodeMixin, Node):
             "messages_lost": self.messages_lost,
             "cycles_quarantined": self.track.quarantined,
             "out_of_calibrated_range": self.out_of_range,
-            "latency_p50_ms": self.latency.percentile_ms(50),
-            "latency_p99_ms": self.latency.percentile_ms(99),
-            "latency_max_ms": self.latency.percentile_ms(100),
-            "compute_p50_ms": self.compute.percentile_ms(50),
-            "compute_p99_ms": self.compute.percentile_ms(99),
-            "transport_latency_p50_ms": self.transport.percentile_ms(50),
+            "latency_p50_ms": lat50,
+            "latency_p99_ms": lat99,
+            "latency_max_ms": lat100,
+            "compute_p50_ms": c50,
+            "compute_p99_ms": c99,
+            "transport_latency_p50_ms": self.transport.percentiles_ms((50,))[0],
             **reject_values(self.counter, "invalid"),
         }
         if self.counter.total():
@@ -197,9 +215,23 @@ class RtModelNode(RgfNodeMixin, Node):
         return Diagnostics.OK, "ok", vals
 
 
+class _FrozenHeapRtModelNode(RtModelNode):
+    """The node of the rgf_rtmodel executable: after start-up its objects (rclpy, numpy, the
+    calibration: ~36k objects, a 70 ms full collection) move to the permanent generation, so a
+    cyclic-GC pass on the per-cycle path does not walk them."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        import gc
+
+        self._collect()  # first-call costs (numpy percentile set-up) before the first cycle, not on it
+        gc.collect()
+        gc.freeze()
+
+
 def main(argv=None) -> int:
     # one subscription and a timer: the single-threaded executor has the least latency
-    return run_single_node(RtModelNode, "rtmodel", argv, __doc__.splitlines()[0], threads=1)
+    return run_single_node(_FrozenHeapRtModelNode, "rtmodel", argv, __doc__.splitlines()[0], threads=1)
 
 
 if __name__ == "__main__":
