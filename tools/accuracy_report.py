@@ -25,7 +25,7 @@ def main(paths: list[str]) -> int:
             eng = "gm42_l6" if "gm42" in path else ("gdi16_i4" if "gdi" in path else "diesel05_sc")
             cf = "config/heldout/gm42_l6.yaml" if "heldout" in path else None
             spec = {k: (op.nmep_pa or math.nan) / 1e5 for k, op in load_cases(eng, cf).items()}
-        except Exception:  # noqa: BLE001 - a table without the paper column is still useful
+        except Exception:
             pass
         print(f"\n### {path} ({rows[0].get('truth_model', '?')} truth)\n")
         print("| case | mode | NMEP bar | / paper | MAP bar | VE | true RGF % | error % | 1-sigma % | status |")

@@ -15,7 +15,7 @@ from pathlib import Path
 import yaml
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from breathing_study import apply_variant, case_override  # noqa: E402
+from breathing_study import apply_variant, case_override
 
 
 def main() -> int:

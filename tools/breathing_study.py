@@ -12,7 +12,6 @@ already present is not re-run). Progress goes to stderr.
 from __future__ import annotations
 
 import argparse
-import copy
 import json
 import math
 import sys

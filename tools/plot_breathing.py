@@ -10,9 +10,9 @@ import sys
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.pyplot as plt
 
-from residual_estimator_ros.testcell.cases import load_cases  # noqa: E402
+from residual_estimator_ros.testcell.cases import load_cases
 
 # before: docs/findings/cam_convention.md, all 26 cases (shared truth, engine files of ae2380e)
 BEFORE = [1.78, 3.06, 3.31, 4.13, 5.01, 9.76, 3.96, 3.58, 4.26, 4.26, 4.95, 5.44, 3.25, 3.38, 2.06,

@@ -108,14 +108,14 @@ def exhaust_composition(afr: float, fuel: FuelSpec) -> dict[str, float]:
         return co * h2o - K_WATER_GAS * a * h2
 
     lo, hi = max(0.0, 2.0 * o2 - 1.0 - y / 2.0), min(1.0, 2.0 * o2 - 1.0)
-    flo, fhi = shift(lo), shift(hi)
+    flo = shift(lo)
     for _ in range(200):  # bisection: shift() is monotone decreasing in a on [lo, hi]
         mid = 0.5 * (lo + hi)
         fm = shift(mid)
         if (fm > 0.0) == (flo > 0.0):
             lo, flo = mid, fm
         else:
-            hi, fhi = mid, fm
+            hi = mid
     a = 0.5 * (lo + hi)
     h2o = 2.0 * o2 - 1.0 - a
     prod.update(CO2=a, CO=1.0 - a, H2O=h2o, H2=y / 2.0 - h2o, O2=0.0)

@@ -99,7 +99,7 @@ def _est_channels(k: int) -> list[tuple[str, str, str, str]]:
         ("pegging_offset_pa", f"PEG_OFFSET_{k}", "Pa", f"offset added to the relative pressure trace, {who}"),
         ("converged", f"EST_CONVERGED_{k}", "1", f"1 when the estimate of {who} met every target, else 0"),
         ("first_cycle", f"EST_FIRST_CYCLE_{k}", "1", f"first cycle of the window the estimate of {who} belongs to"),
-        ("last_cycle", f"EST_LAST_CYCLE_{k}", "1", f"last cycle of that window"),
+        ("last_cycle", f"EST_LAST_CYCLE_{k}", "1", "last cycle of that window"),
     ]
 
 
@@ -143,7 +143,7 @@ def build_table(averages: list[Averages], realtime: list[RealtimeRow], estimates
         for key, name, unit, comment in _est_channels(k):
             t.channels.append(OutChannel(name, unit, comment, cols[key]))
         width = max(1, max(len(s) for s in status))
-        t.channels.append(OutChannel(f"EST_STATUS_{k}", "", f"'ok' or why the estimate failed (empty: no window)",
+        t.channels.append(OutChannel(f"EST_STATUS_{k}", "", "'ok' or why the estimate failed (empty: no window)",
                                      np.array(list(status), dtype=f"S{width}")))
     return t
 

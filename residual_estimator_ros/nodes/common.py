@@ -129,7 +129,7 @@ def guarded(node, counter, fn: Callable) -> Callable:
     def call(*args):
         try:
             return fn(*args)
-        except Exception as exc:  # noqa: BLE001 - by design: log, count, keep running
+        except Exception as exc:
             counter.add("internal_error", f"{type(exc).__name__}: {exc}")
             node.get_logger().error(f"{fn.__name__} failed: {type(exc).__name__}: {exc}\n"
                                     f"{traceback.format_exc(limit=3)}", throttle_duration_sec=5.0)
@@ -301,7 +301,7 @@ def install_signal_handlers(stop: threading.Event) -> None:
     down in order (the signal number is kept for :func:`interrupted_status`)."""
     SHUTDOWN_REQUESTED.clear()
 
-    def handler(signum, frame):  # noqa: ARG001
+    def handler(signum, frame):
         stop.signum = signum  # type: ignore[attr-defined]
         stop.set()
         SHUTDOWN_REQUESTED.set()

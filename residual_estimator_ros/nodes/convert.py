@@ -47,7 +47,7 @@ class Field:
     get: Callable[[Any], Any] = float          # message value -> record value
     gated: bool = False                        # only when the record's gate attribute is true
 
-    def to_msg(self, obj: Any, msg: Any, frame_id: str) -> None:  # noqa: ARG002 - same call as Group
+    def to_msg(self, obj: Any, msg: Any, frame_id: str) -> None:
         setattr(msg, self.msg, self.put(getattr(obj, self.attr)))
 
     def from_msg(self, msg: Any) -> dict[str, Any]:
@@ -184,7 +184,7 @@ AVERAGES = Table("CycleAverages", "ingest.records:Averages", (
 ), stamp="stamp_ns")
 
 
-def _put_traces(w: Any, m: Any, frame_id: str) -> None:  # noqa: ARG001
+def _put_traces(w: Any, m: Any, frame_id: str) -> None:
     cyls = w.cylinders
     m.cylinders = cyls
     m.samples_per_trace = int(w.pressure_pa[cyls[0]].size)

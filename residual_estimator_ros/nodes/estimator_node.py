@@ -208,7 +208,7 @@ class EstimatorNode(RgfNodeMixin, Node):
     def _done(self, fut: cf.Future, w: EnsembleWindow, t_in: float) -> None:
         try:
             self._publish_result(fut, w, t_in)
-        except Exception as exc:  # noqa: BLE001 - never leave the node stuck 'busy'
+        except Exception as exc:
             self.counter.add("internal_error", f"publishing window {w.first_cycle}..{w.last_cycle}: "
                                                f"{type(exc).__name__}: {exc}")
         finally:
@@ -283,7 +283,7 @@ class EstimatorNode(RgfNodeMixin, Node):
                 for w, _t in left:
                     try:
                         self._publish_failed(w, "dropped: estimator shut down before estimating it")
-                    except Exception:  # noqa: BLE001 - the context may already be gone
+                    except Exception:
                         pass
             # the window in flight (submitted, maybe not started yet) is drained, not cancelled
             self.pool.shutdown(wait=True, cancel_futures=False)

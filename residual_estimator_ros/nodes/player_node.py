@@ -137,7 +137,7 @@ class PlayerNode(RgfNodeMixin, Node):
                     continue
                 try:
                     deserialize_message(m.data, self.classes[m.topic])
-                except Exception as exc:  # noqa: BLE001 - any decode failure is a mismatch
+                except Exception as exc:
                     raise NodeStartError(f"type check failed: topic {m.topic} (type {infos[m.topic].type_name}): "
                                          f"its first message does not decode ({type(exc).__name__}: {exc})") from None
                 todo.discard(m.topic)
@@ -154,7 +154,7 @@ class PlayerNode(RgfNodeMixin, Node):
         try:
             deserialize_message(data, self.classes[topic])
             return True
-        except Exception:  # noqa: BLE001
+        except Exception:
             return False
 
     def lost(self) -> int:

@@ -28,8 +28,7 @@ from numba import njit
 
 from .borrow import borrow as _borrow   # not reference-counted views for the crank loop
 from .gas import BURNED, R_mass, T_cp_from_h, T_cp_from_u, stream_h
-from .heat_transfer import (WOSCHNI_C2_COMBUSTION, cylinder_wall_heat, pipe_h, woschni_bore_factor,
-                            woschni_h_from_factor, woschni_velocity)
+from .heat_transfer import (WOSCHNI_C2_COMBUSTION, cylinder_wall_heat, pipe_h, woschni_h_from_factor, woschni_velocity)
 from .valves import valve_mdot
 
 # ---- state layout

@@ -440,7 +440,6 @@ class SingleCylinderSim:
         prev = None if warm is None or st.last_cycle is None else st.last_cycle.copy()
         resid = np.inf
         cycles = 0
-        geo = info["geo"]
         yf = _fresh_y(inp)
         while cycles < max_cycles:
             par = self._params(inp, g, info, st)

@@ -240,5 +240,5 @@ def _git_commit() -> str:
     try:
         return subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
                               cwd=Path(__file__).resolve().parent, timeout=5).stdout.strip()
-    except Exception:  # noqa: BLE001 - provenance is best effort outside a checkout
+    except Exception:
         return ""

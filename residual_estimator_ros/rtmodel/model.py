@@ -135,8 +135,8 @@ class RtModel:
     def evaluate(self, rpm: float, intake_phase_deg: float, exhaust_phase_deg: float,
                  p_int_pa: float, p_exh_pa: float) -> tuple[float, bool]:
         """RGF (fraction) and in_range at one operating point (pure Python, a few microseconds)."""
-        rpm = float(rpm); ip = float(intake_phase_deg); ep = float(exhaust_phase_deg)
-        pi = float(p_int_pa); pe = float(p_exh_pa)
+        rpm, ip, ep = float(rpm), float(intake_phase_deg), float(exhaust_phase_deg)
+        pi, pe = float(p_int_pa), float(p_exh_pa)
         if not (math.isfinite(rpm) and math.isfinite(ip) and math.isfinite(ep)
                 and math.isfinite(pi) and math.isfinite(pe)):
             return math.nan, False

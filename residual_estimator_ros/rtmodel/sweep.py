@@ -54,7 +54,7 @@ def evaluate_point(source: RgfSource, point: MapPoint) -> dict[str, Any]:
                    meta=r.meta)
         if not r.ok:
             rec["error"] = "source reported not ok (not converged or RGF outside [0, 1))"
-    except Exception as exc:  # noqa: BLE001 - one bad point must not kill a long sweep
+    except Exception as exc:
         rec.update(ok=False, error=f"{type(exc).__name__}: {exc}",
                    traceback=traceback.format_exc(limit=4))
     rec["elapsed_s"] = time.perf_counter() - t0
@@ -172,7 +172,7 @@ def code_version() -> dict[str, Any]:
                                 "residual_estimator_ros/testcell", "config/engines", "config/testcell"],
                                cwd=root, capture_output=True, text=True, timeout=5).stdout.strip()
         return {"commit": commit, "sim_code_dirty": bool(dirty)}
-    except Exception:  # noqa: BLE001 - provenance is best effort outside a checkout
+    except Exception:
         return {"commit": "", "sim_code_dirty": None}
 
 

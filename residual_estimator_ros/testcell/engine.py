@@ -259,7 +259,7 @@ class MultiCylinderEngine:
             self.vtw[i] = vol.t_wall_k
         self.vol_st = np.zeros((nv, L.NVS))
         # open ends (junctions) have the full pipe area as orifice
-        for e, v in enumerate(net.end_vol):
+        for e in range(len(net.end_vol)):
             pk = e // 2
             a = net.aLc[net.pipe_c0[pk]] if e % 2 == 0 else net.aRc[net.pipe_c0[pk] + net.pipe_n[pk] - 1]
             self.end_aout[e] = self.end_ain[e] = a
@@ -727,7 +727,7 @@ class MultiCylinderEngine:
 
     def _diagnostics(self, run: "_Run") -> list[str]:
         """Reasons: a result outside what a real engine would do, or a missed target, is flagged."""
-        last, op, ctl = run.last, run.op, self.cell.controllers
+        last, ctl = run.last, self.cell.controllers
         diag = []
         if not run.converged:
             diag.append(f"not converged: stopped after {self.cycle} cycles, {N_STUCK_STOP} of them at a throttle "

@@ -698,7 +698,7 @@ def engine_cycle(run, pg, ps, gas, vol, cyl, out):
     cs, cpar, vtab, altab = borrow(cyl.cs), borrow(cyl.cpar), borrow(cyl.vtab), borrow(cyl.altab)
     aif, air_, aef, aer = borrow(cyl.aif), borrow(cyl.air_), borrow(cyl.aef), borrow(cyl.aer)
     eacc, ctr, ctr_done, done = borrow(out.eacc), borrow(out.ctr), borrow(out.ctr_done), borrow(out.done)
-    etr, chv_old, ech_old = borrow(out.etr), borrow(out.chv_old), borrow(out.ech_old)
+    etr, chv_old = borrow(out.etr), borrow(out.chv_old)
     rec_next, meta = borrow(out.rec_next), borrow(out.meta)
     phi0 = run.phi0_deg
     tstep = run.tab_step_deg

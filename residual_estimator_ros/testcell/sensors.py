@@ -178,7 +178,7 @@ def build_record(cell, op, cycles: list, sensors: SensorConfig, run=None) -> Tes
     from ..physics.gas import GasModel
 
     rng = np.random.default_rng(sensors.seed)
-    ncyl, nc = cell.ncyl, len(cycles)
+    ncyl = cell.ncyl
     theta_src = np.arange(cell.nrec) * cell.rec_step - 360.0
     res = sensors.resolution_deg
     if res < cell.rec_step - 1e-12:

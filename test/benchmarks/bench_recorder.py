@@ -25,7 +25,7 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_graph import _env, traces  # noqa: E402
+from bench_graph import _env, traces
 
 
 def feeder(seconds: float, rpm: float, n_cyl: int, step_deg: float, domain: int) -> int:
@@ -93,7 +93,7 @@ def flushed(bag: Path) -> tuple[int, float]:
         info = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
         end_ns = info["starting_time"]["nanoseconds_since_epoch"] + info["duration"]["nanoseconds"]
         return int(info["message_count"]), end_ns * 1e-9
-    except Exception:  # noqa: BLE001 - between rename and read, or before the first chunk
+    except Exception:
         return -1, float("nan")
 
 

@@ -80,8 +80,8 @@ def compare(rev: str, names: list[str], max_cycles: int | None = None) -> int:
         t = time.perf_counter()
         cls.from_config("gm42_l6").run_to_convergence(cases[names[0]], max_cycles=1)
         print(f"[bench] warm-up {cls.__module__}: {time.perf_counter() - t:.1f} s", file=sys.stderr, flush=True)
-    print(f"| case | old s/point (cpu) | new s/point (cpu) | speed-up | cycles old/new | RGF old | RGF new | "
-          f"rel diff RGF | rel diff NMEP | rel diff air | NMEP new bar | air new g/s | bit-identical |")
+    print("| case | old s/point (cpu) | new s/point (cpu) | speed-up | cycles old/new | RGF old | RGF new | "
+          "rel diff RGF | rel diff NMEP | rel diff air | NMEP new bar | air new g/s | bit-identical |")
     print("|---" * 13 + "|")
     tot = np.zeros(4)
     tot_readme = np.zeros(4)   # the README speed table's cases among those run

@@ -167,5 +167,5 @@ def test_standalone_player_one_line_error_and_loopback_default(tmp_path):
     r = subprocess.run([exe, "-p", f"bag:={bag}"], capture_output=True, text=True, env=env, timeout=120)
     assert r.returncode == 1
     assert "Traceback" not in r.stderr and "malformed YAML" in r.stderr
-    assert f"DDS discovery range LOCALHOST (default" in r.stderr
+    assert "DDS discovery range LOCALHOST (default" in r.stderr
     assert f"ROS domain id {os.environ['ROS_DOMAIN_ID']}" in r.stderr

@@ -6,7 +6,7 @@ import pytest
 
 from residual_estimator_ros.nodes.common import AVERAGES, PRESSURE, data_qos
 
-from helpers.msgs import SPACING_NS, make_bag
+from helpers.msgs import make_bag
 from helpers.rosutil import wait_for
 
 pytestmark = pytest.mark.ros

@@ -16,10 +16,10 @@ def test_slider_crank_volume_and_derivative():
     assert v.min() == pytest.approx(g.clearance_m3, rel=1e-12)
     assert v.max() == pytest.approx(g.clearance_m3 + g.displacement_m3, rel=1e-9)
     # textbook form (Heywood eq. 2.5) for a centred crank
-    a, l = g.stroke_m / 2, g.rod_m
+    a, rod = g.stroke_m / 2, g.rod_m
     t = np.deg2rad(th)
-    s = a * np.cos(t) + np.sqrt(l * l - (a * np.sin(t)) ** 2)
-    v_ref = g.clearance_m3 + g.bore_area_m2 * (l + a - s)
+    s = a * np.cos(t) + np.sqrt(rod * rod - (a * np.sin(t)) ** 2)
+    v_ref = g.clearance_m3 + g.bore_area_m2 * (rod + a - s)
     assert np.allclose(v, v_ref, rtol=1e-12, atol=0)
     assert np.allclose(dv[1:-1], np.gradient(v, th)[1:-1], rtol=0, atol=1e-4 * np.abs(dv).max())
 

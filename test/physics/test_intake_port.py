@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from residual_estimator_ros.physics import cylinder_kernel as K
-from residual_estimator_ros.physics.gas import AIR, R_mass, cp_mass, u_mass
+from residual_estimator_ros.physics.gas import AIR, R_mass, u_mass
 from residual_estimator_ros.physics.single_cylinder import SimInputs, SingleCylinderSim
 from residual_estimator_ros.physics.valves import orifice_mdot_closed_form
 

@@ -42,7 +42,7 @@ def test_kill9_then_reindex_every_reader_reads_everything(tmp_path):
     assert {t["topic_metadata"]["name"]: t["message_count"] for t in info["topics_with_message_count"]} == \
         {"/rgf/pressure": 30, "/rgf/averages": 30}
     # ... but the file has no footer: mcap's default reader reads nothing
-    with pytest.raises(Exception):
+    with pytest.raises(Exception):  # noqa: B017 - mcap's error type for a missing footer varies by version
         read_mcap_default(f)
     assert describe_bag(bag).files[0].complete is False
 
@@ -121,7 +121,7 @@ def test_kill9_of_the_recorder_node_then_reindex(tmp_path):
         if rec.poll() is None:
             rec.kill()
     before = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]["message_count"]
-    with pytest.raises(Exception):
+    with pytest.raises(Exception):  # noqa: B017 - mcap's error type for a missing footer varies by version
         read_mcap_default(bag / "live_0.mcap")   # killed: no footer
     rep = reindex_bag(bag)
     assert rep.message_count >= before >= 50

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from residual_estimator_ros.rtmodel.fit import FitData, fit_model, compare_forms, best_form, error_stats
+from residual_estimator_ros.rtmodel.fit import FitData, fit_model, compare_forms, best_form
 from residual_estimator_ros.rtmodel.grid import MapGrid
 from residual_estimator_ros.rtmodel.sources import SyntheticSource
 from residual_estimator_ros.rtmodel.sweep import evaluate_point
@@ -51,7 +51,7 @@ def test_empty_and_thin_nodes_are_filled_from_neighbours():
     g = MapGrid(rpm=[1500, 2500], intake_phase_deg=[0, 10, 20, 30], exhaust_phase_deg=[0, 10, 20, 30],
                 p_int_pa=[3e4, 5e4, 7e4, 9e4], p_exh_pa=[1e5])
     recs = [evaluate_point(src, p) for p in g.points()
-            if not ((p.intake_phase_deg, p.exhaust_phase_deg) in {(10, 10), (20, 20)})
+            if (p.intake_phase_deg, p.exhaust_phase_deg) not in {(10, 10), (20, 20)}
             and not (p.intake_phase_deg == 10 and p.exhaust_phase_deg == 20 and p.p_int_pa != 5e4)]
     d = FitData.from_records(recs)
     full = FitData.from_records([evaluate_point(src, p) for p in g.points()])

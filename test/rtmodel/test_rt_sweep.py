@@ -1,6 +1,5 @@
 """Mapping sweep: resumable JSONL, failures recorded, parallel = serial, backends."""
 
-import json
 import sys
 
 import pytest
