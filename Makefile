@@ -26,12 +26,13 @@ ros_env = ROS_AUTOMATIC_DISCOVERY_RANGE=$(ROS_DISCOVERY) ROS_DOMAIN_ID=$(1)
 MSG_SRC := $(wildcard msg_defs/msg/*.msg) msg_defs/CMakeLists.txt msg_defs/package.xml \
            msg_defs/pyproject.toml msg_defs/cmake/ros_wheels.cmake
 
-.PHONY: setup test test-fast demo bench lock clean distclean help
+.PHONY: setup test test-fast lint demo bench lock clean distclean help
 
 help:
 	@echo "make test   - set up (if needed) and run the test suite"
 	@echo "make demo   - set up (if needed) and run the demo on the simulated test cell"
 	@echo "make bench  - run the benchmark scripts in test/benchmarks/"
+	@echo "make lint   - run ruff (rules in ruff.toml) over the tree"
 	@echo "make lock   - rewrite $(LOCK) from the current venv"
 
 setup: $(VENV)/.stamp-pkg
@@ -67,6 +68,10 @@ test: setup
 # Without the slow studies; for quick local iteration.
 test-fast: setup
 	$(call ros_env,$(TEST_DOMAIN_ID)) $(PY) -m pytest -q -n $(PYTEST_WORKERS) -m "not slow" $(PYTEST_ARGS)
+
+# The same check test/foundation/test_lint.py runs, on its own.
+lint: setup
+	$(VENV)/bin/ruff check .
 
 demo: setup
 	$(call ros_env,$(DEMO_DOMAIN_ID)) $(VENV)/bin/rgf demo $(if $(filter 0,$(LIVEVIEW)),--no-liveview) $(DEMO_ARGS)

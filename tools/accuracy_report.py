@@ -46,7 +46,8 @@ def main(paths: list[str]) -> int:
         if lr:
             rat = [math.exp(x) - 1 for x in lr]
             w = max(rat, key=abs)
-            nm = (f"; NMEP vs paper: worst {100 * w:+.0f} %, RMS {100 * (sum(x * x for x in rat) / len(rat)) ** 0.5:.1f} %, "
+            nm = (f"; NMEP vs paper: worst {100 * w:+.0f} %, "
+                  f"RMS {100 * (sum(x * x for x in rat) / len(rat)) ** 0.5:.1f} %, "
                   f"{sum(abs(x) <= 0.10 for x in rat)}/{len(rat)} within +/-10 %")
         if su["n"]:
             print(f"\nconverged {su['n']}/{su['n_total']} (failed: {su['failed']}); RMS {100 * su['rms']:.2f} % RGF, "

@@ -35,7 +35,8 @@ def run(args: argparse.Namespace) -> int:
         return 1
     if args.plot:
         plot_sensitivity(res, args.plot, f"{args.engine} case {args.case}: input sensitivity "
-                         f"({args.method}, {'auto-pegging' if args.autopeg else 'pegging ' + kw['pegging']}, {args.source})",
+                         f"({args.method}, {'auto-pegging' if args.autopeg else 'pegging ' + kw['pegging']}, "
+                         f"{args.source})",
                          args.autopeg)
     if args.json:
         print(json.dumps(res, default=float, indent=1))
@@ -43,7 +44,8 @@ def run(args: argparse.Namespace) -> int:
         print(f"nominal RGF {100 * res['nominal']['rgf']:.2f} % (true {100 * res['rgf_true']:.2f} %)")
         print(f"{'parameter':<36} {'|dRGF| %':>9} {'peg kPa':>8} {'lin. sigma %':>12}")
         for s in res["summary"]:
+            lsc = s["linear_sigma_contribution"]
             print(f"{s['label'] + ' ' + format(s['delta'], 'g') + ' ' + s['unit']:<36} "
                   f"{100 * s['abs_d_rgf']:9.3f} {s['pegging_error_pa'] / 1e3:8.3f} "
-                  f"{100 * s['linear_sigma_contribution'] if math.isfinite(s['linear_sigma_contribution']) else math.nan:12.3f}")
+                  f"{100 * lsc if math.isfinite(lsc) else math.nan:12.3f}")
     return 0

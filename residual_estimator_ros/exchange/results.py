@@ -89,11 +89,13 @@ def _est_channels(k: int) -> list[tuple[str, str, str, str]]:
     """(EstimateRow field or derived key, channel name, unit, comment) of cylinder k's estimate."""
     who = "engine mean" if k == 0 else f"cylinder {k}"
     return [
-        ("rgf", f"RGF_EST_{k}", "1", f"estimated residual gas fraction M_resid/M_trap at IVC, {who}; NaN unless converged"),
+        ("rgf", f"RGF_EST_{k}", "1",
+         f"estimated residual gas fraction M_resid/M_trap at IVC, {who}; NaN unless converged"),
         ("rgf_sigma", f"RGF_EST_SIGMA_{k}", "1", f"1-sigma uncertainty of RGF_EST_{k} from the input uncertainties"),
         ("lo", f"RGF_EST_LO_{k}", "1", f"RGF_EST_{k} - RGF_EST_SIGMA_{k}"),
         ("hi", f"RGF_EST_HI_{k}", "1", f"RGF_EST_{k} + RGF_EST_SIGMA_{k}"),
-        ("rgf_burned", f"RGF_BURNED_{k}", "1", f"burned gas at IVC less EGR / M_trap (as CO2 sampling counts it), {who}"),
+        ("rgf_burned", f"RGF_BURNED_{k}", "1",
+         f"burned gas at IVC less EGR / M_trap (as CO2 sampling counts it), {who}"),
         ("rgf_no_fuel", f"RGF_NO_FUEL_{k}", "1", f"RGF with M_trap = M_air + M_resid, {who}"),
         ("temperature_ivc_k", f"T_IVC_EST_{k}", "K", f"in-cylinder temperature at IVC of the fitted simulation, {who}"),
         ("pegging_offset_pa", f"PEG_OFFSET_{k}", "Pa", f"offset added to the relative pressure trace, {who}"),
@@ -124,7 +126,8 @@ def build_table(averages: list[Averages], realtime: list[RealtimeRow], estimates
     for r in realtime:
         i = row[r.cycle]
         rgf[i], inr[i], val[i] = r.rgf, float(r.in_range), float(r.valid)
-    t.channels += [OutChannel("RGF_RT", "1", "real-time model RGF of the cycle (tables + regression); NaN when invalid", rgf),
+    t.channels += [OutChannel("RGF_RT", "1",
+                              "real-time model RGF of the cycle (tables + regression); NaN when invalid", rgf),
                    OutChannel("RGF_RT_IN_RANGE", "1", "1 when no real-time model input was clamped", inr),
                    OutChannel("RGF_RT_VALID", "1", "1 when the real-time model inputs were valid", val)]
     for k in sorted({e.cylinder for e in estimates}):

@@ -19,8 +19,8 @@ import time
 from pathlib import Path
 from typing import Any
 
-from .common import (ESTIMATE, REALTIME, NodeStartError, data_qos, discovery_defaults, install_signal_handlers, interrupted_status,
-                     load_params)
+from .common import (ESTIMATE, REALTIME, NodeStartError, data_qos, discovery_defaults, install_signal_handlers,
+                     interrupted_status, load_params)
 from .graph import Graph, node_class
 from .launch import read_launch
 

@@ -181,8 +181,9 @@ class EstimatorNode(RgfNodeMixin, Node):
         ref = self.track.reference
         res = self.track.observe(int(w.last_cycle))
         if res.discarded:
-            self.counter.add(res.discarded_reason, f"{len(res.discarded)} window(s) with a cycle number the stream never "
-                                      f"confirmed", n=len(res.discarded))
+            self.counter.add(res.discarded_reason,
+                             f"{len(res.discarded)} window(s) with a cycle number the stream never confirmed",
+                             n=len(res.discarded))
         if res.verdict is CycleVerdict.QUARANTINED:
             self._publish_failed(w, f"{OUTLIER}: {res.detail}")
             return False

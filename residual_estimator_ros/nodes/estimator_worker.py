@@ -141,7 +141,8 @@ def window_for_cylinder(w: EnsembleWindow, cyl: int, n_cylinders: int, intake_ca
                   pexh_pa=a.exhaust_manifold_pressure_pa, t_int_k=a.intake_air_temperature_k,
                   t_exh_tc_k=a.exhaust_temperature_k, airflow_cyl_kg_s=a.air_mass_flow_kg_s / n_cylinders,
                   rpm=a.engine_speed_rpm, intake_phase_deg=a.intake_cam_phase_deg,
-                  exhaust_phase_deg=a.exhaust_cam_phase_deg, afr=afr, fuel_flow_cyl_kg_s=a.fuel_mass_flow_kg_s / n_cylinders,
+                  exhaust_phase_deg=a.exhaust_cam_phase_deg, afr=afr,
+                  fuel_flow_cyl_kg_s=a.fuel_mass_flow_kg_s / n_cylinders,
                   egr_fraction=egr, intake_cam=intake_cam, exhaust_cam=exhaust_cam, first_cycle=w.first_cycle,
                   last_cycle=w.last_cycle, cylinder=cyl)
 

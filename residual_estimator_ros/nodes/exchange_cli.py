@@ -120,7 +120,8 @@ def run_import(args: argparse.Namespace) -> int:
             print(f"rgf import: dropped {why}", file=sys.stderr)
         if args.bag:
             bag = record_to_bag(rec, args.bag, args.frame_id)
-            print(f"rgf import: {len(rec.averages)} cycles x {rec.n_cylinders} cylinders from {rec.source} -> bag {bag}")
+            print(f"rgf import: {len(rec.averages)} cycles x {rec.n_cylinders} cylinders from {rec.source} "
+                  f"-> bag {bag}")
             return 0
     except ExchangeError as exc:
         print(f"rgf import: {exc}", file=sys.stderr)
@@ -136,7 +137,8 @@ def run_import(args: argparse.Namespace) -> int:
 
 # -- rgf export -------------------------------------------------------------------------------
 def add_export_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("bag", help="rosbag2 MCAP bag directory (or .mcap file) with averages, real-time RGF, estimates")
+    parser.add_argument("bag",
+                        help="rosbag2 MCAP bag directory (or .mcap file) with averages, real-time RGF, estimates")
     parser.add_argument("--mdf4", metavar="OUT.mf4", help="write an ASAM MDF4 file")
     parser.add_argument("--csv", metavar="OUT.csv", help="write a CSV file")
 

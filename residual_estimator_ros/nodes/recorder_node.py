@@ -123,8 +123,9 @@ class RecorderNode(RgfNodeMixin, Node):
             self.fault = exc.reason
             self.faults += 1
             self._t_fault = time.monotonic()
-        self.get_logger().error(f"bag {self.bag_dir}: write failed ({exc.reason}); recording stopped, "
-                                f"{'retrying every ' + str(self.p['retry_period_s']) + ' s' if self.p['on_write_error'] == 'retry' else 'staying stopped (on_write_error=stop)'}")
+        then = ("retrying every " + str(self.p["retry_period_s"]) + " s" if self.p["on_write_error"] == "retry"
+                else "staying stopped (on_write_error=stop)")
+        self.get_logger().error(f"bag {self.bag_dir}: write failed ({exc.reason}); recording stopped, {then}")
 
     def _tick(self) -> None:
         """Flush an old chunk; after a disk fault, retry a new bag when the policy says so."""

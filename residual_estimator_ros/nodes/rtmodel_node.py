@@ -116,7 +116,8 @@ class RtModelNode(RgfNodeMixin, Node):
             return
         av = from_msg(msg)
         out = RtResult(cycle=cyc, engine_speed_rpm=av.engine_speed_rpm, intake_cam_phase_deg=av.intake_cam_phase_deg,
-                       exhaust_cam_phase_deg=av.exhaust_cam_phase_deg, intake_pressure_pa=av.intake_manifold_pressure_pa,
+                       exhaust_cam_phase_deg=av.exhaust_cam_phase_deg,
+                       intake_pressure_pa=av.intake_manifold_pressure_pa,
                        exhaust_pressure_pa=av.exhaust_manifold_pressure_pa, calibration_id=self.cal_id,
                        publisher_id=self.publisher_id, sequence=self.sequence + 1,
                        frame_id=msg.header.frame_id or str(self.p["frame_id"]), input_stamp_ns=sent)
@@ -156,8 +157,9 @@ class RtModelNode(RgfNodeMixin, Node):
         ref = self.track.reference
         res = self.track.observe(cyc)
         if res.discarded:
-            self.counter.add(res.discarded_reason, f"{len(res.discarded)} message(s) with a cycle number the stream never "
-                                      f"confirmed (published invalid)", n=len(res.discarded))
+            self.counter.add(res.discarded_reason,
+                             f"{len(res.discarded)} message(s) with a cycle number the stream never "
+                             f"confirmed (published invalid)", n=len(res.discarded))
         if res.verdict is CycleVerdict.QUARANTINED:
             return OUTLIER
         if res.verdict is CycleVerdict.ADOPTED:
@@ -193,7 +195,8 @@ class RtModelNode(RgfNodeMixin, Node):
             **reject_values(self.counter, "invalid"),
         }
         if self.counter.total():
-            return Diagnostics.WARN, f"{self.counter.total()} invalid/dropped input(s), {worst_reason(self.counter)}", vals
+            return (Diagnostics.WARN,
+                    f"{self.counter.total()} invalid/dropped input(s), {worst_reason(self.counter)}", vals)
         return Diagnostics.OK, "ok", vals
 
 

@@ -44,7 +44,8 @@ class TestCellNode(RgfNodeMixin, Node):
         "schedule.map_pa": [math.nan],     # per step, Pa; NaN = the case's (load steps)
         "schedule.duration_s": [10.0],     # per step, s of engine time
         "loop_schedule": False,            # start the schedule again at the end
-        "precompute_all": False,           # simulate every point before streaming (else stream while the next converges)
+        "precompute_all": False,           # simulate every point before streaming
+                                           # (else stream while the next converges)
         "n_record_cycles": 20,             # distinct cycles simulated per point, dimensionless
         "step_deg": 0.5,                   # crank-angle resolution of the traces, deg
         "speedup": 1.0,                    # 1 = real engine timing, k = k times faster, 0 = as fast as possible

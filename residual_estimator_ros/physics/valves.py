@@ -246,4 +246,5 @@ def orifice_mdot_closed_form(p_up: float, t_up: float, r: float, gamma: float, p
     pr = p_down / p_up
     if pr <= crit:
         return a_eff * p_up / np.sqrt(r * t_up) * np.sqrt(g) * (2.0 / (g + 1.0)) ** ((g + 1.0) / (2.0 * (g - 1.0)))
-    return a_eff * p_up / np.sqrt(r * t_up) * pr ** (1.0 / g) * np.sqrt(2.0 * g / (g - 1.0) * (1.0 - pr ** ((g - 1.0) / g)))
+    return (a_eff * p_up / np.sqrt(r * t_up) * pr ** (1.0 / g)
+            * np.sqrt(2.0 * g / (g - 1.0) * (1.0 - pr ** ((g - 1.0) / g))))

@@ -179,7 +179,7 @@ int {prefix}_eval(double rpm, double ip, double ep, double pi, double pe, double
     *rgf = out;
     return ok;
 }}
-"""
+"""  # noqa: E501 C template: the generated C keeps one declaration per line
     hp, cp = out_dir / f"{prefix}.h", out_dir / f"{prefix}.c"
     hp.write_text(h)
     cp.write_text(c)

@@ -27,7 +27,8 @@ from typing import Any
 
 import numpy as np
 
-from .forms import FORMS, LINK_CODE, Form, _psi_norm, get_form, DP_REF_PA, FOX_EXP_OVERLAP, FOX_EXP_TRAPPED, GAMMA_BACKFLOW
+from .forms import (FORMS, LINK_CODE, Form, _psi_norm, get_form, DP_REF_PA, FOX_EXP_OVERLAP, FOX_EXP_TRAPPED,
+                    GAMMA_BACKFLOW)
 
 CALIBRATION_FORMAT = "rgf-rtmodel-calibration"
 CALIBRATION_VERSION = 1
@@ -204,8 +205,8 @@ class RtModel:
         from .kernels import eval_one
 
         r, ok = eval_one(self._fid, self._link, self.rpm, self.intake_phase_deg, self.exhaust_phase_deg,
-                         self._coef_flat(), self.p_int_min_pa.reshape(-1), self._lim, float(rpm), float(intake_phase_deg),
-                         float(exhaust_phase_deg), float(p_int_pa), float(p_exh_pa))
+                         self._coef_flat(), self.p_int_min_pa.reshape(-1), self._lim, float(rpm),
+                         float(intake_phase_deg), float(exhaust_phase_deg), float(p_int_pa), float(p_exh_pa))
         return float(r), bool(ok)
 
     def _coef_flat(self) -> np.ndarray:

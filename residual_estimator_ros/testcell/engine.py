@@ -750,7 +750,8 @@ class MultiCylinderEngine:
                         "the Wiebe burn does not misfire, so this state has no real-engine counterpart")
         return diag
 
-    def continue_cycles(self, n: int, ccv: bool = False, op: OperatingPoint | None = None) -> list[tuple[CycleResult, dict[str, np.ndarray]]]:
+    def continue_cycles(self, n: int, ccv: bool = False,
+                        op: OperatingPoint | None = None) -> list[tuple[CycleResult, dict[str, np.ndarray]]]:
         """Run n more cycles with the controls frozen; returns per-cycle results and traces."""
         out = []
         comb = self.cell.combustion

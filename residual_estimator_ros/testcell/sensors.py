@@ -188,7 +188,8 @@ def build_record(cell, op, cycles: list, sensors: SensorConfig, run=None) -> Tes
     gm = GasModel.build(cell.eng.fuel, cell.afr_tables)
     x_co2 = gm.burned_x.get("CO2", 0.0)
     r_streams = cell.gpack[1]
-    offset0 = rng.normal(0.0, sensors.piezo_offset_sigma_pa, ncyl) if sensors.piezo_offset_sigma_pa > 0 else np.zeros(ncyl)
+    offset0 = (rng.normal(0.0, sensors.piezo_offset_sigma_pa, ncyl) if sensors.piezo_offset_sigma_pa > 0
+               else np.zeros(ncyl))
     gain = 1.0 + (rng.normal(0.0, sensors.piezo_gain_sigma, ncyl) if sensors.piezo_gain_sigma > 0 else 0.0)
     gain = np.broadcast_to(gain, (ncyl,)).astype(float)
     drift = sensors.piezo_drift_pa_per_s * rng.choice([-1.0, 1.0], ncyl)

@@ -213,7 +213,8 @@ def main() -> int:
         rt_fig = {"p50": np.percentile(lat, 50) * 1e3, "p99": np.percentile(lat, 99) * 1e3, "max": lat.max() * 1e3,
                   "tp50": np.percentile(tr, 50) * 1e3, "tp99": np.percentile(tr, 99) * 1e3,
                   "published": rt.published, "invalid": rt.counter.as_dict(),
-                  "c50": np.percentile(rt.compute.values(), 50) * 1e3, "c99": np.percentile(rt.compute.values(), 99) * 1e3}
+                  "c50": np.percentile(rt.compute.values(), 50) * 1e3,
+                  "c99": np.percentile(rt.compute.values(), 99) * 1e3}
     else:
         d = rt_seen["diag"]
         rt_fig = {"p50": float(d.get("latency_p50_ms", "nan")), "p99": float(d.get("latency_p99_ms", "nan")),

@@ -34,7 +34,8 @@ def main(argv: list[str]) -> int:
         total += dt
         total_cpu += dtc
         ncyc += r.cycles
-        print(f"case {name:>3}: {r.cycles:3d} cycles  {dt:6.1f} s (cpu {dtc:5.1f} s)  {dtc / r.cycles * 1e3:5.0f} ms/cycle  "
+        print(f"case {name:>3}: {r.cycles:3d} cycles  {dt:6.1f} s (cpu {dtc:5.1f} s)  "
+              f"{dtc / r.cycles * 1e3:5.0f} ms/cycle  "
               f"{r.last.steps:5d} steps/cycle  converged={r.converged}  RGF={r.rgf_true:.4f}  "
               f"NMEP={sum(r.last.nmep_pa) / len(r.last.nmep_pa) / 1e5:.2f} bar  MAP={r.last.map_pa / 1e3:.2f} kPa  "
               f"Pexh={r.last.pexh_pa / 1e3:.2f} kPa  air={r.last.airflow_kg_s * 1e3:.2f} g/s", flush=True)

@@ -103,7 +103,8 @@ def compare(rev: str, names: list[str], max_cycles: int | None = None) -> int:
         for k in worst:
             worst[k] = max(worst[k], rel[k])
         same_cycles &= a["cycles"] == b["cycles"]
-        print(f"| {n} | {wo:.2f} ({co:.2f}) | {wn:.2f} ({cn:.2f}) | {wo / wn:.2f} | {a['cycles']:.0f}/{b['cycles']:.0f} | "
+        print(f"| {n} | {wo:.2f} ({co:.2f}) | {wn:.2f} ({cn:.2f}) | {wo / wn:.2f} | "
+              f"{a['cycles']:.0f}/{b['cycles']:.0f} | "
               f"{a['rgf']:.6f} | {b['rgf']:.6f} | {rel['rgf']:.1e} | {rel['nmep']:.1e} | {rel['air']:.1e} | "
               f"{b['nmep'] / 1e5:.4f} | {b['air'] * 1e3:.4f} | {bits} |", flush=True)
     k = len(names)

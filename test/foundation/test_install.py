@@ -46,14 +46,16 @@ def test_wheel_installs_into_a_fresh_venv_and_runs(tmp_path):
     rc, out, err = _run([sys.executable, "-m", "venv", str(venv)], tmp_path, env)
     assert rc == 0, err
     site = Path(subprocess.check_output([str(venv / "bin" / "python"), "-c",
-                                         "import sysconfig; print(sysconfig.get_paths()['purelib'])"], text=True).strip())
+                                         "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
+                                        text=True).strip())
     (site / "_rgf_reuse_project_deps.pth").write_text(sysconfig.get_paths()["purelib"] + "\n")
     rc, out, err = _run([str(venv / "bin" / "python"), "-m", "pip", "install", "-q", "--no-deps", "--no-index",
                          str(wheel)], tmp_path, env)
     assert rc == 0, err
     py = str(venv / "bin" / "python")
     rc, out, err = _run([py, "-c", "import residual_estimator_ros, residual_estimator_ros.paths as p; "
-                                   "print(residual_estimator_ros.__file__); print(p.config_dir()); print(p.in_checkout())"],
+                                   "print(residual_estimator_ros.__file__); print(p.config_dir()); "
+                                   "print(p.in_checkout())"],
                         tmp_path, env)
     assert rc == 0, err
     pkg_file, cfg, in_checkout = out.split()

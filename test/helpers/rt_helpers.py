@@ -10,7 +10,8 @@ def random_model(form: str, seed: int = 0, n=(3, 3, 4), domain: bool = False) ->
     rpm = np.linspace(1000.0, 3000.0, n[0])
     ip = np.linspace(0.0, 40.0, n[1])
     ep = np.linspace(0.0, 40.0, n[2])
-    scale = {"fox": (0.01, 0.03, 0.02), "fox_ratio": (0.01, 0.04, 0.02), "flow_ratio": (0.01, 0.04, 0.02), "flow": (0.01, 0.02, 0.01),
+    scale = {"fox": (0.01, 0.03, 0.02), "fox_ratio": (0.01, 0.04, 0.02), "flow_ratio": (0.01, 0.04, 0.02),
+             "flow": (0.01, 0.02, 0.01),
              # log link: s = ln RGF, A0 negative (RGF 0.002-0.6 over the box)
              "flow_log": (-6.0, 0.1, 0.1)}[form]
     coef = rng.uniform(0.2, 1.0, (n[0], n[1], n[2], 3)) * np.array(scale)

@@ -163,7 +163,8 @@ def test_full_disk_under_rgf_launch_realtime_continues(tmp_path, ros_context):
                 ex.spin_once(timeout_sec=0.01)
                 time.sleep(0.005)
                 if proc.poll() is not None:
-                    pytest.fail(f"rgf launch died: rc {proc.returncode}\n{(tmp_path / 'launch.log').read_text()[-3000:]}")
+                    pytest.fail(f"rgf launch died: rc {proc.returncode}\n"
+                                f"{(tmp_path / 'launch.log').read_text()[-3000:]}")
 
         try:
             t_end = time.monotonic() + 60
@@ -179,7 +180,8 @@ def test_full_disk_under_rgf_launch_realtime_continues(tmp_path, ros_context):
             assert len(rt) >= n_rt + 20
             assert recorder_status()[0] == 2 and "disk fault" in recorder_status()[1]
             shutil.rmtree(mnt / "full")   # free the disk (and the recorder's directory vanishes)
-            feed(30, until=lambda: "recording again" in recorder_status()[1], traces=False)   # averages only: the disk stays free
+            # averages only: the disk stays free
+            feed(30, until=lambda: "recording again" in recorder_status()[1], traces=False)
             level, message, vals = recorder_status()
             assert level >= 1 and "recording again" in message, \
                 message + "\n" + (tmp_path / "launch.log").read_text()[-3000:]

@@ -218,7 +218,8 @@ def _orifice_pipe_flow(p_a, p_b, frac, t_end=0.08):
         pipe1d.compute_primitives(q, Tc, W, par, R, cvt, et)
         dt = pipe1d.stable_dt(W, net.dxc, 0.8)
         pipe1d.pipes_step(q, W, dt, net.dxc, net.areac, net.aLc, net.aRc, net.dhc, net.twc, net.fmc, net.htc,
-                          net.pipe_c0, net.pipe_n, net.end_vol, aout, ain, vol, par, R, cvt, et, endF, src, WL, WR, np.zeros((2, pipe1d.NQ)))
+                          net.pipe_c0, net.pipe_n, net.end_vol, aout, ain, vol, par, R, cvt, et, endF, src, WL, WR,
+                          np.zeros((2, pipe1d.NQ)))
         t += dt
     return endF[1, 0] * ap, endF[0, 0] * ap, frac * ap
 
