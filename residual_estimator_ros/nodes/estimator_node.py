@@ -181,8 +181,9 @@ class EstimatorNode(RgfNodeMixin, Node):
         ref = self.track.reference
         res = self.track.observe(int(w.last_cycle))
         if res.discarded:
-            self.counter.add(res.discarded_reason, f"{len(res.discarded)} window(s) with a cycle number the stream never "
-                                      f"confirmed", n=len(res.discarded))
+            self.counter.add(res.discarded_reason,
+                             f"{len(res.discarded)} window(s) with a cycle number the stream never confirmed",
+                             n=len(res.discarded))
         if res.verdict is CycleVerdict.QUARANTINED:
             self._publish_failed(w, f"{OUTLIER}: {res.detail}")
             return False
@@ -208,7 +209,7 @@ class EstimatorNode(RgfNodeMixin, Node):
     def _done(self, fut: cf.Future, w: EnsembleWindow, t_in: float) -> None:
         try:
             self._publish_result(fut, w, t_in)
-        except Exception as exc:  # noqa: BLE001 - never leave the node stuck 'busy'
+        except Exception as exc:
             self.counter.add("internal_error", f"publishing window {w.first_cycle}..{w.last_cycle}: "
                                                f"{type(exc).__name__}: {exc}")
         finally:
@@ -283,7 +284,7 @@ class EstimatorNode(RgfNodeMixin, Node):
                 for w, _t in left:
                     try:
                         self._publish_failed(w, "dropped: estimator shut down before estimating it")
-                    except Exception:  # noqa: BLE001 - the context may already be gone
+                    except Exception:
                         pass
             # the window in flight (submitted, maybe not started yet) is drained, not cancelled
             self.pool.shutdown(wait=True, cancel_futures=False)
