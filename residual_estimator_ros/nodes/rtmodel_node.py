@@ -142,9 +142,11 @@ class RtModelNode(RgfNodeMixin, Node):
                 self.out_of_range += 1
                 self._say_clamped(out)
             else:
-                out.model_engine_speed_rpm, out.model_intake_cam_phase_deg = out.engine_speed_rpm, out.intake_cam_phase_deg
+                out.model_engine_speed_rpm = out.engine_speed_rpm
+                out.model_intake_cam_phase_deg = out.intake_cam_phase_deg
                 out.model_exhaust_cam_phase_deg = out.exhaust_cam_phase_deg
-                out.model_intake_pressure_pa, out.model_exhaust_pressure_pa = out.intake_pressure_pa, out.exhaust_pressure_pa
+                out.model_intake_pressure_pa = out.intake_pressure_pa
+                out.model_exhaust_pressure_pa = out.exhaust_pressure_pa
         else:
             out.reason = chk.reason
             self.counter.add(chk.reason, chk.detail)

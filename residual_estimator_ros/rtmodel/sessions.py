@@ -146,7 +146,8 @@ def _unusable_reason(e: Any, w: SessionWindow, lim: SteadyLimits) -> str:
     return ""
 
 
-def assign_splits(windows: Sequence[SessionWindow], fractions: SplitFractions = SplitFractions()) -> dict[str, list[str]]:
+def assign_splits(windows: Sequence[SessionWindow],
+                  fractions: SplitFractions = SplitFractions()) -> dict[str, list[str]]:
     """Set ``split`` of every used window by its operating point; returns split -> point keys."""
     points: dict[str, list[str]] = {s: [] for s in SPLITS}
     for key in sorted({w.point for w in windows if w.used}):

@@ -42,7 +42,7 @@ def test_realtime_message_names_the_clamped_inputs(ros_context):
                  4: averages(4, map_pa=math.nan)}                    # invalid: NaN, not a clamp
         for c, a in cases.items():
             pub.publish(to_msg(a, frame_id="cell", stamp_ns=time.time_ns()))
-            wait_for(lambda: any(r.cycle == c for r in rts.msgs), spin, what=f"realtime cycle {c}")
+            wait_for(lambda c=c: any(r.cycle == c for r in rts.msgs), spin, what=f"realtime cycle {c}")
     finally:
         ex.remove_node(feeder)
         ex.remove_node(node)

@@ -8,7 +8,6 @@ the figure is the whole chain's error: estimator error + the real-time form + in
 on a 2 x 2 phaser table. Test-cell runs are cached (out/cache/testcell, and the truth points
 in out/cache/doe_truth_<test-cell fingerprint>.jsonl), so only a first run pays the seconds per point."""
 
-import json
 import math
 
 import numpy as np

@@ -36,7 +36,8 @@ def test_dask_local_cluster_gives_the_process_pool_result(tmp_path, capsys, monk
     assert ra == rb and len(rb) == len(GRID)  # bit-identical numbers, every point once
     assert f"{len(GRID)}/{len(GRID)} points" in capsys.readouterr().err  # progress shown
     # a rerun on the finished file does nothing (every point is skipped)
-    assert run_sweep(GRID.points(), SyntheticSource(), b, backend="dask", workers=2, progress=False).skipped == len(GRID)
+    rerun = run_sweep(GRID.points(), SyntheticSource(), b, backend="dask", workers=2, progress=False)
+    assert rerun.skipped == len(GRID)
 
 
 def _start_child(out: Path, backend: str):
