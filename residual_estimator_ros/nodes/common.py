@@ -226,7 +226,7 @@ def guarded(node, counter, fn: Callable) -> Callable:
     def call(*args):
         try:
             return fn(*args)
-        except Exception as exc:  # noqa: BLE001 - by design: log, count, keep running
+        except Exception as exc:
             counter.add("internal_error", f"{type(exc).__name__}: {exc}")
             node.get_logger().error(f"{fn.__name__} failed: {type(exc).__name__}: {exc}\n"
                                     f"{traceback.format_exc(limit=3)}", throttle_duration_sec=5.0)
@@ -277,6 +277,13 @@ class LatencyStats:
 
     def percentile_ms(self, q: float) -> float:
         return float(np.percentile(np.fromiter(self._v, float), q) * 1e3) if self._v else math.nan
+
+    def percentiles_ms(self, qs: Sequence[float]) -> list[float]:
+        """Several percentiles from one copy of the values (a diagnostics timer on a real-time
+        executor must be short: every callback waits behind it)."""
+        if not self._v:
+            return [math.nan] * len(qs)
+        return [float(v) * 1e3 for v in np.percentile(np.fromiter(self._v, float, len(self._v)), qs)]
 
     def values(self) -> np.ndarray:
         return np.fromiter(self._v, float)
@@ -400,7 +407,7 @@ def install_signal_handlers(stop: threading.Event) -> None:
     down in order (the signal number is kept for :func:`interrupted_status`)."""
     SHUTDOWN_REQUESTED.clear()
 
-    def handler(signum, frame):  # noqa: ARG001
+    def handler(signum, frame):
         stop.signum = signum  # type: ignore[attr-defined]
         stop.set()
         SHUTDOWN_REQUESTED.set()

@@ -80,8 +80,8 @@ def compare(rev: str, names: list[str], max_cycles: int | None = None) -> int:
         t = time.perf_counter()
         cls.from_config("gm42_l6").run_to_convergence(cases[names[0]], max_cycles=1)
         print(f"[bench] warm-up {cls.__module__}: {time.perf_counter() - t:.1f} s", file=sys.stderr, flush=True)
-    print(f"| case | old s/point (cpu) | new s/point (cpu) | speed-up | cycles old/new | RGF old | RGF new | "
-          f"rel diff RGF | rel diff NMEP | rel diff air | NMEP new bar | air new g/s | bit-identical |")
+    print("| case | old s/point (cpu) | new s/point (cpu) | speed-up | cycles old/new | RGF old | RGF new | "
+          "rel diff RGF | rel diff NMEP | rel diff air | NMEP new bar | air new g/s | bit-identical |")
     print("|---" * 13 + "|")
     tot = np.zeros(4)
     tot_readme = np.zeros(4)   # the README speed table's cases among those run
@@ -103,7 +103,8 @@ def compare(rev: str, names: list[str], max_cycles: int | None = None) -> int:
         for k in worst:
             worst[k] = max(worst[k], rel[k])
         same_cycles &= a["cycles"] == b["cycles"]
-        print(f"| {n} | {wo:.2f} ({co:.2f}) | {wn:.2f} ({cn:.2f}) | {wo / wn:.2f} | {a['cycles']:.0f}/{b['cycles']:.0f} | "
+        print(f"| {n} | {wo:.2f} ({co:.2f}) | {wn:.2f} ({cn:.2f}) | {wo / wn:.2f} | "
+              f"{a['cycles']:.0f}/{b['cycles']:.0f} | "
               f"{a['rgf']:.6f} | {b['rgf']:.6f} | {rel['rgf']:.1e} | {rel['nmep']:.1e} | {rel['air']:.1e} | "
               f"{b['nmep'] / 1e5:.4f} | {b['air'] * 1e3:.4f} | {bits} |", flush=True)
     k = len(names)
