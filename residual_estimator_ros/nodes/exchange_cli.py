@@ -84,7 +84,7 @@ def rows_from_bag(bag: str | Path) -> tuple[list[Averages], list[RealtimeRow], l
 
     reader = BagReader(bag)
     ns = bag_custom_data(bag).get(NAMESPACE_KEY, "/")
-    AVERAGES, REALTIME, ESTIMATE = (qualify(t, ns) for t in (_AVERAGES, _REALTIME, _ESTIMATE))  # noqa: N806
+    AVERAGES, REALTIME, ESTIMATE = (qualify(t, ns) for t in (_AVERAGES, _REALTIME, _ESTIMATE))
     cls = {qualify(t, ns): msg_class(TOPIC_TYPES[t]) for t in (_AVERAGES, _REALTIME, _ESTIMATE)}
     av: dict[int, Averages] = {}
     rt: dict[int, RealtimeRow] = {}

@@ -87,8 +87,8 @@ def _graph_file(tmp_path, bags: dict[str, tuple]) -> str:
     cfg = {"launch": {"nodes": ["player", "window", "rtmodel", "recorder"], "mode": "single"},
            "/**/rgf_window": {"ros__parameters": {"ingest": {"n_cylinders": 1}}}}
     for ns, (bag, out) in bags.items():
-        cfg[f"{ns}/rgf_player"] = {"ros__parameters": {"bag": str(bag), "rate": 1.0, "wait_for_subscribers": 2, "exit_when_done": True,
-                                                      "wait_timeout_s": 60.0}}
+        cfg[f"{ns}/rgf_player"] = {"ros__parameters": {"bag": str(bag), "rate": 1.0, "wait_for_subscribers": 2,
+                                                      "exit_when_done": True, "wait_timeout_s": 60.0}}
         cfg[f"{ns}/rgf_recorder"] = {"ros__parameters": {"output_dir": str(out), "bag_name": "rec",
                                                         "chunk_interval_s": 0.1}}
     f = tmp_path / "two_cells.yaml"
@@ -164,7 +164,7 @@ def test_player_moves_a_namespaced_bag_into_its_namespace(tmp_path):
                               ("/", "/cell2/cell1/rgf/averages")):
             sink = rclpy.create_node("sink", context=ctx)
             got = []
-            sink.create_subscription(CycleAverages, topic, lambda m: got.append(m.cycle), data_qos(100))
+            sink.create_subscription(CycleAverages, topic, lambda m, got=got: got.append(m.cycle), data_qos(100))
             player = PlayerNode(context=ctx, params={"bag": str(src), "rate": 0.0, "bag_namespace": bag_ns,
                                                      "wait_timeout_s": 30.0})
             assert player.names == {"/cell1/rgf/averages": topic}
