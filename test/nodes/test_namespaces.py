@@ -217,3 +217,43 @@ def test_node_executable_takes_the_block_of_its_remapped_name(ros_context, tmp_p
         ex.shutdown()
         sink.destroy_node()
     assert got and got[0] == ("my_win: window", "cell7_my_win"), out
+
+
+@pytest.mark.ros
+def test_guard_takes_expected_node_names_in_the_guarded_nodes_namespace():
+    """The rtmodel in /cell7 expects rgf_testcell on rgf/averages as /cell7/rgf_testcell; the
+    same node name in /cell1 publishing on /cell7/rgf/averages is foreign (fully-qualified names);
+    allowed names are relative to the guarded node's namespace unless absolute."""
+    import rclpy
+    from rclpy.node import Node
+    from residual_estimator_msgs.msg import CycleAverages
+
+    from residual_estimator_ros.nodes.common import data_qos
+    from residual_estimator_ros.nodes.rtmodel_node import RtModelNode
+    from residual_estimator_ros.nodes.stream_guard import TopicGuard
+
+    from helpers.rosutil import tiny_rtmodel, wait_for
+
+    ctx = rclpy.Context()
+    rclpy.init(args=["t", "--ros-args", "-r", "__ns:=/cell7"], context=ctx)
+    nodes = []
+    try:
+        rt = RtModelNode(context=ctx, params={"guard.period_s": 0.0}, model=tiny_rtmodel())
+        own = Node("rgf_testcell", context=ctx)                                   # /cell7 (global __ns)
+        other = Node("rgf_testcell", namespace="/cell1", context=ctx, use_global_arguments=False)
+        nodes = [rt, own, other]
+        assert rt.get_fully_qualified_name() == "/cell7/rgf_rtmodel"
+        own.create_publisher(CycleAverages, AVERAGES, data_qos(10))
+        other.create_publisher(CycleAverages, "/cell7/rgf/averages", data_qos(10))
+        wait_for(lambda: len(rt.get_publishers_info_by_topic(AVERAGES)) >= 2
+                 and all(i.node_name != "_NODE_NAME_UNKNOWN_" for i in rt.get_publishers_info_by_topic(AVERAGES)),
+                 lambda: time.sleep(0.05), timeout_s=60.0, what="both publishers in the rtmodel's graph")
+        assert rt.topic_guard.check() == {"/cell7/rgf/averages": ["/cell1/rgf_testcell"]}
+        explicit = TopicGuard(rt, [], {"/cell7/rgf/averages": ["rgf_testcell", "/cell1/rgf_testcell"]}, period_s=0)
+        assert explicit.check() == {}
+        only_root = TopicGuard(rt, [], {"/cell7/rgf/averages": ["/rgf_testcell"]}, period_s=0)
+        assert only_root.check() == {"/cell7/rgf/averages": ["/cell1/rgf_testcell", "/cell7/rgf_testcell"]}
+    finally:
+        for n in nodes:
+            n.destroy_node()
+        rclpy.shutdown(context=ctx)
