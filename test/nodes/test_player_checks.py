@@ -9,11 +9,12 @@ from pathlib import Path
 
 import pytest
 
-from residual_estimator_ros.nodes.common import AVERAGES, PRESSURE, NodeStartError, data_qos
+from residual_estimator_ros.nodes.common import NodeStartError, data_qos
 from residual_estimator_ros.record import BagWriter, full_msg_definition, type_hash
 
 from helpers import msgs
 from helpers.killed import kill_writer_mid_recording
+from helpers.topics import AVERAGES, PRESSURE   # root names: what a bag recorded in / holds
 from helpers.rosutil import wait_for
 
 pytestmark = pytest.mark.ros
