@@ -24,6 +24,7 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-mcap-pip</exec_depend>
+  <exec_depend>python3-zstandard</exec_depend>
   <exec_depend>python3-asammdf-pip</exec_depend>
   <exec_depend>python3-foxglove-sdk-pip</exec_depend>
 

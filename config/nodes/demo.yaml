@@ -35,3 +35,5 @@ rgf_window:
 rgf_recorder:
   ros__parameters:
     bag_name: ""                  # rgf_<date>_<time> under bags/tmp
+    retention_max_bags: 10        # bags/tmp (or --out) keeps the 10 newest demo bags, oldest deleted at start
+    retention_max_bytes: 1000000000   # ... and at most 1 GB of bags there, bytes

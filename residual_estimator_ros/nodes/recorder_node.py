@@ -33,6 +33,7 @@ from ..guard.params import ParamRule
 from ..paths import work_dir
 from ..record.bag_writer import BagWriteError, BagWriter, describe_os_error
 from ..record.msgdef import qos_to_v9
+from ..record.retention import RetentionPolicy, apply_retention
 from ..record.names import UnsafeNameError, is_importable_type, validate_output_name
 from .common import (DIAGNOSTICS, TOPIC_TYPES, Diagnostics, NodeStartError, RateMeter, RgfNodeMixin,
                      make_node_kwargs, msg_class, run_single_node)
@@ -57,7 +58,9 @@ class RecorderNode(RgfNodeMixin, Node):
         "chunk_interval_s": 0.5,       # ... or age, s (the most a SIGKILL can lose)
         "max_file_bytes": 0,           # split size, bytes (0 = no split)
         "max_file_duration_s": 0.0,    # split duration, s (0 = no split)
-        "zstd": False,
+        "zstd": True,                  # zstd-compressed MCAP chunks (about 3-4x smaller bags)
+        "retention_max_bags": 0,       # complete bags kept in output_dir, oldest deleted first (0 = unlimited)
+        "retention_max_bytes": 0,      # ... and their total size at most, bytes (0 = unlimited)
         "on_write_error": "retry",     # disk fault: "retry" (new bag every retry_period_s) or "stop"
         "retry_period_s": 5.0,         # s between attempts to start a new bag after a disk fault
         "diagnostics_period_s": 1.0,
@@ -75,7 +78,8 @@ class RecorderNode(RgfNodeMixin, Node):
         self.bag_name = self.p["bag_name"] or datetime.now(timezone.utc).strftime("rgf_%Y%m%d_%H%M%S")
         try:
             validate_output_name(self.bag_name, "bag_name")
-        except UnsafeNameError as exc:
+            self.retention = RetentionPolicy(int(self.p["retention_max_bags"]), int(self.p["retention_max_bytes"]))
+        except (UnsafeNameError, ValueError) as exc:
             raise NodeStartError(str(exc)) from exc
         self.bag_dir = self.out_dir / self.bag_name
         if self.bag_dir.exists():
@@ -86,6 +90,7 @@ class RecorderNode(RgfNodeMixin, Node):
         except OSError as exc:
             raise NodeStartError(f"cannot create bag {self.bag_dir}: {describe_os_error(exc)}") from exc
         self.bags = [self.bag_dir]
+        self._apply_retention()
         self.fault: str | None = None        # reason while the writer is stopped by a disk fault
         self.faults = 0
         self.dropped = 0                     # messages that arrived while the writer was stopped
@@ -114,6 +119,14 @@ class RecorderNode(RgfNodeMixin, Node):
                          chunk_interval_s=float(self.p["chunk_interval_s"]),
                          max_file_bytes=int(self.p["max_file_bytes"]),
                          max_file_duration_s=float(self.p["max_file_duration_s"]), zstd=bool(self.p["zstd"]))
+
+    def _apply_retention(self) -> None:
+        """Delete the oldest complete bags of out_dir beyond the retention limits (never the current one)."""
+        res = apply_retention(self.out_dir, self.retention, keep=self.bag_dir)
+        for b in res.removed:
+            self.get_logger().info(f"retention: removed old bag {b.path} ({b.size_bytes / 1e6:.2f} MB)")
+        for e in res.errors:
+            self.get_logger().warning(f"retention: could not remove {e}")
 
     # -- disk faults ---------------------------------------------------------------------
     def _on_fault(self, exc: BagWriteError) -> None:
@@ -159,6 +172,7 @@ class RecorderNode(RgfNodeMixin, Node):
             self.bags.append(bag_dir)
             self.bag_dir = bag_dir
             self.fault = None
+        self._apply_retention()   # a full disk is the usual fault: old bags make room
         self.get_logger().warning(f"recording again to {bag_dir} after a disk fault "
                                   f"({self.messages_lost()} messages lost)")
 

@@ -7,7 +7,9 @@ the start up to its last complete, CRC-valid record, writes a complete MCAP
 (the same schemas, channels and messages, a ``rosbag2`` metadata record,
 summary with statistics, chunk and message indexes, footer) next to it and
 renames it over the original (so a crash during reindexing leaves the
-original), then rewrites ``metadata.yaml`` from the files. Files that are
+original), then rewrites ``metadata.yaml`` from the files. The rewritten file
+keeps the chunk compression of the original (zstd, lz4 or none, from its first
+chunk) when the library for it is installed, else it is written uncompressed. Files that are
 already complete are left as they are and only counted.
 """
 
@@ -19,7 +21,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import yaml
-from mcap.records import Attachment, Channel, Message, Metadata, Schema
+from mcap.records import Attachment, Channel, Chunk, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
 
@@ -41,6 +43,8 @@ class FileReport:
     t0: int | None = None       # first / last log time, ns
     t1: int | None = None
     counts: dict[str, int] = field(default_factory=dict)   # per topic
+    compression: str = ""       # chunk compression as MCAP names it ("zstd", "lz4", "" = none)
+    size_bytes: int = 0         # file size on disk, bytes
 
 
 @dataclass
@@ -64,17 +68,42 @@ class BagReport:
     def message_count(self) -> int:
         return sum(f.messages for f in self.files)
 
+    @property
+    def size_bytes(self) -> int:
+        return sum(f.size_bytes for f in self.files)
+
+    @property
+    def duration_s(self) -> float:
+        """Log time from the first to the last message over all files, s (0 without messages)."""
+        t0 = [f.t0 for f in self.files if f.t0 is not None]
+        t1 = [f.t1 for f in self.files if f.t1 is not None]
+        return (max(t1) - min(t0)) * 1e-9 if t0 and t1 else 0.0
+
+    @property
+    def compression(self) -> str:
+        """The files' chunk compressions, e.g. "zstd" or "none" ("zstd, none" when mixed)."""
+        kinds = sorted({f.compression or "none" for f in self.files})
+        return ", ".join(kinds) if kinds else "none"
+
     def lines(self) -> list[str]:
-        """Human-readable summary, one line per file and topic."""
-        out = [f"bag {self.bag}: {len(self.files)} file(s), {self.message_count} messages"]
+        """Human-readable summary like ``ros2 bag info``: totals, then one line per file and topic."""
+        out = [f"bag {self.bag}: {len(self.files)} file(s), {self.message_count} messages",
+               f"  size: {_size_text(self.size_bytes)}",
+               f"  duration: {self.duration_s:.3f} s",
+               f"  compression: {self.compression} (MCAP chunks)"]
         for f in self.files:
             state = "complete" if f.complete else "recovered"
             dur = (f.t1 - f.t0) * 1e-9 if f.t0 is not None and f.t1 is not None else 0.0
-            out.append(f"  {f.path}: {state}, {f.messages} messages, {dur:.3f} s"
+            out.append(f"  {f.path}: {state}, {f.messages} messages, {dur:.3f} s, "
+                       f"{_size_text(f.size_bytes)}, {f.compression or 'none'}"
                        + (f", read stopped: {f.stopped}" if f.stopped else ""))
         for t in self.topics:
             out.append(f"  {t.name} [{t.type_name}]: {t.count}")
         return out
+
+
+def _size_text(n_bytes: int) -> str:
+    return f"{n_bytes} B ({n_bytes / 1e6:.2f} MB)"
 
 
 class BagFormatError(ValueError):
@@ -130,6 +159,8 @@ def _complete_file_report(path: Path, rel: str, topics: dict[str, _TopicAcc]) ->
         _topic(topics, ch, sch).count += n
         rep.counts[ch.topic] = rep.counts.get(ch.topic, 0) + n
     rep.messages = int(st.message_count)
+    rep.compression = next((ci.compression for ci in summary.chunk_indexes), "")
+    rep.size_bytes = path.stat().st_size
     if rep.messages:
         rep.t0, rep.t1 = int(st.message_start_time), int(st.message_end_time)
     return rep
@@ -148,6 +179,34 @@ def _topic(topics: dict[str, _TopicAcc], ch: Channel, sch: Schema | None) -> _To
     return topics[ch.topic]
 
 
+_WRITER_COMPRESSION = {"": CompressionType.NONE, "zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4}
+
+
+def first_chunk_compression(path: Path) -> str:
+    """Compression of the first complete chunk of an MCAP file ("" = none or no chunk)."""
+    with open(path, "rb") as src:
+        it = StreamReader(src, emit_chunks=True).records
+        try:
+            for rec in it:
+                if isinstance(rec, Chunk):
+                    return rec.compression
+        except Exception:  # truncated: no complete chunk before the cut
+            return ""
+    return ""
+
+
+def writer_compression(name: str) -> CompressionType:
+    """The mcap writer's CompressionType for an MCAP compression name, NONE when its library is missing."""
+    kind = _WRITER_COMPRESSION.get(name, CompressionType.NONE)
+    module = {CompressionType.ZSTD: "zstandard", CompressionType.LZ4: "lz4"}.get(kind)
+    if module is not None:
+        try:
+            __import__(module)
+        except ImportError:
+            return CompressionType.NONE
+    return kind
+
+
 def _rewrite(path: Path, rel: str, topics: dict[str, _TopicAcc], chunk_bytes: int) -> FileReport:
     """Copy every complete record of a truncated file into a finished MCAP, then rename it over."""
     rep = FileReport(rel, complete=False)
@@ -159,8 +218,9 @@ def _rewrite(path: Path, rel: str, topics: dict[str, _TopicAcc], chunk_bytes: in
     channel_ids: dict[int, int] = {}
     channels: dict[int, Channel] = {}
     schemas: dict[int, Schema] = {}
+    compression = writer_compression(first_chunk_compression(path))
     with open(path, "rb") as src, open(tmp, "wb") as out:
-        w = Writer(out, chunk_size=chunk_bytes, compression=CompressionType.NONE)
+        w = Writer(out, chunk_size=chunk_bytes, compression=compression)
         w.start(profile="ros2", library=LIBRARY)
         it = StreamReader(src, validate_crcs=True).records
         while True:
@@ -203,6 +263,8 @@ def _rewrite(path: Path, rel: str, topics: dict[str, _TopicAcc], chunk_bytes: in
         out.flush()
         os.fsync(out.fileno())
     os.replace(tmp, path)
+    rep.compression = {CompressionType.ZSTD: "zstd", CompressionType.LZ4: "lz4"}.get(compression, "")
+    rep.size_bytes = path.stat().st_size
     return rep
 
 
@@ -227,7 +289,8 @@ def _scan(bag: Path, rewrite: bool, chunk_bytes: int) -> BagReport:
 
 
 def _count_truncated(path: Path, rel: str, topics: dict[str, _TopicAcc]) -> FileReport:
-    rep = FileReport(rel, complete=False)
+    rep = FileReport(rel, complete=False, compression=first_chunk_compression(path),
+                     size_bytes=path.stat().st_size)
     channels: dict[int, Channel] = {}
     schemas: dict[int, Schema] = {}
     with open(path, "rb") as src:

@@ -8,7 +8,8 @@ from residual_estimator_ros.record import BagWriter
 from helpers import msgs
 
 bag = sys.argv[1]
-w = BagWriter(bag, chunk_bytes=1 << 30, chunk_interval_s=0.0)  # flush only when tick() is called
+zstd = len(sys.argv) > 2 and sys.argv[2] == "zstd"
+w = BagWriter(bag, chunk_bytes=1 << 30, chunk_interval_s=0.0, zstd=zstd)  # flush only when tick() is called
 w.add_topic("/rgf/pressure", msgs.PRESSURE_T)
 w.add_topic("/rgf/averages", msgs.AVERAGES_T)
 t = 1_000_000_000

@@ -11,9 +11,10 @@ from pathlib import Path
 from helpers import child_env
 
 
-def kill_writer_mid_recording(bag: Path) -> int:
-    """Run helpers.kill_child into ``bag`` and SIGKILL it once ready; returns the messages flushed."""
-    proc = subprocess.Popen([sys.executable, "-m", "helpers.kill_child", str(bag)], stdout=subprocess.PIPE,
+def kill_writer_mid_recording(bag: Path, zstd: bool = False) -> int:
+    """Run helpers.kill_child into ``bag`` (zstd chunks if asked) and SIGKILL it once ready; returns the
+    messages flushed."""
+    proc = subprocess.Popen([sys.executable, "-m", "helpers.kill_child", str(bag)] + (["zstd"] if zstd else []), stdout=subprocess.PIPE,
                             text=True, env=child_env())
     flushed = 0
     try:

@@ -31,9 +31,10 @@ def read_anyreader(target: Path) -> list:
         return [(c.topic, ar.deserialize(raw, c.msgtype)) for c, _, raw in ar.messages()]
 
 
-def test_kill9_then_reindex_every_reader_reads_everything(tmp_path):
+@pytest.mark.parametrize("compression", ["", "zstd"])
+def test_kill9_then_reindex_every_reader_reads_everything(tmp_path, compression):
     bag = tmp_path / "killed"
-    flushed = kill_writer_mid_recording(bag)
+    flushed = kill_writer_mid_recording(bag, zstd=compression == "zstd")
     assert flushed == 60
     f = bag / "killed_0.mcap"
     # before: the recorder kept metadata.yaml current at every chunk (counts of the flushed ones)
@@ -45,9 +46,11 @@ def test_kill9_then_reindex_every_reader_reads_everything(tmp_path):
     with pytest.raises(Exception):  # noqa: B017 - mcap's error type for a missing footer varies by version
         read_mcap_default(f)
     assert describe_bag(bag).files[0].complete is False
+    assert describe_bag(bag).files[0].compression == compression
 
     rep = reindex_bag(bag)
     assert rep.message_count == 60 and rep.files[0].stopped  # stopped at the open (lost) chunk
+    assert rep.files[0].compression == compression            # reindexing keeps the compression
     assert not f.with_name(f.name + ".reindex.tmp").exists()
 
     got = read_mcap_default(f)
@@ -56,6 +59,7 @@ def test_kill9_then_reindex_every_reader_reads_everything(tmp_path):
     with open(f, "rb") as fh:
         summ = make_reader(fh).get_summary()
     assert summ.statistics.message_count == 60
+    assert {ci.compression for ci in summ.chunk_indexes} == {compression}
     assert all(ch.metadata["topic_type_hash"].startswith("RIHS01_") for ch in summ.channels.values())
 
     for target in (bag, f):
@@ -123,8 +127,10 @@ def test_kill9_of_the_recorder_node_then_reindex(tmp_path):
     before = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]["message_count"]
     with pytest.raises(Exception):  # noqa: B017 - mcap's error type for a missing footer varies by version
         read_mcap_default(bag / "live_0.mcap")   # killed: no footer
+    assert describe_bag(bag).compression == "zstd"   # the recorder's default
     rep = reindex_bag(bag)
     assert rep.message_count >= before >= 50
+    assert rep.files[0].compression == "zstd" and describe_bag(bag).compression == "zstd"  # kept
     got = read_mcap_default(bag / "live_0.mcap")
     vals = read_anyreader(bag)
     assert len(got) == len(vals) == rep.message_count
