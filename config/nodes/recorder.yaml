@@ -12,7 +12,7 @@ rgf_recorder:
     chunk_interval_s: 0.5         # ... or this old, s: the most a SIGKILL loses
     max_file_bytes: 0             # split the bag at this file size, bytes (0 = never)
     max_file_duration_s: 0.0      # split the bag after this much log time, s (0 = never)
-    zstd: true                    # zstd-compress MCAP chunks (about 3-4x smaller bags; rosbag2, mcap and rosbags readers decode them)
+    zstd: true                    # zstd-compress MCAP chunks (rosbag2, mcap and rosbags readers decode them; noisy float traces shrink little)
     retention_max_bags: 0         # keep at most this many complete bags in output_dir, oldest deleted first (0 = unlimited)
     retention_max_bytes: 0        # ... and at most this many bytes of them, bytes (0 = unlimited)
     on_write_error: retry         # disk fault (ENOSPC, EIO, directory gone): retry = new bag <bag_name>_r<k>, stop = stay stopped

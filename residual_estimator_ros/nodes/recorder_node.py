@@ -58,7 +58,7 @@ class RecorderNode(RgfNodeMixin, Node):
         "chunk_interval_s": 0.5,       # ... or age, s (the most a SIGKILL can lose)
         "max_file_bytes": 0,           # split size, bytes (0 = no split)
         "max_file_duration_s": 0.0,    # split duration, s (0 = no split)
-        "zstd": True,                  # zstd-compressed MCAP chunks (about 3-4x smaller bags)
+        "zstd": True,                  # zstd-compressed MCAP chunks (what ros2 bag users expect of MCAP bags)
         "retention_max_bags": 0,       # complete bags kept in output_dir, oldest deleted first (0 = unlimited)
         "retention_max_bytes": 0,      # ... and their total size at most, bytes (0 = unlimited)
         "on_write_error": "retry",     # disk fault: "retry" (new bag every retry_period_s) or "stop"

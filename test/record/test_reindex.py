@@ -77,12 +77,16 @@ def test_kill9_then_reindex_every_reader_reads_everything(tmp_path, compression)
     assert len(list(BagReader(bag).messages())) == 60
 
 
-def test_reindex_cli_and_errors(tmp_path):
+def test_reindex_cli_and_errors(tmp_path, capsys):
     from residual_estimator_ros.cli import main
 
     bag = tmp_path / "k"
-    kill_writer_mid_recording(bag)
+    kill_writer_mid_recording(bag, zstd=True)
+    size = (bag / "k_0.mcap").stat().st_size
     assert main(["bag", "info", str(bag)]) == 0
+    out = capsys.readouterr().out   # like ros2 bag info: size, duration, compression, files, topics
+    assert f"size: {size} B" in out and "compression: zstd" in out and "duration: 2.465 s" in out
+    assert "k_0.mcap: recovered, 60 messages" in out and "/rgf/averages [residual_estimator_msgs/msg/CycleAverages]: 30" in out
     assert main(["bag", "reindex", str(bag)]) == 0
     assert len(read_mcap_default(bag / "k_0.mcap")) == 60
     (tmp_path / "empty").mkdir()
