@@ -32,6 +32,21 @@ def _wait_messages(bag_dir, n, proc, timeout_s=40.0):
     raise AssertionError(f"fewer than {n} messages recorded in {timeout_s} s")
 
 
+def _wait_topic_listed(bag_dir, topic, proc, timeout_s=60.0):
+    """Until the recorder has registered topic (metadata.yaml is rewritten at every chunk); hang guard only."""
+    t_end = time.monotonic() + timeout_s
+    while time.monotonic() < t_end:
+        assert proc.poll() is None, f"process ended early with {proc.returncode}"
+        try:
+            info = yaml.safe_load((bag_dir / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+            if topic in {t["topic_metadata"]["name"] for t in info["topics_with_message_count"]}:
+                return
+        except (FileNotFoundError, yaml.YAMLError, KeyError, TypeError):
+            pass   # between two rewrites
+        time.sleep(0.1)  # polling the file system, not waiting for DDS
+    raise AssertionError(f"{topic} not listed in {bag_dir}/metadata.yaml in {timeout_s} s")
+
+
 @pytest.mark.parametrize("mode", ["processes", "single"])
 def test_launch_sigint_closes_bag(tmp_path, mode):
     make_bag(tmp_path / "src", n=20)
@@ -49,6 +64,7 @@ def test_launch_sigint_closes_bag(tmp_path, mode):
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
         _wait_messages(tmp_path / "rec", 30, proc)
+        _wait_topic_listed(tmp_path / "rec", "/rgf/window", proc)   # the window process may come up late
         proc.send_signal(signal.SIGINT)
         out, _ = proc.communicate(timeout=60)
     finally:
