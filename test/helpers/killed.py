@@ -14,7 +14,8 @@ from helpers import child_env
 def kill_writer_mid_recording(bag: Path, zstd: bool = False) -> int:
     """Run helpers.kill_child into ``bag`` (zstd chunks if asked) and SIGKILL it once ready; returns the
     messages flushed."""
-    proc = subprocess.Popen([sys.executable, "-m", "helpers.kill_child", str(bag)] + (["zstd"] if zstd else []), stdout=subprocess.PIPE,
+    args = [str(bag)] + (["zstd"] if zstd else [])
+    proc = subprocess.Popen([sys.executable, "-m", "helpers.kill_child", *args], stdout=subprocess.PIPE,
                             text=True, env=child_env())
     flushed = 0
     try:

@@ -86,7 +86,8 @@ def test_reindex_cli_and_errors(tmp_path, capsys):
     assert main(["bag", "info", str(bag)]) == 0
     out = capsys.readouterr().out   # like ros2 bag info: size, duration, compression, files, topics
     assert f"size: {size} B" in out and "compression: zstd" in out and "duration: 2.465 s" in out
-    assert "k_0.mcap: recovered, 60 messages" in out and "/rgf/averages [residual_estimator_msgs/msg/CycleAverages]: 30" in out
+    assert "k_0.mcap: recovered, 60 messages" in out
+    assert "/rgf/averages [residual_estimator_msgs/msg/CycleAverages]: 30" in out
     assert main(["bag", "reindex", str(bag)]) == 0
     assert len(read_mcap_default(bag / "k_0.mcap")) == 60
     (tmp_path / "empty").mkdir()
