@@ -11,6 +11,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+import os
 import sys
 import time
 from dataclasses import dataclass
@@ -142,7 +143,7 @@ def simulate_point(engine: str, step: StepSpec, n_cycles: int, step_deg: float, 
     # progress lines (one per engine cycle): a first run simulates for minutes before anything streams
     rec = cell.record(op, n_cycles=n_cycles, sensors=sc, progress=True)
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(".tmp.npz")
+    tmp = path.with_suffix(f".{os.getpid()}.tmp.npz")   # per process: two runs may fill the same cache entry
     rec.save(tmp)
     tmp.replace(path)
     wall = time.perf_counter() - t0
