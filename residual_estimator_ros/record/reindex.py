@@ -27,6 +27,7 @@ from mcap.writer import CompressionType, Writer
 
 from .bag_writer import FileMeta, TopicMeta, bag_metadata, write_metadata_yaml
 from .msgdef import type_hash as installed_type_hash
+from ..replay.bag_reader import _qos as offered_qos
 
 LIBRARY = "residual_estimator_ros reindex (mcap-python)"
 MAGIC = b"\x89MCAP0\r\n"
@@ -135,15 +136,6 @@ def has_footer(path: Path) -> bool:
         return fh.read() == MAGIC
 
 
-def _qos_list(ch: Channel) -> list[dict]:
-    text = ch.metadata.get("offered_qos_profiles", "")
-    try:
-        q = yaml.safe_load(text) if text else []
-    except yaml.YAMLError:
-        return []
-    return q if isinstance(q, list) else []
-
-
 def _complete_file_report(path: Path, rel: str, topics: dict[str, _TopicAcc]) -> FileReport:
     from mcap.reader import make_reader
 
@@ -175,7 +167,7 @@ def _topic(topics: dict[str, _TopicAcc], ch: Channel, sch: Schema | None) -> _To
                 h = installed_type_hash(type_name)
             except ValueError:
                 h = ""
-        topics[ch.topic] = _TopicAcc(ch.topic, type_name, _qos_list(ch), h)
+        topics[ch.topic] = _TopicAcc(ch.topic, type_name, offered_qos(ch), h)
     return topics[ch.topic]
 
 
