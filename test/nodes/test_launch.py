@@ -119,9 +119,27 @@ def test_recorder_process_sigkill(ros_context, tmp_path):
     # everything flushed before the kill survives
     assert n_before <= n_after <= sent
     # metadata.yaml is current at every chunk: it lists what survived, or one chunk less when the kill
-    # came between a chunk and its metadata.yaml (a chunk: 256 kB = 22 traces here, or 0.2 s = 16 messages)
+    # came between a chunk and its metadata.yaml. How many messages a chunk holds depends on load (a
+    # starved chunk timer lets a chunk fill to its 256 kB), so the check counts the last chunk's messages.
     info = yaml.safe_load((tmp_path / "killed" / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
-    assert 0 <= n_after - info["message_count"] <= 23
+    assert n_after - info["message_count"] in (0, last_chunk_messages(tmp_path / "killed"))
     # (what the recorder had not yet taken from DDS when it was killed depends on the machine's load:
     # test/benchmarks/bench_recorder.py measures that lag; sent_at_kill is only printed)
     print(f"sent before the kill {sent_at_kill}, in the bag {n_after}")
+
+
+def last_chunk_messages(bag) -> int:
+    """Messages in the last complete chunk of the bag's (single, truncated) MCAP file."""
+    from mcap.records import Chunk, Message
+    from mcap.stream_reader import StreamReader, breakup_chunk
+
+    (path,) = sorted(bag.glob("*.mcap"))
+    last = 0
+    with open(path, "rb") as f:
+        try:
+            for rec in StreamReader(f, emit_chunks=True).records:
+                if isinstance(rec, Chunk):
+                    last = sum(isinstance(r, Message) for r in breakup_chunk(rec))
+        except Exception:  # the torn tail of a killed recording
+            pass
+    return last
