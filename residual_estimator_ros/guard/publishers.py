@@ -4,6 +4,10 @@ Each node checks the publishers on its own output topics (default: only itself m
 publish there) and on its input topics (default: the node names the graph expects,
 ``EXPECTED_PUBLISHERS`` in ``nodes/common.py``, or the parameter
 ``guard.allowed_input_publishers``). ``*`` in an allowed list admits anyone.
+
+Names are compared fully qualified: an allowed name without a leading ``/`` is a
+node in the guarded node's own namespace (``rgf_testcell`` for a window in /cell7
+is /cell7/rgf_testcell, not the one in /cell1), an absolute one is taken as it is.
 """
 
 from __future__ import annotations
@@ -25,9 +29,19 @@ class PublisherRef:
         return f"{ns}/{self.node_name}"
 
 
-def foreign_publishers(publishers: Iterable[PublisherRef], allowed: Iterable[str]) -> list[str]:
-    """Fully qualified names of publishers whose node name (or fqn) is not allowed, sorted."""
-    ok = set(allowed)
-    if "*" in ok:
+def qualify_node(name: str, namespace: str = "/") -> str:
+    """Fully qualified node name: absolute unchanged, relative in ``namespace``."""
+    if name.startswith("/"):
+        return name
+    return f"{namespace.rstrip('/')}/{name}"
+
+
+def foreign_publishers(publishers: Iterable[PublisherRef], allowed: Iterable[str],
+                       namespace: str = "/") -> list[str]:
+    """Fully qualified names of publishers not in ``allowed`` (relative names resolved in
+    ``namespace``, the guarded node's), sorted."""
+    names = set(allowed)
+    if "*" in names:
         return []
-    return sorted({p.fqn for p in publishers if p.node_name not in ok and p.fqn not in ok})
+    ok = {qualify_node(a, namespace) for a in names if a}
+    return sorted({p.fqn for p in publishers if p.fqn not in ok})

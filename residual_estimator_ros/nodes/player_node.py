@@ -11,6 +11,14 @@ Import mode: ``bag`` may instead name a test-cell file (MDF4, or ``angle.csv,cyc
 with ``channel_map`` set; it is converted (``rgf import``, exchange/) into a temporary bag
 that is played and removed when the node closes.
 
+Namespaces: a bag topic that lies inside the namespace the bag was recorded in
+(``bag_namespace``; by default the recorder's, from metadata.yaml custom_data
+``rgf.namespace``, else "/") is published under its name relative to it, i.e. in
+the player's namespace: /cell1/rgf/pressure of a bag recorded in /cell1 goes to
+/cell2/rgf/pressure from a player in /cell2, and the shipped bags' /rgf/pressure
+(recorded in "/") to /rgf/pressure in "/" as always, or to /cell7/rgf/pressure
+from a player in /cell7. Topics outside that namespace keep their absolute name.
+
 Checks (``replay/checks.py``, ``replay/bag_reader.py``): every topic's type must be
 an installed interface whose hash and schema match the bag's, and the first
 message of each topic must decode; otherwise the player does not start (one-line
@@ -34,11 +42,12 @@ from typing import Any
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from ..replay.bag_reader import BagError, BagReader
+from ..replay.bag_reader import BagError, BagReader, bag_custom_data
 from ..replay.checks import check_topics
 from ..replay.timing import ReplayConfig, filtered_counts, schedule
 from .common import (Diagnostics, NodeStartError, RateMeter, RgfNodeMixin, make_node_kwargs, msg_class,
-                     run_single_node)
+                     normalize_namespace, relative_to, run_single_node)
+from .recorder_node import NAMESPACE_KEY
 
 
 class PlayerNode(RgfNodeMixin, Node):
@@ -50,7 +59,8 @@ class PlayerNode(RgfNodeMixin, Node):
         "loop": False,
         "max_loops": 0,                  # passes when looping, 0 = forever
         "topics": [""],                  # include filter (glob patterns); [""] or [] = all
-        "exclude_topics": ["/diagnostics", "/rosout"],  # never replay other nodes' diagnostics by default
+        "exclude_topics": ["*/diagnostics", "/rosout"],  # never replay other nodes' diagnostics by default
+        "bag_namespace": "",             # namespace the bag was recorded in; "" = the bag's own (else "/")
         "wait_for_subscribers": 1,       # matched subscriptions per topic before starting
         "wait_timeout_s": 10.0,          # ... at most this long, s
         "queue_depth": 5000,             # publisher depth, messages (deep for rate 0)
@@ -91,12 +101,20 @@ class PlayerNode(RgfNodeMixin, Node):
             raise NodeStartError("type check failed: " + "; ".join(str(p) for p in problems))
         qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=int(self.p["queue_depth"]),
                          reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+        try:
+            self.bag_namespace = normalize_namespace(str(self.p["bag_namespace"])
+                                                     or bag_custom_data(bag).get(NAMESPACE_KEY, "/"))
+        except (BagError, ValueError) as exc:
+            raise NodeStartError(f"bag {bag}: {exc}") from exc
         self.classes = {t: msg_class(infos[t].type_name) for t in self.counts}
         self._check_first_messages(infos)
         for f, why in self.reader.damaged.items():
             self.get_logger().warning(f"{f.name}: damaged or truncated, played up to its last intact chunk "
                                       f"({why}); {sum(self.counts.values())} messages readable")
-        self.pubs = {t: self.create_publisher(cls, t, qos) for t, cls in self.classes.items()}
+        # a bag topic inside the bag's namespace is published relative to it (into ours)
+        self.pubs = {t: self.create_publisher(cls, relative_to(t, self.bag_namespace) or t, qos)
+                     for t, cls in self.classes.items()}
+        self.names: dict[str, str] = {t: p.topic_name for t, p in self.pubs.items()}  # bag topic -> published as
         self.malformed = 0          # messages that did not decode: skipped
         self.not_acked: list[str] = []
         self.published = 0
@@ -105,7 +123,7 @@ class PlayerNode(RgfNodeMixin, Node):
         self.late_s_max = 0.0
         self._stop = threading.Event()
         self.done = threading.Event()
-        self.guard_topics(list(self.pubs), [])
+        self.guard_topics(list(self.names.values()), [])
         self.diag = Diagnostics(self, "player", self._collect, float(self.p["diagnostics_period_s"]))
         self._thread = threading.Thread(target=self._play, name="rgf_player", daemon=True)
         self._thread.start()
@@ -244,6 +262,8 @@ class PlayerNode(RgfNodeMixin, Node):
 
     def _collect(self):
         vals = {"bag": str(self.reader.path), "state": self.state, "published": self.published,
+                "bag_namespace": self.bag_namespace,
+                **{f"topic.{t}": n for t, n in self.names.items() if t != n},
                 "rate_hz": self.rate_meter.rate_hz(), "replay_rate": self.cfg.rate,
                 "late_max_ms": self.late_s_max * 1e3, "malformed": self.malformed,
                 "damaged_files": len(self.reader.damaged), "not_acked": ",".join(self.not_acked),

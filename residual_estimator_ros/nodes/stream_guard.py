@@ -41,7 +41,8 @@ class TopicGuard:
         self.node = node
         self.outputs = list(outputs)
         self.inputs = dict(inputs)
-        self.allowed_outputs = [node.get_name(), *[a for a in allowed_outputs if a]]
+        self.namespace = node.get_namespace()   # relative allowed names are nodes in it
+        self.allowed_outputs = [node.get_fully_qualified_name(), *[a for a in allowed_outputs if a]]
         self.foreign: dict[str, list[str]] = {}      # topic -> foreign publisher fqns (current)
         self.seen_total = 0                           # foreign (topic, publisher) pairs ever seen
         self._seen: set[tuple[str, str]] = set()
@@ -55,7 +56,7 @@ class TopicGuard:
         """Scan the graph now; returns topic -> foreign publishers."""
         found: dict[str, list[str]] = {}
         for topic, allowed in [(t, self.allowed_outputs) for t in self.outputs] + list(self.inputs.items()):
-            bad = foreign_publishers(self._named(topic), allowed)
+            bad = foreign_publishers(self._named(topic), allowed, self.namespace)
             if bad:
                 found[topic] = sorted(set(found.get(topic, [])) | set(bad))
         for topic, names in found.items():
@@ -110,8 +111,9 @@ class GuardedRealtimeSubscription:
         self.sub = node.create_subscription(RealTimeRgf, REALTIME, self._on_msg, data_qos(depth))
 
     def check_graph(self) -> list[str]:
-        """Foreign publishers on /rgf/realtime now (their messages can carry a copied id)."""
-        self.foreign_in_graph = foreign_publishers(_refs(self.node, REALTIME), self.allowed)
+        """Foreign publishers on rgf/realtime (in this node's namespace) now (their messages can carry a copied id)."""
+        self.foreign_in_graph = foreign_publishers(_refs(self.node, REALTIME), self.allowed,
+                                                   self.node.get_namespace())
         return self.foreign_in_graph
 
     def _on_msg(self, msg) -> None:

@@ -326,12 +326,22 @@ def _distro(bag: Path) -> str:
         return "jazzy"
 
 
+def _custom_data(bag: Path) -> dict[str, str]:
+    """The old metadata.yaml's custom_data (e.g. rgf.namespace), kept through a reindex."""
+    try:
+        info = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+        data = info.get("custom_data") or {}
+        return {str(k): str(v) for k, v in data.items()} if isinstance(data, dict) else {}
+    except Exception:  # missing or malformed: nothing to keep
+        return {}
+
+
 def reindex_bag(bag: str | os.PathLike, chunk_bytes: int = 1 << 20) -> BagReport:
     """Make a crashed bag readable by every reader: complete its MCAP files, rewrite metadata.yaml."""
     d = Path(bag)
     rep = _scan(d, rewrite=True, chunk_bytes=chunk_bytes)
     fm = [FileMeta(f.path, f.t0, f.t1, f.messages) for f in rep.files]
-    write_metadata_yaml(d, bag_metadata(rep.topics, fm, _distro(d)))
+    write_metadata_yaml(d, bag_metadata(rep.topics, fm, _distro(d), _custom_data(d)))
     return rep
 
 
