@@ -1,0 +1,187 @@
+"""Mass, work and energy audit of the trapped charge: the estimator's core vs the test cell.
+
+Measurements behind docs/findings/intrinsic_error.md (section of 2026-12-17). Two sub-commands:
+
+    .venv/bin/python tools/charge_audit.py fit RECORD.npz [--boundary constant|int-trace|both-traces]
+                                                 [--no-ht-fit] [--method port-pressure]
+    .venv/bin/python tools/charge_audit.py forward --engine gm42_l6 --case 10 --truth shared
+                                                 [--dynamic-head-d-m 0.0373]
+
+``fit``: the estimator on a perfect-sensor test-cell record (as ``rgf intrinsic --record-dir``
+writes them); prints one JSON line: error, trapped masses (core at its solution / truth), piston
+work from gas-exchange TDC to IVC (core trace / the record's true-pegged trace), fitted P_int -
+MAP, pegging offset, exhaust HT multiplier, backflow area scale. ``--boundary`` imposes the
+record's port-pressure traces (re-centred on the fitted means) as the core's boundaries.
+
+``forward``: runs the test cell at the case (minutes), then the core, unfitted, at the measured
+means with cylinder 1's own port-pressure traces as boundaries (``--dynamic-head-d-m``: plus
+mdot^2 / (2 rho A^2) of the inflow at a port of that diameter, the stagnation pressure the
+valve sees); prints RGF, airflow and the state at IVC of both, and the energy audit of the main
+induction (exhaust valve closed .. IVC) with one formula on both traces:
+U_b - U_a = h_in (m_b - m_a) - W - Q_wall (Woschni on the trace, the engine file's walls).
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import sys
+
+import numpy as np
+
+from residual_estimator_ros.estimate import simadapter as sa
+from residual_estimator_ros.estimate.estimator import EstimatorConfig, ResidualEstimator, _Problem
+from residual_estimator_ros.estimate.testcell_bridge import load_record, window_from_record
+from residual_estimator_ros.physics import gas
+from residual_estimator_ros.physics.engine_config import load_engine
+from residual_estimator_ros.physics.heat_transfer import WOSCHNI_C1_GAS_EXCHANGE, cylinder_wall_heat, woschni_h
+
+
+def _work(theta: np.ndarray, p: np.ndarray, v: np.ndarray, a: float, b: float) -> float:
+    s = (theta >= a) & (theta <= b)
+    return float(np.trapezoid(p[s], v[s]))
+
+
+def fit(args: argparse.Namespace) -> dict:
+    """The estimator on a record; its final simulation against the record's truth."""
+    rec = load_record(args.record)
+    w, t = window_from_record(rec, cylinder=0)
+    eng = load_engine(str(rec.engine))
+    kw = {"compute_sigma": False, "fit_exhaust_ht": not args.no_ht_fit, "method": args.method}
+    est = ResidualEstimator(eng, EstimatorConfig(**kw))
+    last: dict = {}
+    run, inputs = sa.SimAdapter.run, sa.SimAdapter.inputs
+
+    def run_capture(self, w_, model, c, afr, burn, cr, warm, max_cycles=None):
+        out = run(self, w_, model, c, afr, burn, cr, warm, max_cycles)
+        last.update(model=model, c=c, afr=afr, burn=burn, cr=cr, out=out)
+        return out
+
+    def inputs_traces(self, w_, model, c, afr, burn, cr):
+        inp = inputs(self, w_, model, c, afr, burn, cr)
+        kw_t: dict = {"trace_theta_deg": w_.theta_deg(), "p_int_trace_pa": np.asarray(w_.p_int_port_pa, float)}
+        if args.boundary == "both-traces":
+            kw_t["p_exh_trace_pa"] = np.asarray(w_.p_exh_port_pa, float)
+        return dataclasses.replace(inp, **kw_t)
+
+    sa.SimAdapter.run = run_capture
+    if args.boundary != "constant":
+        sa.SimAdapter.inputs = inputs_traces
+    try:
+        e = est.estimate(w)
+        ad = est.adapter
+        res = ad.sim.run(ad.inputs(w, last["model"], last["c"], last["afr"], last["burn"], last["cr"]),
+                         warm=last["out"].state)
+    finally:
+        sa.SimAdapter.run, sa.SimAdapter.inputs = run, inputs
+    a = rec.arrays
+    ivc = ad.ivc_deg(w, last["model"])
+    peg_true = t.pegging_offset_pa if np.isfinite(t.pegging_offset_pa) else 0.0
+    th = w.theta_deg()
+    out = last["out"]
+    c = last["c"]
+    return {"engine": str(rec.engine), "case": str(rec.case), "boundary": args.boundary,
+            "error_pct": 100 * (e.rgf - t.rgf), "status": e.status,
+            "m_trap_core_mg": 1e6 * res.m_trap_ivc_kg, "m_trap_true_mg": 1e6 * a["m_trap_kg"].mean(),
+            "m_burned_core_mg": 1e6 * res.m_burned_ivc_kg, "m_resid_true_mg": 1e6 * a["m_resid_kg"].mean(),
+            "work_tdc_ivc_core_j": _work(out.theta_deg, out.p_pa, out.v_m3, -360.0, ivc),
+            "work_tdc_ivc_true_j": _work(th, w.mean_trace() + peg_true, ad.volume(th, last["cr"]), -360.0, ivc),
+            "p_int_minus_map_kpa": (c.p_int_pa - w.map_pa) / 1e3,
+            "p_exh_minus_measured_kpa": (c.p_exh_pa - w.pexh_pa) / 1e3,
+            "pegging_offset_kpa": e.pegging_offset_pa / 1e3, "ht_mult_exh": c.ht_mult_exh_pipe,
+            "backflow_area_scale": c.area_scale}
+
+
+def _induction_audit(eng, inp, theta, p, t_k, m, m_burned_ivc, a_deg, ivc_deg, rpm, c_gas) -> dict:
+    """Effective temperature of the gas entering between a_deg and IVC (intake valve only open)."""
+    s = (theta >= a_deg) & (theta <= ivc_deg)
+    geo = eng.geometry
+    v, _, al = geo.arrays(theta[s])
+    dt = float(np.median(np.diff(theta[s]))) / (6.0 * rpm)
+    sp = 2.0 * geo.stroke_m * rpm / 60.0
+    a_head, a_piston = geo.fixed_wall_area_m2
+    q = [cylinder_wall_heat(woschni_h(geo.bore_m, pp, tt, WOSCHNI_C1_GAS_EXCHANGE * sp), tt, aa, inp.t_wall_cyl_k,
+                            a_head, inp.t_wall_head_k, a_piston, inp.t_wall_piston_k)
+         for pp, tt, aa in zip(p[s], t_k[s], al)]
+    work = float(np.trapezoid(p[s], v))
+    q_wall = float(np.trapezoid(q, dx=dt))
+    y_f = np.array([inp.afr / (1 + inp.afr), 1 / (1 + inp.afr), 0.0])
+
+    def comp(m_tot):   # burned mass constant over the interval (fresh charge in)
+        yb = min(m_burned_ivc / m_tot, 1.0)
+        return np.array([(1 - yb) * y_f[0], (1 - yb) * y_f[1], yb])
+
+    ma, mb = m[s][0], m[s][-1]
+    du = mb * gas.u_mass(t_k[s][-1], comp(mb), c_gas) - ma * gas.u_mass(t_k[s][0], comp(ma), c_gas)
+    h_in = (du + work + q_wall) / (mb - ma)
+    return {"m_a_mg": 1e6 * ma, "m_b_mg": 1e6 * mb, "work_j": work, "q_wall_j": q_wall,
+            "t_inflow_k": float(gas.T_from_h(h_in, y_f, c_gas, 320.0))}
+
+
+def forward(args: argparse.Namespace) -> dict:
+    """The core, unfitted, at the test cell's means and cylinder 1's port traces, against the test cell."""
+    from residual_estimator_ros.testcell.cases import load_cases
+    from residual_estimator_ros.testcell.engine import MultiCylinderEngine
+    from residual_estimator_ros.testcell.sensors import SensorConfig
+
+    cell = MultiCylinderEngine.from_config(args.engine, truth=args.truth)
+    op = load_cases(args.engine)[args.case]
+    run = cell.run_to_convergence(op, progress=True)
+    rec = cell.record(op, n_cycles=1, sensors=SensorConfig.perfect(), run=run)
+    w, t = window_from_record(rec, cylinder=0)
+    th_tc = (np.asarray(run.theta_deg) + 360.0) % 720.0 - 360.0
+    o = np.argsort(th_tc)
+    th_tc = th_tc[o]
+    tr = {k: np.asarray(v)[0][o] for k, v in run.traces.items()}
+    eng = load_engine(args.engine)
+    est = ResidualEstimator(eng, EstimatorConfig(compute_sigma=False))
+    prob = _Problem(est, w, {})
+    c = sa.Controls(p_int_pa=w.map_pa, p_exh_pa=w.pexh_pa, resid_mode="none", ht_mult_exh_pipe=1.0, peg_pa=0.0)
+    inp = est.adapter.inputs(w, {}, c, prob.afr, prob.burn_in, prob.cr)
+    p_int, p_exh = tr["p_int_port_pa"].copy(), tr["p_exh_port_pa"].copy()
+    if args.dynamic_head_d_m:
+        area = 0.25 * np.pi * args.dynamic_head_d_m ** 2
+        md = np.clip(tr["mdot_int_kg_s"], 0.0, None)
+        p_int += md * md / (2.0 * p_int / (287.0 * w.t_int_k) * area * area)
+    inp = dataclasses.replace(inp, trace_theta_deg=th_tc, p_int_trace_pa=p_int, p_exh_trace_pa=p_exh)
+    r = est.adapter.sim.run(inp)
+    th_c = (r.theta_deg + 360.0) % 720.0 - 360.0
+    oc = np.argsort(th_c, kind="stable")
+    ivc = est.adapter.ivc_deg(w, {})
+    evc = est.adapter.valve_events(w)["evc"]
+    a_deg = (evc % 720.0) - 720.0 + 5.0 if evc > 360.0 else evc + 5.0
+    c_gas = est.adapter.sim.gas(inp.fuel, inp.afr).C
+    j_tc, j_c = np.argmin(abs(th_tc - ivc)), np.argmin(abs(th_c[oc] - ivc))
+    audit_tc = _induction_audit(eng, inp, th_tc, tr["p_pa"], tr["t_k"], tr["m_kg"],
+                                float(rec.arrays["m_resid_kg"].mean()), a_deg, ivc, w.rpm, c_gas)
+    audit_c = _induction_audit(eng, inp, th_c[oc], r.p_pa[oc], r.t_k[oc], r.m_kg[oc], r.m_burned_ivc_kg,
+                               a_deg, ivc, w.rpm, c_gas)
+    return {"engine": args.engine, "case": args.case, "truth": args.truth, "dynamic_head_d_m": args.dynamic_head_d_m,
+            "rgf_core": r.m_burned_ivc_kg / r.m_trap_ivc_kg,
+            "rgf_true_cyl1": float(rec.arrays["rgf_true_per_cyl"][0, 0]),
+            "airflow_core_over_measured": r.airflow_kg_s / w.airflow_cyl_kg_s,
+            "ivc": {"p_kpa": [tr["p_pa"][j_tc] / 1e3, r.p_pa[oc][j_c] / 1e3], "t_k": [tr["t_k"][j_tc], r.t_k[oc][j_c]],
+                    "m_mg": [1e6 * tr["m_kg"][j_tc], 1e6 * r.m_kg[oc][j_c]], "order": "test cell, core"},
+            "induction_audit": {"from_deg": a_deg, "test_cell": audit_tc, "core": audit_c}}
+
+
+def main(argv: list[str]) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    f = sub.add_parser("fit")
+    f.add_argument("record")
+    f.add_argument("--boundary", choices=("constant", "int-trace", "both-traces"), default="constant")
+    f.add_argument("--no-ht-fit", action="store_true")
+    f.add_argument("--method", default="cylinder-pressure")
+    g = sub.add_parser("forward")
+    g.add_argument("--engine", default="gm42_l6")
+    g.add_argument("--case", required=True)
+    g.add_argument("--truth", choices=("independent", "shared"), default="shared")
+    g.add_argument("--dynamic-head-d-m", type=float, default=0.0)
+    args = ap.parse_args(argv)
+    print(json.dumps(fit(args) if args.cmd == "fit" else forward(args), default=float))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
