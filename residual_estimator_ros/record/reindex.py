@@ -27,6 +27,7 @@ from mcap.writer import CompressionType, Writer
 
 from .bag_writer import FileMeta, TopicMeta, bag_metadata, write_metadata_yaml
 from .msgdef import type_hash as installed_type_hash
+from ..replay.bag_reader import BagError, bag_custom_data
 from ..replay.bag_reader import _qos as offered_qos
 
 LIBRARY = "residual_estimator_ros reindex (mcap-python)"
@@ -214,15 +215,7 @@ def _rewrite(path: Path, rel: str, topics: dict[str, _TopicAcc], chunk_bytes: in
     with open(path, "rb") as src, open(tmp, "wb") as out:
         w = Writer(out, chunk_size=chunk_bytes, compression=compression)
         w.start(profile="ros2", library=LIBRARY)
-        it = StreamReader(src, validate_crcs=True).records
-        while True:
-            try:
-                rec = next(it)
-            except StopIteration:
-                break
-            except Exception as exc:  # truncated or corrupt record: the writer died here
-                rep.stopped = _why(exc)
-                break
+        for rec in _records_until_torn(src, rep):
             if isinstance(rec, Schema):
                 if rec.id not in schema_ids:
                     schemas[rec.id] = rec
@@ -286,15 +279,7 @@ def _count_truncated(path: Path, rel: str, topics: dict[str, _TopicAcc]) -> File
     channels: dict[int, Channel] = {}
     schemas: dict[int, Schema] = {}
     with open(path, "rb") as src:
-        it = StreamReader(src, validate_crcs=True).records
-        while True:
-            try:
-                rec = next(it)
-            except StopIteration:
-                break
-            except Exception as exc:
-                rep.stopped = _why(exc)
-                break
+        for rec in _records_until_torn(src, rep):
             if isinstance(rec, Schema):
                 schemas[rec.id] = rec
             elif isinstance(rec, Channel):
@@ -307,6 +292,21 @@ def _count_truncated(path: Path, rel: str, topics: dict[str, _TopicAcc]) -> File
                 rep.t0 = rec.log_time if rep.t0 is None else min(rep.t0, rec.log_time)
                 rep.t1 = rec.log_time if rep.t1 is None else max(rep.t1, rec.log_time)
     return rep
+
+
+def _records_until_torn(src, rep: FileReport):
+    """The file's records in order, stopping at the first truncated or corrupt one (where its
+    writer died); the reason goes to ``rep.stopped``."""
+    it = StreamReader(src, validate_crcs=True).records
+    while True:
+        try:
+            rec = next(it)
+        except StopIteration:
+            return
+        except Exception as exc:  # truncated or corrupt record
+            rep.stopped = _why(exc)
+            return
+        yield rec
 
 
 def _why(exc: BaseException) -> str:
@@ -329,10 +329,8 @@ def _distro(bag: Path) -> str:
 def _custom_data(bag: Path) -> dict[str, str]:
     """The old metadata.yaml's custom_data (e.g. rgf.namespace), kept through a reindex."""
     try:
-        info = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
-        data = info.get("custom_data") or {}
-        return {str(k): str(v) for k, v in data.items()} if isinstance(data, dict) else {}
-    except Exception:  # missing or malformed: nothing to keep
+        return bag_custom_data(bag)
+    except BagError:  # malformed: nothing to keep
         return {}
 
 

@@ -75,28 +75,31 @@ def bag_files(path: str | os.PathLike) -> list[Path]:
     return files
 
 
+def _bagfile_information(meta: Path) -> dict | None:
+    """metadata.yaml's rosbag2_bagfile_information mapping (None when it has none)."""
+    try:
+        data = yaml.safe_load(meta.read_text())
+    except (yaml.YAMLError, UnicodeDecodeError) as exc:
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise BagError(f"{meta}: malformed YAML ({first})") from None
+    info = data.get("rosbag2_bagfile_information") if isinstance(data, dict) else None
+    return info if isinstance(info, dict) else None
+
+
 def bag_custom_data(path: str | os.PathLike) -> dict[str, str]:
     """The ``custom_data`` map of a bag directory's metadata.yaml ({} for a bare .mcap file or
     a bag without it)."""
     meta = Path(path) / "metadata.yaml"
     if not meta.is_file():
         return {}
-    try:
-        data = yaml.safe_load(meta.read_text())
-    except (yaml.YAMLError, UnicodeDecodeError) as exc:
-        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise BagError(f"{meta}: malformed YAML ({first})") from None
-    info = data.get("rosbag2_bagfile_information") if isinstance(data, dict) else None
+    info = _bagfile_information(meta)
     custom = info.get("custom_data") if isinstance(info, dict) else None
     return {str(k): str(v) for k, v in custom.items()} if isinstance(custom, dict) else {}
+
+
 def _listed_files(bag: Path, meta: Path) -> list[Path]:
     """Files metadata.yaml lists, each checked to resolve inside the bag directory."""
-    try:
-        data = yaml.safe_load(meta.read_text())
-    except (yaml.YAMLError, UnicodeDecodeError) as exc:
-        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise BagError(f"{meta}: malformed YAML ({first})") from None
-    info = data.get("rosbag2_bagfile_information") if isinstance(data, dict) else None
+    info = _bagfile_information(meta)
     if not isinstance(info, dict):
         raise BagError(f"{meta}: no 'rosbag2_bagfile_information' mapping")
     rel = info.get("relative_file_paths")
