@@ -1,9 +1,5 @@
 """rosbag2 MCAP writer: format details, two independent readers, splits, SIGKILL tolerance."""
 
-import os
-import signal
-import subprocess
-import sys
 
 import pytest
 import yaml
@@ -11,7 +7,8 @@ import yaml
 from residual_estimator_ros.record import full_msg_definition, type_hash
 from residual_estimator_ros.replay import BagReader
 
-from helpers import child_env, msgs
+from helpers import msgs
+from helpers.killed import kill_writer_mid_recording
 from helpers.msgs import write_bag
 
 pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning:mcap_ros2.*")
@@ -91,21 +88,8 @@ def test_split_by_size_and_time(tmp_path):
 
 def test_sigkill_loses_at_most_the_open_chunk(tmp_path):
     bag = tmp_path / "killed"
-    proc = subprocess.Popen([sys.executable, "-m", "helpers.kill_child", str(bag)], stdout=subprocess.PIPE,
-                            text=True, env=child_env())
-    flushed = 0
-    try:
-        for line in proc.stdout:
-            if line.startswith("flushed"):
-                flushed = int(line.split()[1])
-            if line.startswith("ready"):
-                break
-        else:
-            pytest.fail(f"child ended early, rc={proc.wait()}")
-        os.kill(proc.pid, signal.SIGKILL)
-    finally:
-        proc.wait(timeout=30)
-    assert proc.returncode == -signal.SIGKILL and flushed == 60
+    flushed = kill_writer_mid_recording(bag)
+    assert flushed == 60
     r = BagReader(bag)
     assert r.truncated_files == [bag / "killed_0.mcap"]
     got = list(r.messages())
