@@ -5,7 +5,12 @@ unchanged (no deserialization, no re-encoding), so an invalid message is
 recorded exactly as it was sent. Topics: only the configured list by default
 (known project types); ``discover_prefixes`` (default empty, ``["/"]`` = all)
 opens the graph scan to further topics, whose type must be a valid
-``pkg/msg/Name`` of an installed interface package. The channel's offered QoS
+``pkg/msg/Name`` of an installed interface package. Names are resolved as rcl
+does (relative topics and prefixes in the recorder's namespace, remaps applied)
+and recorded fully qualified, as the graph uses them (/cell7/rgf/pressure in
+/cell7); the recorder's namespace goes into metadata.yaml (custom_data
+``rgf.namespace``) so that the player can move the bag's topics into another
+namespace. The channel's offered QoS
 and type hash come from the publishers discovered at the first message. The bag
 is closed by ``close()`` (on shutdown, SIGINT/SIGTERM); a SIGKILL loses at most
 the open chunk (see record/bag_writer.py).
@@ -36,7 +41,9 @@ from ..record.msgdef import qos_to_v9
 from ..record.retention import RetentionPolicy, apply_retention
 from ..record.names import UnsafeNameError, is_importable_type, validate_output_name
 from .common import (DIAGNOSTICS, TOPIC_TYPES, Diagnostics, NodeStartError, RateMeter, RgfNodeMixin,
-                     make_node_kwargs, msg_class, run_single_node)
+                     make_node_kwargs, msg_class, qualify, run_single_node)
+
+NAMESPACE_KEY = "rgf.namespace"  # metadata.yaml custom_data: the namespace the bag was recorded in
 
 
 def default_bag_dir() -> Path:
@@ -49,8 +56,9 @@ class RecorderNode(RgfNodeMixin, Node):
     DEFAULTS: dict[str, Any] = {
         "output_dir": "",              # directory for bags; "" = bags/tmp of the checkout
         "bag_name": "",                # "" = rgf_<UTC date>_<time>
-        "topics": list(TOPIC_TYPES),   # subscribed at start
+        "topics": list(TOPIC_TYPES),   # subscribed at start; relative names are in the node's namespace
         "discover_prefixes": [""],     # further topics picked up by the graph scan; [""] = none, ["/"] = all
+                                       # (relative prefixes are expanded in the node's namespace)
         "discover_period_s": 0.5,
         "record_diagnostics": True,
         "queue_depth": 2000,           # per-topic subscription depth, messages
@@ -103,14 +111,17 @@ class RecorderNode(RgfNodeMixin, Node):
         self.rates: dict[str, RateMeter] = {}
         self._t0 = time.monotonic()
         self.errors = 0
-        for topic in self.p["topics"]:
-            if topic == DIAGNOSTICS and not self.p["record_diagnostics"]:
+        known = {self.resolve_topic_name(t): type_name for t, type_name in TOPIC_TYPES.items()}
+        diagnostics = self.resolve_topic_name(DIAGNOSTICS)
+        self._prefixes = [qualify(p, self.get_namespace()) for p in self.p["discover_prefixes"] if p]
+        for topic in map(self.resolve_topic_name, self.p["topics"]):
+            if topic == diagnostics and not self.p["record_diagnostics"]:
                 continue
-            if topic in TOPIC_TYPES:
-                self._subscribe(topic, TOPIC_TYPES[topic], None)
+            if topic in known:
+                self._subscribe(topic, known[topic], None)
         self.create_timer(float(self.p["discover_period_s"]), self._discover)
         self.create_timer(max(0.05, float(self.p["chunk_interval_s"]) / 2), self._tick)
-        self.guard_topics([], [t for t in self._subs if t != DIAGNOSTICS])
+        self.guard_topics([], [t for t in self._subs if t != diagnostics])
         self.diag = Diagnostics(self, "recorder", self._collect, float(self.p["diagnostics_period_s"]))
         self.get_logger().info(f"recording to {self.bag_dir}")
 
@@ -118,7 +129,8 @@ class RecorderNode(RgfNodeMixin, Node):
         return BagWriter(bag_dir, chunk_bytes=int(self.p["chunk_bytes"]),
                          chunk_interval_s=float(self.p["chunk_interval_s"]),
                          max_file_bytes=int(self.p["max_file_bytes"]),
-                         max_file_duration_s=float(self.p["max_file_duration_s"]), zstd=bool(self.p["zstd"]))
+                         max_file_duration_s=float(self.p["max_file_duration_s"]), zstd=bool(self.p["zstd"]),
+                         custom_data={NAMESPACE_KEY: self.get_namespace()})
 
     def _apply_retention(self) -> None:
         """Delete the oldest complete bags of out_dir beyond the retention limits (never the current one)."""
@@ -204,11 +216,10 @@ class RecorderNode(RgfNodeMixin, Node):
                 continue
             if not self.writer.has_topic(topic) and self.count_publishers(topic):
                 self._register(topic)
-        prefixes = [p for p in self.p["discover_prefixes"] if p]
-        if not prefixes:
-            return
+        if not self._prefixes:
+            return      # [""] (the default): only the configured topics
         for topic, types in self.get_topic_names_and_types():
-            if topic in self._subs or not any(topic.startswith(p) for p in prefixes) or not types:
+            if topic in self._subs or not any(topic.startswith(p) for p in self._prefixes) or not types:
                 continue
             if not is_importable_type(types[0]):
                 self._subs[topic] = None   # never again: a type name that is not an installed interface

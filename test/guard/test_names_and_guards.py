@@ -81,8 +81,11 @@ def test_stream_guard_follows_one_stream():
 
 def test_foreign_publishers():
     pubs = [PublisherRef("rgf_rtmodel"), PublisherRef("evil", "/x"), PublisherRef("rgf_rtmodel", "/ns")]
-    assert foreign_publishers(pubs, ["rgf_rtmodel"]) == ["/x/evil"]
-    assert foreign_publishers(pubs, ["rgf_rtmodel", "/x/evil"]) == []
+    # relative names are nodes in the guarded node's namespace: the one in /ns is foreign to /
+    assert foreign_publishers(pubs, ["rgf_rtmodel"]) == ["/ns/rgf_rtmodel", "/x/evil"]
+    assert foreign_publishers(pubs, ["rgf_rtmodel"], "/ns") == ["/rgf_rtmodel", "/x/evil"]
+    assert foreign_publishers(pubs, ["rgf_rtmodel", "/ns/rgf_rtmodel", "/x/evil"]) == []
+    assert foreign_publishers(pubs, ["/rgf_rtmodel", "rgf_rtmodel", "/x/evil"], "/ns") == []
     assert foreign_publishers(pubs, ["*"]) == []
     assert foreign_publishers([], ["a"]) == []
 
