@@ -148,8 +148,10 @@ def forward(args: argparse.Namespace) -> dict:
     th_c = (r.theta_deg + 360.0) % 720.0 - 360.0
     oc = np.argsort(th_c, kind="stable")
     ivc = est.adapter.ivc_deg(w, {})
-    evc = est.adapter.valve_events(w)["evc"]
-    a_deg = (evc % 720.0) - 720.0 + 5.0 if evc > 360.0 else evc + 5.0
+    ev = est.adapter.valve_events(w)
+    # main induction: from the later of EVC and IVO (events after firing TDC, 0..720, put in the
+    # trace's frame by -720; an EVC before gas-exchange TDC, negative overlap, falls before -360)
+    a_deg = max(ev["evc"] - 720.0, ev["ivo"] - 720.0) + 5.0
     c_gas = est.adapter.sim.gas(inp.fuel, inp.afr).C
     j_tc, j_c = np.argmin(abs(th_tc - ivc)), np.argmin(abs(th_c[oc] - ivc))
     audit_tc = _induction_audit(eng, inp, th_tc, tr["p_pa"], tr["t_k"], tr["m_kg"],
