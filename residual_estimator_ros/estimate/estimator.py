@@ -625,6 +625,8 @@ class ResidualEstimator:
         suspect = converged and not fit.ok
         if suspect:
             converged, status = False, f"suspect: {fit.reason()} (fit: {status})"
+        elif fit.notes:
+            status = "; ".join([status, *fit.notes])
         est = self._make_estimate(window, sol, converged, status)
         est.suspect = suspect
         est.noise_rms_pa, est.pressure_residual_rms_pa = fit.noise_rms_pa, fit.pressure_residual_rms_pa
@@ -846,8 +848,9 @@ class ResidualEstimator:
             cfg.enabled = False      # the port method does not fit the compression trace
         p_meas = prob.p_rel + prob.controls(u).peg_pa
         try:
+            evo_deg = self.adapter.valve_events(prob.w)["evo"]   # after firing TDC, in [0, 720)
             return plaus.assess(prob.theta, p_meas, prob.v, out.theta_deg, out.p_pa, out.v_m3, prob.win,
-                                self.config.polyc_start_deg, self.config.polyc_length_deg, cfg)
+                                self.config.polyc_start_deg, self.config.polyc_length_deg, cfg, evo_deg=evo_deg)
         except (ValueError, FloatingPointError) as exc:
             return plaus.Plausibility(failed=[f"plausibility not assessable: {exc}"])
 

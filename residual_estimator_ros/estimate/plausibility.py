@@ -13,6 +13,11 @@ pegged measured trace compare *outside* the targets, and the checks here read it
 ``phasing``     the polytropic exponent of the expansion (after the burn) of the measured
                 trace against the simulation's: a crank reference off by d deg changes
                 the measured exponent by about 0.02-0.03 per deg, the model by much less.
+                Only a closed cylinder expands polytropically: the window ends
+                ``expansion_evo_margin_deg`` before the exhaust valve opens (blowdown bends
+                both curves by how well the model's exhaust pressure matches, not by the
+                phasing); when less than ``expansion_min_length_deg`` is left (early EVO)
+                the check is not made and a note says so.
 ``shape``       the RMS of simulated - measured pressure over late compression (from the
                 start of the pressure target window to ``shape_end_deg``, before the burn):
                 a gain or phasing error bends the measured compression away from any
@@ -48,6 +53,8 @@ class PlausibilityConfig:
                                             # (about 2 % RGF of pegging error through auto-pegging)
     expansion_window_deg: tuple[float, ...] = (70.0, 110.0)   # expansion polytropic window, deg
     polye_mismatch_max: float = 0.06        # |polyE measured - simulated|, dimensionless
+    expansion_evo_margin_deg: float = 5.0   # the expansion window ends this far before EVO, deg
+    expansion_min_length_deg: float = 15.0  # shorter closed-valve expansion: phasing not checked, deg
     shape_end_deg: float = -20.0            # end of the late-compression shape window, deg
     # the two residual checks catch gross misfits only (a classic pegging method leaves
     # 10-15 kPa of late-compression residual on clean data; phasing and gain are caught above)
@@ -78,6 +85,7 @@ class Plausibility:
     pressure_residual_rms_pa: float = math.nan
     imep_ratio: float = math.nan
     failed: list[str] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)   # checks that could not be made, and why
 
     @property
     def ok(self) -> bool:
@@ -127,10 +135,20 @@ def _imep_gross(theta_deg, p, v) -> float:
     return w / float(vv.max() - vv.min())
 
 
+def expansion_window(cfg: PlausibilityConfig, evo_deg: float = math.inf) -> tuple[float, float]:
+    """(start, length) in deg after firing TDC of the expansion window, cut to end
+    ``expansion_evo_margin_deg`` before the exhaust valve opens at ``evo_deg`` (the length can
+    come out short or negative: then there is no closed-valve expansion to read)."""
+    start, end = cfg.expansion_window_deg[0], cfg.expansion_window_deg[1]
+    if math.isfinite(evo_deg):
+        end = min(end, evo_deg - cfg.expansion_evo_margin_deg)
+    return start, end - start
+
+
 def assess(theta_deg: np.ndarray, p_meas_pa: np.ndarray, v_m3: np.ndarray, theta_sim_deg: np.ndarray,
            p_sim_pa: np.ndarray, v_sim_m3: np.ndarray, target_window_deg: tuple[float, float],
            polyc_start_deg: float, polyc_length_deg: float,
-           cfg: PlausibilityConfig | None = None) -> Plausibility:
+           cfg: PlausibilityConfig | None = None, evo_deg: float = math.inf) -> Plausibility:
     """All metrics and failed checks of a converged fit (pegged measured vs simulated trace).
 
     ``theta_sim_deg`` may run over any 720 deg range; it is wrapped to -360..360 here."""
@@ -143,12 +161,16 @@ def assess(theta_deg: np.ndarray, p_meas_pa: np.ndarray, v_m3: np.ndarray, theta
     res = Plausibility()
     res.noise_rms_pa = noise_rms(th, pm, cfg.noise_band_deg)
     res.polyc_se = polyc_standard_error(th, pm, v_m3, res.noise_rms_pa, polyc_start_deg, polyc_length_deg)
-    e0, e1 = cfg.expansion_window_deg[0], cfg.expansion_window_deg[1] - cfg.expansion_window_deg[0]
-    try:
-        res.polyc_expansion_measured = polytropic_exponent(th, pm, v_m3, e0, e1)
-        res.polyc_expansion_simulated = polytropic_exponent(ts, ps, vs, e0, e1)
-    except ValueError:
-        pass
+    e0, e1 = expansion_window(cfg, evo_deg)
+    if e1 >= cfg.expansion_min_length_deg:
+        try:
+            res.polyc_expansion_measured = polytropic_exponent(th, pm, v_m3, e0, e1)
+            res.polyc_expansion_simulated = polytropic_exponent(ts, ps, vs, e0, e1)
+        except ValueError:
+            pass
+    else:
+        res.notes.append(f"phasing not checked: the exhaust valve opens at {evo_deg:.0f} deg, "
+                         f"{max(e1, 0.0):.0f} deg of closed-valve expansion after {e0:.0f} deg")
     res.trace_residual_rms_pa = _rms_between(th, pm, ts, ps, target_window_deg[0], cfg.shape_end_deg)
     res.pressure_residual_rms_pa = _rms_between(th, pm, ts, ps, target_window_deg[0], target_window_deg[1])
     res.imep_ratio = _imep_gross(th, pm, v_m3) / _imep_gross(ts, ps, vs)
@@ -159,7 +181,7 @@ def assess(theta_deg: np.ndarray, p_meas_pa: np.ndarray, v_m3: np.ndarray, theta
         res.failed.append(f"noise: trace noise {noise / 1e3:.1f} kPa RMS gives polyC a standard error of "
                           f"{res.polyc_se:.2g} (max {cfg.polyc_se_max:g})")
     d_e = res.polyc_expansion_measured - res.polyc_expansion_simulated
-    if not abs(d_e) <= cfg.polye_mismatch_max:
+    if e1 >= cfg.expansion_min_length_deg and not abs(d_e) <= cfg.polye_mismatch_max:
         res.failed.append(f"phasing: expansion polytropic exponent measured {res.polyc_expansion_measured:.3f} vs "
                           f"simulated {res.polyc_expansion_simulated:.3f} (max mismatch {cfg.polye_mismatch_max:g}; "
                           f"crank reference / TDC phasing?)")

@@ -53,6 +53,43 @@ def test_phasing_error_is_caught_by_the_expansion_exponent():
     assert any(f.startswith("phasing") for f in r.failed), r.failed
 
 
+def _with_blowdown(th, p, evo_deg, tau_deg=15.0):
+    """The trace after EVO relaxing towards 1 bar (an exhaust blowdown), time constant tau_deg."""
+    out = p.copy()
+    m = (th > evo_deg) & (th <= 180.0)
+    out[m] = 1.0e5 + (p[m] - 1.0e5) * np.exp(-(th[m] - evo_deg) / tau_deg)
+    return out
+
+
+def test_expansion_window_ends_before_the_exhaust_valve_opens():
+    cfg = pl.PlausibilityConfig()
+    assert pl.expansion_window(cfg) == (70.0, 40.0)
+    assert pl.expansion_window(cfg, evo_deg=151.0) == (70.0, 40.0)          # late EVO: window unchanged
+    assert pl.expansion_window(cfg, evo_deg=100.0) == (70.0, 25.0)          # cut 5 deg before EVO
+    th, p, v = _polytropic()
+    # blowdown from EVO at 100 deg, faster in the measured trace than in the model (whose exhaust
+    # pressure differs): over the full 70-110 deg window it would read as a phasing error
+    pm, ps = _with_blowdown(th, p, 100.0, 10.0), _with_blowdown(th, p, 100.0, 30.0)
+    assert any(f.startswith("phasing") for f in _assess(pm, ps, th, v).failed)
+    r = pl.assess(th, pm, v, th, ps, v, (-150.0, -60.0), -90.0, 30.0, cfg, evo_deg=100.0)
+    assert r.ok, r.failed
+    assert r.polyc_expansion_measured == pytest.approx(1.28, abs=2e-3)
+
+
+def test_early_exhaust_opening_skips_the_phasing_check_with_a_note():
+    th, p, v = _polytropic()
+    # EVO at 71 deg after TDC (the diesel's exhaust cam advanced 64 deg, case D8)
+    pm, ps = _with_blowdown(th, p, 71.0, 10.0), _with_blowdown(th, p, 71.0, 30.0)
+    cfg = pl.PlausibilityConfig(imep_mismatch_max=0.5)    # the blowdowns differ in work too
+    r = pl.assess(th, pm, v, th, ps, v, (-150.0, -60.0), -90.0, 30.0, cfg, evo_deg=71.0)
+    assert r.ok, r.failed
+    assert math.isnan(r.polyc_expansion_measured) and math.isnan(r.polyc_expansion_simulated)
+    assert r.notes and r.notes[0].startswith("phasing not checked: the exhaust valve opens at 71 deg")
+    # the other checks still run: a gain error is still refused
+    g = pl.assess(th, 1.3 * p, v, th, p, v, (-150.0, -60.0), -90.0, 30.0, pl.PlausibilityConfig(), evo_deg=71.0)
+    assert any(f.startswith("gain") for f in g.failed)
+
+
 def test_noise_level_recovered_and_refused():
     th, p, v = _polytropic()
     rng = np.random.default_rng(3)
