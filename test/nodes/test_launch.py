@@ -47,6 +47,10 @@ def _wait_topic_listed(bag_dir, topic, proc, timeout_s=60.0):
     raise AssertionError(f"{topic} not listed in {bag_dir}/metadata.yaml in {timeout_s} s")
 
 
+def _has_mcap(bag_dir) -> bool:
+    return bag_dir.is_dir() and any(bag_dir.glob("*.mcap"))
+
+
 @pytest.mark.parametrize("mode", ["processes", "single"])
 def test_launch_sigint_closes_bag(tmp_path, mode):
     make_bag(tmp_path / "src", n=20)
@@ -95,14 +99,15 @@ def test_recorder_process_sigkill(ros_context, tmp_path):
     ex = SingleThreadedExecutor(context=ros_context)
     ex.add_node(player)
     try:
-        t_end = time.monotonic() + 40
-        while time.monotonic() < t_end and not (tmp_path / "killed").is_dir():
-            ex.spin_once(timeout_sec=0.05)
+        # hang guard only: the recorder process starts (rclpy import, discovery) and records 40 messages
+        t_end = time.monotonic() + 120
         n_before = 0
         while time.monotonic() < t_end and n_before < 40:
             ex.spin_once(timeout_sec=0.05)
-            n_before = sum(1 for _ in BagReader(tmp_path / "killed").messages())
-        assert n_before >= 40
+            # the recorder makes the bag directory before its first .mcap file: none yet is 0 messages
+            bag = tmp_path / "killed"
+            n_before = sum(1 for _ in BagReader(bag).messages()) if _has_mcap(bag) else 0
+        assert n_before >= 40, f"{n_before} messages recorded before the hang guard ran out"
         sent_at_kill = player.published   # the player goes on while the kill takes effect (load)
         os.kill(rec.pid, signal.SIGKILL)
         rec.wait(timeout=10)
