@@ -46,11 +46,15 @@ PR_COLBURN = PR_GAS ** (-2.0 / 3.0)  # Colburn factor Pr^(-2/3)
 # ---------------------------------------------------------------------------
 @njit(cache=True, _nrt=False)
 def compute_primitives(q, Tc, W, par, R, cvt, et):
-    """Fill W (NC, NW) from q; updates the temperature guess Tc in place.
+    """Fill W (NC, NW) from q; Tc (the previous temperature) is the start of the table search
+    and gets the new temperature.
 
-    The gasmix formulas (mix_t_from_e, mix_e_cv, mix_r, stream_e_diff) fused into one pass that
-    looks the tables up once per Newton iterate and once at the solution: this is the hottest
-    loop of the test cell (every cell, every step), 10x faster than the calls one by one."""
+    The gasmix formulas (mix_t_from_e, mix_e_cv, mix_r, stream_e_diff) fused into one pass:
+    this is the hottest loop of the test cell (every cell, every step). cv is piecewise linear
+    in T, so within table interval j the mixture's e(T) is a quadratic, inverted in closed form
+    (the root that Newton's iteration of gasmix.mix_t_from_e converges to, to round-off): the
+    interval is found by comparing e with the node energies from the previous T's interval,
+    then one square root, and the same table entries give every property at the result."""
     nc = q.shape[0]
     t0 = par[0]
     dtt = par[1]
@@ -63,59 +67,67 @@ def compute_primitives(q, Tc, W, par, R, cvt, et):
         yf = q[i, 4] * inv
         yb = 1.0 - ya - yf
         e = q[i, 2] * inv - 0.5 * u * u
+        if not (e == e and ya == ya and yf == yf):
+            for v in range(NW):      # NaN state: NaN out (the divergence guard stops the cycle)
+                W[i, v] = math.nan
+            Tc[i] = math.nan
+            continue
         T = Tc[i]
         if T < 100.0 or T > 5000.0 or T != T:
             T = 800.0
-        # Newton on the piecewise-quadratic e(T) (same iteration as gasmix.mix_t_from_e)
-        for _ in range(30):
-            x = (T - t0) / dtt
-            if x < 0.0:
-                x = 0.0
-            j = int(x)
-            if j > n - 2:
-                j = n - 2
-            s = x - j
-            cv0 = ya * cvt[0, j] + yf * cvt[1, j] + yb * cvt[2, j]
-            cv1 = ya * cvt[0, j + 1] + yf * cvt[1, j + 1] + yb * cvt[2, j + 1]
-            e0 = ya * et[0, j] + yf * et[1, j] + yb * et[2, j]
-            if T < t0:
-                ee = e0 + cv0 * (T - t0)
-                cv = cv0
-            else:
-                dT_ = s * dtt
-                cv = cv0 + (cv1 - cv0) * s
-                ee = e0 + cv0 * dT_ + 0.5 * (cv1 - cv0) * s * dT_
-            dT = (e - ee) / cv
-            T += dT
-            if T < 20.0:
-                T = 20.0
-            if abs(dT) < 1e-9 * T:
-                break
-        Tc[i] = T
-        # properties at the converged T: per-stream e and cv from one table look-up
         x = (T - t0) / dtt
         if x < 0.0:
             x = 0.0
         j = int(x)
         if j > n - 2:
             j = n - 2
-        s = x - j
-        cva = cvt[0, j] + (cvt[0, j + 1] - cvt[0, j]) * s
-        cvf = cvt[1, j] + (cvt[1, j + 1] - cvt[1, j]) * s
-        cvb = cvt[2, j] + (cvt[2, j + 1] - cvt[2, j]) * s
-        if T < t0:
-            d = T - t0
-            ea = et[0, j] + cvt[0, j] * d
-            ef = et[1, j] + cvt[1, j] * d
-            eb = et[2, j] + cvt[2, j] * d
-            cva = cvt[0, j]
-            cvf = cvt[1, j]
-            cvb = cvt[2, j]
+        # table interval holding e: [node j, node j + 1) (the last one extrapolates upwards,
+        # the first one linearly downwards, as gasmix does)
+        for _ in range(n):
+            e0 = ya * et[0, j] + yf * et[1, j] + yb * et[2, j]
+            if e < e0 and j > 0:
+                j -= 1
+                continue
+            e1 = ya * et[0, j + 1] + yf * et[1, j + 1] + yb * et[2, j + 1]
+            if e >= e1 and j < n - 2:
+                j += 1
+                continue
+            break
+        cva0 = cvt[0, j]
+        cvf0 = cvt[1, j]
+        cvb0 = cvt[2, j]
+        dcva = cvt[0, j + 1] - cva0
+        dcvf = cvt[1, j + 1] - cvf0
+        dcvb = cvt[2, j + 1] - cvb0
+        cv0 = ya * cva0 + yf * cvf0 + yb * cvb0
+        de = e - (ya * et[0, j] + yf * et[1, j] + yb * et[2, j])
+        if de < 0.0:
+            # below the table (j = 0): e linear in T with cv of the first node
+            d = de / cv0
+            T = t0 + d
+            cva = cva0
+            cvf = cvf0
+            cvb = cvb0
+            ea = et[0, j] + cva0 * d
+            ef = et[1, j] + cvf0 * d
+            eb = et[2, j] + cvb0 * d
         else:
-            dT_ = s * dtt
-            ea = et[0, j] + cvt[0, j] * dT_ + 0.5 * (cvt[0, j + 1] - cvt[0, j]) * s * dT_
-            ef = et[1, j] + cvt[1, j] * dT_ + 0.5 * (cvt[1, j + 1] - cvt[1, j]) * s * dT_
-            eb = et[2, j] + cvt[2, j] * dT_ + 0.5 * (cvt[2, j + 1] - cvt[2, j]) * s * dT_
+            # e0 + cv0 d + k d^2 / 2 = e with k = dcv / dtt: d = 2 de / (cv0 + cv(T)),
+            # cv(T) = sqrt(cv0^2 + 2 k de) (no cancellation at k -> 0)
+            k = (ya * dcva + yf * dcvf + yb * dcvb) / dtt
+            disc = cv0 * cv0 + 2.0 * k * de
+            if disc < 0.0:
+                disc = 0.0
+            d = 2.0 * de / (cv0 + math.sqrt(disc))
+            T = t0 + j * dtt + d
+            s = d / dtt
+            cva = cva0 + dcva * s
+            cvf = cvf0 + dcvf * s
+            cvb = cvb0 + dcvb * s
+            ea = et[0, j] + cva0 * d + 0.5 * dcva * s * d
+            ef = et[1, j] + cvf0 * d + 0.5 * dcvf * s * d
+            eb = et[2, j] + cvb0 * d + 0.5 * dcvb * s * d
+        Tc[i] = T
         cv = ya * cva + yf * cvf + yb * cvb
         r = ya * R[0] + yf * R[1] + yb * R[2]
         cp = cv + r

@@ -40,11 +40,13 @@ REPO = Path(__file__).resolve().parents[2]
 
 def _old_engine_class(rev: str, tmp: Path) -> type:
     """MultiCylinderEngine of git revision rev: the package and config of that revision
-    extracted below tmp as package ``rer_old`` (its own numba cache there)."""
+    extracted below tmp as package ``rer_old`` (its own numba cache there), with the
+    package.xml that makes it find that config as a checkout's."""
     root = tmp / "old"
     if not (root / "rer_old").is_dir():   # kept between runs: the old kernel compiles once
         root.mkdir(parents=True)
-        tar = subprocess.run(["git", "-C", str(REPO), "archive", rev, "residual_estimator_ros", "config"],
+        tar = subprocess.run(["git", "-C", str(REPO), "archive", rev, "residual_estimator_ros", "config",
+                              "package.xml"],
                              check=True, capture_output=True).stdout
         subprocess.run(["tar", "-x", "-C", str(root)], input=tar, check=True)
         (root / "residual_estimator_ros").rename(root / "rer_old")
