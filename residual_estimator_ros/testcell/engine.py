@@ -237,6 +237,7 @@ class MultiCylinderEngine:
         self.src = np.zeros((nc, 5))
         self.end_aout = np.zeros(2 * len(pipes))
         self.end_ain = np.zeros(2 * len(pipes))
+        self.end_pf = np.zeros((2 * len(pipes), 2))   # end solver's warm start (pipe1d.end_flux)
         nv = len(vols)
         self.vm = np.zeros((nv, 3))
         self.vU = np.zeros(nv)
@@ -374,6 +375,7 @@ class MultiCylinderEngine:
             self.cs[k, L.MIN_P] = 1e12
         self._set_reservoirs()
         self.meta[:] = 0.0
+        self.end_pf[:] = 0.0
         self.cs[:, L.IVC_DONE] = 0.0
         self.cs[:, L.PDT_PREV] = 0.0
         self.phi = 360.0
@@ -454,7 +456,7 @@ class MultiCylinderEngine:
             K.PipeGeometry(net.dxc, net.areac, net.aLc, net.aRc, net.dhc, net.twc, net.fmc, net.htc,
                            net.pipe_c0, net.pipe_n, net.end_vol),
             K.PipeState(self.q, self.Tc, self.W, self.WL, self.WR, self.endF, self.src, self.end_aout,
-                        self.end_ain),
+                        self.end_ain, self.end_pf),
             K.GasArrays(par, R, cvt, et),
             K.Volumes(self.vm, self.vU, self.vV, self.vT, self.vfixed, self.vhA, self.vtw, self.vol_st),
             K.Cylinders(self.cs, self.cpar, self.vtab, self.altab, self.aif, self.air_, self.aef, self.aer),

@@ -112,7 +112,8 @@ class PipeGeometry(NamedTuple):
 class PipeState(NamedTuple):
     """Pipe state and per-step work arrays: q (NC, NQ) conserved, Tc (NC) temperature guess,
     W (NC, NW) primitives, WL/WR (NC, 5) face states, endF (2*npipe, NQ) end fluxes,
-    src (NC, NQ) sources, end_aout/end_ain (2*npipe) orifice areas per pipe end."""
+    src (NC, NQ) sources, end_aout/end_ain (2*npipe) orifice areas per pipe end, end_pf
+    (2*npipe, 2) each end's face pressure of the last two steps (the end solver's warm start)."""
 
     q: np.ndarray
     Tc: np.ndarray
@@ -123,6 +124,7 @@ class PipeState(NamedTuple):
     src: np.ndarray
     end_aout: np.ndarray
     end_ain: np.ndarray
+    end_pf: np.ndarray
 
 
 class GasArrays(NamedTuple):
@@ -692,6 +694,7 @@ def engine_cycle(run, pg, ps, gas, vol, cyl, out):
     pipe_c0, pipe_n, end_vol = borrow(pg.pipe_c0), borrow(pg.pipe_n), borrow(pg.end_vol)
     q, Tc, W, WL, WR = borrow(ps.q), borrow(ps.Tc), borrow(ps.W), borrow(ps.WL), borrow(ps.WR)
     endF, src, end_aout, end_ain = borrow(ps.endF), borrow(ps.src), borrow(ps.end_aout), borrow(ps.end_ain)
+    end_pf = borrow(ps.end_pf)
     par, R, cvt, et = borrow(gas.par), borrow(gas.R), borrow(gas.cvt), borrow(gas.et)
     vm, vU, vV, vT = borrow(vol.vm), borrow(vol.vU), borrow(vol.vV), borrow(vol.vT)
     vfixed, vhA, vtw, vol_st = borrow(vol.vfixed), borrow(vol.vhA), borrow(vol.vtw), borrow(vol.vol_st)
@@ -741,7 +744,7 @@ def engine_cycle(run, pg, ps, gas, vol, cyl, out):
             dt = rem
         _port_injection(phi, omega, dt, cpar, cs, areac, dxc, W, src, par, R, cvt, et, eacc)
         pipes_step(q, W, dt, dxc, areac, aLc, aRc, dhc, twc, fmc, htc, pipe_c0, pipe_n, end_vol,
-                   end_aout, end_ain, vol_st, par, R, cvt, et, endF, src, WL, WR, fscr)
+                   end_aout, end_ain, vol_st, par, R, cvt, et, endF, src, WL, WR, fscr, end_pf)
         _volume_fluxes(dt, ncyl, cpar, cs, aLc, aRc, pipe_c0, pipe_n, end_vol, endF, vm, vU, vfixed,
                        eacc, mdi, mde)
         # ---- plenum / collector wall heat

@@ -39,12 +39,14 @@ NQ = 5      # conserved variables per cell
 NW = 13     # primitive record: rho, u, p, ya, yf, a, gamma, e_off, R, cp, T, de/dya, de/dyf
 PR_GAS = 0.71  # Prandtl number used for wall heat transfer
 PR_COLBURN = PR_GAS ** (-2.0 / 3.0)  # Colburn factor Pr^(-2/3)
+# Reynolds number where the laminar 16/Re and Blasius 0.0791 Re^-0.25 friction factors cross
+RE_LAMINAR_BLASIUS = (16.0 / 0.0791) ** (4.0 / 3.0)
 
 
 # ---------------------------------------------------------------------------
 # primitives and time step
 # ---------------------------------------------------------------------------
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, error_model="numpy")
 def compute_primitives(q, Tc, W, par, R, cvt, et):
     """Fill W (NC, NW) from q; Tc (the previous temperature) is the start of the table search
     and gets the new temperature.
@@ -148,7 +150,7 @@ def compute_primitives(q, Tc, W, par, R, cvt, et):
         W[i, 12] = ef - eb
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, error_model="numpy")
 def stable_dt(W, dxc, cfl):
     """CFL-limited time step (s) over all cells."""
     smax = 0.0
@@ -162,7 +164,7 @@ def stable_dt(W, dxc, cfl):
 # ---------------------------------------------------------------------------
 # HLLC
 # ---------------------------------------------------------------------------
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, error_model="numpy")
 def _hllc(rl, ul, pl, yal, yfl, gl, eol, rr, ur, pr, yar, yfr, gr, eor, F):
     """HLLC flux for two primitive states; gamma and e_off per side."""
     al = math.sqrt(gl * pl / rl)
@@ -236,7 +238,7 @@ def _rho_behind(p, rk, pk, g):
     return rk * (p / pk) ** (1.0 / g)
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, error_model="numpy")
 def _p_wall(rk, uk, pk, ak, g):
     """Pressure at which the outward velocity uk is brought to rest (wall reflection)."""
     if uk <= 0.0:
@@ -264,7 +266,7 @@ def orifice_flux(p0, T0, pd, r, g):
     return orifice_mdot(p0, T0, r, g, pd, 1.0)
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, error_model="numpy")
 def _g_out(p, rk, uk, pk, ak, g, r, cp, Ap, aout, pv):
     """Outflow residual: pipe-side mass flow minus orifice capacity at face pressure p."""
     rf = _rho_behind(p, rk, pk, g)
@@ -275,7 +277,7 @@ def _g_out(p, rk, uk, pk, ak, g, r, cp, Ap, aout, pv):
     return rf * uf * Ap - aout * orifice_flux(p0, T0, pv, r, g)
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, error_model="numpy")
 def _g_in(p, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv):
     """Inflow residual: jet mass flow the pipe accepts at face pressure p minus orifice flow."""
     w = _fwave(p, rk, pk, ak, g) - uk   # inward face speed
@@ -286,7 +288,7 @@ def _g_in(p, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv):
     return rf * w * Ap - ain * orifice_flux(pv, Tv, p, rv, gv)
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, error_model="numpy")
 def _illinois_out(a, b, fa, fb, rk, uk, pk, ak, g, r, cp, Ap, aout, pv):
     side = 0
     c = a
@@ -314,7 +316,7 @@ def _illinois_out(a, b, fa, fb, rk, uk, pk, ak, g, r, cp, Ap, aout, pv):
     return c
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, error_model="numpy")
 def _illinois_in(a, b, fa, fb, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv):
     side = 0
     c = a
@@ -342,14 +344,38 @@ def _illinois_in(a, b, fa, fb, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv):
     return c
 
 
-@njit(cache=True, _nrt=False)
-def end_flux(Wi, dirn, Ap, aout, ain, pv, Tv, rv, gv, cpv, yav, yfv, hv, par, R, cvt, et, F):
+@njit(cache=True, inline="always")
+def _warm_bracket(pf_hist, a, b):
+    """A narrow bracket inside [a, b] around this end's face pressure extrapolated from its
+    last two steps, half-width the last step's change (at least 1e-7 relative); (0, 0)
+    without a history or outside [a, b]. The root finder started from it needs ~3 residual
+    evaluations instead of ~7 from [a, b]; where it does not hold a sign change the full
+    bracket is used, so the root is the same one to the finder's tolerance."""
+    p1 = pf_hist[0]
+    p2 = pf_hist[1]
+    if p1 <= 0.0 or p2 <= 0.0:
+        return 0.0, 0.0
+    pp = 2.0 * p1 - p2
+    h = abs(p1 - p2)
+    if h < 1e-7 * p1:
+        h = 1e-7 * p1
+    lo = pp - h
+    hi = pp + h
+    if lo <= a or hi >= b:
+        return 0.0, 0.0
+    return lo, hi
+
+
+@njit(cache=True, _nrt=False, error_model="numpy")
+def end_flux(Wi, dirn, Ap, aout, ain, pv, Tv, rv, gv, cpv, yav, yfv, hv, par, R, cvt, et, F, pf_hist):
     """Flux (x-direction, per unit pipe area) at a pipe end coupled to a 0-D volume.
 
     Wi: primitive record of the end cell; dirn = +1 at a right end, -1 at a left end;
     Ap: pipe face area (m^2); aout/ain: effective orifice areas (m^2) for flow out of
     the pipe into the volume / from the volume into the pipe; volume state p, T, R,
     gamma, cp, composition and specific enthalpy hv (J/kg). F gets the 5 fluxes.
+    pf_hist (2): this end's face pressure (Pa) of the last two steps (0: none), the warm start
+    of the root finder (see _warm_bracket); updated here.
     Returns the mass flow into the volume (kg/s).
     """
     rk = Wi[0]
@@ -363,6 +389,7 @@ def end_flux(Wi, dirn, Ap, aout, ain, pv, Tv, rv, gv, cpv, yav, yfv, hv, par, R,
     yf = Wi[4]
     if aout <= 0.0 and ain <= 0.0:
         pw = _p_wall(rk, uk, pk, ak, g)
+        pf_hist[0] = pf_hist[1] = 0.0
         F[0] = 0.0
         F[1] = pw
         F[2] = 0.0
@@ -370,6 +397,7 @@ def end_flux(Wi, dirn, Ap, aout, ain, pv, Tv, rv, gv, cpv, yav, yfv, hv, par, R,
         F[4] = 0.0
         return 0.0
     if uk >= ak:  # supersonic outflow: the end state leaves unchanged
+        pf_hist[0] = pf_hist[1] = 0.0
         m = rk * uk
         e, cv = mix_e_cv(Wi[10], ya, yf, par, cvt, et)
         h0 = e + r * Wi[10] + 0.5 * uk * uk
@@ -385,15 +413,27 @@ def end_flux(Wi, dirn, Ap, aout, ain, pv, Tv, rv, gv, cpv, yav, yfv, hv, par, R,
         as_ = 2.0 / (g + 1.0) * (ak + 0.5 * (g - 1.0) * uk)
         ps = pk * (as_ / ak) ** (2.0 * g / (g - 1.0))
         plo = max(pv, ps)
-        glo = _g_out(plo, rk, uk, pk, ak, g, r, cp, Ap, aout, pv)
-        if glo <= 0.0 or plo >= pw:
-            pf = plo if plo < pw else pw
-        else:
-            ghi = _g_out(pw, rk, uk, pk, ak, g, r, cp, Ap, aout, pv)
-            if ghi >= 0.0:
-                pf = pw
+        pf = -1.0
+        lo, hi = _warm_bracket(pf_hist, plo, pw)
+        if lo > 0.0:
+            # the residual falls with p: a sign change in [lo, hi] is the root of [plo, pw]
+            flo = _g_out(lo, rk, uk, pk, ak, g, r, cp, Ap, aout, pv)
+            if flo > 0.0:
+                fhi = _g_out(hi, rk, uk, pk, ak, g, r, cp, Ap, aout, pv)
+                if fhi < 0.0:
+                    pf = _illinois_out(lo, hi, flo, fhi, rk, uk, pk, ak, g, r, cp, Ap, aout, pv)
+        if pf < 0.0:
+            glo = _g_out(plo, rk, uk, pk, ak, g, r, cp, Ap, aout, pv)
+            if glo <= 0.0 or plo >= pw:
+                pf = plo if plo < pw else pw
             else:
-                pf = _illinois_out(plo, pw, glo, ghi, rk, uk, pk, ak, g, r, cp, Ap, aout, pv)
+                ghi = _g_out(pw, rk, uk, pk, ak, g, r, cp, Ap, aout, pv)
+                if ghi >= 0.0:
+                    pf = pw
+                else:
+                    pf = _illinois_out(plo, pw, glo, ghi, rk, uk, pk, ak, g, r, cp, Ap, aout, pv)
+        pf_hist[1] = pf_hist[0]
+        pf_hist[0] = pf
         rf = _rho_behind(pf, rk, pk, g)
         uf = uk - _fwave(pf, rk, pk, ak, g)
         if uf < 0.0:
@@ -409,14 +449,26 @@ def end_flux(Wi, dirn, Ap, aout, ain, pv, Tv, rv, gv, cpv, yav, yfv, hv, par, R,
         F[4] = dirn * m * yf
         return m * Ap
     if pw < pv and ain > 0.0:
-        glo = _g_in(pw, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv)
-        ghi = _g_in(pv, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv)
-        if glo >= 0.0:
-            pf = pw
-        elif ghi <= 0.0:
-            pf = pv
-        else:
-            pf = _illinois_in(pw, pv, glo, ghi, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv)
+        pf = -1.0
+        lo, hi = _warm_bracket(pf_hist, pw, pv)
+        if lo > 0.0:
+            # the residual rises with p: a sign change in [lo, hi] is the root of [pw, pv]
+            flo = _g_in(lo, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv)
+            if flo < 0.0:
+                fhi = _g_in(hi, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv)
+                if fhi > 0.0:
+                    pf = _illinois_in(lo, hi, flo, fhi, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv)
+        if pf < 0.0:
+            glo = _g_in(pw, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv)
+            ghi = _g_in(pv, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv)
+            if glo >= 0.0:
+                pf = pw
+            elif ghi <= 0.0:
+                pf = pv
+            else:
+                pf = _illinois_in(pw, pv, glo, ghi, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv)
+        pf_hist[1] = pf_hist[0]
+        pf_hist[0] = pf
         w = _fwave(pf, rk, pk, ak, g) - uk
         if w < 0.0:
             w = 0.0
@@ -432,6 +484,7 @@ def end_flux(Wi, dirn, Ap, aout, ain, pv, Tv, rv, gv, cpv, yav, yfv, hv, par, R,
         F[4] = -dirn * m * yfv
         return -m * Ap
     # no flow possible in the favoured direction (that orifice is shut): wall
+    pf_hist[0] = pf_hist[1] = 0.0
     F[0] = 0.0
     F[1] = pw
     F[2] = 0.0
@@ -443,10 +496,10 @@ def end_flux(Wi, dirn, Ap, aout, ain, pv, Tv, rv, gv, cpv, yav, yfv, hv, par, R,
 # ---------------------------------------------------------------------------
 # one step of all pipes
 # ---------------------------------------------------------------------------
-@njit(cache=True, _nrt=False)   # allocates nothing: no reference counting of its arrays
+@njit(cache=True, _nrt=False, error_model="numpy")   # allocates nothing: no reference counting of its arrays
 def pipes_step(q, W, dt, dxc, areac, aLc, aRc, dhc, twc, fmc, htc,
                pipe_c0, pipe_n, end_vol, end_aout, end_ain,
-               vol_st, par, R, cvt, et, end_F, src, WL, WR, fscr):
+               vol_st, par, R, cvt, et, end_F, src, WL, WR, fscr, end_pf):
     """Advance every pipe by dt (s). W must hold the primitives of q.
 
     end_vol[2*k], end_vol[2*k+1]: volume index of pipe k's left/right end (-1 = wall);
@@ -464,6 +517,7 @@ def pipes_step(q, W, dt, dxc, areac, aLc, aRc, dhc, twc, fmc, htc,
         c0 = pipe_c0[k]
         n = pipe_n[k]
         dx = dxc[c0]
+        c = 0.5 * dt / dx
         # predictor (half step) states at the left / right face of each cell
         for j in range(n):
             i = c0 + j
@@ -480,7 +534,6 @@ def pipes_step(q, W, dt, dxc, areac, aLc, aRc, dhc, twc, fmc, htc,
                 dp = _vl(p - W[i - 1, 2], W[i + 1, 2] - p)
                 dya = _vl(ya - W[i - 1, 3], W[i + 1, 3] - ya)
                 dyf = _vl(yf - W[i - 1, 4], W[i + 1, 4] - yf)
-            c = 0.5 * dt / dx
             a2 = W[i, 5] * W[i, 5]
             rb = rho - c * (u * dr + rho * du)
             ub = u - c * (u * du + dp / rho)
@@ -506,11 +559,11 @@ def pipes_step(q, W, dt, dxc, areac, aLc, aRc, dhc, twc, fmc, htc,
         vl_ = end_vol[2 * k]
         if vl_ < 0:
             end_flux(W[il], -1.0, aLc[il], 0.0, 0.0, 1.0, 1.0, 1.0, 1.4, 1.0, 0.0, 0.0, 0.0,
-                     par, R, cvt, et, Fl)
+                     par, R, cvt, et, Fl, end_pf[2 * k])
         else:
             end_flux(W[il], -1.0, aLc[il], end_aout[2 * k], end_ain[2 * k],
                      vol_st[vl_, 0], vol_st[vl_, 1], vol_st[vl_, 2], vol_st[vl_, 3], vol_st[vl_, 4],
-                     vol_st[vl_, 5], vol_st[vl_, 6], vol_st[vl_, 7], par, R, cvt, et, Fl)
+                     vol_st[vl_, 5], vol_st[vl_, 6], vol_st[vl_, 7], par, R, cvt, et, Fl, end_pf[2 * k])
         for v in range(NQ):
             end_F[2 * k, v] = Fl[v]
         # sweep faces left to right, updating cell j once its right flux is known
@@ -528,14 +581,15 @@ def pipes_step(q, W, dt, dxc, areac, aLc, aRc, dhc, twc, fmc, htc,
                 vr = end_vol[2 * k + 1]
                 if vr < 0:
                     end_flux(W[i], 1.0, aRc[i], 0.0, 0.0, 1.0, 1.0, 1.0, 1.4, 1.0, 0.0, 0.0, 0.0,
-                             par, R, cvt, et, F)
+                             par, R, cvt, et, F, end_pf[2 * k + 1])
                 else:
                     end_flux(W[i], 1.0, aRc[i], end_aout[2 * k + 1], end_ain[2 * k + 1],
                              vol_st[vr, 0], vol_st[vr, 1], vol_st[vr, 2], vol_st[vr, 3], vol_st[vr, 4],
-                             vol_st[vr, 5], vol_st[vr, 6], vol_st[vr, 7], par, R, cvt, et, F)
+                             vol_st[vr, 5], vol_st[vr, 6], vol_st[vr, 7], par, R, cvt, et, F,
+                             end_pf[2 * k + 1])
                 for v in range(NQ):
                     end_F[2 * k + 1, v] = F[v]
-            vol = areac[i] * dx
+            dtv = dt / (areac[i] * dx)    # dt / cell volume: one division for the five updates
             al = aLc[i]
             ar = aRc[i]
             rho = W[i, 0]
@@ -544,22 +598,25 @@ def pipes_step(q, W, dt, dxc, areac, aLc, aRc, dhc, twc, fmc, htc,
             T = W[i, 10]
             # wall friction and heat transfer (Fanning friction, Colburn analogy)
             dh = dhc[i]
-            # Sutherland; T*sqrt(T) and sqrt(sqrt(re)) instead of pow: same values, 3x cheaper
-            mu = 1.458e-6 * T * math.sqrt(T) / (T + 110.4)
-            re = rho * abs(u) * dh / mu
+            # Sutherland viscosity inside Re (one division); the laminar / Blasius maximum picked
+            # by Re against their crossing instead of computing both
+            re = rho * abs(u) * dh * (T + 110.4) / (1.458e-6 * T * math.sqrt(T))
             cf = 0.0
             if re > 1.0:
-                cf = max(16.0 / re, 0.0791 / math.sqrt(math.sqrt(re)))
+                if re < RE_LAMINAR_BLASIUS:
+                    cf = 16.0 / re
+                else:
+                    cf = 0.0791 / math.sqrt(math.sqrt(re))
             tau = 0.5 * cf * rho * u * abs(u)
             hcoef = 0.5 * cf * rho * abs(u) * W[i, 9] * PR_COLBURN * htc[i]
             perim_per_area = 4.0 / dh
-            sm = p * (ar - al) / vol - fmc[i] * tau * perim_per_area
+            sm = p * (ar - al) - fmc[i] * tau * perim_per_area * (areac[i] * dx)
             se = hcoef * (twc[i] - T) * perim_per_area
-            q[i, 0] += -dt * (ar * F[0] - al * Fl[0]) / vol + dt * src[i, 0]
-            q[i, 1] += -dt * (ar * F[1] - al * Fl[1]) / vol + dt * sm
-            q[i, 2] += -dt * (ar * F[2] - al * Fl[2]) / vol + dt * (se + src[i, 2])
-            q[i, 3] += -dt * (ar * F[3] - al * Fl[3]) / vol + dt * src[i, 3]
-            q[i, 4] += -dt * (ar * F[4] - al * Fl[4]) / vol + dt * src[i, 4]
+            q[i, 0] += -dtv * (ar * F[0] - al * Fl[0]) + dt * src[i, 0]
+            q[i, 1] += -dtv * (ar * F[1] - al * Fl[1] - sm)
+            q[i, 2] += -dtv * (ar * F[2] - al * Fl[2]) + dt * (se + src[i, 2])
+            q[i, 3] += -dtv * (ar * F[3] - al * Fl[3]) + dt * src[i, 3]
+            q[i, 4] += -dtv * (ar * F[4] - al * Fl[4]) + dt * src[i, 4]
             for v in range(NQ):
                 Fl[v] = F[v]
 

@@ -8,7 +8,7 @@ The profiled loop is a copy of kernel.engine_cycle's step loop with a cycle-coun
 bit-for-bit the state engine_cycle produces, so the profile is of the real code. The
 pipe-end boundary solver (pipe1d.end_flux) runs inside pipes_step: its share is measured by
 running every pipe end once more on the same inputs, and its branches and root-finder
-iterations are counted by a counting copy of its branch logic. Prints a table: stage,
+the branches taken are counted by a copy of its branch logic. Prints a table: stage,
 cycles per step, share, ns per call (TSC at its nominal rate), calls per step.
 """
 
@@ -57,9 +57,11 @@ def _tick_rate_per_ns() -> float:
 
 
 @njit
-def _end_fluxes(pg, ps, gas, vol, F):
-    """Every pipe end's flux once more on the same inputs (the work pipes_step does for them)."""
+def _end_fluxes(pg, ps, gas, vol, F, hist):
+    """Every pipe end's flux once more on the same inputs (the work pipes_step does for them;
+    on a copy hist of the ends' warm-start history)."""
     pipe_c0, pipe_n, end_vol = pg.pipe_c0, pg.pipe_n, pg.end_vol
+    hist[:, :] = ps.end_pf
     W, vol_st = ps.W, vol.vol_st
     par, R, cvt, et = gas.par, gas.R, gas.cvt, gas.et
     for k in range(pipe_c0.shape[0]):
@@ -70,50 +72,18 @@ def _end_fluxes(pg, ps, gas, vol, F):
             dirn = -1.0 if side == 0 else 1.0
             v = end_vol[e]
             if v < 0:
-                P.end_flux(W[i], dirn, a, 0.0, 0.0, 1.0, 1.0, 1.0, 1.4, 1.0, 0.0, 0.0, 0.0, par, R, cvt, et, F)
+                P.end_flux(W[i], dirn, a, 0.0, 0.0, 1.0, 1.0, 1.0, 1.4, 1.0, 0.0, 0.0, 0.0, par, R, cvt, et, F,
+                           hist[e])
             else:
                 P.end_flux(W[i], dirn, a, ps.end_aout[e], ps.end_ain[e], vol_st[v, 0], vol_st[v, 1],
                            vol_st[v, 2], vol_st[v, 3], vol_st[v, 4], vol_st[v, 5], vol_st[v, 6], vol_st[v, 7],
-                           par, R, cvt, et, F)
-
-
-@njit
-def _count_root(a, b, fa, fb, args_out, args_in, outflow, cnt):
-    """Iterations of the Illinois loop of pipe1d._illinois_out / _illinois_in (same logic)."""
-    side = 0
-    c = a
-    for it in range(60):
-        if fb == fa:
-            break
-        c_old = c
-        c = (a * fb - b * fa) / (fb - fa)
-        c = min(max(c, min(a, b)), max(a, b))
-        if abs(c - c_old) < 1e-12 * c:
-            break
-        cnt[6] += 1
-        if outflow:
-            rk, uk, pk, ak, g, r, cp, Ap, aout, pv = args_out
-            fc = P._g_out(c, rk, uk, pk, ak, g, r, cp, Ap, aout, pv)
-        else:
-            rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv = args_in
-            fc = P._g_in(c, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv)
-        if abs(b - a) < 1e-10 * c or fc == 0.0:
-            break
-        if fc * fb < 0.0:
-            a, fa = b, fb
-            b, fb = c, fc
-            side = 0
-        else:
-            b, fb = c, fc
-            if side == 1:
-                fa *= 0.5
-            side = 1
+                           par, R, cvt, et, F, hist[e])
 
 
 @njit
 def _count_ends(pg, ps, vol, cnt):
     """Branch counts of pipe1d.end_flux: cnt = [wall (shut), supersonic, outflow, inflow,
-    no flow, root solves, residual evaluations in the root loops]."""
+    no flow, warm bracket available, warm bracket holds the root]."""
     W, vol_st = ps.W, vol.vol_st
     for k in range(pg.pipe_c0.shape[0]):
         for side in range(2):
@@ -125,7 +95,7 @@ def _count_ends(pg, ps, vol, cnt):
             aout = ps.end_aout[e] if v >= 0 else 0.0
             ain = ps.end_ain[e] if v >= 0 else 0.0
             Wi = W[i]
-            rk, uk, pk, ak, g, r, cp = Wi[0], dirn * Wi[1], Wi[2], Wi[5], Wi[6], Wi[8], Wi[9]
+            rk, uk, pk, ak, g = Wi[0], dirn * Wi[1], Wi[2], Wi[5], Wi[6]
             if aout <= 0.0 and ain <= 0.0:
                 cnt[0] += 1
                 continue
@@ -133,35 +103,34 @@ def _count_ends(pg, ps, vol, cnt):
                 cnt[1] += 1
                 continue
             pv, Tv, rv, gv, cpv = vol_st[v, 0], vol_st[v, 1], vol_st[v, 2], vol_st[v, 3], vol_st[v, 4]
+            r, cp = Wi[8], Wi[9]
             pw = P._p_wall(rk, uk, pk, ak, g)
             if pw > pv and aout > 0.0:
                 cnt[2] += 1
                 as_ = 2.0 / (g + 1.0) * (ak + 0.5 * (g - 1.0) * uk)
-                ps_ = pk * (as_ / ak) ** (2.0 * g / (g - 1.0))
-                plo = max(pv, ps_)
-                glo = P._g_out(plo, rk, uk, pk, ak, g, r, cp, Ap, aout, pv)
-                if not (glo <= 0.0 or plo >= pw):
-                    ghi = P._g_out(pw, rk, uk, pk, ak, g, r, cp, Ap, aout, pv)
-                    if ghi < 0.0:
-                        cnt[5] += 1
-                        _count_root(plo, pw, glo, ghi, (rk, uk, pk, ak, g, r, cp, Ap, aout, pv),
-                                    (rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv), True, cnt)
+                lo, hi = P._warm_bracket(ps.end_pf[e], max(pv, pk * (as_ / ak) ** (2.0 * g / (g - 1.0))), pw)
+                if lo > 0.0:
+                    cnt[5] += 1
+                    if (P._g_out(lo, rk, uk, pk, ak, g, r, cp, Ap, aout, pv) > 0.0
+                            and P._g_out(hi, rk, uk, pk, ak, g, r, cp, Ap, aout, pv) < 0.0):
+                        cnt[6] += 1
             elif pw < pv and ain > 0.0:
                 cnt[3] += 1
-                glo = P._g_in(pw, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv)
-                ghi = P._g_in(pv, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv)
-                if glo < 0.0 and ghi > 0.0:
+                lo, hi = P._warm_bracket(ps.end_pf[e], pw, pv)
+                if lo > 0.0:
                     cnt[5] += 1
-                    _count_root(pw, pv, glo, ghi, (rk, uk, pk, ak, g, r, cp, Ap, aout, pv),
-                                (rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv), False, cnt)
+                    if (P._g_in(lo, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv) < 0.0
+                            and P._g_in(hi, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv) > 0.0):
+                        cnt[6] += 1
             else:
                 cnt[4] += 1
 
 
 @njit
 def _count_newton(q, Tc, par, cvt, et, cnt):
-    """Newton iterations of pipe1d.compute_primitives for the temperature (same iteration,
-    on the same warm start; Tc is not changed): cnt[7] += iterations, cnt[8] += cells."""
+    """Newton iterations (gasmix.mix_t_from_e, the iteration compute_primitives used before
+    its closed-form inversion) from the same warm start; Tc is not changed: cnt[7] +=
+    iterations, cnt[8] += cells."""
     t0, dtt, n = par[0], par[1], int(par[2])
     for i in range(q.shape[0]):
         rho = q[i, 0]
@@ -204,6 +173,7 @@ def profiled_cycle(run, pg, ps, gas, vol, cyl, out, prof, cnt):
     pipe_c0, pipe_n, end_vol = borrow(pg.pipe_c0), borrow(pg.pipe_n), borrow(pg.end_vol)
     q, Tc, W, WL, WR = borrow(ps.q), borrow(ps.Tc), borrow(ps.W), borrow(ps.WL), borrow(ps.WR)
     endF, src, end_aout, end_ain = borrow(ps.endF), borrow(ps.src), borrow(ps.end_aout), borrow(ps.end_ain)
+    end_pf = borrow(ps.end_pf)
     par, R, cvt, et = borrow(gas.par), borrow(gas.R), borrow(gas.cvt), borrow(gas.et)
     vm, vU, vV, vT = borrow(vol.vm), borrow(vol.vU), borrow(vol.vV), borrow(vol.vT)
     vfixed, vhA, vtw, vol_st = borrow(vol.vfixed), borrow(vol.vhA), borrow(vol.vtw), borrow(vol.vol_st)
@@ -225,6 +195,7 @@ def profiled_cycle(run, pg, ps, gas, vol, cyl, out, prof, cnt):
     mde = np.zeros(ncyl)
     fscr = np.zeros((2, P.NQ))
     Fx = np.zeros(P.NQ)
+    hist = np.zeros_like(ps.end_pf)
     omega = run.rpm * 6.0
     phi = phi0
     phi_end = phi0 + 720.0
@@ -254,12 +225,12 @@ def profiled_cycle(run, pg, ps, gas, vol, cyl, out, prof, cnt):
         t5 = _rdtsc()
         K._port_injection(phi, omega, dt, cpar, cs, areac, dxc, W, src, par, R, cvt, et, eacc)
         t6 = _rdtsc()
-        _end_fluxes(pg, ps, gas, vol, Fx)
+        _end_fluxes(pg, ps, gas, vol, Fx, hist)
         t6b = _rdtsc()
         _count_ends(pg, ps, vol, cnt)
         t6c = _rdtsc()
         P.pipes_step(q, W, dt, dxc, areac, aLc, aRc, dhc, twc, fmc, htc, pipe_c0, pipe_n, end_vol,
-                     end_aout, end_ain, vol_st, par, R, cvt, et, endF, src, WL, WR, fscr)
+                     end_aout, end_ain, vol_st, par, R, cvt, et, endF, src, WL, WR, fscr, end_pf)
         t7 = _rdtsc()
         K._volume_fluxes(dt, ncyl, cpar, cs, aLc, aRc, pipe_c0, pipe_n, end_vol, endF, vm, vU, vfixed,
                          eacc, mdi, mde)
@@ -306,7 +277,7 @@ STATE = ("q", "Tc", "W", "vm", "vU", "vV", "vT", "vol_st", "cs", "eacc", "ctr", 
 
 
 def _snapshot(cell) -> dict:
-    return {k: getattr(cell, k).copy() for k in STATE + ("WL", "WR", "endF", "src", "end_aout", "end_ain",
+    return {k: getattr(cell, k).copy() for k in STATE + ("WL", "WR", "endF", "src", "end_aout", "end_ain", "end_pf",
                                                          "etr", "chv_old", "ech_old", "rec_next")}
 
 
@@ -376,12 +347,11 @@ def main(argv: list[str]) -> int:
     print(f"| (of pipes_step) cells: MUSCL-Hancock, HLLC, sources | {pc / steps:.0f} | {pc / tot:.1%} | "
           f"{pc / steps / ghz / 1e3:.2f} |")
     print(f"| total | {tot / steps:.0f} | 100% | {tot / steps / ghz / 1e3:.2f} |")
-    names = ["wall (valve shut)", "supersonic", "outflow", "inflow", "no flow", "root solves",
-             "residual evaluations in root loops"]
+    names = ["wall (valve shut)", "supersonic", "outflow", "inflow", "no flow", "warm bracket available",
+             "warm bracket holds the root"]
     print("end_flux per step: " + ", ".join(f"{n} {c / steps:.2f}" for n, c in zip(names, cnt[:7])))
-    print(f"compute_primitives: {cnt[7] / cnt[8]:.2f} Newton iterations per cell (incl. the converged check)")
-    if cnt[5]:
-        print(f"mean residual evaluations per root solve (Illinois loop): {cnt[6] / cnt[5]:.2f}")
+    print(f"temperature from energy: a Newton iteration would take {cnt[7] / cnt[8]:.2f} iterations per cell "
+          "(incl. the converged check)")
     return 0
 
 

@@ -95,7 +95,7 @@ def _run(net, q, t_end, gas, cfl=0.8):
         dt = min(pipe1d.stable_dt(W, net.dxc, cfl), t_end - t)
         pipe1d.pipes_step(q, W, dt, net.dxc, net.areac, net.aLc, net.aRc, net.dhc, net.twc, net.fmc,
                           net.htc, net.pipe_c0, net.pipe_n, net.end_vol, z, z, vol, par, R, cvt, et,
-                          endF, src, WL, WR, np.zeros((2, pipe1d.NQ)))
+                          endF, src, WL, WR, np.zeros((2, pipe1d.NQ)), np.zeros((2 * len(net.pipes), 2)))
         t += dt
         steps += 1
     pipe1d.compute_primitives(q, Tc, W, par, R, cvt, et)
@@ -213,13 +213,14 @@ def _orifice_pipe_flow(p_a, p_b, frac, t_end=0.08):
         vol[i, :8] = [p, 300.0, 287.0, 1.4, 1.4 * 287 / 0.4, 1.0, 0.0, e + 287 * 300.0]
     aout = np.array([ap, frac * ap])
     ain = aout.copy()
+    end_pf = np.zeros((2, 2))
     t = 0.0
     while t < t_end:
         pipe1d.compute_primitives(q, Tc, W, par, R, cvt, et)
         dt = pipe1d.stable_dt(W, net.dxc, 0.8)
         pipe1d.pipes_step(q, W, dt, net.dxc, net.areac, net.aLc, net.aRc, net.dhc, net.twc, net.fmc, net.htc,
                           net.pipe_c0, net.pipe_n, net.end_vol, aout, ain, vol, par, R, cvt, et, endF, src, WL, WR,
-                          np.zeros((2, pipe1d.NQ)))
+                          np.zeros((2, pipe1d.NQ)), end_pf)
         t += dt
     return endF[1, 0] * ap, endF[0, 0] * ap, frac * ap
 
