@@ -60,6 +60,7 @@ def compute_primitives(q, Tc, W, par, R, cvt, et):
     nc = q.shape[0]
     t0 = par[0]
     dtt = par[1]
+    inv_dtt = 1.0 / dtt
     n = int(par[2])
     for i in range(nc):
         rho = q[i, 0]
@@ -77,7 +78,7 @@ def compute_primitives(q, Tc, W, par, R, cvt, et):
         T = Tc[i]
         if T < 100.0 or T > 5000.0 or T != T:
             T = 800.0
-        x = (T - t0) / dtt
+        x = (T - t0) * inv_dtt
         if x < 0.0:
             x = 0.0
         j = int(x)
@@ -116,13 +117,13 @@ def compute_primitives(q, Tc, W, par, R, cvt, et):
         else:
             # e0 + cv0 d + k d^2 / 2 = e with k = dcv / dtt: d = 2 de / (cv0 + cv(T)),
             # cv(T) = sqrt(cv0^2 + 2 k de) (no cancellation at k -> 0)
-            k = (ya * dcva + yf * dcvf + yb * dcvb) / dtt
+            k = (ya * dcva + yf * dcvf + yb * dcvb) * inv_dtt
             disc = cv0 * cv0 + 2.0 * k * de
             if disc < 0.0:
                 disc = 0.0
             d = 2.0 * de / (cv0 + math.sqrt(disc))
             T = t0 + j * dtt + d
-            s = d / dtt
+            s = d * inv_dtt
             cva = cva0 + dcva * s
             cvf = cvf0 + dcvf * s
             cvb = cvb0 + dcvb * s
@@ -164,7 +165,7 @@ def stable_dt(W, dxc, cfl):
 # ---------------------------------------------------------------------------
 # HLLC
 # ---------------------------------------------------------------------------
-@njit(cache=True, _nrt=False, error_model="numpy")
+@njit(cache=True, inline="always")
 def _hllc(rl, ul, pl, yal, yfl, gl, eol, rr, ur, pr, yar, yfr, gr, eor, F):
     """HLLC flux for two primitive states; gamma and e_off per side."""
     al = math.sqrt(gl * pl / rl)
