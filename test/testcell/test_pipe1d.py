@@ -240,3 +240,75 @@ def test_orifice_end_matches_closed_form_both_directions_and_choked(p_a, p_b, fr
         ref = -orifice_mdot_closed_form(p_b, 300.0, 287.0, 1.4, p_a, a_eff)
     assert abs(m_right / ref - 1.0) < 0.03, (m_right, ref)
     assert abs(m_left / m_right - 1.0) < 0.1   # near steady: what enters leaves
+
+
+def test_primitives_temperature_reproduces_the_energy_over_the_table_and_beyond():
+    """compute_primitives' closed-form T(e) against the forward evaluation gasmix.mix_e_cv (an
+    independent path): e(T) of the result equals the cell's energy, and cv, R, gamma, sound speed
+    follow from that T, to round-off; from cold and far-off start temperatures, below the table
+    start (linear extension) and above its end (extrapolated quadratic), pure and mixed gas."""
+    gas = gasmix.tables_from_physics(14.5)
+    par, R, cvt, et = gas.pack()
+    rng = np.random.default_rng(3)
+    n = 400
+    t_true = np.concatenate([rng.uniform(100.0, 4200.0, n - 4), [120.0, 150.0, 3600.0, 4100.0]])
+    ya = rng.uniform(0.0, 1.0, n)
+    yf = rng.uniform(0.0, 0.1, n) * (1.0 - ya)
+    ya[:3], yf[:3] = (1.0, 0.0, 0.0), (0.0, 1.0, 0.0)       # pure air, pure fuel, pure burned
+    rho = rng.uniform(0.2, 5.0, n)
+    u = rng.uniform(-300.0, 300.0, n)
+    q = np.array([pipe1d.conserved_from(rho[i], u[i], t_true[i], ya[i], yf[i], par, R, cvt, et) for i in range(n)])
+    for start in (np.full(n, 300.0), t_true + rng.uniform(-800.0, 800.0, n), np.full(n, np.nan)):
+        W = np.empty((n, pipe1d.NW))
+        Tc = start.copy()
+        pipe1d.compute_primitives(q, Tc, W, par, R, cvt, et)
+        T = W[:, 10]
+        assert np.all(np.abs(T / t_true - 1.0) < 1e-11), np.max(np.abs(T / t_true - 1.0))
+        for i in range(n):
+            e, cv = gasmix.mix_e_cv(T[i], ya[i], yf[i], par, cvt, et)
+            assert abs(e + 0.5 * u[i] ** 2 - q[i, 2] / q[i, 0]) <= 1e-12 * abs(q[i, 2] / q[i, 0]) + 1e-6
+            r = gasmix.mix_r(ya[i], yf[i], R)
+            assert W[i, 9] == pytest.approx(cv + r, rel=1e-12)
+            assert W[i, 6] == pytest.approx((cv + r) / cv, rel=1e-12)
+            assert W[i, 5] == pytest.approx(math.sqrt((cv + r) / cv * r * T[i]), rel=1e-12)
+        assert np.array_equal(Tc, T)
+
+
+def test_primitives_of_a_nan_cell_are_nan():
+    """A diverged cell gives NaN primitives (caught by the kernel's divergence guard), no table
+    look-up at a NaN index."""
+    par, R, cvt, et = gasmix.tables_from_physics(14.5).pack()
+    q = np.array([[1.0, 0.0, np.nan, 1.0, 0.0]])
+    W = np.zeros((1, pipe1d.NW))
+    pipe1d.compute_primitives(q, np.array([300.0]), W, par, R, cvt, et)
+    assert np.all(np.isnan(W))
+
+
+@pytest.mark.parametrize("p_cell,u_cell,p_vol", [(1.6e5, 40.0, 1.0e5), (1.02e5, -20.0, 1.0e5), (1.0e5, 10.0, 1.5e5),
+                                                 (0.9e5, 150.0, 0.5e5), (2.0e5, -50.0, 1.9e5)])
+def test_end_solver_warm_start_finds_the_cold_start_root(p_cell, u_cell, p_vol):
+    """The pipe-end solver's face pressure does not depend on its warm start: from a history
+    near the root, one off by 10 % and none, the fluxes agree to the root finder's tolerance
+    (outflow and inflow, subsonic and choked orifices)."""
+    par, R, cvt, et = gasmix.tables_from_physics(14.5).pack()
+    T = 500.0
+    rho = p_cell / (287.0 * T)
+    q = pipe1d.conserved_from(rho, u_cell, T, 1.0, 0.0, par, R, cvt, et)[None, :]
+    W = np.empty((1, pipe1d.NW))
+    pipe1d.compute_primitives(q, np.array([T]), W, par, R, cvt, et)
+    e, cv = gasmix.mix_e_cv(600.0, 1.0, 0.0, par, cvt, et)
+    r, g = 287.0, (cv + 287.0) / cv
+    args = (W[0], 1.0, 1e-3, 4e-4, 3e-4, p_vol, 600.0, r, g, cv + r, 1.0, 0.0, e + r * 600.0, par, R, cvt, et)
+    F0 = np.empty(5)
+    h0 = np.zeros(2)
+    m0 = pipe1d.end_flux(*args, F0, h0)
+    pf = h0[0]
+    # extrapolated brackets [pf (1 - 3e-5), pf (1 + 1e-5)] and [pf (1 - 1e-6), pf (1 + 1.5e-6)] hold
+    # the root; the last one does not (the full bracket is used)
+    for hist in ([pf * (1 + 1e-5), pf * (1 + 3e-5)], [pf * (1 + 2.5e-7), pf * (1 + 7.5e-7)], [1.1 * pf, 1.05 * pf]):
+        F = np.empty(5)
+        h = np.array(hist)
+        m = pipe1d.end_flux(*args, F, h)
+        assert m == pytest.approx(m0, rel=1e-9, abs=1e-12)
+        assert np.allclose(F, F0, rtol=1e-9, atol=1e-9 * np.max(np.abs(F0)))
+        assert h[1] == hist[0] and h[0] == pytest.approx(pf, rel=1e-10)
