@@ -11,17 +11,22 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from ..replay.bag_reader import BagReader
-from .common import AVERAGES, ESTIMATE
+from ..replay.bag_reader import BagReader, bag_custom_data
+from .common import AVERAGES, ESTIMATE, qualify
 from .convert import from_msg
 
 
 def read_session(bag: str | Path) -> tuple[list[Any], list[Any]]:
-    """(estimates, averages) records of one bag, in recording order."""
+    """(estimates, averages) records of one bag, in recording order (its topics in the namespace
+    it was recorded in: /rgf/* for a bag of the root namespace, /cell7/rgf/* for one of /cell7)."""
     from rclpy.serialization import deserialize_message
     from residual_estimator_msgs.msg import CycleAverages, ResidualEstimate
 
-    cls = {ESTIMATE: ResidualEstimate, AVERAGES: CycleAverages}
+    from .recorder_node import NAMESPACE_KEY
+
+    ns = bag_custom_data(bag).get(NAMESPACE_KEY, "/")
+    estimate = qualify(ESTIMATE, ns)
+    cls = {estimate: ResidualEstimate, qualify(AVERAGES, ns): CycleAverages}
     reader = BagReader(bag)
     have = set(reader.topics())
     missing = [t for t in cls if t not in have]
@@ -30,5 +35,5 @@ def read_session(bag: str | Path) -> tuple[list[Any], list[Any]]:
     est, avs = [], []
     for m in reader.messages(cls):
         rec = from_msg(deserialize_message(m.data, cls[m.topic]))
-        (est if m.topic == ESTIMATE else avs).append(rec)
+        (est if m.topic == estimate else avs).append(rec)
     return est, avs

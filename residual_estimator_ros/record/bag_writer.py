@@ -102,8 +102,9 @@ class BagWriter:
 
     def __init__(self, bag_dir: str | os.PathLike, *, chunk_bytes: int = 256 * 1024,
                  chunk_interval_s: float = 0.5, max_file_bytes: int = 0, max_file_duration_s: float = 0.0,
-                 zstd: bool = False, ros_distro: str = "jazzy"):
+                 zstd: bool = False, ros_distro: str = "jazzy", custom_data: dict[str, str] | None = None):
         self.dir = Path(bag_dir)
+        self.custom_data = {str(k): str(v) for k, v in (custom_data or {}).items()}  # metadata.yaml custom_data
         self.dir.mkdir(parents=True, exist_ok=False)
         self.name = self.dir.name
         self.chunk_bytes = int(chunk_bytes)
@@ -312,7 +313,7 @@ class BagWriter:
         return bag_metadata(
             [TopicMeta(t.name, t.type_name, t.qos, t.hash, t.flushed) for t in self._topics.values()],
             [FileMeta(f.path, f.t0 if f.flushed else None, f.t1_flushed, f.flushed) for f in self._files],
-            self._distro)
+            self._distro, self.custom_data)
 
     def _write_yaml(self, fast: bool = False) -> None:
         write_metadata_yaml(self.dir, self._metadata(), fast)
@@ -339,8 +340,10 @@ class FileMeta:
     count: int
 
 
-def bag_metadata(topics: list[TopicMeta], files: list[FileMeta], distro: str = "jazzy") -> dict:
-    """The rosbag2_bagfile_information (version 9, storage mcap) for these topics and files."""
+def bag_metadata(topics: list[TopicMeta], files: list[FileMeta], distro: str = "jazzy",
+                 custom_data: dict[str, str] | None = None) -> dict:
+    """The rosbag2_bagfile_information (version 9, storage mcap) for these topics and files
+    (``custom_data``: rosbag2's free-form string map, e.g. the recorder's namespace)."""
     starts = [f.t0 for f in files if f.t0 is not None]
     ends = [f.t1 for f in files if f.t1 is not None]
     start = min(starts) if starts else 0
@@ -360,7 +363,7 @@ def bag_metadata(topics: list[TopicMeta], files: list[FileMeta], distro: str = "
                    "starting_time": {"nanoseconds_since_epoch": int(f.t0 or 0)},
                    "duration": {"nanoseconds": int((f.t1 - f.t0) if f.count and f.t0 is not None else 0)},
                    "message_count": int(f.count)} for f in files],
-        "custom_data": {}, "ros_distro": distro,
+        "custom_data": dict(custom_data or {}), "ros_distro": distro,
     }
 
 
