@@ -86,6 +86,7 @@ def compare(rev: str, names: list[str], max_cycles: int | None = None) -> int:
           "rel diff RGF | rel diff NMEP | rel diff air | NMEP new bar | air new g/s | bit-identical |")
     print("|---" * 13 + "|")
     tot = np.zeros(4)
+    cyc = np.zeros(2)      # cycles run, old / new (CPU s per cycle = kernel cost)
     tot_readme = np.zeros(4)   # the README speed table's cases among those run
     n_readme = 0
     worst = {"rgf": 0.0, "nmep": 0.0, "air": 0.0, "map": 0.0, "pexh": 0.0}
@@ -98,6 +99,7 @@ def compare(rev: str, names: list[str], max_cycles: int | None = None) -> int:
             x.shape == y.shape and np.array_equal(x, y, equal_nan=True) for x, y in zip(a["arrays"], b["arrays"]))
         all_bits &= bits
         tot += (wo, co, wn, cn)
+        cyc += (a["cycles"], b["cycles"])
         if n in README_CASES:
             tot_readme += (wo, co, wn, cn)
             n_readme += 1
@@ -113,6 +115,9 @@ def compare(rev: str, names: list[str], max_cycles: int | None = None) -> int:
     print(f"mean s/point over {k} cases: old {tot[0] / k:.2f} (cpu {tot[1] / k:.2f}), "
           f"new {tot[2] / k:.2f} (cpu {tot[3] / k:.2f}), speed-up {tot[0] / tot[2]:.2f}x wall, "
           f"{tot[1] / tot[3]:.2f}x cpu")
+    print(f"cycles per point: old {cyc[0] / k:.1f}, new {cyc[1] / k:.1f}; CPU s per cycle: old {tot[1] / cyc[0]:.4f}, "
+          f"new {tot[3] / cyc[1]:.4f} ({tot[1] / cyc[0] / (tot[3] / cyc[1]):.2f}x); wall/CPU {tot[2] / tot[3]:.2f} "
+          f"(load: wall above CPU means the process waited for a core)")
     if n_readme and n_readme < k:
         t = tot_readme / n_readme
         print(f"mean s/point over the {n_readme} README cases: old {t[0]:.2f} (cpu {t[1]:.2f}), "

@@ -166,8 +166,8 @@ def _count_newton(q, Tc, par, cvt, et, cnt):
 
 @njit
 def profiled_cycle(run, pg, ps, gas, vol, cyl, out, prof, cnt):
-    """kernel.engine_cycle's loop with the stages timed (prof[stage] += cycles; prof[NST]: the
-    end fluxes once more; prof[NST + 1]: steps); cnt: end_flux branch counts."""
+    """kernel.engine_cycle's loop with the stages timed: prof[step, stage] counter ticks,
+    prof[step, NST] the end fluxes once more; cnt: end_flux branch counts, cnt[9] the steps."""
     dxc, areac, aLc, aRc = borrow(pg.dxc), borrow(pg.areac), borrow(pg.aLc), borrow(pg.aRc)
     dhc, twc, fmc, htc = borrow(pg.dhc), borrow(pg.twc), borrow(pg.fmc), borrow(pg.htc)
     pipe_c0, pipe_n, end_vol = borrow(pg.pipe_c0), borrow(pg.pipe_n), borrow(pg.end_vol)
@@ -250,18 +250,19 @@ def profiled_cycle(run, pg, ps, gas, vol, cyl, out, prof, cnt):
         t9 = _rdtsc()
         bad = K._diverged(vT, vU, q)
         t10 = _rdtsc()
-        prof[0] += t1 - t0
-        prof[1] += t2 - t1
-        prof[2] += t3 - t2b
-        prof[3] += t4 - t3
-        prof[4] += t5 - t4
-        prof[5] += t6 - t5
-        prof[6] += t7 - t6c
-        prof[7] += t8 - t7
-        prof[8] += t9 - t8
-        prof[9] += t10 - t9
-        prof[NST] += t6b - t6
-        prof[NST + 1] += 1
+        row = prof[cnt[9]]
+        row[0] = t1 - t0
+        row[1] = t2 - t1
+        row[2] = t3 - t2b
+        row[3] = t4 - t3
+        row[4] = t5 - t4
+        row[5] = t6 - t5
+        row[6] = t7 - t6c
+        row[7] = t8 - t7
+        row[8] = t9 - t8
+        row[9] = t10 - t9
+        row[NST] = t6b - t6
+        cnt[9] += 1
         if bad:
             meta[L.META_PHI_FAIL] = phi
             return -nsteps
@@ -310,8 +311,8 @@ def main(argv: list[str]) -> int:
     ref = {k: getattr(cell, k).copy() for k in STATE}
     _restore(cell, snap)
     cell.phi, cell.cycle = phi, cyc
-    captured["prof"] = np.zeros(NST + 2, dtype=np.int64)
-    captured["cnt"] = np.zeros(9, dtype=np.int64)
+    captured["prof"] = np.zeros((40000, NST + 1), dtype=np.int64)
+    captured["cnt"] = np.zeros(10, dtype=np.int64)
     K.engine_cycle = profiled
     try:
         cell._run_cycle()                       # compiles, checked against engine_cycle
@@ -326,16 +327,26 @@ def main(argv: list[str]) -> int:
         tc = time.process_time() - tc
     finally:
         K.engine_cycle = real
-    prof, cnt = captured["prof"], captured["cnt"]
-    steps = prof[NST + 1]
+    cnt = captured["cnt"]
+    steps = cnt[9]
+    per_step = captured["prof"][:steps]
+    # a step during which the process lost its core reads ms instead of us: such samples (over
+    # 50x the stage's median) are dropped and the stage's mean taken over the others
+    prof = np.zeros(NST + 1)
+    dropped = 0
+    for s in range(NST + 1):
+        x = per_step[:, s]
+        keep = x < 50 * max(float(np.median(x)), 1000.0)
+        dropped += int((~keep).sum())
+        prof[s] = x[keep].mean() * steps
     tot = prof[:NST].sum()
     ghz = _tick_rate_per_ns()
     ends = 2 * cell.net.pipe_c0.size
     print(f"case {case}: {cell.net.n_cells} cells, {cell.net.pipe_c0.size} pipes ({ends} ends), "
           f"{steps / 2:.0f} steps per cycle; profiled copy bit-identical to engine_cycle: {same}")
-    print(f"two profiled cycles: {tc:.3f} s CPU, {t_ns / 1e9:.3f} s wall; counter {ghz:.2f} ticks/ns "
-          f"(us below = ticks / that rate: wall time inside the kernel; the end-flux re-run is outside "
-          f"the total)")
+    print(f"two profiled cycles: {tc:.3f} s CPU (with the counting), {t_ns / 1e9:.3f} s wall; counter "
+          f"{ghz:.2f} ticks/ns; {dropped} of {steps * (NST + 1)} stage samples dropped as pre-empted; us "
+          f"below = ticks / that rate (the end-flux re-run and the counting are outside the total)")
     print("| stage | ticks per step | share | us per step |")
     print("|---|---|---|---|")
     for s in range(NST):
