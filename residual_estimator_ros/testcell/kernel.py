@@ -32,11 +32,12 @@ it calls allocate nothing and are compiled without reference counting (_nrt=Fals
 small table / gas-property helpers are inline="always". Unlike the core's crank loop (one
 call per substep on a few numbers), each call here does a whole network's work, so the
 reference counting was only ~1 % of a step and shedding it did not change the speed
-measurably. A step (GM case 8: 334 cells, ~3050 steps per cycle, ~85 us per step on this
-machine) is ~45 % pipe-cell updates (pipe1d.pipes_step: MUSCL-Hancock, HLLC, friction and
-wall heat), ~25 % the pipe-end / valve boundary solver (pipe1d.end_flux: exact wave curve
-and nozzle, Illinois root finding), ~20 % primitives (pipe1d.compute_primitives: Newton for
-T), ~10 % volumes, cylinders, recorder.
+measurably. A step (GM case 8: 334 cells, 32 pipe ends, ~2960 steps per cycle) is ~38 %
+pipe-cell updates (pipe1d.pipes_step: MUSCL-Hancock, HLLC, friction and wall heat), ~26 %
+the pipe-end / valve boundary solver (pipe1d.end_flux: exact wave curve and nozzle, Illinois
+root finding warm-started from the end's last two face pressures), ~23 % primitives
+(pipe1d.compute_primitives: closed-form T(e)), ~13 % volumes, cylinders, recorder
+(test/benchmarks/profile_testcell_kernel.py measures it).
 """
 
 from __future__ import annotations

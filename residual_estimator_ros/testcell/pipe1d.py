@@ -21,7 +21,10 @@ temperature-dependent mixture (gasmix). The scheme:
   nozzle into / out of the volume (constant-pressure jet), both flow
   directions, choking at the orifice and sonic limit at the pipe end. The same
   flux is applied to pipe and volume, so mass, species and energy are conserved
-  to round-off.
+  to round-off. Its root finder starts from a narrow bracket around the face pressure
+  extrapolated from the end's last two steps (the full bracket when that one does not hold
+  the sign change): the same root to the finder's tolerance in about half the residual
+  evaluations.
 """
 
 from __future__ import annotations
