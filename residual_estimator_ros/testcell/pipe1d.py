@@ -23,7 +23,7 @@ temperature-dependent mixture (gasmix). The scheme:
   flux is applied to pipe and volume, so mass, species and energy are conserved
   to round-off. Its root finder starts from a narrow bracket around the face pressure
   extrapolated from the end's last two steps (the full bracket when that one does not hold
-  the sign change): the same root to the finder's tolerance in about half the residual
+  the sign change): the same root to the finder's tolerance in fewer residual
   evaluations.
 """
 
@@ -352,9 +352,9 @@ def _illinois_in(a, b, fa, fb, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv):
 def _warm_bracket(pf_hist, a, b):
     """A narrow bracket inside [a, b] around this end's face pressure extrapolated from its
     last two steps, half-width the last step's change (at least 1e-7 relative); (0, 0)
-    without a history or outside [a, b]. The root finder started from it needs ~3 residual
-    evaluations instead of ~7 from [a, b]; where it does not hold a sign change the full
-    bracket is used, so the root is the same one to the finder's tolerance."""
+    without a history or outside [a, b]. The root finder started from it skips the sweeps
+    that narrow [a, b] (~7 residual evaluations from [a, b]); where it does not hold a sign
+    change the full bracket is used, so the root is the same one to the finder's tolerance."""
     p1 = pf_hist[0]
     p2 = pf_hist[1]
     if p1 <= 0.0 or p2 <= 0.0:
