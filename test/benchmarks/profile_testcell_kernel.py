@@ -81,9 +81,45 @@ def _end_fluxes(pg, ps, gas, vol, F, hist):
 
 
 @njit
+def _loop_evals(a, b, fa, fb, outflow, args_out, args_in):
+    """Residual evaluations of the Illinois loop (pipe1d._illinois_out / _illinois_in, same
+    logic) from the bracket [a, b]."""
+    side = 0
+    c = a
+    n = 0
+    for _ in range(60):
+        if fb == fa:
+            break
+        c_old = c
+        c = min(max((a * fb - b * fa) / (fb - fa), min(a, b)), max(a, b))
+        if abs(c - c_old) < 1e-12 * c:
+            break
+        n += 1
+        if outflow:
+            rk, uk, pk, ak, g, r, cp, Ap, aout, pv = args_out
+            fc = P._g_out(c, rk, uk, pk, ak, g, r, cp, Ap, aout, pv)
+        else:
+            rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv = args_in
+            fc = P._g_in(c, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv)
+        if abs(b - a) < 1e-10 * c or fc == 0.0:
+            break
+        if fc * fb < 0.0:
+            a, fa = b, fb
+            b, fb = c, fc
+            side = 0
+        else:
+            b, fb = c, fc
+            if side == 1:
+                fa *= 0.5
+            side = 1
+    return n
+
+
+@njit
 def _count_ends(pg, ps, vol, cnt):
     """Branch counts of pipe1d.end_flux: cnt = [wall (shut), supersonic, outflow, inflow,
-    no flow, warm bracket available, warm bracket holds the root]."""
+    no flow, warm bracket available, warm bracket holds the root]; cnt[10] / cnt[11]: residual
+    evaluations of the flowing ends from the full bracket / as run (warm start)."""
     W, vol_st = ps.W, vol.vol_st
     for k in range(pg.pipe_c0.shape[0]):
         for side in range(2):
@@ -108,20 +144,53 @@ def _count_ends(pg, ps, vol, cnt):
             if pw > pv and aout > 0.0:
                 cnt[2] += 1
                 as_ = 2.0 / (g + 1.0) * (ak + 0.5 * (g - 1.0) * uk)
-                lo, hi = P._warm_bracket(ps.end_pf[e], max(pv, pk * (as_ / ak) ** (2.0 * g / (g - 1.0))), pw)
+                plo = max(pv, pk * (as_ / ak) ** (2.0 * g / (g - 1.0)))
+                ao = (rk, uk, pk, ak, g, r, cp, Ap, aout, pv)
+                ai = (rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv)
+                n_cold = 1
+                glo = P._g_out(plo, rk, uk, pk, ak, g, r, cp, Ap, aout, pv)
+                if not (glo <= 0.0 or plo >= pw):
+                    n_cold += 1
+                    ghi = P._g_out(pw, rk, uk, pk, ak, g, r, cp, Ap, aout, pv)
+                    if ghi < 0.0:
+                        n_cold += _loop_evals(plo, pw, glo, ghi, True, ao, ai)
+                n_run = n_cold
+                lo, hi = P._warm_bracket(ps.end_pf[e], plo, pw)
                 if lo > 0.0:
                     cnt[5] += 1
-                    if (P._g_out(lo, rk, uk, pk, ak, g, r, cp, Ap, aout, pv) > 0.0
-                            and P._g_out(hi, rk, uk, pk, ak, g, r, cp, Ap, aout, pv) < 0.0):
-                        cnt[6] += 1
+                    flo = P._g_out(lo, rk, uk, pk, ak, g, r, cp, Ap, aout, pv)
+                    n_run = 1 + n_cold
+                    if flo > 0.0:
+                        fhi = P._g_out(hi, rk, uk, pk, ak, g, r, cp, Ap, aout, pv)
+                        n_run = 2 + n_cold
+                        if fhi < 0.0:
+                            cnt[6] += 1
+                            n_run = 2 + _loop_evals(lo, hi, flo, fhi, True, ao, ai)
+                cnt[10] += n_cold
+                cnt[11] += n_run
             elif pw < pv and ain > 0.0:
                 cnt[3] += 1
+                ao = (rk, uk, pk, ak, g, r, cp, Ap, aout, pv)
+                ai = (rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv)
+                glo = P._g_in(pw, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv)
+                ghi = P._g_in(pv, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv)
+                n_cold = 2
+                if glo < 0.0 and ghi > 0.0:
+                    n_cold += _loop_evals(pw, pv, glo, ghi, False, ao, ai)
+                n_run = n_cold
                 lo, hi = P._warm_bracket(ps.end_pf[e], pw, pv)
                 if lo > 0.0:
                     cnt[5] += 1
-                    if (P._g_in(lo, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv) < 0.0
-                            and P._g_in(hi, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv) > 0.0):
-                        cnt[6] += 1
+                    flo = P._g_in(lo, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv)
+                    n_run = 1 + n_cold
+                    if flo < 0.0:
+                        fhi = P._g_in(hi, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv)
+                        n_run = 2 + n_cold
+                        if fhi > 0.0:
+                            cnt[6] += 1
+                            n_run = 2 + _loop_evals(lo, hi, flo, fhi, False, ao, ai)
+                cnt[10] += n_cold
+                cnt[11] += n_run
             else:
                 cnt[4] += 1
 
@@ -312,7 +381,7 @@ def main(argv: list[str]) -> int:
     _restore(cell, snap)
     cell.phi, cell.cycle = phi, cyc
     captured["prof"] = np.zeros((40000, NST + 1), dtype=np.int64)
-    captured["cnt"] = np.zeros(10, dtype=np.int64)
+    captured["cnt"] = np.zeros(12, dtype=np.int64)
     K.engine_cycle = profiled
     try:
         cell._run_cycle()                       # compiles, checked against engine_cycle
@@ -361,6 +430,9 @@ def main(argv: list[str]) -> int:
     names = ["wall (valve shut)", "supersonic", "outflow", "inflow", "no flow", "warm bracket available",
              "warm bracket holds the root"]
     print("end_flux per step: " + ", ".join(f"{n} {c / steps:.2f}" for n, c in zip(names, cnt[:7])))
+    nflow = cnt[2] + cnt[3]
+    print(f"residual evaluations per flowing end: {cnt[10] / nflow:.2f} from the full bracket, "
+          f"{cnt[11] / nflow:.2f} as run with the warm start")
     print(f"temperature from energy: a Newton iteration would take {cnt[7] / cnt[8]:.2f} iterations per cell "
           "(incl. the converged check)")
     return 0
