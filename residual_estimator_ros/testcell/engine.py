@@ -72,6 +72,20 @@ class CycleResult:
     exhaust_y: np.ndarray           # mass fractions [air, fuel, burned] of the tailpipe outflow
     cycle_time_s: float
     steps: int
+    # energy balance of the whole engine over the cycle (J): what the reservoirs and injectors
+    # put in, what the tailpipe and the blowby take out, the piston work, the net wall heat
+    # into the gas (pipes, plenum, collector minus cylinders and crevices), the change held
+    energy_in_j: float = math.nan
+    energy_out_j: float = math.nan
+    work_j: float = math.nan
+    heat_to_gas_j: float = math.nan
+    storage_energy_change_j: float = math.nan
+
+    @property
+    def energy_balance_error_j(self) -> float:
+        """in - out - work + heat - storage change: zero for a conservative engine (J)."""
+        return (self.energy_in_j - self.energy_out_j - self.work_j + self.heat_to_gas_j
+                - self.storage_energy_change_j)
 
 
 @dataclass
@@ -428,6 +442,12 @@ class MultiCylinderEngine:
             self.cpar[k, L.C_WM] = w.m
             self.cpar[k, L.C_WA] = w.a
 
+    def storage_energy(self) -> float:
+        """Energy held in all pipes and non-reservoir volumes, crevices included (J; absolute
+        internal energies with the heats of formation, plus the pipes' kinetic energy)."""
+        vol = self.net.areac * self.net.dxc
+        return float(np.sum(self.q[:, 2] * vol) + self.vU[self.vfixed == 0].sum() + self.cs[:, L.CREV_H].sum())
+
     def storage_mass(self) -> float:
         """Mass held in all pipes and non-reservoir volumes (kg)."""
         vol = self.net.areac * self.net.dxc
@@ -447,7 +467,7 @@ class MultiCylinderEngine:
     def _run_cycle(self) -> CycleResult:
         par, R, cvt, et = self.gpack
         self._check_submodels()
-        m0 = self.storage_mass()
+        m0, e0 = self.storage_mass(), self.storage_energy()
         self.eacc[:] = 0.0
         net = self.net
         steps = K.engine_cycle(
@@ -492,6 +512,10 @@ class MultiCylinderEngine:
             mass_in_kg=self.eacc[L.E_SRC_M] + self.eacc[L.E_FUEL],
             mass_out_kg=self.eacc[L.E_SNK_M] + self.eacc[L.E_BB],
             storage_change_kg=self.storage_mass() - m0,
+            energy_in_j=self.eacc[L.E_SRC_E] + self.eacc[L.E_FUEL_E],
+            energy_out_j=self.eacc[L.E_SNK_E] + self.eacc[L.E_BB_E],
+            work_j=self.eacc[L.E_WORK], heat_to_gas_j=self.eacc[L.E_QW],
+            storage_energy_change_j=self.storage_energy() - e0,
             exhaust_y=snk / max(snk.sum(), 1e-30), cycle_time_s=t, steps=int(steps))
 
     # ------------------------------------------------------------------ controllers

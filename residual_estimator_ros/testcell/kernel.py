@@ -59,7 +59,8 @@ from .layout import (C_BB_AREA, C_V_CREV, CREV_H, CREV_MA, CREV_MB, CREV_MF,
                      C_INT_END, C_MFUEL, C_OFF, C_PCRANK, C_PEXH_CELL, C_PINT_CELL, C_PORT_CELL,
                      C_PSI_EVO, C_PSI_IVC, C_SP, C_TC_CELL, C_TH0, C_THEAD, C_TLINER, C_TPIST, C_VD,
                      C_WA, C_WM, CH_CPEXH, CH_M, CH_MDE, CH_MDI, CH_P, CH_PEP, CH_PIP, CH_REXH, CH_T,
-                     CH_TEXH, CH_UEXH, CH_XB, CYCLE_ACCUMULATORS, E_BB, E_FUEL, E_PCOLL, E_PPLEN,
+                     CH_TEXH, CH_UEXH, CH_XB, CYCLE_ACCUMULATORS, E_BB, E_BB_E, E_FUEL, E_FUEL_E, E_PCOLL,
+                     E_PPLEN, E_QW, E_WORK,
                      E_SNK_E, E_SNK_M, E_SNK_MA, E_SNK_MB, E_SNK_MF, E_SRC_E, E_SRC_M, E_SRC_MA,
                      E_SRC_MB, E_STEPS, E_TIME, E_TPLEN, EC_PCOLL, EC_PPLEN, EC_TPLEN, EXH_IN,
                      EXH_IN_B, EXH_OUT, FUEL_IN, G_IVC, INT_IN, INT_IN_B, INT_OUT, INT_OUT_B,
@@ -422,6 +423,7 @@ def _port_injection(phi, omega, dt, cpar, cs, areac, dxc, W, src, par, R, cvt, e
             src[ic, 2] = rate * hf / vcell
             cs[k, FUEL_IN] += rate * dt
             eacc[E_FUEL] += rate * dt
+            eacc[E_FUEL_E] += rate * hf * dt
 
 
 @njit(cache=True, _nrt=False)
@@ -529,7 +531,7 @@ def _blowby_fraction(cp_k, cs_k, p, m, dt, T, r, g):
 
 
 @njit(cache=True, inline="always")
-def _crevice_exchange(k, cp_k, cs_k, vm, vU, vol_st):
+def _crevice_exchange(k, cp_k, cs_k, vm, vU, vol_st, eacc):
     """Gas between cylinder k and its crevice, so that the crevice holds p V_crev / (R T_piston).
     Gas enters with the cylinder's enthalpy and is cooled to the piston temperature at the
     cylinder gas's cp (the heat counts as wall heat); it returns with the crevice's mean
@@ -548,6 +550,7 @@ def _crevice_exchange(k, cp_k, cs_k, vm, vU, vol_st):
         q = dm * vol_st[k, VS_CP] * (vol_st[k, VS_T] - tw)
         vU[k] -= dm * h
         cs_k[QWALL] += q
+        eacc[E_QW] -= q
         vm[k, 0] -= dm * ya
         vm[k, 1] -= dm * yf
         vm[k, 2] -= dm * yb
@@ -588,6 +591,7 @@ def _burn(k, th_new, cpar, cs, vm, vU, eacc):
             vU[k] += dmf_inj * cpar[k, C_HFUEL]
             cs[k, FUEL_IN] += dmf_inj
             eacc[E_FUEL] += dmf_inj
+            eacc[E_FUEL_E] += dmf_inj * cpar[k, C_HFUEL]
             # burn with the air/fuel ratio of the burned-gas tables, so that the
             # products have exactly the tabulated composition (LHV released exactly)
             afr_b = cpar[k, C_AFR_TAB]
@@ -628,6 +632,7 @@ def _cylinders_step(phi, phi_new, dt, tstep, cpar, cs, vtab, altab, vm, vU, vV, 
         dw = 0.5 * (p + p_end) * (v_new - v_old)
         vU[k] -= dw
         cs_k[WORK] += dw
+        eacc[E_WORK] += dw
         if psi >= 180.0 and psi < 540.0:
             cs_k[WORK_GROSS] += dw   # compression + expansion strokes (gross work)
         closed = psi >= cp_k[C_PSI_IVC] and psi < cp_k[C_PSI_EVO]
@@ -647,8 +652,9 @@ def _cylinders_step(phi, phi_new, dt, tstep, cpar, cs, vtab, altab, vm, vU, vV, 
         qw = _wall_heat_rate(cp_k, cs_k, closed, p, T, v_old, _tab(altab, tstep, th_old))
         vU[k] -= qw * dt
         cs_k[QWALL] += qw * dt
+        eacc[E_QW] -= qw * dt
         if cp_k[C_V_CREV] > 0.0:
-            _crevice_exchange(k, cp_k, cs_k, vm, vU, vol_st)
+            _crevice_exchange(k, cp_k, cs_k, vm, vU, vol_st, eacc)
         if closed:
             _burn(k, th_new, cpar, cs, vm, vU, eacc)
             # blowby during the closed part (state before this step's blowby)
@@ -657,6 +663,7 @@ def _cylinders_step(phi, phi_new, dt, tstep, cpar, cs, vtab, altab, vm, vU, vV, 
             if frac != 0.0:
                 dm = frac * m
                 vU[k] -= frac * m * vol_st[k, VS_H]
+                eacc[E_BB_E] += frac * m * vol_st[k, VS_H]
                 vm[k, 0] -= frac * vm[k, 0]
                 vm[k, 1] -= frac * vm[k, 1]
                 vm[k, 2] -= frac * vm[k, 2]
@@ -744,14 +751,16 @@ def engine_cycle(run, pg, ps, gas, vol, cyl, out):
         if dt > rem:
             dt = rem
         _port_injection(phi, omega, dt, cpar, cs, areac, dxc, W, src, par, R, cvt, et, eacc)
-        pipes_step(q, W, dt, dxc, areac, aLc, aRc, dhc, twc, fmc, htc, pipe_c0, pipe_n, end_vol,
+        eacc[E_QW] += pipes_step(q, W, dt, dxc, areac, aLc, aRc, dhc, twc, fmc, htc, pipe_c0, pipe_n, end_vol,
                    end_aout, end_ain, vol_st, par, R, cvt, et, endF, src, WL, WR, fscr, end_pf)
         _volume_fluxes(dt, ncyl, cpar, cs, aLc, aRc, pipe_c0, pipe_n, end_vol, endF, vm, vU, vfixed,
                        eacc, mdi, mde)
         # ---- plenum / collector wall heat
         for v in range(ncyl, vm.shape[0]):
             if vfixed[v] == 0 and vhA[v] > 0.0:
-                vU[v] += vhA[v] * (vtw[v] - vT[v]) * dt
+                dq = vhA[v] * (vtw[v] - vT[v]) * dt
+                vU[v] += dq
+                eacc[E_QW] += dq
         phi_new = phi + omega * dt
         _cylinders_step(phi, phi_new, dt, tstep, cpar, cs, vtab, altab, vm, vU, vV, vT, vol_st, eacc)
         eacc[E_PPLEN] += vol_st[i_plen, VS_P] * dt

@@ -61,7 +61,10 @@ NCPAR = C_V_CREV + 1
 # ---- engine accumulators over one call (eacc)
 E_SRC_M, E_SRC_MA, E_SRC_MB, E_SNK_M, E_SNK_MA, E_SNK_MF, E_SNK_MB = range(7)
 E_FUEL, E_BB, E_PPLEN, E_PCOLL, E_TIME, E_STEPS, E_TPLEN, E_SNK_E, E_SRC_E = range(7, 16)
-NEACC = E_SRC_E + 1
+# energy balance of the whole engine (J): wall heat into the gas (pipes and volumes, minus the
+# cylinders' and crevices' losses), piston work, enthalpy of the injected fuel, of the blowby
+E_QW, E_WORK, E_FUEL_E, E_BB_E = range(16, 20)
+NEACC = E_BB_E + 1
 
 # ---- per-cylinder trace channels (ctr, ctr_done: (ncyl, NCH, nrec))
 CH_P, CH_T, CH_M, CH_MDI, CH_MDE, CH_PIP, CH_PEP, CH_TEXH, CH_UEXH, CH_XB, CH_REXH, CH_CPEXH = range(12)

@@ -512,9 +512,11 @@ def pipes_step(q, W, dt, dxc, areac, aLc, aRc, dhc, twc, fmc, htc,
     in the x direction per unit area; src (NC, 5) is an external source per unit volume
     and time (fuel injection), added to the cell update; WL, WR (NC, 5) and fscr (2, NQ) are
     scratch.
-    Returns nothing; volume fluxes are end_F * face area * dirn (positive into the volume).
+    Returns the wall heat into the gas over the step (J, all pipes; for the engine's energy
+    balance); volume fluxes are end_F * face area * dirn (positive into the volume).
     """
     npipe = pipe_c0.shape[0]
+    qwall_j = 0.0
     F = fscr[0]
     Fl = fscr[1]
     for k in range(npipe):
@@ -619,10 +621,12 @@ def pipes_step(q, W, dt, dxc, areac, aLc, aRc, dhc, twc, fmc, htc,
             q[i, 0] += -dtv * (ar * F[0] - al * Fl[0]) + dt * src[i, 0]
             q[i, 1] += -dtv * (ar * F[1] - al * Fl[1] - sm)
             q[i, 2] += -dtv * (ar * F[2] - al * Fl[2]) + dt * (se + src[i, 2])
+            qwall_j += dt * se * (areac[i] * dx)
             q[i, 3] += -dtv * (ar * F[3] - al * Fl[3]) + dt * src[i, 3]
             q[i, 4] += -dtv * (ar * F[4] - al * Fl[4]) + dt * src[i, 4]
             for v in range(NQ):
                 Fl[v] = F[v]
+    return qwall_j
 
 
 # ---------------------------------------------------------------------------
