@@ -298,14 +298,17 @@ def profiled_cycle(run, pg, ps, gas, vol, cyl, out, prof, cnt):
         t6b = _rdtsc()
         _count_ends(pg, ps, vol, cnt)
         t6c = _rdtsc()
-        P.pipes_step(q, W, dt, dxc, areac, aLc, aRc, dhc, twc, fmc, htc, pipe_c0, pipe_n, end_vol,
-                     end_aout, end_ain, vol_st, par, R, cvt, et, endF, src, WL, WR, fscr, end_pf)
+        eacc[L.E_QW] += P.pipes_step(q, W, dt, dxc, areac, aLc, aRc, dhc, twc, fmc, htc, pipe_c0, pipe_n,
+                                     end_vol, end_aout, end_ain, vol_st, par, R, cvt, et, endF, src, WL, WR,
+                                     fscr, end_pf)
         t7 = _rdtsc()
         K._volume_fluxes(dt, ncyl, cpar, cs, aLc, aRc, pipe_c0, pipe_n, end_vol, endF, vm, vU, vfixed,
                          eacc, mdi, mde)
         for v in range(ncyl, vm.shape[0]):
             if vfixed[v] == 0 and vhA[v] > 0.0:
-                vU[v] += vhA[v] * (vtw[v] - vT[v]) * dt
+                dq = vhA[v] * (vtw[v] - vT[v]) * dt
+                vU[v] += dq
+                eacc[L.E_QW] += dq
         phi_new = phi + omega * dt
         t8 = _rdtsc()
         K._cylinders_step(phi, phi_new, dt, tstep, cpar, cs, vtab, altab, vm, vU, vV, vT, vol_st, eacc)
