@@ -505,8 +505,53 @@ class NodeStartError(RuntimeError):
     """A node cannot start (missing dependency, calibration, bag...): the message says why."""
 
 
+class _CountingPublisher:
+    """A publisher that counts what it published (for Graph.drain); everything else delegates."""
+
+    def __init__(self, pub, counts: dict[str, int]):
+        self._pub, self._counts = pub, counts
+        counts.setdefault(pub.topic_name, 0)
+
+    def publish(self, msg) -> None:
+        self._pub.publish(msg)
+        self._counts[self._pub.topic_name] += 1
+
+    def __getattr__(self, name):
+        return getattr(self._pub, name)
+
+
+def _counting_callback(fn: Callable, counts: dict[str, int], topic: list[str]) -> Callable:
+    """``fn`` counting each message under ``topic[0]`` (set once the subscription exists) once
+    the callback has returned (handled, not only taken); the arity is kept, since rclpy passes
+    the message info only to two-argument callbacks."""
+    import inspect
+
+    required = [p for p in inspect.signature(fn).parameters.values() if p.default is inspect.Parameter.empty]
+
+    def tick() -> None:
+        if topic:
+            counts[topic[0]] = counts.get(topic[0], 0) + 1
+
+    if len(required) >= 2:
+        def with_info(msg, info):
+            try:
+                return fn(msg, info)
+            finally:
+                tick()
+        return with_info
+
+    def plain(msg):
+        try:
+            return fn(msg)
+        finally:
+            tick()
+    return plain
+
+
 class RgfNodeMixin:
-    """Parameter handling shared by every node: defaults, file overrides, unknown-key warning.
+    """Parameter handling shared by every node: defaults, file overrides, unknown-key warning;
+    message counts per fully-qualified topic (``published_counts``, ``received_counts``) so that a
+    graph can tell when everything published inside it has arrived (Graph.drain).
 
     Subclasses set ``NODE_NAME`` and ``DEFAULTS`` (flat dict, '.'-separated names)
     and call ``self._init_params(params)`` right after ``Node.__init__``.
@@ -524,6 +569,28 @@ class RgfNodeMixin:
         "guard.period_s": 1.0,                     # graph scan for foreign publishers, s (0 = off)
         "allow_sim_time_switch": False,            # rgf launch --allow-sim-time-switch: use_sim_time settable
     }
+
+    def create_publisher(self, msg_type, topic, qos, **kw):
+        """Node.create_publisher, counting the messages published."""
+        counts = self.__dict__.setdefault("_published_counts", {})
+        return _CountingPublisher(super().create_publisher(msg_type, topic, qos, **kw), counts)
+
+    def create_subscription(self, msg_type, topic, callback, qos, **kw):
+        """Node.create_subscription, counting the messages handled (after the callback returns)."""
+        counts = self.__dict__.setdefault("_received_counts", {})
+        name: list[str] = []
+        sub = super().create_subscription(msg_type, topic, _counting_callback(callback, counts, name), qos, **kw)
+        name.append(sub.topic_name)
+        counts.setdefault(sub.topic_name, 0)
+        return sub
+
+    def published_counts(self) -> dict[str, int]:
+        """Messages published per fully-qualified topic name."""
+        return dict(self.__dict__.get("_published_counts", {}))
+
+    def received_counts(self) -> dict[str, int]:
+        """Messages handled by this node's subscription callbacks per fully-qualified topic name."""
+        return dict(self.__dict__.get("_received_counts", {}))
 
     def _init_params(self, params: dict[str, Any]) -> dict[str, Any]:
         from rcl_interfaces.msg import ParameterDescriptor

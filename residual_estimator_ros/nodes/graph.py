@@ -72,24 +72,51 @@ class Graph:
         except (KeyboardInterrupt, ExternalShutdownException):
             pass
 
-    def drain(self, stop: threading.Event | None = None, min_s: float = 1.5, max_s: float = 20.0) -> None:
+    def drain(self, stop: threading.Event | None = None, min_s: float = 1.5, max_s: float = 60.0,
+              quiet_s: float = 5.0) -> None:
         """Keep spinning after the sources finished, so that the messages still in flight
-        (the last window, its estimate) are processed and recorded: at least ``min_s``, then
-        until every node is idle, at most ``max_s``."""
+        (the last window, its estimate, the real-time outputs of a lagging node) are processed
+        and recorded: at least ``min_s``, then until every node is idle and every message
+        published inside the graph has been received by each of its subscribers here
+        (``backlog`` empty); at most ``max_s``. Messages that cannot come any more (lost, or
+        published before a subscriber matched) end the wait once no count has moved for
+        ``quiet_s``."""
         import time
 
         from rclpy.executors import ExternalShutdownException
 
         ex = self._executor()
         t0 = time.monotonic()
+        last, t_moved = self._received(), t0
         try:
             while self.context.ok() and not (stop is not None and stop.is_set()):
-                t = time.monotonic() - t0
-                if t > max_s or (t > min_s and self.idle()):
+                now = time.monotonic()
+                seen = self._received()
+                if seen != last:
+                    last, t_moved = seen, now
+                settled = not self.backlog() or now - t_moved > quiet_s
+                if now - t0 > max_s or (now - t0 > min_s and self.idle() and settled):
                     break
                 ex.spin_once(timeout_sec=0.05)
         except (KeyboardInterrupt, ExternalShutdownException):
             pass
+
+    def _received(self) -> dict[tuple[str, str], int]:
+        return {(short, t): c for short, n in self.nodes.items()
+                for t, c in getattr(n, "received_counts", dict)().items()}
+
+    def backlog(self) -> dict[tuple[str, str], int]:
+        """(node, topic) -> messages published by this graph's nodes on a topic that node
+        subscribes to, not yet received by it (empty: nothing of the graph's own is in flight)."""
+        sent: dict[str, int] = {}
+        for n in self.nodes.values():
+            for t, c in getattr(n, "published_counts", dict)().items():
+                sent[t] = sent.get(t, 0) + c
+        out = {}
+        for (short, t), c in self._received().items():
+            if sent.get(t, 0) > c:
+                out[(short, t)] = sent[t] - c
+        return out
 
     def _executor(self):
         if getattr(self, "_ex", None) is None:
