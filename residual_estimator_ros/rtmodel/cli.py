@@ -249,7 +249,7 @@ def _cmd_report(args) -> int:
     from .fit import FitData
     from .grid import MapGrid
     from .model import RtModel
-    from .report import accuracy_report, plot_report, public
+    from .report import accuracy_report, format_region_table, plot_report, public
     from .sources import source_from_description
     from .sweep import read_records, run_sweep
 
@@ -276,7 +276,12 @@ def _cmd_report(args) -> int:
             print(f"rgf rtmodel report: note: {path} comes from another data source than the fit "
                   f"({header['source'].get('kind')}); the error then includes the model-source mismatch",
                   file=sys.stderr)
+    # A point counts when the source converged with positive work (a test cell that makes no NMEP
+    # is not an operating point of the running domain).
+    no_work = [r for r in recs if r.get("ok") and r.get("meta", {}).get("nmep_pa", 1.0) <= 0]
+    recs = [r for r in recs if r not in no_work]
     rep = accuracy_report(model, FitData.from_records(recs))
+    rep["n_no_work"] = len(no_work)
     rep["heldout_files"] = [str(p) for p in paths]
     rep["heldout_sources"] = sources
     if args.plot:
@@ -289,9 +294,13 @@ def _cmd_report(args) -> int:
     if args.json:
         print(json.dumps(out, indent=1))
     else:
-        print(f"{model.calibration_id}: {out['n_heldout']} held-out points ({out['n_out_of_range']} clamped); "
-              f"in range: std {100 * out['std']:.3f} % RGF, max |err| {100 * out['max_abs']:.2f} % RGF, "
-              f"{100 * out['frac_within_2pct']:.1f} % within +/-2 %")
+        ir = out["in_range"]
+        cov = 1.0 - out["n_out_of_range"] / out["n_heldout"]
+        print(f"{model.calibration_id}: {out['n_heldout']} held-out points ({out['n_out_of_range']} clamped, "
+              f"coverage {100 * cov:.1f} %; {out['n_no_work']} without positive NMEP left out); "
+              f"in range: rms {100 * ir['rms']:.3f} bias {100 * ir['mean']:+.3f} std {100 * out['std']:.3f} "
+              f"max |err| {100 * out['max_abs']:.2f} % RGF, {100 * out['frac_within_2pct']:.1f} % within +/-2 %")
+        print(format_region_table(out["by_region"]))
     return 0
 
 

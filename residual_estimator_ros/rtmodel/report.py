@@ -46,8 +46,49 @@ def accuracy_report(model: RtModel, heldout: FitData) -> dict[str, Any]:
         "max_abs": ev["in_range"]["max_abs"],
         "frac_within_2pct": ev["in_range"]["frac_within_2pct"],
         "rgf_true_range": [float(heldout.rgf.min()), float(heldout.rgf.max())],
+        "by_region": region_table(model, heldout, ev["err"], ev["ok"]),
         "_plot": (heldout.rgf, ev["err"], ev["ok"], on_speed),
     }
+
+
+OVERLAP_BINS_DEG = (0.0, 60.0, 100.0, 140.0, 180.0, 400.0)  # geometric valve overlap bins, crank deg
+SPEED_BINS_RPM = (0.0, 1500.0, 2000.0, 2500.0, 1e9)  # speed bins, rpm
+
+
+def valve_overlap_deg(engine: str, ip: np.ndarray, ep: np.ndarray) -> np.ndarray:
+    """Threshold valve overlap IVO-before-TDC + EVC-after-TDC (crank deg) at the phasers."""
+    from .overlap import ValveGear
+
+    gear = ValveGear(engine or "gm42_l6")
+    return np.array([gear.at(a, b).ivo_btdc_deg + gear.at(a, b).evc_atdc_deg for a, b in zip(ip, ep)])
+
+
+def region_table(model: RtModel, d: FitData, err: np.ndarray, ok: np.ndarray) -> list[dict[str, Any]]:
+    """Error statistics by valve-overlap bin and by speed bin: rows {region, lo, hi, n, n_in_range,
+    rms, mean, max_abs} (in-range points; RGF fraction)."""
+    from .fit import error_stats
+
+    rows = []
+    for region, values, edges in (("overlap_deg", valve_overlap_deg(model.engine, d.intake_phase_deg,
+                                                                     d.exhaust_phase_deg), OVERLAP_BINS_DEG),
+                                  ("rpm", d.rpm, SPEED_BINS_RPM)):
+        for lo, hi in zip(edges, edges[1:]):
+            m = (values >= lo) & (values < hi)
+            st = error_stats(err[m & ok])
+            rows.append({"region": region, "lo": lo, "hi": hi, "n": int(m.sum()), "n_in_range": int((m & ok).sum()),
+                         **{k: st[k] for k in ("rms", "mean", "max_abs")}})
+    return rows
+
+
+def format_region_table(rows: list[dict[str, Any]]) -> str:
+    """The region table as text (% RGF)."""
+    out = ["region         n  in range    rms   bias    max  (% RGF, in-range points)"]
+    for r in rows:
+        hi = "" if r["hi"] >= 400 and r["region"] == "overlap_deg" or r["hi"] >= 1e8 else f"{r['hi']:g}"
+        label = f"{r['region'].split('_')[0]} {r['lo']:g}-{hi}"
+        f = (lambda v: "   -  " if v is None or v != v else f"{100 * v:6.2f}")  # noqa: E731
+        out.append(f"{label:13s} {r['n']:3d}  {r['n_in_range']:8d} {f(r['rms'])} {f(r['mean'])} {f(r['max_abs'])}")
+    return "\n".join(out)
 
 
 def _stats(err: np.ndarray) -> dict[str, float]:
@@ -64,7 +105,8 @@ def plot_report(rep: dict[str, Any], path: str | Path, title: str = "") -> Path:
     import matplotlib.pyplot as plt
 
     true, err, ok, on_speed = rep["_plot"]
-    fig, ax = plt.subplots(figsize=(7, 4.5))
+    fig, (ax, axr) = plt.subplots(1, 2, figsize=(12, 4.5), gridspec_kw={"width_ratios": [3, 2]})
+    _plot_regions(axr, rep.get("by_region", []))
     m1 = ok & on_speed
     m2 = ok & ~on_speed
     ax.scatter(100 * true[m1], 100 * err[m1], s=12, label="at calibrated speeds", color="C0")
@@ -90,6 +132,21 @@ def plot_report(rep: dict[str, Any], path: str | Path, title: str = "") -> Path:
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return path
+
+
+def _plot_regions(ax, rows: list[dict[str, Any]]) -> None:
+    """Bar chart of RMS and max |error| (in-range points) by overlap and speed bin."""
+    labels = [f"{'ov' if r['region'] == 'overlap_deg' else 'rpm'} {r['lo']:g}" for r in rows]
+    rms = [100 * (r["rms"] if r["rms"] == r["rms"] and r["rms"] is not None else 0.0) for r in rows]
+    mx = [100 * (r["max_abs"] if r["max_abs"] == r["max_abs"] and r["max_abs"] is not None else 0.0) for r in rows]
+    x = np.arange(len(rows))
+    ax.bar(x - 0.2, rms, 0.4, label="rms")
+    ax.bar(x + 0.2, mx, 0.4, label="max |err|")
+    ax.set_xticks(x, labels, rotation=60, fontsize=7)
+    ax.set_ylabel("% RGF")
+    ax.set_title("by region: overlap bin (lower edge, deg) / speed bin (rpm)", fontsize=9)
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3, axis="y")
 
 
 def public(rep: dict[str, Any]) -> dict[str, Any]:
