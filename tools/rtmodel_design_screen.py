@@ -32,10 +32,15 @@ from residual_estimator_ros.rtmodel.sweep import read_records  # noqa: E402
 SPEEDS = [1000.0, 1500.0, 2000.0, 2500.0, 3000.0]
 
 
+MAX_RGF = [1.0]  # running-domain proxy (set by --max-rgf)
+
+
 def load(path: str) -> FitData:
+    """Converged points with positive work and RGF <= --max-rgf (the single-cylinder core runs, with
+    positive work, far into re-breathing where the test cell no longer reaches its MAP)."""
     _h, recs = read_records(path)
     ok = [r for r in recs if r.get("ok") and r.get("meta", {}).get("nmep_pa", r.get("meta", {}).get(
-        "imep_net_pa", 1.0)) > 0]
+        "imep_net_pa", 1.0)) > 0 and r["rgf"] <= MAX_RGF[0]]
     return FitData.from_records(ok)
 
 
@@ -88,7 +93,9 @@ def main() -> int:
     ap.add_argument("--test", default=None)
     ap.add_argument("--json", default=None)
     ap.add_argument("--refine-steps", type=int, default=6)
+    ap.add_argument("--max-rgf", type=float, default=1.0, help="running-domain proxy: drop points above this RGF")
     a = ap.parse_args()
+    MAX_RGF[0] = a.max_rgf
     fit_on, fit_rand, val = load(a.fit_on), load(a.fit_rand), load(a.validation)
     gear = ValveGear("gm42_l6")
     rows, models = [], {}
@@ -110,9 +117,9 @@ def main() -> int:
     ip_r, ep_r, hist = refine(fit_on, val, *coarse, "flow_log", 1e-4, a.refine_steps)
     add("table adaptive flow_log", table(fit_on, ip_r, ep_r, "flow_log", 1e-4),
         f"refined on validation: ip {ip_r} ep {ep_r}", len(fit_on))
-    for spec in ("cam_poly", "overlap", "overlap_rich"):
+    for spec in SPECS:
         for form in ("flow_log", "flow_ratio", "flow"):
-            for label, fd in (("on-speed", fit_on), ("random-speed", fit_rand)):
+            for label, fd in (("on-speed", fit_on), ("random-speed", fit_rand))[:1 if a.fit_on == a.fit_rand else 2]:
                 try:
                     sf = fit_smooth(fd, form, SPECS[spec], gear)
                 except ValueError as exc:

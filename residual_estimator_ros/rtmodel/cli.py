@@ -60,6 +60,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     p.add_argument("--lam", type=float, default=1e-4, help="neighbour smoothing weight (dimensionless)")
     p.add_argument("--max-rgf", type=float, default=None,
                    help="drop points with true RGF above this fraction (engine no longer runs there)")
+    p.add_argument("--smooth", default=None, metavar="SPEC",
+                   help="coefficients as a smooth function of physical phaser inputs (rtmodel.smooth): a term set "
+                        "name (overlap, overlap_rich, cam_poly) or auto (best on --validation), tabulated on "
+                        "--tab-rpm-step x --tab-phase-step; the grid YAML gives the axis ranges")
+    p.add_argument("--validation", nargs="+", default=None,
+                   help="--smooth: validation JSONL file(s): every choice (form, term set) is made on them")
+    p.add_argument("--test", nargs="+", default=None,
+                   help="--smooth: test JSONL file(s): only reported (provenance test_stats), never chosen on")
+    p.add_argument("--tab-rpm-step", type=float, default=250.0, help="--smooth: tabulated speed step, rpm")
+    p.add_argument("--tab-phase-step", type=float, default=5.0, help="--smooth: tabulated phaser step, crank deg")
     p.add_argument("--out", required=True, help="calibration JSON to write")
     p.add_argument("--json", action="store_true", help="print the fit summary as JSON")
 
@@ -119,7 +129,9 @@ def _cmd_map(args) -> int:
     return 0 if s.failed == 0 else 1
 
 
-def _load_data(paths: list[str]):
+def _load_data(paths: list[str], positive_work: bool = False):
+    """Header, FitData and file digests of sweep files (``positive_work``: drop points whose source
+    reports NMEP <= 0, which are not running operating points)."""
     from .fit import FitData
     from .sweep import read_records
 
@@ -131,6 +143,8 @@ def _load_data(paths: list[str]):
         if header is not None and h["source"] != header["source"]:
             raise SystemExit(f"rgf rtmodel fit: {p} comes from a different data source than {paths[0]}")
         header = h
+        if positive_work:
+            r = [x for x in r if not (x.get("ok") and x.get("meta", {}).get("nmep_pa", 1.0) <= 0)]
         recs += r
         files.append({"path": str(p), "sha256": _sha256(Path(p)), "records": len(r),
                       "failed": sum(not x.get("ok") for x in r), "code": h.get("code")})
@@ -144,6 +158,8 @@ def _cmd_fit(args) -> int:
     grid = MapGrid.load(args.grid)
     if args.from_bags:
         return _cmd_fit_bags(args, grid)
+    if args.smooth:
+        return _cmd_fit_smooth(args, grid)
     header, data, files = _load_data(args.data)
     test = None
     if args.heldout:
@@ -177,6 +193,83 @@ def _cmd_fit(args) -> int:
     print(json.dumps(summary) if args.json else
           f"wrote {args.out} ({model.calibration_id}): {n_used} of {len(data)} points used, in-sample std "
           f"{100 * st['std']:.3f} % RGF, max {100 * st['max_abs']:.2f} % RGF")
+    return 0
+
+
+def _cmd_fit_smooth(args, grid) -> int:
+    """``fit --smooth``: smooth physical-input coefficients, chosen on validation, reported on test."""
+    from .fit import error_stats, evaluate_on
+    from .overlap import ValveGear
+    from .smooth import SPECS, axis, fit_smooth, tabulate
+
+    header, data, files = _load_data(args.data, positive_work=True)
+    if args.max_rgf is not None:
+        data = data.subset(data.rgf <= args.max_rgf)
+    sets = {}
+    for name in ("validation", "test"):
+        paths = getattr(args, name)
+        if paths:
+            h, d, f = _load_data(paths, positive_work=True)
+            if h["source"] != header["source"]:
+                raise SystemExit(f"rgf rtmodel fit: {name} files come from a different data source")
+            sets[name] = (d, f)
+    keys = {s: set(d.keys or []) for s, (d, _f) in sets.items()} | {"fit": set(data.keys or [])}
+    for a, b in (("fit", "validation"), ("fit", "test"), ("validation", "test")):
+        if keys.get(a, set()) & keys.get(b, set()):
+            raise SystemExit(f"rgf rtmodel fit: the {a} and {b} sets share points; they must be disjoint")
+    gear = ValveGear(grid.engine)
+    axes = (axis(grid.rpm[0], grid.rpm[-1], args.tab_rpm_step),
+            axis(grid.intake_phase_deg[0], grid.intake_phase_deg[-1], args.tab_phase_step),
+            axis(grid.exhaust_phase_deg[0], grid.exhaust_phase_deg[-1], args.tab_phase_step))
+    specs = list(SPECS) if args.smooth == "auto" else [args.smooth]
+    forms = ["flow_log", "flow_ratio", "flow"] if args.form == "auto" else [args.form]
+    for sp in specs:
+        if sp not in SPECS:
+            raise SystemExit(f"rgf rtmodel fit: unknown --smooth term set {sp!r}; choose auto or {sorted(SPECS)}")
+    val = sets.get("validation", (None, None))[0]
+    if len(specs) * len(forms) > 1 and val is None:
+        raise SystemExit("rgf rtmodel fit: --smooth auto / --form auto need --validation (choices are made there)")
+    comparison, best = {}, None
+    for sp in specs:
+        for fm in forms:
+            m = tabulate(fit_smooth(data, fm, SPECS[sp], gear), gear, data, *axes)
+            entry = {"in_sample": m.provenance["fit"]["stats_in_sample"]}
+            if val is not None:
+                ev = evaluate_on(m, val)
+                entry["validation"] = {"all": ev["all"], "in_range": ev["in_range"],
+                                       "n_out_of_range": ev["n_out_of_range"]}
+                score = ev["all"]["rms"]
+            else:
+                score = entry["in_sample"]["rms"]
+            comparison[f"{sp}/{fm}"] = entry
+            print(f"[fit] smooth {sp:13s} {fm:10s} in-sample rms {100 * entry['in_sample']['rms']:.3f}"
+                  + (f", validation rms {100 * score:.3f} max {100 * entry['validation']['all']['max_abs']:.2f}"
+                     if val is not None else "") + " % RGF", file=sys.stderr)
+            if best is None or score < best[0]:
+                best = (score, sp, fm)
+    _s, sp, fm = best
+    prov = {"grid": grid.to_dict(), "data_source": header["source"], "data_files": files,
+            "n_points_fit": len(data),
+            "split": {"fit": {"files": files, "n": len(data)},
+                      **{s: {"files": f, "n": len(d)} for s, (d, f) in sets.items()},
+                      "use": {"fit": "regression", "validation": "every choice (term set, form)",
+                              "test": "reported only"}},
+            "smooth_comparison": {"basis": "validation (all points)" if val is not None else "in_sample",
+                                  "results": comparison, "chosen": f"{sp}/{fm}"}}
+    model = tabulate(fit_smooth(data, fm, SPECS[sp], gear), gear, data, *axes, provenance=prov)
+    for s, (d, _f) in sets.items():
+        ev = evaluate_on(model, d)
+        model.provenance[f"{s}_stats"] = {"all": ev["all"], "in_range": ev["in_range"],
+                                          "n_out_of_range": ev["n_out_of_range"]}
+    model.save(args.out)
+    st = model.provenance["fit"]["stats_in_sample"]
+    test_st = model.provenance.get("test_stats", {}).get("in_range", error_stats([]))
+    summary = {"calibration": args.out, "calibration_id": model.calibration_id, "form": fm, "smooth": sp,
+               "n_points": len(data), "in_sample": st, "test_in_range": test_st}
+    print(json.dumps(summary) if args.json else
+          f"wrote {args.out} ({model.calibration_id}): smooth {sp} / {fm}, {len(data)} fit points, in-sample rms "
+          f"{100 * st['rms']:.3f} % RGF; test (reported only) in-range rms {100 * test_st['rms']:.3f} max "
+          f"{100 * test_st['max_abs']:.2f} % RGF")
     return 0
 
 

@@ -9,7 +9,12 @@ physical quantities, which vary smoothly with the phasers where raw table coeffi
   cycle at a given pressure ratio scales with it divided by the speed (a time-area, Fox's OF/N);
 * IVO before and EVC after gas-exchange TDC (crank deg);
 * the cylinder volumes at EVC and IVC relative to the displacement: the burned gas left in the
-  cylinder at EVC and the trapped charge at IVC.
+  cylinder at EVC and the trapped charge at IVC;
+* the volume split between the ports while both are open: after TDC the descending piston draws
+  gas from the exhaust port in the share A_e / (A_i + A_e) of the open flow areas (exhaust
+  re-breathing, a late EVC), before TDC it pushes gas into the intake port in the share
+  A_i / (A_i + A_e) (burned gas that returns with the charge, an early IVO). Both are integrals
+  of dV/dtheta weighted by that share, relative to the displacement.
 
 Flow areas use the engine file's lift curves and its *reverse-flow* discharge coefficients
 (backflow runs exhaust port -> cylinder -> intake port). Two orifices in series pass the flow of
@@ -56,6 +61,9 @@ class PhaserPhysics:
     evc_atdc_deg: float  # threshold EVC after gas-exchange TDC, crank deg
     v_evc_rel: float  # cylinder volume at EVC / displacement
     v_ivc_rel: float  # cylinder volume at IVC / displacement
+    v_rebreathe_rel: float = 0.0  # volume drawn from the exhaust port after TDC (area share) / displacement
+    v_pushback_rel: float = 0.0  # volume pushed into the intake port before TDC (area share) / displacement
+    v_clearance_rel: float = 0.0  # clearance volume / displacement
 
 
 class ValveGear:
@@ -80,11 +88,24 @@ class ValveGear:
 
     def _compute(self, ip: float, ep: float) -> PhaserPhysics:
         eng = self._eng
-        _l, _f, a_in = eng.intake.effective_areas(self._theta, -ip, self._ic)  # advance = earlier
-        _l, _f, a_ex = eng.exhaust.effective_areas(self._theta, ep, self._ec)
+        th = self._theta
+        _l, a_in_f, a_in = eng.intake.effective_areas(th, -ip, self._ic)  # advance = earlier
+        _l, a_ex_f, a_ex = eng.exhaust.effective_areas(th, ep, self._ec)
         ivo, ivc = eng.intake_events(ip, self._ic)
         _evo, evc = eng.exhaust_events(ep, self._ec)
         vd = eng.geometry.displacement_m3
-        return PhaserPhysics(overlap_integral(self._theta, a_in, a_ex),
+        _v, dv, _al = eng.geometry.arrays(th)
+        after = th >= GAS_EXCHANGE_TDC_DEG
+        # after TDC: inflow, exhaust reverse vs intake forward; before: outflow, intake reverse vs exhaust forward
+        share_ex = np.divide(a_ex, a_ex + a_in_f, out=np.zeros_like(a_ex), where=(a_ex + a_in_f) > 0)
+        share_in = np.divide(a_in, a_in + a_ex_f, out=np.zeros_like(a_in), where=(a_in + a_ex_f) > 0)
+        rebreathe = _trapz(np.where(after, dv * share_ex, 0.0), th)
+        pushback = _trapz(np.where(after, 0.0, -dv * share_in), th)
+        return PhaserPhysics(overlap_integral(th, a_in, a_ex),
                              GAS_EXCHANGE_TDC_DEG - ivo, evc - GAS_EXCHANGE_TDC_DEG,
-                             eng.geometry.volume(evc) / vd, eng.geometry.volume(ivc) / vd)
+                             eng.geometry.volume(evc) / vd, eng.geometry.volume(ivc) / vd,
+                             rebreathe / vd, max(pushback, 0.0) / vd, eng.geometry.clearance_m3 / vd)
+
+
+def _trapz(y: np.ndarray, x: np.ndarray) -> float:
+    return float(np.sum(0.5 * (y[1:] + y[:-1]) * np.diff(x)))

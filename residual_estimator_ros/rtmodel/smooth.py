@@ -31,12 +31,13 @@ N_REF_RPM = 2000.0  # speed scale of the terms, rpm
 OA_REF_M2DEG = 0.01  # overlap-area scale of the terms, m^2 crank deg
 
 # Named variables a term may use (products with '*', e.g. "t*n"); "1" is the constant.
-VARIABLES = ("n", "w", "oa", "t", "sqrt_t", "ve", "ip", "ep")
+VARIABLES = ("n", "w", "oa", "t", "sqrt_t", "ve", "vr", "vp", "ip", "ep")
 
 
 def variables(gear: ValveGear, rpm: np.ndarray, ip: np.ndarray, ep: np.ndarray) -> dict[str, np.ndarray]:
     """Dimensionless variables at each point: n = rpm/2000, w = 1/n, oa (overlap area / 0.01 m^2 deg),
-    t = oa*w (time-area), sqrt_t, ve = V(EVC)/V(IVC), ip and ep = phaser / 100 deg."""
+    t = oa*w (time-area), sqrt_t, ve = V(EVC)/V(IVC), vr = (clearance + re-breathed volume) / V(IVC),
+    vp = pushed-back volume / V(IVC), ip and ep = phaser / 100 deg."""
     rpm = np.asarray(rpm, dtype=np.float64)
     phys = [gear.at(a, b) for a, b in zip(np.asarray(ip, dtype=np.float64), np.asarray(ep, dtype=np.float64))]
     n = rpm / N_REF_RPM
@@ -44,6 +45,8 @@ def variables(gear: ValveGear, rpm: np.ndarray, ip: np.ndarray, ep: np.ndarray) 
     t = oa / n
     return {"n": n, "w": 1.0 / n, "oa": oa, "t": t, "sqrt_t": np.sqrt(t),
             "ve": np.array([p.v_evc_rel / p.v_ivc_rel for p in phys]),
+            "vr": np.array([(p.v_clearance_rel + p.v_rebreathe_rel) / p.v_ivc_rel for p in phys]),
+            "vp": np.array([p.v_pushback_rel / p.v_ivc_rel for p in phys]),
             "ip": np.asarray(ip, dtype=np.float64) / 100.0, "ep": np.asarray(ep, dtype=np.float64) / 100.0}
 
 
@@ -81,6 +84,12 @@ SPECS: dict[str, SmoothSpec] = {
     "overlap_rich": SmoothSpec((("1", "n", "t", "ve", "n*n", "t*t"),
                                 ("1", "ve", "n", "ve*n", "t", "ve*ve", "n*n"),
                                 ("1", "t", "sqrt_t", "t*t", "n", "t*n", "ve", "n*n")), name="overlap_rich"),
+    # volume split between the ports: re-breathed (vr) and pushed-back (vp) volumes, plus time-area
+    "split": SmoothSpec((("1", "vr", "vp", "n", "t"), ("1", "vr", "vp", "vr*n", "vp*n", "n"),
+                         ("1", "t", "vp", "vr", "t*n", "n")), name="split"),
+    "split_rich": SmoothSpec((("1", "vr", "vp", "n", "t", "vr*vr", "vp*vp", "n*n"),
+                              ("1", "vr", "vp", "vr*n", "vp*n", "n", "vr*vp", "t"),
+                              ("1", "t", "vp", "vr", "t*n", "n", "sqrt_t", "vr*vp")), name="split_rich"),
     # non-physical baseline of the same size: quadratic polynomial in the cam angles and speed
     "cam_poly": SmoothSpec((("1", "n", "ip", "ep", "ip*ep", "n*n"),
                             ("1", "ip", "ep", "ip*ep", "ip*ip", "ep*ep", "n"),
