@@ -10,7 +10,9 @@ eval    evaluate the model at one point
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import hashlib
+import itertools
 import json
 import sys
 from pathlib import Path
@@ -196,15 +198,17 @@ def _cmd_fit(args) -> int:
     return 0
 
 
+RIDGES = (1e-8, 1e-5, 1e-3)  # --smooth with --validation: regularisation candidates, chosen there
+MAX_RGF_CANDIDATES = (None, 0.5)  # --smooth with --validation and no --max-rgf: fitted-RGF cutoffs, chosen there
+
+
 def _cmd_fit_smooth(args, grid) -> int:
     """``fit --smooth``: smooth physical-input coefficients, chosen on validation, reported on test."""
     from .fit import error_stats, evaluate_on
     from .overlap import ValveGear
     from .smooth import SPECS, axis, fit_smooth, tabulate
 
-    header, data, files = _load_data(args.data, positive_work=True)
-    if args.max_rgf is not None:
-        data = data.subset(data.rgf <= args.max_rgf)
+    header, data_all, files = _load_data(args.data, positive_work=True)
     sets = {}
     for name in ("validation", "test"):
         paths = getattr(args, name)
@@ -213,7 +217,7 @@ def _cmd_fit_smooth(args, grid) -> int:
             if h["source"] != header["source"]:
                 raise SystemExit(f"rgf rtmodel fit: {name} files come from a different data source")
             sets[name] = (d, f)
-    keys = {s: set(d.keys or []) for s, (d, _f) in sets.items()} | {"fit": set(data.keys or [])}
+    keys = {s: set(d.keys or []) for s, (d, _f) in sets.items()} | {"fit": set(data_all.keys or [])}
     for a, b in (("fit", "validation"), ("fit", "test"), ("validation", "test")):
         if keys.get(a, set()) & keys.get(b, set()):
             raise SystemExit(f"rgf rtmodel fit: the {a} and {b} sets share points; they must be disjoint")
@@ -229,25 +233,31 @@ def _cmd_fit_smooth(args, grid) -> int:
     val = sets.get("validation", (None, None))[0]
     if len(specs) * len(forms) > 1 and val is None:
         raise SystemExit("rgf rtmodel fit: --smooth auto / --form auto need --validation (choices are made there)")
+    ridges = [SPECS[specs[0]].ridge] if val is None else RIDGES
+    # the highest fitted RGF is a choice too: near-misfire points (RGF > 50 %, little work) can bend
+    # the fit away from the rest; the validation set decides (all its points count either way)
+    cutoffs = [args.max_rgf] if args.max_rgf is not None or val is None else list(MAX_RGF_CANDIDATES)
     comparison, best = {}, None
-    for sp in specs:
-        for fm in forms:
-            m = tabulate(fit_smooth(data, fm, SPECS[sp], gear), gear, data, *axes)
-            entry = {"in_sample": m.provenance["fit"]["stats_in_sample"]}
-            if val is not None:
-                ev = evaluate_on(m, val)
-                entry["validation"] = {"all": ev["all"], "in_range": ev["in_range"],
-                                       "n_out_of_range": ev["n_out_of_range"]}
-                score = ev["all"]["rms"]
-            else:
-                score = entry["in_sample"]["rms"]
-            comparison[f"{sp}/{fm}"] = entry
-            print(f"[fit] smooth {sp:13s} {fm:10s} in-sample rms {100 * entry['in_sample']['rms']:.3f}"
-                  + (f", validation rms {100 * score:.3f} max {100 * entry['validation']['all']['max_abs']:.2f}"
-                     if val is not None else "") + " % RGF", file=sys.stderr)
-            if best is None or score < best[0]:
-                best = (score, sp, fm)
-    _s, sp, fm = best
+    for sp, fm, rg, cut in itertools.product(specs, forms, ridges, cutoffs):
+        spec = dataclasses.replace(SPECS[sp], ridge=rg)
+        data = data_all if cut is None else data_all.subset(data_all.rgf <= cut)
+        m = tabulate(fit_smooth(data, fm, spec, gear), gear, data, *axes)
+        entry = {"in_sample": m.provenance["fit"]["stats_in_sample"]}
+        if val is not None:
+            ev = evaluate_on(m, val)
+            entry["validation"] = {"all": ev["all"], "in_range": ev["in_range"],
+                                   "n_out_of_range": ev["n_out_of_range"]}
+            score = ev["all"]["rms"]
+        else:
+            score = entry["in_sample"]["rms"]
+        comparison[f"{sp}/{fm}/ridge {rg:g}/max_rgf {cut}"] = entry
+        print(f"[fit] smooth {sp:10s} {fm:10s} ridge {rg:5.0e} max_rgf {cut} in-sample rms {100 * entry['in_sample']['rms']:.3f}"
+              + (f", validation rms {100 * score:.3f} max {100 * entry['validation']['all']['max_abs']:.2f}"
+                 if val is not None else "") + " % RGF", file=sys.stderr)
+        if best is None or score < best[0]:
+            best = (score, sp, fm, rg, cut)
+    _s, sp, fm, rg, cut = best
+    data = data_all if cut is None else data_all.subset(data_all.rgf <= cut)
     prov = {"grid": grid.to_dict(), "data_source": header["source"], "data_files": files,
             "n_points_fit": len(data),
             "split": {"fit": {"files": files, "n": len(data)},
@@ -255,8 +265,10 @@ def _cmd_fit_smooth(args, grid) -> int:
                       "use": {"fit": "regression", "validation": "every choice (term set, form)",
                               "test": "reported only"}},
             "smooth_comparison": {"basis": "validation (all points)" if val is not None else "in_sample",
-                                  "results": comparison, "chosen": f"{sp}/{fm}"}}
-    model = tabulate(fit_smooth(data, fm, SPECS[sp], gear), gear, data, *axes, provenance=prov)
+                                  "results": comparison, "chosen": f"{sp}/{fm}/ridge {rg:g}/max_rgf {cut}"},
+            "max_rgf": cut}
+    model = tabulate(fit_smooth(data, fm, dataclasses.replace(SPECS[sp], ridge=rg), gear), gear, data, *axes,
+                     provenance=prov)
     for s, (d, _f) in sets.items():
         ev = evaluate_on(model, d)
         model.provenance[f"{s}_stats"] = {"all": ev["all"], "in_range": ev["in_range"],

@@ -87,6 +87,7 @@ SPECS: dict[str, SmoothSpec] = {
     # volume split between the ports: re-breathed (vr) and pushed-back (vp) volumes, plus time-area
     "split": SmoothSpec((("1", "vr", "vp", "n", "t"), ("1", "vr", "vp", "vr*n", "vp*n", "n"),
                          ("1", "t", "vp", "vr", "t*n", "n")), name="split"),
+    "split_min": SmoothSpec((("1", "vr", "n"), ("1", "vr", "vp", "n"), ("1", "t", "vp")), name="split_min"),
     "split_rich": SmoothSpec((("1", "vr", "vp", "n", "t", "vr*vr", "vp*vp", "n*n"),
                               ("1", "vr", "vp", "vr*n", "vp*n", "n", "vr*vp", "t"),
                               ("1", "t", "vp", "vr", "t*n", "n", "sqrt_t", "vr*vp")), name="split_rich"),
