@@ -18,19 +18,35 @@ def demo() -> RtModel:
     return RtModel.load("gm42_l6_demo")  # checks the id against the tables
 
 
-def test_made_from_a_simulation_sweep_on_the_stated_grid(demo):
+def test_made_from_test_cell_sweeps_with_disjoint_recorded_splits(demo):
+    """Fit, validation and test are three disjoint sets of current-test-cell points, recorded in the
+    provenance; the choices were made on validation (docs/rtmodel.md)."""
+    from residual_estimator_ros.rtmodel.sweep import read_records
+
     prov = demo.provenance
     assert demo.engine == "gm42_l6" and demo.form in FORMS
-    kind = prov["data_source"]["kind"]
-    assert kind.startswith(("testcell", "physics.single_cylinder")), kind
-    for f in prov["data_files"]:
-        assert f["code"]["commit"] and f["code"]["sim_code_dirty"] is False
-    grid = MapGrid.load(config_dir() / "calibration" / "grids" / "gm42_l6_demo.yaml")
-    assert prov["grid"]["rpm"] == grid.rpm and demo.rpm.tolist() == grid.rpm
-    assert demo.rpm[0] <= 1000 and demo.rpm[-1] >= 3000
-    assert demo.intake_phase_deg.tolist() == grid.intake_phase_deg
-    assert len(prov["form_comparison"]["results"]) >= 2
-    assert prov["fit"]["n_points_used"] > 0.5 * len(grid)
+    assert prov["data_source"]["kind"].startswith("testcell")
+    split = prov["split"]
+    keys = {}
+    for name in ("fit", "validation", "test"):
+        assert split[name]["n"] > 0, name
+        keys[name] = set()
+        for f in split[name]["files"]:
+            assert f["code"]["commit"] and f["code"]["sim_code_dirty"] is False
+            _h, recs = read_records(repo_root() / f["path"])
+            keys[name] |= {r["key"] for r in recs}
+    assert not keys["fit"] & keys["validation"] and not keys["fit"] & keys["test"]
+    assert not keys["validation"] & keys["test"]
+    comp = prov["smooth_comparison"]
+    assert comp["basis"].startswith("validation") and len(comp["results"]) >= 2
+    assert comp["chosen"] in comp["results"]
+    # the tables span the running-domain box the points were drawn from
+    box = MapGrid.load(config_dir() / "calibration" / "grids" / "gm42_l6_domain.yaml")
+    assert demo.rpm[0] == box.rpm[0] and demo.rpm[-1] == box.rpm[-1]
+    assert demo.intake_phase_deg[0] == box.intake_phase_deg[0] and demo.intake_phase_deg[-1] == box.intake_phase_deg[-1]
+    assert (demo.exhaust_phase_deg[0] == box.exhaust_phase_deg[0]
+            and demo.exhaust_phase_deg[-1] == box.exhaust_phase_deg[-1])
+    assert prov["accuracy"]["heldout_files"] == [f["path"] for f in split["test"]["files"]]
 
 
 def test_accuracy_on_heldout_points_is_recorded(demo):

@@ -1,25 +1,39 @@
-"""The shipped demo calibration reproduces its stored held-out accuracy from the shipped held-out points.
+"""The shipped calibrations reproduce their stored held-out accuracy from the shipped held-out points.
 
-Guards the calibration file and the evaluation code together: a change to either that moves the
-model's answers shows up here (the held-out points were mapped once, see docs/rtmodel.md).
+Guards the calibration files and the evaluation code together: a change to either that moves the
+model's answers shows up here. gm42_l6_demo (current test cell): its test split
+(config/calibration/maps/gm42_l6_tc_test.jsonl, never used for a choice); gm42_l6_demo_oldcell
+(the previous calibration, mapped on the older test cell): its own held-out files
+(config/calibration/heldout/), see docs/rtmodel.md.
 """
 
 import json
 import subprocess
 import sys
 
+import pytest
+
 from residual_estimator_ros.paths import config_dir
 
+CASES = {
+    "gm42_l6_demo": sorted((config_dir() / "calibration" / "maps").glob("gm42_l6_tc_test.jsonl")),
+    "gm42_l6_demo_oldcell": sorted((config_dir() / "calibration" / "heldout").glob("*.jsonl")),
+}
 
-def test_report_on_shipped_heldout_matches_provenance():
-    cal = config_dir() / "calibration" / "gm42_l6_demo.json"
-    ho = sorted((config_dir() / "calibration" / "heldout").glob("*.jsonl"))
-    assert len(ho) == 2
+
+@pytest.mark.parametrize("name", sorted(CASES))
+def test_report_on_shipped_heldout_matches_provenance(name):
+    cal = config_dir() / "calibration" / f"{name}.json"
+    ho = CASES[name]
+    assert ho, f"no held-out files for {name}"
     out = subprocess.run([sys.executable, "-m", "residual_estimator_ros.cli", "rtmodel", "report",
                           "--calibration", str(cal), "--heldout", *map(str, ho), "--json"],
                          capture_output=True, text=True, check=True).stdout
-    got = json.loads(out)["in_range"]
-    stored = json.loads(cal.read_text())["provenance"]["accuracy"]["in_range"]
-    assert got["n"] == stored["n"] and got["n"] >= 50
-    for key in ("mean", "std", "max_abs", "frac_within_2pct"):
+    rep = json.loads(out)
+    got = rep["in_range"]
+    acc = json.loads(cal.read_text())["provenance"]["accuracy"]
+    stored = acc["in_range"]
+    assert got["n"] == stored["n"] and got["n"] >= 20
+    assert rep["n_out_of_range"] == acc["n_out_of_range"]
+    for key in ("mean", "std", "rms", "max_abs", "frac_within_2pct"):
         assert abs(got[key] - stored[key]) < 1e-9, key

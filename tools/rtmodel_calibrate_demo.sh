@@ -1,0 +1,34 @@
+#!/usr/bin/env bash
+# Re-fit (and, if asked, extend) the shipped real-time calibration config/calibration/gm42_l6_demo.json
+# from the shipped test-cell maps in config/calibration/maps/ (docs/rtmodel.md, "Shipped calibration").
+#
+#   tools/rtmodel_calibrate_demo.sh                 # re-fit from the shipped maps (no simulation)
+#   MAP=1 N_FIT=400 tools/rtmodel_calibrate_demo.sh # first map more fit points (resumable), then re-fit
+#   OUT=/tmp/cal.json tools/rtmodel_calibrate_demo.sh   # write elsewhere
+#
+# Sets (random points of the running-domain box config/calibration/grids/gm42_l6_domain.yaml, each
+# with its own seed; a rerun skips every point already in a file):
+#   fit          gm42_l6_tc_fit*.jsonl (seeds 1303, 1305, 1306) + the demo-region box (seed 1404)
+#   validation   gm42_l6_tc_validation.jsonl (seed 1202): every choice (term set, form, ridge, cutoff)
+#   test         gm42_l6_tc_test.jsonl (seed 1101): only reported
+set -euo pipefail
+cd "$(dirname "$0")/.."
+PY=${PY:-.venv/bin/python}
+R="$PY -m residual_estimator_ros.cli rtmodel"
+M=config/calibration/maps
+G=config/calibration/grids/gm42_l6_domain.yaml
+D=config/calibration/grids/gm42_l6_demo_region.yaml
+OUT=${OUT:-config/calibration/gm42_l6_demo.json}
+if [ "${MAP:-0}" = 1 ]; then
+  W="--source testcell --backend ${BACKEND:-process} --workers ${WORKERS:-1}"
+  $R map --grid $G $W --heldout "${N_VAL:-40}" --seed 1202 --out $M/gm42_l6_tc_validation.jsonl
+  $R map --grid $G $W --heldout "${N_TEST:-40}" --seed 1101 --out $M/gm42_l6_tc_test.jsonl
+  $R map --grid $D $W --heldout "${N_DEMO:-16}" --seed 1404 --out $M/gm42_l6_tc_fit_demo_region.jsonl
+  $R map --grid $G $W --heldout "${N_FIT:-400}" --seed 1303 --out $M/gm42_l6_tc_fit.jsonl
+fi
+FIT=$(ls $M/gm42_l6_tc_fit*.jsonl)
+# shellcheck disable=SC2086
+$R fit --data $FIT --grid $G --smooth auto --form auto --validation $M/gm42_l6_tc_validation.jsonl \
+  --test $M/gm42_l6_tc_test.jsonl --out "$OUT"
+$R report --calibration "$OUT" --heldout $M/gm42_l6_tc_test.jsonl --store \
+  --plot "${OUT%.json}_accuracy.png"
