@@ -70,9 +70,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                    help="--smooth: validation JSONL file(s): every choice (form, term set) is made on them")
     p.add_argument("--test", nargs="+", default=None,
                    help="--smooth: test JSONL file(s): only reported (provenance test_stats), never chosen on")
-    p.add_argument("--base", default=None, metavar="CAL.json",
-                   help="--smooth: a prior calibration (same form) whose coefficients the smooth function corrects; "
-                        "with --validation, the fit without it is compared too")
     p.add_argument("--tab-rpm-step", type=float, default=250.0, help="--smooth: tabulated speed step, rpm")
     p.add_argument("--tab-phase-step", type=float, default=5.0, help="--smooth: tabulated phaser step, crank deg")
     p.add_argument("--out", required=True, help="calibration JSON to write")
@@ -208,7 +205,6 @@ MAX_RGF_CANDIDATES = (None, 0.5)  # --smooth with --validation and no --max-rgf:
 def _cmd_fit_smooth(args, grid) -> int:
     """``fit --smooth``: smooth physical-input coefficients, chosen on validation, reported on test."""
     from .fit import error_stats, evaluate_on
-    from .model import RtModel
     from .overlap import ValveGear
     from .smooth import SPECS, axis, fit_smooth, tabulate
 
@@ -241,15 +237,11 @@ def _cmd_fit_smooth(args, grid) -> int:
     # the highest fitted RGF is a choice too: near-misfire points (RGF > 50 %, little work) can bend
     # the fit away from the rest; the validation set decides (all its points count either way)
     cutoffs = [args.max_rgf] if args.max_rgf is not None or val is None else list(MAX_RGF_CANDIDATES)
-    base_model = RtModel.load(args.base) if args.base else None
-    bases = [base_model] if val is None or base_model is None else [None, base_model]
     comparison, best = {}, None
-    for sp, fm, rg, cut, bm in itertools.product(specs, forms, ridges, cutoffs, bases):
-        if bm is not None and bm.form != fm:
-            continue
+    for sp, fm, rg, cut in itertools.product(specs, forms, ridges, cutoffs):
         spec = dataclasses.replace(SPECS[sp], ridge=rg)
         data = data_all if cut is None else data_all.subset(data_all.rgf <= cut)
-        m = tabulate(fit_smooth(data, fm, spec, gear, base=bm), gear, data, *axes)
+        m = tabulate(fit_smooth(data, fm, spec, gear), gear, data, *axes)
         entry = {"in_sample": m.provenance["fit"]["stats_in_sample"]}
         if val is not None:
             ev = evaluate_on(m, val)
@@ -258,14 +250,13 @@ def _cmd_fit_smooth(args, grid) -> int:
             score = ev["all"]["rms"]
         else:
             score = entry["in_sample"]["rms"]
-        label = f"{sp}/{fm}/ridge {rg:g}/max_rgf {cut}" + ("" if bm is None else f"/base {bm.calibration_id}")
-        comparison[label] = entry
-        print(f"[fit] smooth {label:60s} in-sample rms {100 * entry['in_sample']['rms']:.3f}"
+        comparison[f"{sp}/{fm}/ridge {rg:g}/max_rgf {cut}"] = entry
+        print(f"[fit] smooth {sp:10s} {fm:10s} ridge {rg:5.0e} max_rgf {cut} in-sample rms {100 * entry['in_sample']['rms']:.3f}"
               + (f", validation rms {100 * score:.3f} max {100 * entry['validation']['all']['max_abs']:.2f}"
                  if val is not None else "") + " % RGF", file=sys.stderr)
         if best is None or score < best[0]:
-            best = (score, sp, fm, rg, cut, bm, label)
-    _s, sp, fm, rg, cut, bm, label = best
+            best = (score, sp, fm, rg, cut)
+    _s, sp, fm, rg, cut = best
     data = data_all if cut is None else data_all.subset(data_all.rgf <= cut)
     prov = {"grid": grid.to_dict(), "data_source": header["source"], "data_files": files,
             "n_points_fit": len(data),
@@ -274,10 +265,10 @@ def _cmd_fit_smooth(args, grid) -> int:
                       "use": {"fit": "regression", "validation": "every choice (term set, form)",
                               "test": "reported only"}},
             "smooth_comparison": {"basis": "validation (all points)" if val is not None else "in_sample",
-                                  "results": comparison, "chosen": label},
+                                  "results": comparison, "chosen": f"{sp}/{fm}/ridge {rg:g}/max_rgf {cut}"},
             "max_rgf": cut}
-    model = tabulate(fit_smooth(data, fm, dataclasses.replace(SPECS[sp], ridge=rg), gear, base=bm), gear, data,
-                     *axes, provenance=prov)
+    model = tabulate(fit_smooth(data, fm, dataclasses.replace(SPECS[sp], ridge=rg), gear), gear, data, *axes,
+                     provenance=prov)
     for s, (d, _f) in sets.items():
         ev = evaluate_on(model, d)
         model.provenance[f"{s}_stats"] = {"all": ev["all"], "in_range": ev["in_range"],

@@ -98,43 +98,21 @@ SPECS: dict[str, SmoothSpec] = {
 }
 
 
-def base_coefficients(base: RtModel, rpm, ip, ep) -> np.ndarray:
-    """(n, 3) coefficients of a prior table model at the points: bilinear in the phasers and linear
-    in speed on its nodes, inputs clamped to its axes (a refinement of its grid reproduces it)."""
-    from .model import _bracket
-
-    rg, ig, eg = base.rpm.tolist(), base.intake_phase_deg.tolist(), base.exhaust_phase_deg.tolist()
-    out = np.zeros((np.size(rpm), 3))
-    for n, (r, a, b) in enumerate(zip(np.atleast_1d(rpm), np.atleast_1d(ip), np.atleast_1d(ep))):
-        k, tk = _bracket(rg, min(max(float(r), rg[0]), rg[-1]))
-        i, ti = _bracket(ig, min(max(float(a), ig[0]), ig[-1]))
-        j, tj = _bracket(eg, min(max(float(b), eg[0]), eg[-1]))
-        k1, i1, j1 = min(k + 1, len(rg) - 1), min(i + 1, len(ig) - 1), min(j + 1, len(eg) - 1)
-        for kk, wk in ((k, 1 - tk), (k1, tk)):
-            for ii, wi in ((i, 1 - ti), (i1, ti)):
-                for jj, wj in ((j, 1 - tj), (j1, tj)):
-                    out[n] += wk * wi * wj * base.coef[kk, ii, jj]
-    return out
-
-
 @dataclass
 class SmoothFit:
-    """Fitted smooth model: C per coefficient, and what it was fitted on. With ``base`` (a prior
-    calibration of the same form), the smooth function is a correction added to its coefficients."""
+    """Fitted smooth model: C per coefficient, and what it was fitted on."""
 
     form: str
     spec: SmoothSpec
     coef: list[np.ndarray]  # per coefficient c: C[c, :] over spec.terms[c]
     engine: str
     stats: dict[str, Any] = field(default_factory=dict)
-    base: RtModel | None = None
 
     def coefficients(self, gear: ValveGear, rpm, ip, ep) -> np.ndarray:
         """(n, 3) coefficients A0..A2 at the points."""
         rpm = np.atleast_1d(np.asarray(rpm, dtype=np.float64))
         var = variables(gear, rpm, np.atleast_1d(ip), np.atleast_1d(ep))
-        a = np.column_stack([term_values(self.spec.terms[c], var, rpm.size) @ self.coef[c] for c in range(3)])
-        return a if self.base is None else a + base_coefficients(self.base, rpm, ip, ep)
+        return np.column_stack([term_values(self.spec.terms[c], var, rpm.size) @ self.coef[c] for c in range(3)])
 
     def predict(self, gear: ValveGear, d: FitData) -> np.ndarray:
         """RGF of the smooth function itself (no tabulation) at the data points."""
@@ -146,13 +124,9 @@ class SmoothFit:
         return np.array([link_scalar(f.form_id, float(v)) for v in s])
 
 
-def fit_smooth(data: FitData, form: str, spec: SmoothSpec, gear: ValveGear,
-               base: RtModel | None = None) -> SmoothFit:
-    """Weighted least squares of C on all points at their exact operating points (with ``base``: of
-    the correction to the prior calibration's coefficients, which must have the same form)."""
+def fit_smooth(data: FitData, form: str, spec: SmoothSpec, gear: ValveGear) -> SmoothFit:
+    """Weighted least squares of C on all points at their exact operating points."""
     f = get_form(form)
-    if base is not None and base.form != f.name:
-        raise ValueError(f"smooth fit: base calibration form {base.form!r} differs from {f.name!r}")
     if len(data) < spec.n_unknowns():
         raise ValueError(f"smooth fit: {len(data)} points for {spec.n_unknowns()} unknowns")
     g = basis(f, data.p_int_pa, data.p_exh_pa)
@@ -160,10 +134,7 @@ def fit_smooth(data: FitData, form: str, spec: SmoothSpec, gear: ValveGear,
     blocks = [g[:, [c]] * term_values(spec.terms[c], var, len(data)) for c in range(3)]
     sw = np.sqrt(fit_weights(f, data.rgf))
     m = np.hstack(blocks) * sw[:, None]
-    y = to_fit_space(f, data.rgf)
-    if base is not None:
-        y = y - np.sum(base_coefficients(base, data.rpm, data.intake_phase_deg, data.exhaust_phase_deg) * g, axis=1)
-    y = y * sw
+    y = to_fit_space(f, data.rgf) * sw
     scale = np.sqrt(np.mean(m**2, axis=0))
     scale[scale == 0] = 1.0
     ms = m / scale
@@ -178,7 +149,7 @@ def fit_smooth(data: FitData, form: str, spec: SmoothSpec, gear: ValveGear,
     for c in range(3):
         out.append(sol[k:k + len(spec.terms[c])])
         k += len(spec.terms[c])
-    sf = SmoothFit(f.name, spec, out, gear.engine, base=base)
+    sf = SmoothFit(f.name, spec, out, gear.engine)
     sf.stats = {"in_sample_function": error_stats(sf.predict(gear, data) - data.rgf)}
     return sf
 
@@ -201,8 +172,7 @@ def tabulate(sf: SmoothFit, gear: ValveGear, data: FitData, rpm_axis: Sequence[f
     prov = dict(provenance or {})
     prov["fit"] = {"method": "smooth", "form": sf.form, "terms": [list(t) for t in sf.spec.terms],
                    "term_coefficients": [c.tolist() for c in sf.coef], "ridge": sf.spec.ridge,
-                   "spec": sf.spec.name, "base_calibration": None if sf.base is None else sf.base.calibration_id,
-                   "n_ref_rpm": N_REF_RPM, "oa_ref_m2deg": OA_REF_M2DEG,
+                   "spec": sf.spec.name, "n_ref_rpm": N_REF_RPM, "oa_ref_m2deg": OA_REF_M2DEG,
                    "n_points_used": len(data), "stats_in_sample": error_stats(pred - data.rgf),
                    **sf.stats, "code_commit": _git_commit()}
     model.provenance = prov
