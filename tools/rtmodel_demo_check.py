@@ -20,7 +20,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from residual_estimator_ros.paths import config_dir  # noqa: E402
+from residual_estimator_ros.paths import config_dir
 
 DEMO_INTAKE_DEG = (52.0, 42.0, 32.0)  # config/nodes/demo.yaml schedule.intake_phase_deg
 

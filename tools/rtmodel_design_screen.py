@@ -19,15 +19,14 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from residual_estimator_ros.rtmodel.fit import FitData, error_stats, fit_model  # noqa: E402
-from residual_estimator_ros.rtmodel.model import RtModel  # noqa: E402
-from residual_estimator_ros.rtmodel.overlap import ValveGear  # noqa: E402
-from residual_estimator_ros.rtmodel.smooth import SPECS, axis, fit_smooth, tabulate  # noqa: E402
-from residual_estimator_ros.rtmodel.sweep import read_records  # noqa: E402
+from residual_estimator_ros.rtmodel.fit import FitData, error_stats, fit_model
+from residual_estimator_ros.rtmodel.model import RtModel
+from residual_estimator_ros.rtmodel.overlap import ValveGear
+from residual_estimator_ros.rtmodel.smooth import SPECS, axis, fit_smooth, tabulate
+from residual_estimator_ros.rtmodel.sweep import read_records
 
 SPEEDS = [1000.0, 1500.0, 2000.0, 2500.0, 3000.0]
 
@@ -104,7 +103,8 @@ def main() -> int:
 
     def add(name: str, m: RtModel, note: str, n_fit: int) -> None:
         s = score(m, val)
-        rows.append({"design": name, "note": note, "n_fit": n_fit, **{k: s[k] for k in ("n", "mean", "rms", "max_abs")}})
+        rows.append({"design": name, "note": note, "n_fit": n_fit,
+                     **{k: s[k] for k in ("n", "mean", "rms", "max_abs")}})
         models[name] = m
         print(f"{name:38s} n_fit {n_fit:4d}  val rms {100 * s['rms']:.3f} bias {100 * s['mean']:+.3f} "
               f"max {100 * s['max_abs']:.2f} % RGF  ({note})", flush=True)

@@ -62,7 +62,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     p.add_argument("--lam", type=float, default=1e-4, help="neighbour smoothing weight (dimensionless)")
     p.add_argument("--max-rgf", type=float, default=None,
                    help="drop points with true RGF above this fraction (engine no longer runs there)")
-    p.add_argument("--smooth", default=None, metavar="SPEC",
+    p.add_argument("--smooth", default=None, metavar="TERMS",
                    help="coefficients as a smooth function of physical phaser inputs (rtmodel.smooth): a term set "
                         "name (overlap, overlap_rich, cam_poly) or auto (best on --validation), tabulated on "
                         "--tab-rpm-step x --tab-phase-step; the grid YAML gives the axis ranges")
@@ -251,7 +251,8 @@ def _cmd_fit_smooth(args, grid) -> int:
         else:
             score = entry["in_sample"]["rms"]
         comparison[f"{sp}/{fm}/ridge {rg:g}/max_rgf {cut}"] = entry
-        print(f"[fit] smooth {sp:10s} {fm:10s} ridge {rg:5.0e} max_rgf {cut} in-sample rms {100 * entry['in_sample']['rms']:.3f}"
+        print(f"[fit] smooth {sp:10s} {fm:10s} ridge {rg:5.0e} max_rgf {cut} in-sample rms "
+              f"{100 * entry['in_sample']['rms']:.3f}"
               + (f", validation rms {100 * score:.3f} max {100 * entry['validation']['all']['max_abs']:.2f}"
                  if val is not None else "") + " % RGF", file=sys.stderr)
         if best is None or score < best[0]:

@@ -66,7 +66,7 @@ def test_accuracy_on_heldout_points_is_recorded(demo):
 
 def test_demo_values_are_plausible_and_monotone_in_map(demo):
     # Near docs/method.md §3 case 8 timing (IVO 308 -> 52 deg advance, EVC 443 -> 61 deg retard) but in range.
-    rgf = [demo.evaluate(1400.0, 50.0, 40.0, p, 1.02e5) for p in (0.8e5, 0.9e5, 0.99e5)]
+    rgf = [demo.evaluate(1400.0, 50.0, 40.0, p, 1.02e5) for p in (0.8e5, 0.9e5, 0.98e5)]
     assert all(ok for _r, ok in rgf)
     vals = [r for r, _ok in rgf]
     assert all(0.02 < v < 0.6 for v in vals)

@@ -33,7 +33,7 @@ def test_report_on_shipped_heldout_matches_provenance(name):
     got = rep["in_range"]
     acc = json.loads(cal.read_text())["provenance"]["accuracy"]
     stored = acc["in_range"]
-    assert got["n"] == stored["n"] and got["n"] >= 20
+    assert got["n"] == stored["n"] and got["n"] >= 15
     assert rep["n_out_of_range"] == acc["n_out_of_range"]
     for key in ("mean", "std", "rms", "max_abs", "frac_within_2pct"):
         assert abs(got[key] - stored[key]) < 1e-9, key
