@@ -32,11 +32,12 @@ it calls allocate nothing and are compiled without reference counting (_nrt=Fals
 small table / gas-property helpers are inline="always". Unlike the core's crank loop (one
 call per substep on a few numbers), each call here does a whole network's work, so the
 reference counting was only ~1 % of a step and shedding it did not change the speed
-measurably. A step (GM case 8: 334 cells, ~3050 steps per cycle, ~85 us per step on this
-machine) is ~45 % pipe-cell updates (pipe1d.pipes_step: MUSCL-Hancock, HLLC, friction and
-wall heat), ~25 % the pipe-end / valve boundary solver (pipe1d.end_flux: exact wave curve
-and nozzle, Illinois root finding), ~20 % primitives (pipe1d.compute_primitives: Newton for
-T), ~10 % volumes, cylinders, recorder.
+measurably. A step (GM case 8: 334 cells, 32 pipe ends, ~2960 steps per cycle) is ~38 %
+pipe-cell updates (pipe1d.pipes_step: MUSCL-Hancock, HLLC, friction and wall heat), ~26 %
+the pipe-end / valve boundary solver (pipe1d.end_flux: exact wave curve and nozzle, Illinois
+root finding warm-started from the end's last two face pressures), ~23 % primitives
+(pipe1d.compute_primitives: closed-form T(e)), ~13 % volumes, cylinders, recorder
+(test/benchmarks/profile_testcell_kernel.py measures it).
 """
 
 from __future__ import annotations
@@ -58,7 +59,8 @@ from .layout import (C_BB_AREA, C_V_CREV, CREV_H, CREV_MA, CREV_MB, CREV_MF,
                      C_INT_END, C_MFUEL, C_OFF, C_PCRANK, C_PEXH_CELL, C_PINT_CELL, C_PORT_CELL,
                      C_PSI_EVO, C_PSI_IVC, C_SP, C_TC_CELL, C_TH0, C_THEAD, C_TLINER, C_TPIST, C_VD,
                      C_WA, C_WM, CH_CPEXH, CH_M, CH_MDE, CH_MDI, CH_P, CH_PEP, CH_PIP, CH_REXH, CH_T,
-                     CH_TEXH, CH_UEXH, CH_XB, CYCLE_ACCUMULATORS, E_BB, E_FUEL, E_PCOLL, E_PPLEN,
+                     CH_TEXH, CH_UEXH, CH_XB, CYCLE_ACCUMULATORS, E_BB, E_BB_E, E_FUEL, E_FUEL_E, E_PCOLL,
+                     E_PPLEN, E_QW, E_WORK,
                      E_SNK_E, E_SNK_M, E_SNK_MA, E_SNK_MB, E_SNK_MF, E_SRC_E, E_SRC_M, E_SRC_MA,
                      E_SRC_MB, E_STEPS, E_TIME, E_TPLEN, EC_PCOLL, EC_PPLEN, EC_TPLEN, EXH_IN,
                      EXH_IN_B, EXH_OUT, FUEL_IN, G_IVC, INT_IN, INT_IN_B, INT_OUT, INT_OUT_B,
@@ -112,7 +114,8 @@ class PipeGeometry(NamedTuple):
 class PipeState(NamedTuple):
     """Pipe state and per-step work arrays: q (NC, NQ) conserved, Tc (NC) temperature guess,
     W (NC, NW) primitives, WL/WR (NC, 5) face states, endF (2*npipe, NQ) end fluxes,
-    src (NC, NQ) sources, end_aout/end_ain (2*npipe) orifice areas per pipe end."""
+    src (NC, NQ) sources, end_aout/end_ain (2*npipe) orifice areas per pipe end, end_pf
+    (2*npipe, 2) each end's face pressure of the last two steps (the end solver's warm start)."""
 
     q: np.ndarray
     Tc: np.ndarray
@@ -123,6 +126,7 @@ class PipeState(NamedTuple):
     src: np.ndarray
     end_aout: np.ndarray
     end_ain: np.ndarray
+    end_pf: np.ndarray
 
 
 class GasArrays(NamedTuple):
@@ -419,6 +423,7 @@ def _port_injection(phi, omega, dt, cpar, cs, areac, dxc, W, src, par, R, cvt, e
             src[ic, 2] = rate * hf / vcell
             cs[k, FUEL_IN] += rate * dt
             eacc[E_FUEL] += rate * dt
+            eacc[E_FUEL_E] += rate * hf * dt
 
 
 @njit(cache=True, _nrt=False)
@@ -526,7 +531,7 @@ def _blowby_fraction(cp_k, cs_k, p, m, dt, T, r, g):
 
 
 @njit(cache=True, inline="always")
-def _crevice_exchange(k, cp_k, cs_k, vm, vU, vol_st):
+def _crevice_exchange(k, cp_k, cs_k, vm, vU, vol_st, eacc):
     """Gas between cylinder k and its crevice, so that the crevice holds p V_crev / (R T_piston).
     Gas enters with the cylinder's enthalpy and is cooled to the piston temperature at the
     cylinder gas's cp (the heat counts as wall heat); it returns with the crevice's mean
@@ -545,6 +550,7 @@ def _crevice_exchange(k, cp_k, cs_k, vm, vU, vol_st):
         q = dm * vol_st[k, VS_CP] * (vol_st[k, VS_T] - tw)
         vU[k] -= dm * h
         cs_k[QWALL] += q
+        eacc[E_QW] -= q
         vm[k, 0] -= dm * ya
         vm[k, 1] -= dm * yf
         vm[k, 2] -= dm * yb
@@ -585,6 +591,7 @@ def _burn(k, th_new, cpar, cs, vm, vU, eacc):
             vU[k] += dmf_inj * cpar[k, C_HFUEL]
             cs[k, FUEL_IN] += dmf_inj
             eacc[E_FUEL] += dmf_inj
+            eacc[E_FUEL_E] += dmf_inj * cpar[k, C_HFUEL]
             # burn with the air/fuel ratio of the burned-gas tables, so that the
             # products have exactly the tabulated composition (LHV released exactly)
             afr_b = cpar[k, C_AFR_TAB]
@@ -625,6 +632,7 @@ def _cylinders_step(phi, phi_new, dt, tstep, cpar, cs, vtab, altab, vm, vU, vV, 
         dw = 0.5 * (p + p_end) * (v_new - v_old)
         vU[k] -= dw
         cs_k[WORK] += dw
+        eacc[E_WORK] += dw
         if psi >= 180.0 and psi < 540.0:
             cs_k[WORK_GROSS] += dw   # compression + expansion strokes (gross work)
         closed = psi >= cp_k[C_PSI_IVC] and psi < cp_k[C_PSI_EVO]
@@ -644,8 +652,9 @@ def _cylinders_step(phi, phi_new, dt, tstep, cpar, cs, vtab, altab, vm, vU, vV, 
         qw = _wall_heat_rate(cp_k, cs_k, closed, p, T, v_old, _tab(altab, tstep, th_old))
         vU[k] -= qw * dt
         cs_k[QWALL] += qw * dt
+        eacc[E_QW] -= qw * dt
         if cp_k[C_V_CREV] > 0.0:
-            _crevice_exchange(k, cp_k, cs_k, vm, vU, vol_st)
+            _crevice_exchange(k, cp_k, cs_k, vm, vU, vol_st, eacc)
         if closed:
             _burn(k, th_new, cpar, cs, vm, vU, eacc)
             # blowby during the closed part (state before this step's blowby)
@@ -654,6 +663,7 @@ def _cylinders_step(phi, phi_new, dt, tstep, cpar, cs, vtab, altab, vm, vU, vV, 
             if frac != 0.0:
                 dm = frac * m
                 vU[k] -= frac * m * vol_st[k, VS_H]
+                eacc[E_BB_E] += frac * m * vol_st[k, VS_H]
                 vm[k, 0] -= frac * vm[k, 0]
                 vm[k, 1] -= frac * vm[k, 1]
                 vm[k, 2] -= frac * vm[k, 2]
@@ -692,6 +702,7 @@ def engine_cycle(run, pg, ps, gas, vol, cyl, out):
     pipe_c0, pipe_n, end_vol = borrow(pg.pipe_c0), borrow(pg.pipe_n), borrow(pg.end_vol)
     q, Tc, W, WL, WR = borrow(ps.q), borrow(ps.Tc), borrow(ps.W), borrow(ps.WL), borrow(ps.WR)
     endF, src, end_aout, end_ain = borrow(ps.endF), borrow(ps.src), borrow(ps.end_aout), borrow(ps.end_ain)
+    end_pf = borrow(ps.end_pf)
     par, R, cvt, et = borrow(gas.par), borrow(gas.R), borrow(gas.cvt), borrow(gas.et)
     vm, vU, vV, vT = borrow(vol.vm), borrow(vol.vU), borrow(vol.vV), borrow(vol.vT)
     vfixed, vhA, vtw, vol_st = borrow(vol.vfixed), borrow(vol.vhA), borrow(vol.vtw), borrow(vol.vol_st)
@@ -740,14 +751,16 @@ def engine_cycle(run, pg, ps, gas, vol, cyl, out):
         if dt > rem:
             dt = rem
         _port_injection(phi, omega, dt, cpar, cs, areac, dxc, W, src, par, R, cvt, et, eacc)
-        pipes_step(q, W, dt, dxc, areac, aLc, aRc, dhc, twc, fmc, htc, pipe_c0, pipe_n, end_vol,
-                   end_aout, end_ain, vol_st, par, R, cvt, et, endF, src, WL, WR, fscr)
+        eacc[E_QW] += pipes_step(q, W, dt, dxc, areac, aLc, aRc, dhc, twc, fmc, htc, pipe_c0, pipe_n, end_vol,
+                   end_aout, end_ain, vol_st, par, R, cvt, et, endF, src, WL, WR, fscr, end_pf)
         _volume_fluxes(dt, ncyl, cpar, cs, aLc, aRc, pipe_c0, pipe_n, end_vol, endF, vm, vU, vfixed,
                        eacc, mdi, mde)
         # ---- plenum / collector wall heat
         for v in range(ncyl, vm.shape[0]):
             if vfixed[v] == 0 and vhA[v] > 0.0:
-                vU[v] += vhA[v] * (vtw[v] - vT[v]) * dt
+                dq = vhA[v] * (vtw[v] - vT[v]) * dt
+                vU[v] += dq
+                eacc[E_QW] += dq
         phi_new = phi + omega * dt
         _cylinders_step(phi, phi_new, dt, tstep, cpar, cs, vtab, altab, vm, vU, vV, vT, vol_st, eacc)
         eacc[E_PPLEN] += vol_st[i_plen, VS_P] * dt

@@ -21,7 +21,10 @@ temperature-dependent mixture (gasmix). The scheme:
   nozzle into / out of the volume (constant-pressure jet), both flow
   directions, choking at the orifice and sonic limit at the pipe end. The same
   flux is applied to pipe and volume, so mass, species and energy are conserved
-  to round-off.
+  to round-off. Its root finder starts from a narrow bracket around the face pressure
+  extrapolated from the end's last two steps (the full bracket when that one does not hold
+  the sign change): the same root to the finder's tolerance in fewer residual
+  evaluations.
 """
 
 from __future__ import annotations
@@ -39,21 +42,28 @@ NQ = 5      # conserved variables per cell
 NW = 13     # primitive record: rho, u, p, ya, yf, a, gamma, e_off, R, cp, T, de/dya, de/dyf
 PR_GAS = 0.71  # Prandtl number used for wall heat transfer
 PR_COLBURN = PR_GAS ** (-2.0 / 3.0)  # Colburn factor Pr^(-2/3)
+# Reynolds number where the laminar 16/Re and Blasius 0.0791 Re^-0.25 friction factors cross
+RE_LAMINAR_BLASIUS = (16.0 / 0.0791) ** (4.0 / 3.0)
 
 
 # ---------------------------------------------------------------------------
 # primitives and time step
 # ---------------------------------------------------------------------------
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, error_model="numpy")
 def compute_primitives(q, Tc, W, par, R, cvt, et):
-    """Fill W (NC, NW) from q; updates the temperature guess Tc in place.
+    """Fill W (NC, NW) from q; Tc (the previous temperature) is the start of the table search
+    and gets the new temperature.
 
-    The gasmix formulas (mix_t_from_e, mix_e_cv, mix_r, stream_e_diff) fused into one pass that
-    looks the tables up once per Newton iterate and once at the solution: this is the hottest
-    loop of the test cell (every cell, every step), 10x faster than the calls one by one."""
+    The gasmix formulas (mix_t_from_e, mix_e_cv, mix_r, stream_e_diff) fused into one pass:
+    this is the hottest loop of the test cell (every cell, every step). cv is piecewise linear
+    in T, so within table interval j the mixture's e(T) is a quadratic, inverted in closed form
+    (the root that Newton's iteration of gasmix.mix_t_from_e converges to, to round-off): the
+    interval is found by comparing e with the node energies from the previous T's interval,
+    then one square root, and the same table entries give every property at the result."""
     nc = q.shape[0]
     t0 = par[0]
     dtt = par[1]
+    inv_dtt = 1.0 / dtt
     n = int(par[2])
     for i in range(nc):
         rho = q[i, 0]
@@ -63,59 +73,67 @@ def compute_primitives(q, Tc, W, par, R, cvt, et):
         yf = q[i, 4] * inv
         yb = 1.0 - ya - yf
         e = q[i, 2] * inv - 0.5 * u * u
+        if not (e == e and ya == ya and yf == yf):
+            for v in range(NW):      # NaN state: NaN out (the divergence guard stops the cycle)
+                W[i, v] = math.nan
+            Tc[i] = math.nan
+            continue
         T = Tc[i]
         if T < 100.0 or T > 5000.0 or T != T:
             T = 800.0
-        # Newton on the piecewise-quadratic e(T) (same iteration as gasmix.mix_t_from_e)
-        for _ in range(30):
-            x = (T - t0) / dtt
-            if x < 0.0:
-                x = 0.0
-            j = int(x)
-            if j > n - 2:
-                j = n - 2
-            s = x - j
-            cv0 = ya * cvt[0, j] + yf * cvt[1, j] + yb * cvt[2, j]
-            cv1 = ya * cvt[0, j + 1] + yf * cvt[1, j + 1] + yb * cvt[2, j + 1]
-            e0 = ya * et[0, j] + yf * et[1, j] + yb * et[2, j]
-            if T < t0:
-                ee = e0 + cv0 * (T - t0)
-                cv = cv0
-            else:
-                dT_ = s * dtt
-                cv = cv0 + (cv1 - cv0) * s
-                ee = e0 + cv0 * dT_ + 0.5 * (cv1 - cv0) * s * dT_
-            dT = (e - ee) / cv
-            T += dT
-            if T < 20.0:
-                T = 20.0
-            if abs(dT) < 1e-9 * T:
-                break
-        Tc[i] = T
-        # properties at the converged T: per-stream e and cv from one table look-up
-        x = (T - t0) / dtt
+        x = (T - t0) * inv_dtt
         if x < 0.0:
             x = 0.0
         j = int(x)
         if j > n - 2:
             j = n - 2
-        s = x - j
-        cva = cvt[0, j] + (cvt[0, j + 1] - cvt[0, j]) * s
-        cvf = cvt[1, j] + (cvt[1, j + 1] - cvt[1, j]) * s
-        cvb = cvt[2, j] + (cvt[2, j + 1] - cvt[2, j]) * s
-        if T < t0:
-            d = T - t0
-            ea = et[0, j] + cvt[0, j] * d
-            ef = et[1, j] + cvt[1, j] * d
-            eb = et[2, j] + cvt[2, j] * d
-            cva = cvt[0, j]
-            cvf = cvt[1, j]
-            cvb = cvt[2, j]
+        # table interval holding e: [node j, node j + 1) (the last one extrapolates upwards,
+        # the first one linearly downwards, as gasmix does)
+        for _ in range(n):
+            e0 = ya * et[0, j] + yf * et[1, j] + yb * et[2, j]
+            if e < e0 and j > 0:
+                j -= 1
+                continue
+            e1 = ya * et[0, j + 1] + yf * et[1, j + 1] + yb * et[2, j + 1]
+            if e >= e1 and j < n - 2:
+                j += 1
+                continue
+            break
+        cva0 = cvt[0, j]
+        cvf0 = cvt[1, j]
+        cvb0 = cvt[2, j]
+        dcva = cvt[0, j + 1] - cva0
+        dcvf = cvt[1, j + 1] - cvf0
+        dcvb = cvt[2, j + 1] - cvb0
+        cv0 = ya * cva0 + yf * cvf0 + yb * cvb0
+        de = e - (ya * et[0, j] + yf * et[1, j] + yb * et[2, j])
+        if de < 0.0:
+            # below the table (j = 0): e linear in T with cv of the first node
+            d = de / cv0
+            T = t0 + d
+            cva = cva0
+            cvf = cvf0
+            cvb = cvb0
+            ea = et[0, j] + cva0 * d
+            ef = et[1, j] + cvf0 * d
+            eb = et[2, j] + cvb0 * d
         else:
-            dT_ = s * dtt
-            ea = et[0, j] + cvt[0, j] * dT_ + 0.5 * (cvt[0, j + 1] - cvt[0, j]) * s * dT_
-            ef = et[1, j] + cvt[1, j] * dT_ + 0.5 * (cvt[1, j + 1] - cvt[1, j]) * s * dT_
-            eb = et[2, j] + cvt[2, j] * dT_ + 0.5 * (cvt[2, j + 1] - cvt[2, j]) * s * dT_
+            # e0 + cv0 d + k d^2 / 2 = e with k = dcv / dtt: d = 2 de / (cv0 + cv(T)),
+            # cv(T) = sqrt(cv0^2 + 2 k de) (no cancellation at k -> 0)
+            k = (ya * dcva + yf * dcvf + yb * dcvb) * inv_dtt
+            disc = cv0 * cv0 + 2.0 * k * de
+            if disc < 0.0:
+                disc = 0.0
+            d = 2.0 * de / (cv0 + math.sqrt(disc))
+            T = t0 + j * dtt + d
+            s = d * inv_dtt
+            cva = cva0 + dcva * s
+            cvf = cvf0 + dcvf * s
+            cvb = cvb0 + dcvb * s
+            ea = et[0, j] + cva0 * d + 0.5 * dcva * s * d
+            ef = et[1, j] + cvf0 * d + 0.5 * dcvf * s * d
+            eb = et[2, j] + cvb0 * d + 0.5 * dcvb * s * d
+        Tc[i] = T
         cv = ya * cva + yf * cvf + yb * cvb
         r = ya * R[0] + yf * R[1] + yb * R[2]
         cp = cv + r
@@ -136,7 +154,7 @@ def compute_primitives(q, Tc, W, par, R, cvt, et):
         W[i, 12] = ef - eb
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, error_model="numpy")
 def stable_dt(W, dxc, cfl):
     """CFL-limited time step (s) over all cells."""
     smax = 0.0
@@ -150,7 +168,7 @@ def stable_dt(W, dxc, cfl):
 # ---------------------------------------------------------------------------
 # HLLC
 # ---------------------------------------------------------------------------
-@njit(cache=True, _nrt=False)
+@njit(cache=True, inline="always")
 def _hllc(rl, ul, pl, yal, yfl, gl, eol, rr, ur, pr, yar, yfr, gr, eor, F):
     """HLLC flux for two primitive states; gamma and e_off per side."""
     al = math.sqrt(gl * pl / rl)
@@ -224,7 +242,7 @@ def _rho_behind(p, rk, pk, g):
     return rk * (p / pk) ** (1.0 / g)
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, error_model="numpy")
 def _p_wall(rk, uk, pk, ak, g):
     """Pressure at which the outward velocity uk is brought to rest (wall reflection)."""
     if uk <= 0.0:
@@ -252,7 +270,7 @@ def orifice_flux(p0, T0, pd, r, g):
     return orifice_mdot(p0, T0, r, g, pd, 1.0)
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, error_model="numpy")
 def _g_out(p, rk, uk, pk, ak, g, r, cp, Ap, aout, pv):
     """Outflow residual: pipe-side mass flow minus orifice capacity at face pressure p."""
     rf = _rho_behind(p, rk, pk, g)
@@ -263,7 +281,7 @@ def _g_out(p, rk, uk, pk, ak, g, r, cp, Ap, aout, pv):
     return rf * uf * Ap - aout * orifice_flux(p0, T0, pv, r, g)
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, error_model="numpy")
 def _g_in(p, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv):
     """Inflow residual: jet mass flow the pipe accepts at face pressure p minus orifice flow."""
     w = _fwave(p, rk, pk, ak, g) - uk   # inward face speed
@@ -274,7 +292,7 @@ def _g_in(p, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv):
     return rf * w * Ap - ain * orifice_flux(pv, Tv, p, rv, gv)
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, error_model="numpy")
 def _illinois_out(a, b, fa, fb, rk, uk, pk, ak, g, r, cp, Ap, aout, pv):
     side = 0
     c = a
@@ -302,7 +320,7 @@ def _illinois_out(a, b, fa, fb, rk, uk, pk, ak, g, r, cp, Ap, aout, pv):
     return c
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, error_model="numpy")
 def _illinois_in(a, b, fa, fb, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv):
     side = 0
     c = a
@@ -330,14 +348,38 @@ def _illinois_in(a, b, fa, fb, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv):
     return c
 
 
-@njit(cache=True, _nrt=False)
-def end_flux(Wi, dirn, Ap, aout, ain, pv, Tv, rv, gv, cpv, yav, yfv, hv, par, R, cvt, et, F):
+@njit(cache=True, inline="always")
+def _warm_bracket(pf_hist, a, b):
+    """A narrow bracket inside [a, b] around this end's face pressure extrapolated from its
+    last two steps, half-width the last step's change (at least 1e-7 relative); (0, 0)
+    without a history or outside [a, b]. The root finder started from it skips the sweeps
+    that narrow [a, b] (~7 residual evaluations from [a, b]); where it does not hold a sign
+    change the full bracket is used, so the root is the same one to the finder's tolerance."""
+    p1 = pf_hist[0]
+    p2 = pf_hist[1]
+    if p1 <= 0.0 or p2 <= 0.0:
+        return 0.0, 0.0
+    pp = 2.0 * p1 - p2
+    h = abs(p1 - p2)
+    if h < 1e-7 * p1:
+        h = 1e-7 * p1
+    lo = pp - h
+    hi = pp + h
+    if lo <= a or hi >= b:
+        return 0.0, 0.0
+    return lo, hi
+
+
+@njit(cache=True, _nrt=False, error_model="numpy")
+def end_flux(Wi, dirn, Ap, aout, ain, pv, Tv, rv, gv, cpv, yav, yfv, hv, par, R, cvt, et, F, pf_hist):
     """Flux (x-direction, per unit pipe area) at a pipe end coupled to a 0-D volume.
 
     Wi: primitive record of the end cell; dirn = +1 at a right end, -1 at a left end;
     Ap: pipe face area (m^2); aout/ain: effective orifice areas (m^2) for flow out of
     the pipe into the volume / from the volume into the pipe; volume state p, T, R,
     gamma, cp, composition and specific enthalpy hv (J/kg). F gets the 5 fluxes.
+    pf_hist (2): this end's face pressure (Pa) of the last two steps (0: none), the warm start
+    of the root finder (see _warm_bracket); updated here.
     Returns the mass flow into the volume (kg/s).
     """
     rk = Wi[0]
@@ -351,6 +393,7 @@ def end_flux(Wi, dirn, Ap, aout, ain, pv, Tv, rv, gv, cpv, yav, yfv, hv, par, R,
     yf = Wi[4]
     if aout <= 0.0 and ain <= 0.0:
         pw = _p_wall(rk, uk, pk, ak, g)
+        pf_hist[0] = pf_hist[1] = 0.0
         F[0] = 0.0
         F[1] = pw
         F[2] = 0.0
@@ -358,6 +401,7 @@ def end_flux(Wi, dirn, Ap, aout, ain, pv, Tv, rv, gv, cpv, yav, yfv, hv, par, R,
         F[4] = 0.0
         return 0.0
     if uk >= ak:  # supersonic outflow: the end state leaves unchanged
+        pf_hist[0] = pf_hist[1] = 0.0
         m = rk * uk
         e, cv = mix_e_cv(Wi[10], ya, yf, par, cvt, et)
         h0 = e + r * Wi[10] + 0.5 * uk * uk
@@ -373,15 +417,27 @@ def end_flux(Wi, dirn, Ap, aout, ain, pv, Tv, rv, gv, cpv, yav, yfv, hv, par, R,
         as_ = 2.0 / (g + 1.0) * (ak + 0.5 * (g - 1.0) * uk)
         ps = pk * (as_ / ak) ** (2.0 * g / (g - 1.0))
         plo = max(pv, ps)
-        glo = _g_out(plo, rk, uk, pk, ak, g, r, cp, Ap, aout, pv)
-        if glo <= 0.0 or plo >= pw:
-            pf = plo if plo < pw else pw
-        else:
-            ghi = _g_out(pw, rk, uk, pk, ak, g, r, cp, Ap, aout, pv)
-            if ghi >= 0.0:
-                pf = pw
+        pf = -1.0
+        lo, hi = _warm_bracket(pf_hist, plo, pw)
+        if lo > 0.0:
+            # the residual falls with p: a sign change in [lo, hi] is the root of [plo, pw]
+            flo = _g_out(lo, rk, uk, pk, ak, g, r, cp, Ap, aout, pv)
+            if flo > 0.0:
+                fhi = _g_out(hi, rk, uk, pk, ak, g, r, cp, Ap, aout, pv)
+                if fhi < 0.0:
+                    pf = _illinois_out(lo, hi, flo, fhi, rk, uk, pk, ak, g, r, cp, Ap, aout, pv)
+        if pf < 0.0:
+            glo = _g_out(plo, rk, uk, pk, ak, g, r, cp, Ap, aout, pv)
+            if glo <= 0.0 or plo >= pw:
+                pf = plo if plo < pw else pw
             else:
-                pf = _illinois_out(plo, pw, glo, ghi, rk, uk, pk, ak, g, r, cp, Ap, aout, pv)
+                ghi = _g_out(pw, rk, uk, pk, ak, g, r, cp, Ap, aout, pv)
+                if ghi >= 0.0:
+                    pf = pw
+                else:
+                    pf = _illinois_out(plo, pw, glo, ghi, rk, uk, pk, ak, g, r, cp, Ap, aout, pv)
+        pf_hist[1] = pf_hist[0]
+        pf_hist[0] = pf
         rf = _rho_behind(pf, rk, pk, g)
         uf = uk - _fwave(pf, rk, pk, ak, g)
         if uf < 0.0:
@@ -397,14 +453,26 @@ def end_flux(Wi, dirn, Ap, aout, ain, pv, Tv, rv, gv, cpv, yav, yfv, hv, par, R,
         F[4] = dirn * m * yf
         return m * Ap
     if pw < pv and ain > 0.0:
-        glo = _g_in(pw, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv)
-        ghi = _g_in(pv, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv)
-        if glo >= 0.0:
-            pf = pw
-        elif ghi <= 0.0:
-            pf = pv
-        else:
-            pf = _illinois_in(pw, pv, glo, ghi, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv)
+        pf = -1.0
+        lo, hi = _warm_bracket(pf_hist, pw, pv)
+        if lo > 0.0:
+            # the residual rises with p: a sign change in [lo, hi] is the root of [pw, pv]
+            flo = _g_in(lo, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv)
+            if flo < 0.0:
+                fhi = _g_in(hi, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv)
+                if fhi > 0.0:
+                    pf = _illinois_in(lo, hi, flo, fhi, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv)
+        if pf < 0.0:
+            glo = _g_in(pw, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv)
+            ghi = _g_in(pv, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv)
+            if glo >= 0.0:
+                pf = pw
+            elif ghi <= 0.0:
+                pf = pv
+            else:
+                pf = _illinois_in(pw, pv, glo, ghi, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv)
+        pf_hist[1] = pf_hist[0]
+        pf_hist[0] = pf
         w = _fwave(pf, rk, pk, ak, g) - uk
         if w < 0.0:
             w = 0.0
@@ -420,6 +488,7 @@ def end_flux(Wi, dirn, Ap, aout, ain, pv, Tv, rv, gv, cpv, yav, yfv, hv, par, R,
         F[4] = -dirn * m * yfv
         return -m * Ap
     # no flow possible in the favoured direction (that orifice is shut): wall
+    pf_hist[0] = pf_hist[1] = 0.0
     F[0] = 0.0
     F[1] = pw
     F[2] = 0.0
@@ -431,10 +500,10 @@ def end_flux(Wi, dirn, Ap, aout, ain, pv, Tv, rv, gv, cpv, yav, yfv, hv, par, R,
 # ---------------------------------------------------------------------------
 # one step of all pipes
 # ---------------------------------------------------------------------------
-@njit(cache=True, _nrt=False)   # allocates nothing: no reference counting of its arrays
+@njit(cache=True, _nrt=False, error_model="numpy")   # allocates nothing: no reference counting of its arrays
 def pipes_step(q, W, dt, dxc, areac, aLc, aRc, dhc, twc, fmc, htc,
                pipe_c0, pipe_n, end_vol, end_aout, end_ain,
-               vol_st, par, R, cvt, et, end_F, src, WL, WR, fscr):
+               vol_st, par, R, cvt, et, end_F, src, WL, WR, fscr, end_pf):
     """Advance every pipe by dt (s). W must hold the primitives of q.
 
     end_vol[2*k], end_vol[2*k+1]: volume index of pipe k's left/right end (-1 = wall);
@@ -443,15 +512,18 @@ def pipes_step(q, W, dt, dxc, areac, aLc, aRc, dhc, twc, fmc, htc,
     in the x direction per unit area; src (NC, 5) is an external source per unit volume
     and time (fuel injection), added to the cell update; WL, WR (NC, 5) and fscr (2, NQ) are
     scratch.
-    Returns nothing; volume fluxes are end_F * face area * dirn (positive into the volume).
+    Returns the wall heat into the gas over the step (J, all pipes; for the engine's energy
+    balance); volume fluxes are end_F * face area * dirn (positive into the volume).
     """
     npipe = pipe_c0.shape[0]
+    qwall_j = 0.0
     F = fscr[0]
     Fl = fscr[1]
     for k in range(npipe):
         c0 = pipe_c0[k]
         n = pipe_n[k]
         dx = dxc[c0]
+        c = 0.5 * dt / dx
         # predictor (half step) states at the left / right face of each cell
         for j in range(n):
             i = c0 + j
@@ -468,7 +540,6 @@ def pipes_step(q, W, dt, dxc, areac, aLc, aRc, dhc, twc, fmc, htc,
                 dp = _vl(p - W[i - 1, 2], W[i + 1, 2] - p)
                 dya = _vl(ya - W[i - 1, 3], W[i + 1, 3] - ya)
                 dyf = _vl(yf - W[i - 1, 4], W[i + 1, 4] - yf)
-            c = 0.5 * dt / dx
             a2 = W[i, 5] * W[i, 5]
             rb = rho - c * (u * dr + rho * du)
             ub = u - c * (u * du + dp / rho)
@@ -494,11 +565,11 @@ def pipes_step(q, W, dt, dxc, areac, aLc, aRc, dhc, twc, fmc, htc,
         vl_ = end_vol[2 * k]
         if vl_ < 0:
             end_flux(W[il], -1.0, aLc[il], 0.0, 0.0, 1.0, 1.0, 1.0, 1.4, 1.0, 0.0, 0.0, 0.0,
-                     par, R, cvt, et, Fl)
+                     par, R, cvt, et, Fl, end_pf[2 * k])
         else:
             end_flux(W[il], -1.0, aLc[il], end_aout[2 * k], end_ain[2 * k],
                      vol_st[vl_, 0], vol_st[vl_, 1], vol_st[vl_, 2], vol_st[vl_, 3], vol_st[vl_, 4],
-                     vol_st[vl_, 5], vol_st[vl_, 6], vol_st[vl_, 7], par, R, cvt, et, Fl)
+                     vol_st[vl_, 5], vol_st[vl_, 6], vol_st[vl_, 7], par, R, cvt, et, Fl, end_pf[2 * k])
         for v in range(NQ):
             end_F[2 * k, v] = Fl[v]
         # sweep faces left to right, updating cell j once its right flux is known
@@ -516,14 +587,15 @@ def pipes_step(q, W, dt, dxc, areac, aLc, aRc, dhc, twc, fmc, htc,
                 vr = end_vol[2 * k + 1]
                 if vr < 0:
                     end_flux(W[i], 1.0, aRc[i], 0.0, 0.0, 1.0, 1.0, 1.0, 1.4, 1.0, 0.0, 0.0, 0.0,
-                             par, R, cvt, et, F)
+                             par, R, cvt, et, F, end_pf[2 * k + 1])
                 else:
                     end_flux(W[i], 1.0, aRc[i], end_aout[2 * k + 1], end_ain[2 * k + 1],
                              vol_st[vr, 0], vol_st[vr, 1], vol_st[vr, 2], vol_st[vr, 3], vol_st[vr, 4],
-                             vol_st[vr, 5], vol_st[vr, 6], vol_st[vr, 7], par, R, cvt, et, F)
+                             vol_st[vr, 5], vol_st[vr, 6], vol_st[vr, 7], par, R, cvt, et, F,
+                             end_pf[2 * k + 1])
                 for v in range(NQ):
                     end_F[2 * k + 1, v] = F[v]
-            vol = areac[i] * dx
+            dtv = dt / (areac[i] * dx)    # dt / cell volume: one division for the five updates
             al = aLc[i]
             ar = aRc[i]
             rho = W[i, 0]
@@ -532,24 +604,29 @@ def pipes_step(q, W, dt, dxc, areac, aLc, aRc, dhc, twc, fmc, htc,
             T = W[i, 10]
             # wall friction and heat transfer (Fanning friction, Colburn analogy)
             dh = dhc[i]
-            # Sutherland; T*sqrt(T) and sqrt(sqrt(re)) instead of pow: same values, 3x cheaper
-            mu = 1.458e-6 * T * math.sqrt(T) / (T + 110.4)
-            re = rho * abs(u) * dh / mu
+            # Sutherland viscosity inside Re (one division); the laminar / Blasius maximum picked
+            # by Re against their crossing instead of computing both
+            re = rho * abs(u) * dh * (T + 110.4) / (1.458e-6 * T * math.sqrt(T))
             cf = 0.0
             if re > 1.0:
-                cf = max(16.0 / re, 0.0791 / math.sqrt(math.sqrt(re)))
+                if re < RE_LAMINAR_BLASIUS:
+                    cf = 16.0 / re
+                else:
+                    cf = 0.0791 / math.sqrt(math.sqrt(re))
             tau = 0.5 * cf * rho * u * abs(u)
             hcoef = 0.5 * cf * rho * abs(u) * W[i, 9] * PR_COLBURN * htc[i]
             perim_per_area = 4.0 / dh
-            sm = p * (ar - al) / vol - fmc[i] * tau * perim_per_area
+            sm = p * (ar - al) - fmc[i] * tau * perim_per_area * (areac[i] * dx)
             se = hcoef * (twc[i] - T) * perim_per_area
-            q[i, 0] += -dt * (ar * F[0] - al * Fl[0]) / vol + dt * src[i, 0]
-            q[i, 1] += -dt * (ar * F[1] - al * Fl[1]) / vol + dt * sm
-            q[i, 2] += -dt * (ar * F[2] - al * Fl[2]) / vol + dt * (se + src[i, 2])
-            q[i, 3] += -dt * (ar * F[3] - al * Fl[3]) / vol + dt * src[i, 3]
-            q[i, 4] += -dt * (ar * F[4] - al * Fl[4]) / vol + dt * src[i, 4]
+            q[i, 0] += -dtv * (ar * F[0] - al * Fl[0]) + dt * src[i, 0]
+            q[i, 1] += -dtv * (ar * F[1] - al * Fl[1] - sm)
+            q[i, 2] += -dtv * (ar * F[2] - al * Fl[2]) + dt * (se + src[i, 2])
+            qwall_j += dt * se * (areac[i] * dx)
+            q[i, 3] += -dtv * (ar * F[3] - al * Fl[3]) + dt * src[i, 3]
+            q[i, 4] += -dtv * (ar * F[4] - al * Fl[4]) + dt * src[i, 4]
             for v in range(NQ):
                 Fl[v] = F[v]
+    return qwall_j
 
 
 # ---------------------------------------------------------------------------
