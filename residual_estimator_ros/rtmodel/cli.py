@@ -10,7 +10,9 @@ eval    evaluate the model at one point
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import hashlib
+import itertools
 import json
 import sys
 from pathlib import Path
@@ -60,6 +62,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     p.add_argument("--lam", type=float, default=1e-4, help="neighbour smoothing weight (dimensionless)")
     p.add_argument("--max-rgf", type=float, default=None,
                    help="drop points with true RGF above this fraction (engine no longer runs there)")
+    p.add_argument("--smooth", default=None, metavar="TERMS",
+                   help="coefficients as a smooth function of physical phaser inputs (rtmodel.smooth): a term set "
+                        "name (overlap, overlap_rich, cam_poly) or auto (best on --validation), tabulated on "
+                        "--tab-rpm-step x --tab-phase-step; the grid YAML gives the axis ranges")
+    p.add_argument("--validation", nargs="+", default=None,
+                   help="--smooth: validation JSONL file(s): every choice (form, term set) is made on them")
+    p.add_argument("--test", nargs="+", default=None,
+                   help="--smooth: test JSONL file(s): only reported (provenance test_stats), never chosen on")
+    p.add_argument("--tab-rpm-step", type=float, default=250.0, help="--smooth: tabulated speed step, rpm")
+    p.add_argument("--tab-phase-step", type=float, default=5.0, help="--smooth: tabulated phaser step, crank deg")
     p.add_argument("--out", required=True, help="calibration JSON to write")
     p.add_argument("--json", action="store_true", help="print the fit summary as JSON")
 
@@ -119,7 +131,9 @@ def _cmd_map(args) -> int:
     return 0 if s.failed == 0 else 1
 
 
-def _load_data(paths: list[str]):
+def _load_data(paths: list[str], positive_work: bool = False):
+    """Header, FitData and file digests of sweep files (``positive_work``: drop points whose source
+    reports NMEP <= 0, which are not running operating points)."""
     from .fit import FitData
     from .sweep import read_records
 
@@ -131,6 +145,8 @@ def _load_data(paths: list[str]):
         if header is not None and h["source"] != header["source"]:
             raise SystemExit(f"rgf rtmodel fit: {p} comes from a different data source than {paths[0]}")
         header = h
+        if positive_work:
+            r = [x for x in r if not (x.get("ok") and x.get("meta", {}).get("nmep_pa", 1.0) <= 0)]
         recs += r
         files.append({"path": str(p), "sha256": _sha256(Path(p)), "records": len(r),
                       "failed": sum(not x.get("ok") for x in r), "code": h.get("code")})
@@ -144,6 +160,8 @@ def _cmd_fit(args) -> int:
     grid = MapGrid.load(args.grid)
     if args.from_bags:
         return _cmd_fit_bags(args, grid)
+    if args.smooth:
+        return _cmd_fit_smooth(args, grid)
     header, data, files = _load_data(args.data)
     test = None
     if args.heldout:
@@ -177,6 +195,94 @@ def _cmd_fit(args) -> int:
     print(json.dumps(summary) if args.json else
           f"wrote {args.out} ({model.calibration_id}): {n_used} of {len(data)} points used, in-sample std "
           f"{100 * st['std']:.3f} % RGF, max {100 * st['max_abs']:.2f} % RGF")
+    return 0
+
+
+RIDGES = (1e-8, 1e-5, 1e-3)  # --smooth with --validation: regularisation candidates, chosen there
+MAX_RGF_CANDIDATES = (None, 0.5)  # --smooth with --validation and no --max-rgf: fitted-RGF cutoffs, chosen there
+
+
+def _cmd_fit_smooth(args, grid) -> int:
+    """``fit --smooth``: smooth physical-input coefficients, chosen on validation, reported on test."""
+    from .fit import error_stats, evaluate_on
+    from .overlap import ValveGear
+    from .smooth import SPECS, axis, fit_smooth, tabulate
+
+    header, data_all, files = _load_data(args.data, positive_work=True)
+    sets = {}
+    for name in ("validation", "test"):
+        paths = getattr(args, name)
+        if paths:
+            h, d, f = _load_data(paths, positive_work=True)
+            if h["source"] != header["source"]:
+                raise SystemExit(f"rgf rtmodel fit: {name} files come from a different data source")
+            sets[name] = (d, f)
+    keys = {s: set(d.keys or []) for s, (d, _f) in sets.items()} | {"fit": set(data_all.keys or [])}
+    for a, b in (("fit", "validation"), ("fit", "test"), ("validation", "test")):
+        if keys.get(a, set()) & keys.get(b, set()):
+            raise SystemExit(f"rgf rtmodel fit: the {a} and {b} sets share points; they must be disjoint")
+    gear = ValveGear(grid.engine)
+    axes = (axis(grid.rpm[0], grid.rpm[-1], args.tab_rpm_step),
+            axis(grid.intake_phase_deg[0], grid.intake_phase_deg[-1], args.tab_phase_step),
+            axis(grid.exhaust_phase_deg[0], grid.exhaust_phase_deg[-1], args.tab_phase_step))
+    specs = list(SPECS) if args.smooth == "auto" else [args.smooth]
+    forms = ["flow_log", "flow_ratio", "flow"] if args.form == "auto" else [args.form]
+    for sp in specs:
+        if sp not in SPECS:
+            raise SystemExit(f"rgf rtmodel fit: unknown --smooth term set {sp!r}; choose auto or {sorted(SPECS)}")
+    val = sets.get("validation", (None, None))[0]
+    if len(specs) * len(forms) > 1 and val is None:
+        raise SystemExit("rgf rtmodel fit: --smooth auto / --form auto need --validation (choices are made there)")
+    ridges = [SPECS[specs[0]].ridge] if val is None else RIDGES
+    # the highest fitted RGF is a choice too: near-misfire points (RGF > 50 %, little work) can bend
+    # the fit away from the rest; the validation set decides (all its points count either way)
+    cutoffs = [args.max_rgf] if args.max_rgf is not None or val is None else list(MAX_RGF_CANDIDATES)
+    comparison, best = {}, None
+    for sp, fm, rg, cut in itertools.product(specs, forms, ridges, cutoffs):
+        spec = dataclasses.replace(SPECS[sp], ridge=rg)
+        data = data_all if cut is None else data_all.subset(data_all.rgf <= cut)
+        m = tabulate(fit_smooth(data, fm, spec, gear), gear, data, *axes)
+        entry = {"in_sample": m.provenance["fit"]["stats_in_sample"]}
+        if val is not None:
+            ev = evaluate_on(m, val)
+            entry["validation"] = {"all": ev["all"], "in_range": ev["in_range"],
+                                   "n_out_of_range": ev["n_out_of_range"]}
+            score = ev["all"]["rms"]
+        else:
+            score = entry["in_sample"]["rms"]
+        comparison[f"{sp}/{fm}/ridge {rg:g}/max_rgf {cut}"] = entry
+        print(f"[fit] smooth {sp:10s} {fm:10s} ridge {rg:5.0e} max_rgf {cut} in-sample rms "
+              f"{100 * entry['in_sample']['rms']:.3f}"
+              + (f", validation rms {100 * score:.3f} max {100 * entry['validation']['all']['max_abs']:.2f}"
+                 if val is not None else "") + " % RGF", file=sys.stderr)
+        if best is None or score < best[0]:
+            best = (score, sp, fm, rg, cut)
+    _s, sp, fm, rg, cut = best
+    data = data_all if cut is None else data_all.subset(data_all.rgf <= cut)
+    prov = {"grid": grid.to_dict(), "data_source": header["source"], "data_files": files,
+            "n_points_fit": len(data),
+            "split": {"fit": {"files": files, "n": len(data)},
+                      **{s: {"files": f, "n": len(d)} for s, (d, f) in sets.items()},
+                      "use": {"fit": "regression", "validation": "every choice (term set, form)",
+                              "test": "reported only"}},
+            "smooth_comparison": {"basis": "validation (all points)" if val is not None else "in_sample",
+                                  "results": comparison, "chosen": f"{sp}/{fm}/ridge {rg:g}/max_rgf {cut}"},
+            "max_rgf": cut}
+    model = tabulate(fit_smooth(data, fm, dataclasses.replace(SPECS[sp], ridge=rg), gear), gear, data, *axes,
+                     provenance=prov)
+    for s, (d, _f) in sets.items():
+        ev = evaluate_on(model, d)
+        model.provenance[f"{s}_stats"] = {"all": ev["all"], "in_range": ev["in_range"],
+                                          "n_out_of_range": ev["n_out_of_range"]}
+    model.save(args.out)
+    st = model.provenance["fit"]["stats_in_sample"]
+    test_st = model.provenance.get("test_stats", {}).get("in_range", error_stats([]))
+    summary = {"calibration": args.out, "calibration_id": model.calibration_id, "form": fm, "smooth": sp,
+               "n_points": len(data), "in_sample": st, "test_in_range": test_st}
+    print(json.dumps(summary) if args.json else
+          f"wrote {args.out} ({model.calibration_id}): smooth {sp} / {fm}, {len(data)} fit points, in-sample rms "
+          f"{100 * st['rms']:.3f} % RGF; test (reported only) in-range rms {100 * test_st['rms']:.3f} max "
+          f"{100 * test_st['max_abs']:.2f} % RGF")
     return 0
 
 
@@ -249,7 +355,7 @@ def _cmd_report(args) -> int:
     from .fit import FitData
     from .grid import MapGrid
     from .model import RtModel
-    from .report import accuracy_report, plot_report, public
+    from .report import accuracy_report, format_region_table, plot_report, public
     from .sources import source_from_description
     from .sweep import read_records, run_sweep
 
@@ -276,7 +382,12 @@ def _cmd_report(args) -> int:
             print(f"rgf rtmodel report: note: {path} comes from another data source than the fit "
                   f"({header['source'].get('kind')}); the error then includes the model-source mismatch",
                   file=sys.stderr)
+    # A point counts when the source converged with positive work (a test cell that makes no NMEP
+    # is not an operating point of the running domain).
+    no_work = [r for r in recs if r.get("ok") and r.get("meta", {}).get("nmep_pa", 1.0) <= 0]
+    recs = [r for r in recs if r not in no_work]
     rep = accuracy_report(model, FitData.from_records(recs))
+    rep["n_no_work"] = len(no_work)
     rep["heldout_files"] = [str(p) for p in paths]
     rep["heldout_sources"] = sources
     if args.plot:
@@ -289,9 +400,13 @@ def _cmd_report(args) -> int:
     if args.json:
         print(json.dumps(out, indent=1))
     else:
-        print(f"{model.calibration_id}: {out['n_heldout']} held-out points ({out['n_out_of_range']} clamped); "
-              f"in range: std {100 * out['std']:.3f} % RGF, max |err| {100 * out['max_abs']:.2f} % RGF, "
-              f"{100 * out['frac_within_2pct']:.1f} % within +/-2 %")
+        ir = out["in_range"]
+        cov = 1.0 - out["n_out_of_range"] / out["n_heldout"]
+        print(f"{model.calibration_id}: {out['n_heldout']} held-out points ({out['n_out_of_range']} clamped, "
+              f"coverage {100 * cov:.1f} %; {out['n_no_work']} without positive NMEP left out); "
+              f"in range: rms {100 * ir['rms']:.3f} bias {100 * ir['mean']:+.3f} std {100 * out['std']:.3f} "
+              f"max |err| {100 * out['max_abs']:.2f} % RGF, {100 * out['frac_within_2pct']:.1f} % within +/-2 %")
+        print(format_region_table(out["by_region"]))
     return 0
 
 
