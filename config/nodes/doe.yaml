@@ -1,8 +1,8 @@
 # `rgf doe --plan PLAN.yaml`: the graph that records a design-of-experiments session.
 # The plan (config/doe/*.yaml) replaces the test cell's schedule; everything else is here.
 # Engineering choices: the engine mean and two cylinders are estimated (as in the demo), so a
-# window is estimated before the next arrives; every window is recorded, the fit picks the
-# steady, converged ones.
+# window is estimated before the next arrives; every window is estimated (queued, see below)
+# and recorded, the fit picks the steady, converged ones.
 launch:
   nodes: [testcell, window, estimator, recorder]
   mode: single
@@ -18,6 +18,10 @@ rgf_testcell:
 rgf_estimator:
   ros__parameters:
     cylinders: [1, 4]
+    # a calibration session estimates every window, however loaded the machine (on-line nodes
+    # skip busy windows, which would make the fitted data depend on the load): queued, bounded
+    skip_when_busy: false
+    max_queued_windows: 64          # a whole session's windows (8 points x 3); beyond: counted drops
     startup_timeout_s: 900.0      # a first session on a fresh clone compiles the numba kernels (minutes under load)
 
 rgf_window:

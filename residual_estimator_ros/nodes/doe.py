@@ -22,6 +22,11 @@ from .graph import Graph, node_class
 from .launch import read_launch
 
 
+# the queued windows of a session are estimated after the last point (minutes on a loaded
+# machine); a hang guard, not a deadline
+DRAIN_MAX_S = 1800.0
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--plan", required=True, help="DOE plan YAML (config/doe/*.yaml)")
     parser.add_argument("--config", default="doe.yaml", help="launch/parameter file (default config/nodes/doe.yaml)")
@@ -95,7 +100,9 @@ def run(args: argparse.Namespace) -> int:
                 print(f"rgf doe: test cell {tc.state} ({seen['converged']} converged windows so far)",
                       file=sys.stderr, flush=True)
                 last_state = tc.state
-        graph.drain(stop)
+        if not stop.is_set():
+            print("rgf doe: the plan is done; estimating the windows still queued ...", file=sys.stderr, flush=True)
+        graph.drain(stop, max_s=DRAIN_MAX_S)
         ex.remove_node(mon)
         if tc.error:
             print(f"rgf doe: the test cell failed: {tc.error}", file=sys.stderr)
