@@ -2,10 +2,10 @@ rosbag2_bagfile_information:
   version: 9
   storage_identifier: mcap
   duration:
-    nanoseconds: 28550640332
+    nanoseconds: 27341709705
   starting_time:
-    nanoseconds_since_epoch: 1797119115238512848
-  message_count: 481
+    nanoseconds_since_epoch: 1797543301116606966
+  message_count: 475
   topics_with_message_count:
   - topic_metadata:
       name: /rgf/pressure
@@ -93,7 +93,7 @@ rosbag2_bagfile_information:
           sec: 9223372036
           nsec: 854775807
         avoid_ros_namespace_conventions: false
-      type_description_hash: RIHS01_56f7cbc3c6b7489108d57126936cf35cef77f5180e778ea1cdfa6b214cb97e98
+      type_description_hash: RIHS01_63febdad54a2751e6a5ce238868071e6ba8d60139829c2a75c60f72f033f1e02
     message_count: 12
   - topic_metadata:
       name: /rgf/realtime
@@ -115,7 +115,7 @@ rosbag2_bagfile_information:
           sec: 9223372036
           nsec: 854775807
         avoid_ros_namespace_conventions: false
-      type_description_hash: RIHS01_bdf2f5245533cfb06ebc9ef455809787ebd50914b1cd4c4dcaac4dce3ae4cc21
+      type_description_hash: RIHS01_be0490cd6288eca265ddacfa63c4dd9743ad7af469e7228d21efdc31239047cc
     message_count: 40
   - topic_metadata:
       name: /diagnostics
@@ -198,7 +198,7 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_5a8a36efb05fb25070fa0fb3810290c0e6cd4862b54a8fb975a1ee8dc55a333e
-    message_count: 145
+    message_count: 139
   compression_format: ''
   compression_mode: ''
   relative_file_paths:
@@ -206,9 +206,10 @@ rosbag2_bagfile_information:
   files:
   - path: case8_steady_0.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797119115238512848
+      nanoseconds_since_epoch: 1797543301116606966
     duration:
-      nanoseconds: 28550640332
-    message_count: 481
-  custom_data: {}
+      nanoseconds: 27341709705
+    message_count: 475
+  custom_data:
+    rgf.namespace: /
   ros_distro: jazzy
