@@ -220,7 +220,6 @@ def sub_dict(params: dict[str, Any], prefix: str) -> dict[str, Any]:
 def guarded(node, counter, fn: Callable) -> Callable:
     """Wrap a subscription callback: an unexpected exception is logged and counted
     (``internal_error``) instead of killing the executor, so one odd message cannot stop a node."""
-    import inspect
     import traceback
 
     def call(*args):
@@ -231,7 +230,14 @@ def guarded(node, counter, fn: Callable) -> Callable:
             node.get_logger().error(f"{fn.__name__} failed: {type(exc).__name__}: {exc}\n"
                                     f"{traceback.format_exc(limit=3)}", throttle_duration_sec=5.0)
 
-    # rclpy passes the message info only to callbacks that require two arguments: keep the arity
+    return with_arity_of(fn, call)
+
+
+def with_arity_of(fn: Callable, call: Callable) -> Callable:
+    """``call`` behind a callback taking the arguments ``fn`` requires: rclpy passes the message
+    info only to callbacks that require two arguments."""
+    import inspect
+
     required = [p for p in inspect.signature(fn).parameters.values() if p.default is inspect.Parameter.empty]
     if len(required) >= 2:
         return lambda msg, info: call(msg, info)
@@ -522,30 +528,14 @@ class _CountingPublisher:
 
 def _counting_callback(fn: Callable, counts: dict[str, int], topic: list[str]) -> Callable:
     """``fn`` counting each message under ``topic[0]`` (set once the subscription exists) once
-    the callback has returned (handled, not only taken); the arity is kept, since rclpy passes
-    the message info only to two-argument callbacks."""
-    import inspect
-
-    required = [p for p in inspect.signature(fn).parameters.values() if p.default is inspect.Parameter.empty]
-
-    def tick() -> None:
-        if topic:
-            counts[topic[0]] = counts.get(topic[0], 0) + 1
-
-    if len(required) >= 2:
-        def with_info(msg, info):
-            try:
-                return fn(msg, info)
-            finally:
-                tick()
-        return with_info
-
-    def plain(msg):
+    the callback has returned (handled, not only taken), with ``fn``'s arity."""
+    def call(*args):
         try:
-            return fn(msg)
+            return fn(*args)
         finally:
-            tick()
-    return plain
+            if topic:
+                counts[topic[0]] = counts.get(topic[0], 0) + 1
+    return with_arity_of(fn, call)
 
 
 class RgfNodeMixin:
