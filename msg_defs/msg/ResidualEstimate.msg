@@ -11,7 +11,7 @@ uint64 last_cycle             # last engine cycle of the window (inclusive), dim
 uint8 cylinder                # cylinder number 1..N, 0 = engine mean
 uint8 method                  # one of METHOD_*
 float64 rgf                   # residual gas fraction: burned gas at IVC (less EGR) / M_trap, as CO2 sampling counts it, fraction 0..1
-float64 rgf_sigma             # 1-sigma uncertainty of rgf from input uncertainties, fraction
+float64 rgf_sigma             # 1-sigma uncertainty of rgf, fraction: the inputs' part and the method's structural part in quadrature
 float64 rgf_no_fuel           # RGF with M_trap = M_air + M_resid (late-injection definition), fraction
 float64 rgf_burned            # equal to rgf (kept for readers of the older field), fraction
 float64 burned_gas_fraction   # total burned gas at IVC (residual + EGR) / M_trap, fraction

@@ -24,6 +24,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "the estimator's (shared: a lower bound of the error)")
     parser.add_argument("--cases-file", default=None,
                         help="other case file (YAML), e.g. config/heldout/gm42_l6_heldout.yaml")
+    parser.add_argument("--input-errors", type=int, default=None, metavar="SEED",
+                        help="give every input a random error from its 1-sigma (seeded per case): the "
+                             "calibration check of rgf_sigma (default: perfect inputs)")
     add_estimator_options(parser)
 
 
@@ -39,14 +42,16 @@ def run(args: argparse.Namespace) -> int:
     kw = config_kwargs(args)
     kw["compute_sigma"] = True
     rows = run_intrinsic(args.engine, cases, kw, args.cylinder, args.workers or None, args.record_dir,
-                         truth=args.truth, cases_file=args.cases_file)
+                         truth=args.truth, cases_file=args.cases_file, input_errors_seed=args.input_errors)
     if args.plot:
         what = "port-pressure method" if args.method == "port-pressure" else f"mode {args.mode}, pegging {args.pegging}"
         plot_intrinsic(rows, args.plot, f"{args.engine}: intrinsic error, {what}, {args.truth} truth")
     if args.json:
         print(json.dumps(rows, default=float, indent=1))
     else:
-        print(f"truth: {args.truth} (test-cell cylinder sub-models)")
+        inputs = ("perfect" if args.input_errors is None
+                  else f"random errors from their 1-sigma, seed {args.input_errors}")
+        print(f"truth: {args.truth} (test-cell cylinder sub-models); inputs: {inputs}")
         print(f"{'case':>5} {'true %':>8} {'est %':>8} {'err %':>7} {'Fox %':>7}  status")
         for r in rows:
             print(f"{r['case']:>5} {100 * r['rgf_true']:8.2f} {100 * r['rgf_est']:8.2f} "

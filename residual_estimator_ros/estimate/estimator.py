@@ -78,7 +78,8 @@ from residual_estimator_ros.estimate import plausibility as plaus
 from residual_estimator_ros.estimate.options import Method, Pegging, ResidMode, option_values, parse_option
 from residual_estimator_ros.estimate.simadapter import Controls, SimAdapter, SimOutput
 from residual_estimator_ros.estimate.uncertainty import (
-    apply_perturbation, combine_sigma, default_sigmas, parameters_for)
+    MODEL_STRUCTURE, MODEL_STRUCTURE_SIGMA_RGF, apply_perturbation, combine_sigma, default_sigmas, parameters_for,
+    total_sigma)
 from residual_estimator_ros.estimate.unknowns import (
     AIRFLOW_MISMATCH, EXHAUST_TEMPERATURE_MISMATCH_K, LAYOUT_PORT_PRESSURE, LN_HT_EXH, P_INT, PEG,
     POLYC_MISMATCH, PRESSURE_MISMATCH_PA, RESID, Unknown, cylinder_pressure_layout)
@@ -159,6 +160,9 @@ class EstimatorConfig:
     fallbacks: tuple[dict, ...] = ({"bc_max_area_scale": 30.0}, {"resid_mode": "c"}, {"resid_mode": "a"})
     compute_sigma: bool = True
     sigmas: dict[str, float] | None = None   # 1-sigma input uncertainties; None = docs/method.md §3 defaults
+    # 1-sigma of the method's structural error, fraction RGF, added in quadrature to the input
+    # part (uncertainty.MODEL_STRUCTURE_SIGMA_RGF: from the decision set's intrinsic error)
+    model_structure_sigma_rgf: float = MODEL_STRUCTURE_SIGMA_RGF
     # reuse the previous window's input sensitivities at the same operating point (faster,
     # but the published 1-sigma is then not this window's own): off by default
     reuse_sensitivities: bool = False
@@ -174,6 +178,9 @@ class EstimatorConfig:
         self.resid_mode = parse_option(ResidMode, self.resid_mode, "resid_mode")
         self.pegging = parse_option(Pegging, self.pegging, "pegging")
         plaus.PlausibilityConfig.from_dict(self.plausibility)
+        if not 0.0 <= self.model_structure_sigma_rgf < 1.0:   # also refuses NaN
+            raise ValueError(f"model_structure_sigma_rgf: a 1-sigma fraction RGF in [0, 1), "
+                             f"got {self.model_structure_sigma_rgf!r}")
 
 
 @dataclass
@@ -221,6 +228,7 @@ class Estimate:
     rgf_last_iterate: float = _NAN           # diagnostic only when not converged
     max_mismatch_ratio: float = _NAN         # largest |target mismatch| / tolerance
     sigma_reused: bool = False                # sensitivities taken from the warm-start estimate
+    rgf_sigma_inputs: float = _NAN            # the inputs' part of rgf_sigma (without the structural part)
     # ``rgf`` is the residual as burned species at IVC (less EGR) / trapped mass: what CO2
     # sampling (docs/method.md §5) and the test cell count. ``rgf_not_fresh`` counts unburned
     # mixture carried over from the previous cycle as residual too ("not fresh this cycle"),
@@ -793,7 +801,10 @@ class ResidualEstimator:
                 sens = self._sensitivities(sol.prob, sol.fit.u, sol.fit.r, sol.fit.out, sol.fit.jac)
             est.solver_state.sens = sens
             sig = self.config.sigmas or default_sigmas(self.config.method, self.engine)
-            est.rgf_sigma, est.rgf_sigma_contributions = combine_sigma(sens, sig)
+            est.rgf_sigma_inputs, est.rgf_sigma_contributions = combine_sigma(sens, sig)
+            ms = self.config.model_structure_sigma_rgf
+            est.rgf_sigma_contributions[MODEL_STRUCTURE] = ms
+            est.rgf_sigma = total_sigma(est.rgf_sigma_inputs, ms)
         except (_Failure, ValueError) as exc:
             est.status = f"{est.status}; uncertainty not available: {exc}"
 

@@ -10,6 +10,7 @@ import math
 import os
 import sys
 import time
+import zlib
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from typing import Any
 
@@ -42,8 +43,27 @@ def fox_for_window(engine: Any, w: Window, fuel: str = "gasoline") -> float:
     return fox_rgf(of, w.rpm, w.map_pa, w.pexh_pa, phi, engine.geometry.compression_ratio)
 
 
+def _input_errors(seed: int | None, case: str, cfg: EstimatorConfig, eng: Any) -> dict[str, float]:
+    """Random input errors of a case (empty without a seed): each input normal with its 1-sigma,
+    seeded by (seed, case) so a case draws the same errors in any process and order."""
+    if seed is None:
+        return {}
+    from residual_estimator_ros.estimate.uncertainty import default_sigmas, draw_input_errors
+
+    method = cfg.method.value
+    rng = np.random.default_rng([int(seed), zlib.crc32(str(case).encode())])
+    return draw_input_errors(rng, cfg.sigmas or default_sigmas(method, eng), method)
+
+
+def _perturbed(w: Window, model: dict[str, float], errors: dict[str, float]) -> tuple[Window, dict[str, float]]:
+    """The window and model assumptions with every drawn input error applied."""
+    for name, d in errors.items():
+        w, model = apply_perturbation(w, model, name, d)
+    return w, model
+
+
 def _intrinsic_case(args: tuple) -> dict:
-    engine_name, case, cfg_kw, cylinder, record_dir, truth_model, cases_file = args
+    engine_name, case, cfg_kw, cylinder, record_dir, truth_model, cases_file, seed = args
     from residual_estimator_ros.physics.engine_config import load_engine
 
     t0 = time.perf_counter()
@@ -66,7 +86,10 @@ def _intrinsic_case(args: tuple) -> dict:
             os.makedirs(record_dir, exist_ok=True)
             rec.save(path)
     w, truth = window_from_record(rec, cylinder=cylinder)
-    est = ResidualEstimator(eng, EstimatorConfig(**cfg_kw)).estimate(w)
+    cfg = EstimatorConfig(**cfg_kw)
+    errors = _input_errors(seed, case, cfg, eng)
+    w_est, model = _perturbed(w, dict(cfg.model), errors)
+    est = ResidualEstimator(eng, cfg).estimate(w_est, model=model)
     try:
         fox = fox_for_window(eng, w)
     except (ValueError, AttributeError) as exc:
@@ -79,6 +102,7 @@ def _intrinsic_case(args: tuple) -> dict:
         "truth_model": truth_model, "rgf_true": truth.rgf, "rgf_est": est.rgf, "error": est.rgf - truth.rgf,
         "rgf_est_not_fresh": est.rgf_not_fresh, "error_not_fresh": est.rgf_not_fresh - truth.rgf,
         "converged": est.converged, "status": est.status, "rgf_sigma": est.rgf_sigma,
+        "rgf_sigma_inputs": est.rgf_sigma_inputs, "input_errors": errors,
         "rgf_fox": fox, "fox_error": fox - truth.rgf, "pegging_offset_pa": est.pegging_offset_pa,
         "pegging_offset_true_pa": truth.pegging_offset_pa, "iterations": est.iterations,
         "simulations": est.simulations, "estimate_s": est.elapsed_s, "total_s": time.perf_counter() - t0,
@@ -104,15 +128,21 @@ def _breathing(rec: Any, eng: Any) -> dict:
 
 def run_intrinsic(engine_name: str, cases: list[str], cfg_kw: dict, cylinder: int = 0,
                   workers: int | None = None, record_dir: str | None = None,
-                  truth: str = "independent", cases_file: str | None = None) -> list[dict]:
+                  truth: str = "independent", cases_file: str | None = None,
+                  input_errors_seed: int | None = None) -> list[dict]:
     """Intrinsic-error study over the given cases with a process pool; rows in case order.
+
+    ``input_errors_seed``: give every input a random error drawn from its 1-sigma (seeded per
+    case) before estimating, so the error is what a user meets and the published 1-sigma
+    (inputs and structure) can be checked for calibration; None = perfect inputs.
 
     ``record_dir``: cache of the test-cell records (written on the first run, read after by
     runs of the same model: the file name carries testcell.fingerprint.model_fingerprint())."""
     workers = workers or os.cpu_count() or 1
     rows: list[dict] = []
-    jobs = [(engine_name, c, cfg_kw, cylinder, record_dir, truth, cases_file) for c in cases]
-    progress(f"intrinsic study: {len(jobs)} cases on {workers} processes, {truth} truth")
+    jobs = [(engine_name, c, cfg_kw, cylinder, record_dir, truth, cases_file, input_errors_seed) for c in cases]
+    inputs = "perfect inputs" if input_errors_seed is None else f"random input errors, seed {input_errors_seed}"
+    progress(f"intrinsic study: {len(jobs)} cases on {workers} processes, {truth} truth, {inputs}")
     if workers == 1:
         for j in jobs:
             rows.append(_intrinsic_case(j))

@@ -19,6 +19,11 @@ as sigma), except where a parameter states its own ``sigma``: the compression ra
 production engine is known to about +/-0.1 (tolerance stack of bore, stroke, deck and
 chamber volume), not the study's +/-1.0. The engine file overrides any of them in its
 ``input_uncertainty:`` section (parameter name -> 1-sigma in the parameter's unit).
+
+The published 1-sigma adds, in quadrature, the method's own structural error: what the
+estimator misses with perfect inputs (``MODEL_STRUCTURE_SIGMA_RGF``). Without it the 1-sigma
+only says how far the inputs can move the estimate, and far fewer than 68 % of the errors
+fell inside it on the held-out points.
 """
 
 from __future__ import annotations
@@ -176,6 +181,25 @@ def apply_perturbation(window, model: dict[str, float], name: str, delta: float)
     m = dict(model)
     m[name] = m.get(name, 0.0) + delta
     return window, m
+
+
+# 1-sigma of the estimator's structural error, fraction RGF. Estimated on the fit/decision set
+# only: the RMS intrinsic error (perfect inputs) over the 26 GM paper cases, independent truth
+# (docs/results/intrinsic_gm42_l6.json). The held-out sets check it (coverage), never set it.
+MODEL_STRUCTURE_SIGMA_RGF = 0.0102
+MODEL_STRUCTURE = "model_structure"   # its key in Estimate.rgf_sigma_contributions
+
+
+def total_sigma(input_sigma: float, model_sigma: float) -> float:
+    """Published 1-sigma RGF: the input part and the structural part in quadrature."""
+    return float(np.hypot(input_sigma, model_sigma))
+
+
+def draw_input_errors(rng: np.random.Generator, sigmas: dict[str, float], method: str) -> dict[str, float]:
+    """One random error per applicable input, normal with its 1-sigma (own units), in the
+    registry's order: the inputs of a calibration check of the published 1-sigma."""
+    return {p.name: float(rng.normal(0.0, sigmas[p.name])) for p in parameters_for(method)
+            if sigmas.get(p.name, 0.0) > 0.0}
 
 
 def combine_sigma(sensitivities: dict[str, float], sigmas: dict[str, float]) -> tuple[float, dict[str, float]]:

@@ -76,8 +76,15 @@ def test_uncertainty_shrinks_with_input_uncertainty(engine, windows):
     sig = default_sigmas()
     full = ResidualEstimator(engine, EstimatorConfig(sigmas=sig)).estimate(w)
     assert full.converged and 0.0 < full.rgf_sigma < 0.05
+    # the published 1-sigma is the inputs' part and the structural part in quadrature
+    ms = full.rgf_sigma_contributions["model_structure"]
+    assert ms == EstimatorConfig().model_structure_sigma_rgf > 0.0
+    assert full.rgf_sigma == pytest.approx(math.hypot(full.rgf_sigma_inputs, ms), rel=1e-12)
+    inputs = [v for k, v in full.rgf_sigma_contributions.items() if k != "model_structure"]
+    assert full.rgf_sigma_inputs == pytest.approx(math.sqrt(sum(v * v for v in inputs)), rel=1e-12)
     half = ResidualEstimator(engine, EstimatorConfig(sigmas={k: v / 2 for k, v in sig.items()})).estimate(w)
-    assert half.rgf_sigma < 0.75 * full.rgf_sigma
+    assert half.rgf_sigma_inputs < 0.75 * full.rgf_sigma_inputs
+    assert half.rgf_sigma == pytest.approx(math.hypot(half.rgf_sigma_inputs, ms), rel=1e-12)
     # the linearised airflow sensitivity agrees with a full re-solve
     e = ResidualEstimator(engine, EstimatorConfig(compute_sigma=False))
     nominal = e.estimate(w)

@@ -57,3 +57,29 @@ def test_sensitivity_plot_shows_failed_perturbations(tmp_path):
     out = tmp_path / "s.png"
     plot_sensitivity({"summary": summary}, str(out), "t", autopeg=True)
     assert out.stat().st_size > 1000
+
+
+def test_case_input_errors_do_not_depend_on_order_or_process():
+    """A case draws its errors from (seed, case): the same in any process and order, others per
+    case, none without a seed; applying them moves exactly the drawn window fields."""
+    import dataclasses
+
+    import numpy as np
+
+    from residual_estimator_ros.estimate.estimator import EstimatorConfig
+    from residual_estimator_ros.estimate.studies import _input_errors, _perturbed
+    from residual_estimator_ros.estimate.window import Window
+    from residual_estimator_ros.physics.engine_config import load_engine
+
+    eng = load_engine("gm42_l6")
+    cfg = EstimatorConfig()
+    a8 = _input_errors(3, "8", cfg, eng)
+    assert _input_errors(3, "10", cfg, eng) != a8
+    assert _input_errors(3, "8", cfg, eng) == a8 and _input_errors(None, "8", cfg, eng) == {}
+    w = Window(theta_start_deg=-360.0, theta_step_deg=0.5, pressure_pa=np.linspace(1e4, 1e5, 1440),
+               map_pa=0.9e5, pexh_pa=1.01e5, t_int_k=298.0, t_exh_tc_k=880.0, airflow_cyl_kg_s=4e-3,
+               rpm=1400.0, afr=14.6)
+    w2, model = _perturbed(w, {}, {"t_exh": 12.0, "airflow": 0.01, "ht_cyl": 0.05})
+    assert w2.t_exh_tc_k == 892.0 and w2.airflow_cyl_kg_s == pytest.approx(4.04e-3, rel=1e-12)
+    assert model == {"ht_cyl": 0.05}
+    assert dataclasses.replace(w2, t_exh_tc_k=880.0, airflow_cyl_kg_s=4e-3).map_pa == w.map_pa

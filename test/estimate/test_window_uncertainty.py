@@ -50,3 +50,34 @@ def test_perturbations_and_combination():
     assert s == pytest.approx(0.5) and c["b"] == pytest.approx(0.3)
     assert all(p.kind in ("window", "model") for p in PARAMETERS)
     assert dataclasses.is_dataclass(w)
+
+
+def test_random_input_errors_follow_their_sigmas():
+    """The calibration check's draws: one per applicable input, normal with its 1-sigma, the same
+    for the same seed; over many draws their spread is the stated 1-sigma."""
+    from residual_estimator_ros.estimate.uncertainty import draw_input_errors
+
+    sig = default_sigmas()
+    a = draw_input_errors(np.random.default_rng(7), sig, "cylinder-pressure")
+    assert a == draw_input_errors(np.random.default_rng(7), sig, "cylinder-pressure")
+    assert set(a) == {p.name for p in parameters_for("cylinder-pressure") if sig[p.name] > 0}
+    assert a != draw_input_errors(np.random.default_rng(8), sig, "cylinder-pressure")
+    rng = np.random.default_rng(1)
+    draws = [draw_input_errors(rng, sig, "cylinder-pressure") for _ in range(4000)]
+    for name in ("airflow", "t_exh", "compression_ratio"):
+        x = np.array([d[name] for d in draws])
+        assert np.std(x) == pytest.approx(sig[name], rel=0.05), name
+        assert abs(np.mean(x)) < 0.05 * sig[name], name
+    assert "t_exh" not in draw_input_errors(rng, {**sig, "t_exh": 0.0}, "cylinder-pressure")
+
+
+def test_total_sigma_and_its_config():
+    from residual_estimator_ros.estimate.estimator import EstimatorConfig
+    from residual_estimator_ros.estimate.uncertainty import MODEL_STRUCTURE_SIGMA_RGF, total_sigma
+
+    assert total_sigma(0.003, 0.004) == pytest.approx(0.005, rel=1e-12)
+    assert total_sigma(0.003, 0.0) == 0.003
+    assert EstimatorConfig().model_structure_sigma_rgf == MODEL_STRUCTURE_SIGMA_RGF
+    for bad in (-0.01, float("nan"), 1.5):
+        with pytest.raises(ValueError, match="model_structure_sigma_rgf"):
+            EstimatorConfig(model_structure_sigma_rgf=bad)
