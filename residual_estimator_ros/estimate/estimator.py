@@ -163,6 +163,9 @@ class EstimatorConfig:
     # 1-sigma of the method's structural error, fraction RGF, added in quadrature to the input
     # part (uncertainty.MODEL_STRUCTURE_SIGMA_RGF: from the decision set's intrinsic error)
     model_structure_sigma_rgf: float = MODEL_STRUCTURE_SIGMA_RGF
+    # an input whose linearised 1-sigma contribution exceeds this (fraction RGF) is re-solved
+    # at +/- its 1-sigma (two warm estimates) and the re-solved sensitivity used; inf = never
+    sigma_verify_rgf: float = 0.01
     # reuse the previous window's input sensitivities at the same operating point (faster,
     # but the published 1-sigma is then not this window's own): off by default
     reuse_sensitivities: bool = False
@@ -799,14 +802,54 @@ class ResidualEstimator:
                 est.sigma_reused = True
             else:
                 sens = self._sensitivities(sol.prob, sol.fit.u, sol.fit.r, sol.fit.out, sol.fit.jac)
-            est.solver_state.sens = sens
             sig = self.config.sigmas or default_sigmas(self.config.method, self.engine)
+            if not est.sigma_reused:
+                sens = self._verified_sensitivities(est, sol, sens, sig)
+            est.solver_state.sens = sens
             est.rgf_sigma_inputs, est.rgf_sigma_contributions = combine_sigma(sens, sig)
             ms = self.config.model_structure_sigma_rgf
             est.rgf_sigma_contributions[MODEL_STRUCTURE] = ms
             est.rgf_sigma = total_sigma(est.rgf_sigma_inputs, ms)
         except (_Failure, ValueError) as exc:
             est.status = f"{est.status}; uncertainty not available: {exc}"
+
+    def _verified_sensitivities(self, est: Estimate, sol: _Solution, sens: dict[str, float],
+                                sig: dict[str, float]) -> dict[str, float]:
+        """The linearised sensitivities, with every input whose 1-sigma contribution exceeds
+        ``sigma_verify_rgf`` re-computed by warm re-solves at +/- its 1-sigma: near a poorly
+        conditioned fit (large overlap, stalls nearby) the implicit-function derivative can be
+        tens of times the re-solved one. The status names the inputs re-solved."""
+        lim = self.config.sigma_verify_rgf
+        out = dict(sens)
+        redone = []
+        for name, d in sens.items():
+            if abs(d) * sig.get(name, 0.0) <= lim:
+                continue
+            d2 = self._resolved_sensitivity(est, sol, name, sig[name])
+            if d2 is not None:
+                out[name] = d2
+                redone.append(f"{name} {100 * abs(d) * sig[name]:.2f} -> {100 * abs(d2) * sig[name]:.2f} %")
+        if redone:
+            est.status = f"{est.status}; 1-sigma re-solved (linearised -> re-solved): {', '.join(redone)}"
+        return out
+
+    def _resolved_sensitivity(self, est: Estimate, sol: _Solution, name: str, h: float) -> float | None:
+        """dRGF/dx of one input from warm re-solves at x +/- h: central when both converge,
+        one-sided when one does, None when neither (the linearised value then stands)."""
+        rgf: dict[float, float] = {}
+        for s in (1.0, -1.0):
+            w2, m2 = apply_perturbation(sol.prob.w, sol.prob.model, name, s * h)
+            n_sims, n_cycles = self.adapter.n_sims, self.adapter.n_cycles   # _estimate_once resets them
+            r = self._estimate_once(w2, est, m2, compute_sigma=False)
+            self.adapter.n_sims += n_sims
+            self.adapter.n_cycles += n_cycles
+            if r.converged:
+                rgf[s] = r.rgf
+        if len(rgf) == 2:
+            return (rgf[1.0] - rgf[-1.0]) / (2.0 * h)
+        for s, v in rgf.items():
+            return s * (v - est.rgf) / h
+        return None
 
     def _sub(self, overrides: dict) -> "ResidualEstimator":
         """This estimator with some config fields overridden (sharing the simulation)."""

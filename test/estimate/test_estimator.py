@@ -167,3 +167,32 @@ def test_ht_multiplier_held_at_either_bound(engine, sim, bounds):
     assert "held at its bound" in est.status
     # more pipe heat transfer than the truth's: the simulated thermocouple reads cold, and hot with less
     assert (est.exhaust_temperature_mismatch_k < 0) == (near > 1.6)
+
+
+def test_large_linearised_sensitivity_is_re_solved(engine, windows, monkeypatch):
+    """A 1-sigma contribution above sigma_verify_rgf is re-computed by warm re-solves at +/- its
+    1-sigma. Where the fit is well conditioned both ways agree; a linearised value made 50 times
+    too large (as the implicit-function derivative can be near a poorly conditioned fit) is
+    replaced by the re-solved one, and the status says so."""
+    w, _ = windows["eivc6"]
+    sig = {"airflow": 0.01, "t_exh": 20.0, "compression_ratio": 0.1}
+    lin = ResidualEstimator(engine, EstimatorConfig(sigmas=sig, sigma_verify_rgf=math.inf)).estimate(w)
+    allv = ResidualEstimator(engine, EstimatorConfig(sigmas=sig, sigma_verify_rgf=0.0)).estimate(w)
+    assert lin.converged and allv.converged and "re-solved" not in lin.status
+    assert "re-solved" in allv.status and allv.rgf == lin.rgf
+    for k in sig:
+        assert allv.rgf_sigma_contributions[k] == pytest.approx(lin.rgf_sigma_contributions[k], rel=0.3, abs=5e-4), k
+
+    real = ResidualEstimator._sensitivities
+
+    def inflated(self, *a, **kw):
+        s = real(self, *a, **kw)
+        s["airflow"] *= 50.0
+        return s
+
+    monkeypatch.setattr(ResidualEstimator, "_sensitivities", inflated)
+    fixed = ResidualEstimator(engine, EstimatorConfig(sigmas=sig)).estimate(w)
+    assert fixed.converged and "re-solved" in fixed.status and "airflow" in fixed.status
+    assert fixed.rgf_sigma_contributions["airflow"] == pytest.approx(lin.rgf_sigma_contributions["airflow"],
+                                                                     rel=0.3, abs=5e-4)
+    assert fixed.simulations > lin.simulations     # the re-solves are counted
