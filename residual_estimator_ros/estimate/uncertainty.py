@@ -195,10 +195,24 @@ def total_sigma(input_sigma: float, model_sigma: float) -> float:
     return float(np.hypot(input_sigma, model_sigma))
 
 
+DRAW_TRUNCATION_SIGMAS = 2.0   # draws beyond +/- 2 sigma are drawn again
+
+
+def _truncated_normal(rng: np.random.Generator) -> float:
+    """Standard normal truncated at +/- DRAW_TRUNCATION_SIGMAS (by rejection)."""
+    while True:
+        x = float(rng.standard_normal())
+        if abs(x) <= DRAW_TRUNCATION_SIGMAS:
+            return x
+
+
 def draw_input_errors(rng: np.random.Generator, sigmas: dict[str, float], method: str) -> dict[str, float]:
-    """One random error per applicable input, normal with its 1-sigma (own units), in the
-    registry's order: the inputs of a calibration check of the published 1-sigma."""
-    return {p.name: float(rng.normal(0.0, sigmas[p.name])) for p in parameters_for(method)
+    """One random error per applicable input, normal with its 1-sigma (own units) truncated at
+    +/- 2 sigma, in the registry's order: the inputs of a calibration check of the published
+    1-sigma. Truncated because the far tails make inputs that are not physical (a valve lash
+    of 0.08 +/- 0.04 mm below zero, an intake-port HT multiplier of 1 +/- 0.5 below zero) and a
+    calibration check at 1 sigma does not need them; the spread is then 0.88 sigma."""
+    return {p.name: _truncated_normal(rng) * sigmas[p.name] for p in parameters_for(method)
             if sigmas.get(p.name, 0.0) > 0.0}
 
 

@@ -53,8 +53,8 @@ def test_perturbations_and_combination():
 
 
 def test_random_input_errors_follow_their_sigmas():
-    """The calibration check's draws: one per applicable input, normal with its 1-sigma, the same
-    for the same seed; over many draws their spread is the stated 1-sigma."""
+    """The calibration check's draws: one per applicable input, normal with its 1-sigma truncated
+    at +/- 2 sigma, the same for the same seed; over many draws, the truncated normal's spread."""
     from residual_estimator_ros.estimate.uncertainty import draw_input_errors
 
     sig = default_sigmas()
@@ -66,7 +66,10 @@ def test_random_input_errors_follow_their_sigmas():
     draws = [draw_input_errors(rng, sig, "cylinder-pressure") for _ in range(4000)]
     for name in ("airflow", "t_exh", "compression_ratio"):
         x = np.array([d[name] for d in draws])
-        assert np.std(x) == pytest.approx(sig[name], rel=0.05), name
+        # a normal truncated at +/- 2 sigma: spread 0.8796 sigma, 71.7 % of draws within 1 sigma
+        assert np.max(np.abs(x)) <= 2.0 * sig[name], name
+        assert np.std(x) == pytest.approx(0.8796 * sig[name], rel=0.05), name
+        assert np.mean(np.abs(x) <= sig[name]) == pytest.approx(0.7165, abs=0.03), name
         assert abs(np.mean(x)) < 0.05 * sig[name], name
     assert "t_exh" not in draw_input_errors(rng, {**sig, "t_exh": 0.0}, "cylinder-pressure")
 
