@@ -48,7 +48,7 @@ def test_estimator_node(ros_context):
             f = by[(11, cyl)]
             assert not f.converged and math.isnan(f.rgf) and "intake cam phase moved" in f.status
             g = by[(1, cyl)]
-            assert g.converged and g.status == "ok", g.status
+            assert g.converged and g.status.startswith("ok"), g.status  # "ok" or "ok; <note>" (e.g. 1-sigma re-solved)
             assert abs(g.rgf - truth) < 0.005 and 0 < g.rgf_sigma < 0.05
         assert by[(1, 0)].rgf == pytest.approx(by[(1, 1)].rgf)  # one cylinder: engine mean = that cylinder
         # a second, slightly different window warm-starts from the first
