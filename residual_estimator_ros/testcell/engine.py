@@ -33,7 +33,7 @@ from .config import NmepControl, TestCellConfig
 from .controllers import (Actuators, BackPressureController, BoostController, CycleObservation, FuelController,
                           LoadByMapController, MapRamp, MapSetpoint, ThrottleController, air_orifice_flux)
 from .gasmix import GasTables, mix_e_cv, tables_from_physics
-from .pipe1d import NW, PipeNetwork, PipeSpec, conserved_from
+from .pipe1d import NW, PipeNetwork, PipeSpec, conserved_from, sweep_scratch
 
 TESTCELL_DIR = config_dir() / "testcell"   # see paths.config_dir(); looked up again at call time
 TABLE_STEP_DEG = 0.1   # crank resolution of valve-area and volume tables
@@ -245,8 +245,7 @@ class MultiCylinderEngine:
         self.q = np.zeros((nc, 5))
         self.Tc = np.full(nc, 300.0)
         self.W = np.zeros((nc, NW))
-        self.WL = np.zeros((nc, 5))
-        self.WR = np.zeros((nc, 5))
+        self.scr = sweep_scratch(nc)   # pipes_step's face states and fluxes
         self.endF = np.zeros((2 * len(pipes), 5))
         self.src = np.zeros((nc, 5))
         self.end_aout = np.zeros(2 * len(pipes))
@@ -475,7 +474,7 @@ class MultiCylinderEngine:
                           float(self.rec_step), TABLE_STEP_DEG, int(self.i_plen), int(self.i_coll)),
             K.PipeGeometry(net.dxc, net.areac, net.aLc, net.aRc, net.dhc, net.twc, net.fmc, net.htc,
                            net.pipe_c0, net.pipe_n, net.end_vol),
-            K.PipeState(self.q, self.Tc, self.W, self.WL, self.WR, self.endF, self.src, self.end_aout,
+            K.PipeState(self.q, self.Tc, self.W, self.scr, self.endF, self.src, self.end_aout,
                         self.end_ain, self.end_pf),
             K.GasArrays(par, R, cvt, et),
             K.Volumes(self.vm, self.vU, self.vV, self.vT, self.vfixed, self.vhA, self.vtw, self.vol_st),

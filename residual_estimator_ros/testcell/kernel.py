@@ -69,7 +69,7 @@ from .layout import (C_BB_AREA, C_V_CREV, CREV_H, CREV_MA, CREV_MB, CREV_MF,
                      PDT_PREV, PSI_PREV, QCOMB_FUEL, QWALL, T_IVC, V_IVC, VS_CP, VS_GAMMA, VS_H,
                      VS_P, VS_R, VS_T, VS_YA, VS_YF, WORK, WORK_GROSS, XB, CylBlowby,
                      CylHeatTransfer, InjectionMode)
-from .pipe1d import NQ, compute_primitives, pipes_step, stable_dt
+from .pipe1d import compute_primitives, pipes_step, stable_dt
 
 _HT_WOSCHNI = int(CylHeatTransfer.WOSCHNI)
 _HT_HOHENBERG = int(CylHeatTransfer.HOHENBERG)
@@ -113,15 +113,14 @@ class PipeGeometry(NamedTuple):
 
 class PipeState(NamedTuple):
     """Pipe state and per-step work arrays: q (NC, NQ) conserved, Tc (NC) temperature guess,
-    W (NC, NW) primitives, WL/WR (NC, 5) face states, endF (2*npipe, NQ) end fluxes,
+    W (NC, NW) primitives, scr (pipe1d.NSCR, NC) the pipe sweeps' scratch, endF (2*npipe, NQ) end fluxes,
     src (NC, NQ) sources, end_aout/end_ain (2*npipe) orifice areas per pipe end, end_pf
     (2*npipe, 2) each end's face pressure of the last two steps (the end solver's warm start)."""
 
     q: np.ndarray
     Tc: np.ndarray
     W: np.ndarray
-    WL: np.ndarray
-    WR: np.ndarray
+    scr: np.ndarray
     endF: np.ndarray
     src: np.ndarray
     end_aout: np.ndarray
@@ -700,7 +699,7 @@ def engine_cycle(run, pg, ps, gas, vol, cyl, out):
     dxc, areac, aLc, aRc = borrow(pg.dxc), borrow(pg.areac), borrow(pg.aLc), borrow(pg.aRc)
     dhc, twc, fmc, htc = borrow(pg.dhc), borrow(pg.twc), borrow(pg.fmc), borrow(pg.htc)
     pipe_c0, pipe_n, end_vol = borrow(pg.pipe_c0), borrow(pg.pipe_n), borrow(pg.end_vol)
-    q, Tc, W, WL, WR = borrow(ps.q), borrow(ps.Tc), borrow(ps.W), borrow(ps.WL), borrow(ps.WR)
+    q, Tc, W, scr = borrow(ps.q), borrow(ps.Tc), borrow(ps.W), borrow(ps.scr)
     endF, src, end_aout, end_ain = borrow(ps.endF), borrow(ps.src), borrow(ps.end_aout), borrow(ps.end_ain)
     end_pf = borrow(ps.end_pf)
     par, R, cvt, et = borrow(gas.par), borrow(gas.R), borrow(gas.cvt), borrow(gas.et)
@@ -718,7 +717,7 @@ def engine_cycle(run, pg, ps, gas, vol, cyl, out):
     i_coll = run.i_coll
     ncyl = cs.shape[0]
     # all scratch in one owned buffer, used through borrowed views
-    work = np.zeros(ncyl * NCH + 2 * NECH + 2 * ncyl + 2 * NQ)
+    work = np.zeros(ncyl * NCH + 2 * NECH + 2 * ncyl)
     wb = borrow(work)
     chv_new = wb[0:ncyl * NCH].reshape((ncyl, NCH))
     o = ncyl * NCH
@@ -727,8 +726,6 @@ def engine_cycle(run, pg, ps, gas, vol, cyl, out):
     o += 2 * NECH
     mdi = wb[o:o + ncyl]
     mde = wb[o + ncyl:o + 2 * ncyl]
-    o += 2 * ncyl
-    fscr = wb[o:o + 2 * NQ].reshape((2, NQ))
     omega = run.rpm * 6.0               # deg/s
     phi = phi0
     phi_end = phi0 + 720.0
@@ -752,7 +749,7 @@ def engine_cycle(run, pg, ps, gas, vol, cyl, out):
             dt = rem
         _port_injection(phi, omega, dt, cpar, cs, areac, dxc, W, src, par, R, cvt, et, eacc)
         eacc[E_QW] += pipes_step(q, W, dt, dxc, areac, aLc, aRc, dhc, twc, fmc, htc, pipe_c0, pipe_n, end_vol,
-                   end_aout, end_ain, vol_st, par, R, cvt, et, endF, src, WL, WR, fscr, end_pf)
+                   end_aout, end_ain, vol_st, par, R, cvt, et, endF, src, scr, end_pf)
         _volume_fluxes(dt, ncyl, cpar, cs, aLc, aRc, pipe_c0, pipe_n, end_vol, endF, vm, vU, vfixed,
                        eacc, mdi, mde)
         # ---- plenum / collector wall heat

@@ -500,132 +500,262 @@ def end_flux(Wi, dirn, Ap, aout, ain, pv, Tv, rv, gv, cpv, yav, yfv, hv, par, R,
 # ---------------------------------------------------------------------------
 # one step of all pipes
 # ---------------------------------------------------------------------------
+# rows of the sweep scratch (pipes_step's scr, shape (NSCR, NC)): the primitive record W
+# transposed (rows 0..NW-1, so scr[v, i] == W[i, v]), the limited slopes of rho, u, p, ya, yf,
+# the MUSCL-Hancock face states at the left and right face of each cell, the interior face
+# fluxes (row S_F + v: flux v through the face between cell i and i + 1), and per cell
+# dt / (2 dx), dt / volume, the momentum and energy sources and the wall heat over the step.
+# Each sweep writes at most six rows: with more output streams the compiler no longer
+# vectorises the loop.
+S_D = NW
+S_WL = NW + 5
+S_WR = NW + 10
+S_F = NW + 15
+S_C = NW + 20
+S_DTV = NW + 21
+S_SM = NW + 22
+S_SE = NW + 23
+S_QW = NW + 24
+NSCR = NW + 25
+
+
+def sweep_scratch(n_cells: int) -> np.ndarray:
+    """The scratch array pipes_step needs for a network of n_cells cells."""
+    return np.zeros((NSCR, n_cells))
+
+
+@njit(cache=True, inline="always")
+def _slopes(S, i):
+    """van Leer limited slopes of rho, u, p, ya, yf in cell i into S rows S_D..."""
+    for v in range(5):
+        S[S_D + v, i] = _vl(S[v, i] - S[v, i - 1], S[v, i + 1] - S[v, i])
+
+
+@njit(cache=True, inline="always")
+def _predictor(S, i, c):
+    """MUSCL-Hancock half-step state of cell i (the primitive predictor with the cell's sound
+    speed, c = dt / (2 dx)), its slopes and whether a face state would be non-positive (then
+    the cell is first order)."""
+    rho = S[0, i]
+    u = S[1, i]
+    p = S[2, i]
+    dr = S[S_D, i]
+    du = S[S_D + 1, i]
+    dp = S[S_D + 2, i]
+    dya = S[S_D + 3, i]
+    dyf = S[S_D + 4, i]
+    a2 = S[5, i] * S[5, i]
+    rb = rho - c * (u * dr + rho * du)
+    ub = u - c * (u * du + dp / rho)
+    pb = p - c * (rho * a2 * du + u * dp)
+    yab = S[3, i] - c * u * dya
+    yfb = S[4, i] - c * u * dyf
+    bad = ((rb - 0.5 * dr <= 0.0) | (rb + 0.5 * dr <= 0.0) | (pb - 0.5 * dp <= 0.0)
+           | (pb + 0.5 * dp <= 0.0))
+    return rb, ub, pb, yab, yfb, dr, du, dp, dya, dyf, bad
+
+
+@njit(cache=True, inline="always")
+def _face_state(S, i, c, row, sgn):
+    """Face state of cell i at its left (sgn -0.5, row S_WL) or right (sgn +0.5, row S_WR)
+    face: predictor -/+ half the slope; the cell's own state where the predictor fails
+    positivity (selects, not branches: the loop vectorises)."""
+    rb, ub, pb, yab, yfb, dr, du, dp, dya, dyf, bad = _predictor(S, i, c)
+    if sgn < 0.0:
+        w0 = rb - 0.5 * dr
+        w1 = ub - 0.5 * du
+        w2 = pb - 0.5 * dp
+        w3 = yab - 0.5 * dya
+        w4 = yfb - 0.5 * dyf
+    else:
+        w0 = rb + 0.5 * dr
+        w1 = ub + 0.5 * du
+        w2 = pb + 0.5 * dp
+        w3 = yab + 0.5 * dya
+        w4 = yfb + 0.5 * dyf
+    S[row, i] = S[0, i] if bad else w0
+    S[row + 1, i] = S[1, i] if bad else w1
+    S[row + 2, i] = S[2, i] if bad else w2
+    S[row + 3, i] = S[3, i] if bad else w3
+    S[row + 4, i] = S[4, i] if bad else w4
+
+
+@njit(cache=True, inline="always")
+def _hllc_face(S, i):
+    """HLLC flux through the face between cells i and i + 1 (Davis wave speeds; gamma and e_off
+    per side, e_off corrected for the reconstructed composition) into S rows S_F... Branch-free:
+    the side (left / right state and wave speed) and star-or-not are selected, which gives the
+    textbook four-case flux operation for operation."""
+    rl = S[S_WR, i]
+    ul = S[S_WR + 1, i]
+    pl = S[S_WR + 2, i]
+    yal = S[S_WR + 3, i]
+    yfl = S[S_WR + 4, i]
+    rr = S[S_WL, i + 1]
+    ur = S[S_WL + 1, i + 1]
+    pr = S[S_WL + 2, i + 1]
+    yar = S[S_WL + 3, i + 1]
+    yfr = S[S_WL + 4, i + 1]
+    gl = S[6, i]
+    gr = S[6, i + 1]
+    eol = S[7, i] + S[11, i] * (yal - S[3, i]) + S[12, i] * (yfl - S[4, i])
+    eor = S[7, i + 1] + S[11, i + 1] * (yar - S[3, i + 1]) + S[12, i + 1] * (yfr - S[4, i + 1])
+    al = math.sqrt(gl * pl / rl)
+    ar = math.sqrt(gr * pr / rr)
+    El = pl / ((gl - 1.0) * rl) + eol + 0.5 * ul * ul
+    Er = pr / ((gr - 1.0) * rr) + eor + 0.5 * ur * ur
+    sl = min(ul - al, ur - ar)
+    sr = max(ul + al, ur + ar)
+    ss = (pr - pl + rl * ul * (sl - ul) - rr * ur * (sr - ur)) / (rl * (sl - ul) - rr * (sr - ur))
+    left_sup = sl >= 0.0
+    right_sup = sr <= 0.0
+    use_l = left_sup | ((not right_sup) & (ss >= 0.0))
+    star = (not left_sup) & (not right_sup)
+    r = rl if use_l else rr
+    u = ul if use_l else ur
+    p = pl if use_l else pr
+    ya = yal if use_l else yar
+    yf = yfl if use_l else yfr
+    E = El if use_l else Er
+    s = sl if use_l else sr
+    m = r * u
+    c = r * (s - u) / (s - ss)
+    Es = E + (ss - u) * (ss + p / (r * (s - u)))
+    f0 = m + s * (c - r) if star else m
+    f1 = m * u + p + s * (c * ss - m) if star else m * u + p
+    f2 = u * (r * E + p) + s * (c * Es - r * E) if star else u * (r * E + p)
+    S[S_F, i] = f0
+    S[S_F + 1, i] = f1
+    S[S_F + 2, i] = f2
+    S[S_F + 3, i] = f0 * ya
+    S[S_F + 4, i] = f0 * yf
+
+
+@njit(cache=True, inline="always")
+def _cell_sources(S, i, dt, dxc, areac, aLc, aRc, dhc, twc, fmc, htc):
+    """Cell i's dt / volume, its momentum source (p dA and wall friction, Fanning) and energy
+    source (wall heat transfer, Colburn analogy) per unit volume, and the wall heat over the
+    step (J), into S rows S_DTV, S_SM, S_SE, S_QW."""
+    dx = dxc[i]
+    dtv = dt / (areac[i] * dx)    # dt / cell volume: one division for the five updates
+    al = aLc[i]
+    ar = aRc[i]
+    rho = S[0, i]
+    u = S[1, i]
+    p = S[2, i]
+    T = S[10, i]
+    dh = dhc[i]
+    # Sutherland viscosity inside Re (one division); the laminar / Blasius maximum picked by Re
+    # against their crossing instead of computing both
+    au = abs(u)
+    re = rho * au * dh * (T + 110.4) / (1.458e-6 * T * math.sqrt(T))
+    cf_lam = 16.0 / re
+    cf_turb = 0.0791 / math.sqrt(math.sqrt(re))
+    cf = (cf_lam if re < RE_LAMINAR_BLASIUS else cf_turb) if re > 1.0 else 0.0
+    tau = 0.5 * cf * rho * u * au
+    hcoef = 0.5 * cf * rho * au * S[9, i] * PR_COLBURN * htc[i]
+    perim_per_area = 4.0 / dh
+    S[S_DTV, i] = dtv
+    S[S_SM, i] = p * (ar - al) - fmc[i] * tau * perim_per_area * (areac[i] * dx)
+    se = hcoef * (twc[i] - T) * perim_per_area
+    S[S_SE, i] = se
+    S[S_QW, i] = dt * se * (areac[i] * dx)
+
+
+@njit(cache=True, inline="always")
+def _cell_update(q, S, i, dt, src, al, ar, fl0, fl1, fl2, fl3, fl4, fr0, fr1, fr2, fr3, fr4):
+    """Finite-volume update of cell i with its left / right face fluxes (per unit area; face
+    areas al, ar), its sources (_cell_sources) and the external source."""
+    dtv = S[S_DTV, i]
+    q[i, 0] += -dtv * (ar * fr0 - al * fl0) + dt * src[i, 0]
+    q[i, 1] += -dtv * (ar * fr1 - al * fl1 - S[S_SM, i])
+    q[i, 2] += -dtv * (ar * fr2 - al * fl2) + dt * (S[S_SE, i] + src[i, 2])
+    q[i, 3] += -dtv * (ar * fr3 - al * fl3) + dt * src[i, 3]
+    q[i, 4] += -dtv * (ar * fr4 - al * fl4) + dt * src[i, 4]
+
+
 @njit(cache=True, _nrt=False, error_model="numpy")   # allocates nothing: no reference counting of its arrays
 def pipes_step(q, W, dt, dxc, areac, aLc, aRc, dhc, twc, fmc, htc,
                pipe_c0, pipe_n, end_vol, end_aout, end_ain,
-               vol_st, par, R, cvt, et, end_F, src, WL, WR, fscr, end_pf):
+               vol_st, par, R, cvt, et, end_F, src, scr, end_pf):
     """Advance every pipe by dt (s). W must hold the primitives of q.
 
     end_vol[2*k], end_vol[2*k+1]: volume index of pipe k's left/right end (-1 = wall);
     end_aout/end_ain: effective areas (m^2) per end; vol_st (NV, 9): volume state rows
     [p, T, R, gamma, cp, ya, yf, h, unused]; end_F (2*npipe, 5) receives the end fluxes
     in the x direction per unit area; src (NC, 5) is an external source per unit volume
-    and time (fuel injection), added to the cell update; WL, WR (NC, 5) and fscr (2, NQ) are
-    scratch.
+    and time (fuel injection), added to the cell update; scr (NSCR, NC) is scratch
+    (sweep_scratch).
     Returns the wall heat into the gas over the step (J, all pipes; for the engine's energy
     balance); volume fluxes are end_F * face area * dirn (positive into the volume).
+
+    The sweeps run over the cells of all pipes back to back on the transposed primitives
+    (structure of arrays, no per-cell calls, selects instead of branches), so that the
+    compiler vectorises them; a pipe's end cells get first-order face states (no slope across
+    the end) and the end solver's fluxes, in scalar code. Every flux and update is the same
+    operation sequence as cell by cell, so the result does not depend on the order.
     """
+    nc = q.shape[0]
     npipe = pipe_c0.shape[0]
-    qwall_j = 0.0
-    F = fscr[0]
-    Fl = fscr[1]
+    S = scr
+    for i in range(nc):                  # transpose: scr[v, i] = W[i, v]
+        for v in range(NW):
+            S[v, i] = W[i, v]
+    for k in range(npipe):               # dt / (2 dx) of each pipe's cells
+        c = 0.5 * dt / dxc[pipe_c0[k]]
+        for i in range(pipe_c0[k], pipe_c0[k] + pipe_n[k]):
+            S[S_C, i] = c
+    # face states (a pipe's end cells are redone below); three sweeps of at most five outputs
+    for i in range(1, nc - 1):
+        _slopes(S, i)
+    for i in range(1, nc - 1):
+        _face_state(S, i, S[S_C, i], S_WL, -1.0)
+    for i in range(1, nc - 1):
+        _face_state(S, i, S[S_C, i], S_WR, 1.0)
+    for k in range(npipe):               # end cells: no slope across the pipe end (first order)
+        for i in (pipe_c0[k], pipe_c0[k] + pipe_n[k] - 1):
+            for v in range(5):
+                S[S_WL + v, i] = S[v, i]
+                S[S_WR + v, i] = S[v, i]
+    for i in range(nc - 1):              # interior faces (those between two pipes are not used)
+        _hllc_face(S, i)
+    for k in range(npipe):               # pipe ends: the coupled wave-curve / nozzle solver
+        for side in range(2):
+            e = 2 * k + side
+            i = pipe_c0[k] + (pipe_n[k] - 1 if side == 1 else 0)
+            dirn = 1.0 if side == 1 else -1.0
+            area = aRc[i] if side == 1 else aLc[i]
+            vv = end_vol[e]
+            if vv < 0:
+                end_flux(W[i], dirn, area, 0.0, 0.0, 1.0, 1.0, 1.0, 1.4, 1.0, 0.0, 0.0, 0.0,
+                         par, R, cvt, et, end_F[e], end_pf[e])
+            else:
+                end_flux(W[i], dirn, area, end_aout[e], end_ain[e],
+                         vol_st[vv, 0], vol_st[vv, 1], vol_st[vv, 2], vol_st[vv, 3], vol_st[vv, 4],
+                         vol_st[vv, 5], vol_st[vv, 6], vol_st[vv, 7], par, R, cvt, et, end_F[e], end_pf[e])
+    for i in range(nc):
+        _cell_sources(S, i, dt, dxc, areac, aLc, aRc, dhc, twc, fmc, htc)
     for k in range(npipe):
         c0 = pipe_c0[k]
         n = pipe_n[k]
-        dx = dxc[c0]
-        c = 0.5 * dt / dx
-        # predictor (half step) states at the left / right face of each cell
-        for j in range(n):
-            i = c0 + j
-            rho = W[i, 0]
-            u = W[i, 1]
-            p = W[i, 2]
-            ya = W[i, 3]
-            yf = W[i, 4]
-            if j == 0 or j == n - 1:
-                dr = du = dp = dya = dyf = 0.0
-            else:
-                dr = _vl(rho - W[i - 1, 0], W[i + 1, 0] - rho)
-                du = _vl(u - W[i - 1, 1], W[i + 1, 1] - u)
-                dp = _vl(p - W[i - 1, 2], W[i + 1, 2] - p)
-                dya = _vl(ya - W[i - 1, 3], W[i + 1, 3] - ya)
-                dyf = _vl(yf - W[i - 1, 4], W[i + 1, 4] - yf)
-            a2 = W[i, 5] * W[i, 5]
-            rb = rho - c * (u * dr + rho * du)
-            ub = u - c * (u * du + dp / rho)
-            pb = p - c * (rho * a2 * du + u * dp)
-            yab = ya - c * u * dya
-            yfb = yf - c * u * dyf
-            WL[i, 0] = rb - 0.5 * dr
-            WL[i, 1] = ub - 0.5 * du
-            WL[i, 2] = pb - 0.5 * dp
-            WL[i, 3] = yab - 0.5 * dya
-            WL[i, 4] = yfb - 0.5 * dyf
-            WR[i, 0] = rb + 0.5 * dr
-            WR[i, 1] = ub + 0.5 * du
-            WR[i, 2] = pb + 0.5 * dp
-            WR[i, 3] = yab + 0.5 * dya
-            WR[i, 4] = yfb + 0.5 * dyf
-            if WL[i, 0] <= 0.0 or WR[i, 0] <= 0.0 or WL[i, 2] <= 0.0 or WR[i, 2] <= 0.0:
-                for v in range(5):  # positivity fallback: first order in this cell
-                    WL[i, v] = W[i, v]
-                    WR[i, v] = W[i, v]
-        # left end
-        il = c0
-        vl_ = end_vol[2 * k]
-        if vl_ < 0:
-            end_flux(W[il], -1.0, aLc[il], 0.0, 0.0, 1.0, 1.0, 1.0, 1.4, 1.0, 0.0, 0.0, 0.0,
-                     par, R, cvt, et, Fl, end_pf[2 * k])
-        else:
-            end_flux(W[il], -1.0, aLc[il], end_aout[2 * k], end_ain[2 * k],
-                     vol_st[vl_, 0], vol_st[vl_, 1], vol_st[vl_, 2], vol_st[vl_, 3], vol_st[vl_, 4],
-                     vol_st[vl_, 5], vol_st[vl_, 6], vol_st[vl_, 7], par, R, cvt, et, Fl, end_pf[2 * k])
-        for v in range(NQ):
-            end_F[2 * k, v] = Fl[v]
-        # sweep faces left to right, updating cell j once its right flux is known
-        for j in range(n):
-            i = c0 + j
-            if j < n - 1:
-                # e_off of each face state corrected for its reconstructed composition
-                eol = W[i, 7] + W[i, 11] * (WR[i, 3] - W[i, 3]) + W[i, 12] * (WR[i, 4] - W[i, 4])
-                eor = (W[i + 1, 7] + W[i + 1, 11] * (WL[i + 1, 3] - W[i + 1, 3])
-                       + W[i + 1, 12] * (WL[i + 1, 4] - W[i + 1, 4]))
-                _hllc(WR[i, 0], WR[i, 1], WR[i, 2], WR[i, 3], WR[i, 4], W[i, 6], eol,
-                      WL[i + 1, 0], WL[i + 1, 1], WL[i + 1, 2], WL[i + 1, 3], WL[i + 1, 4],
-                      W[i + 1, 6], eor, F)
-            else:
-                vr = end_vol[2 * k + 1]
-                if vr < 0:
-                    end_flux(W[i], 1.0, aRc[i], 0.0, 0.0, 1.0, 1.0, 1.0, 1.4, 1.0, 0.0, 0.0, 0.0,
-                             par, R, cvt, et, F, end_pf[2 * k + 1])
-                else:
-                    end_flux(W[i], 1.0, aRc[i], end_aout[2 * k + 1], end_ain[2 * k + 1],
-                             vol_st[vr, 0], vol_st[vr, 1], vol_st[vr, 2], vol_st[vr, 3], vol_st[vr, 4],
-                             vol_st[vr, 5], vol_st[vr, 6], vol_st[vr, 7], par, R, cvt, et, F,
-                             end_pf[2 * k + 1])
-                for v in range(NQ):
-                    end_F[2 * k + 1, v] = F[v]
-            dtv = dt / (areac[i] * dx)    # dt / cell volume: one division for the five updates
-            al = aLc[i]
-            ar = aRc[i]
-            rho = W[i, 0]
-            u = W[i, 1]
-            p = W[i, 2]
-            T = W[i, 10]
-            # wall friction and heat transfer (Fanning friction, Colburn analogy)
-            dh = dhc[i]
-            # Sutherland viscosity inside Re (one division); the laminar / Blasius maximum picked
-            # by Re against their crossing instead of computing both
-            re = rho * abs(u) * dh * (T + 110.4) / (1.458e-6 * T * math.sqrt(T))
-            cf = 0.0
-            if re > 1.0:
-                if re < RE_LAMINAR_BLASIUS:
-                    cf = 16.0 / re
-                else:
-                    cf = 0.0791 / math.sqrt(math.sqrt(re))
-            tau = 0.5 * cf * rho * u * abs(u)
-            hcoef = 0.5 * cf * rho * abs(u) * W[i, 9] * PR_COLBURN * htc[i]
-            perim_per_area = 4.0 / dh
-            sm = p * (ar - al) - fmc[i] * tau * perim_per_area * (areac[i] * dx)
-            se = hcoef * (twc[i] - T) * perim_per_area
-            q[i, 0] += -dtv * (ar * F[0] - al * Fl[0]) + dt * src[i, 0]
-            q[i, 1] += -dtv * (ar * F[1] - al * Fl[1] - sm)
-            q[i, 2] += -dtv * (ar * F[2] - al * Fl[2]) + dt * (se + src[i, 2])
-            qwall_j += dt * se * (areac[i] * dx)
-            q[i, 3] += -dtv * (ar * F[3] - al * Fl[3]) + dt * src[i, 3]
-            q[i, 4] += -dtv * (ar * F[4] - al * Fl[4]) + dt * src[i, 4]
-            for v in range(NQ):
-                Fl[v] = F[v]
+        for i in range(c0 + 1, c0 + n - 1):
+            _cell_update(q, S, i, dt, src, aLc[i], aRc[i],
+                         S[S_F, i - 1], S[S_F + 1, i - 1], S[S_F + 2, i - 1], S[S_F + 3, i - 1],
+                         S[S_F + 4, i - 1], S[S_F, i], S[S_F + 1, i], S[S_F + 2, i], S[S_F + 3, i],
+                         S[S_F + 4, i])
+        eL = 2 * k
+        i = c0
+        _cell_update(q, S, i, dt, src, aLc[i], aRc[i],
+                     end_F[eL, 0], end_F[eL, 1], end_F[eL, 2], end_F[eL, 3], end_F[eL, 4],
+                     S[S_F, i], S[S_F + 1, i], S[S_F + 2, i], S[S_F + 3, i], S[S_F + 4, i])
+        eR = 2 * k + 1
+        i = c0 + n - 1
+        _cell_update(q, S, i, dt, src, aLc[i], aRc[i],
+                     S[S_F, i - 1], S[S_F + 1, i - 1], S[S_F + 2, i - 1], S[S_F + 3, i - 1], S[S_F + 4, i - 1],
+                     end_F[eR, 0], end_F[eR, 1], end_F[eR, 2], end_F[eR, 3], end_F[eR, 4])
+    qwall_j = 0.0
+    for i in range(nc):                  # summed in cell order (the energy balance's round-off)
+        qwall_j += S[S_QW, i]
     return qwall_j
 
 

@@ -240,7 +240,7 @@ def profiled_cycle(run, pg, ps, gas, vol, cyl, out, prof, cnt):
     dxc, areac, aLc, aRc = borrow(pg.dxc), borrow(pg.areac), borrow(pg.aLc), borrow(pg.aRc)
     dhc, twc, fmc, htc = borrow(pg.dhc), borrow(pg.twc), borrow(pg.fmc), borrow(pg.htc)
     pipe_c0, pipe_n, end_vol = borrow(pg.pipe_c0), borrow(pg.pipe_n), borrow(pg.end_vol)
-    q, Tc, W, WL, WR = borrow(ps.q), borrow(ps.Tc), borrow(ps.W), borrow(ps.WL), borrow(ps.WR)
+    q, Tc, W, scr = borrow(ps.q), borrow(ps.Tc), borrow(ps.W), borrow(ps.scr)
     endF, src, end_aout, end_ain = borrow(ps.endF), borrow(ps.src), borrow(ps.end_aout), borrow(ps.end_ain)
     end_pf = borrow(ps.end_pf)
     par, R, cvt, et = borrow(gas.par), borrow(gas.R), borrow(gas.cvt), borrow(gas.et)
@@ -262,7 +262,6 @@ def profiled_cycle(run, pg, ps, gas, vol, cyl, out, prof, cnt):
     ech_old_e = np.zeros(L.NECH)
     mdi = np.zeros(ncyl)
     mde = np.zeros(ncyl)
-    fscr = np.zeros((2, P.NQ))
     Fx = np.zeros(P.NQ)
     hist = np.zeros_like(ps.end_pf)
     omega = run.rpm * 6.0
@@ -299,8 +298,8 @@ def profiled_cycle(run, pg, ps, gas, vol, cyl, out, prof, cnt):
         _count_ends(pg, ps, vol, cnt)
         t6c = _rdtsc()
         eacc[L.E_QW] += P.pipes_step(q, W, dt, dxc, areac, aLc, aRc, dhc, twc, fmc, htc, pipe_c0, pipe_n,
-                                     end_vol, end_aout, end_ain, vol_st, par, R, cvt, et, endF, src, WL, WR,
-                                     fscr, end_pf)
+                                     end_vol, end_aout, end_ain, vol_st, par, R, cvt, et, endF, src, scr,
+                                     end_pf)
         t7 = _rdtsc()
         K._volume_fluxes(dt, ncyl, cpar, cs, aLc, aRc, pipe_c0, pipe_n, end_vol, endF, vm, vU, vfixed,
                          eacc, mdi, mde)
@@ -350,7 +349,7 @@ STATE = ("q", "Tc", "W", "vm", "vU", "vV", "vT", "vol_st", "cs", "eacc", "ctr", 
 
 
 def _snapshot(cell) -> dict:
-    return {k: getattr(cell, k).copy() for k in STATE + ("WL", "WR", "endF", "src", "end_aout", "end_ain", "end_pf",
+    return {k: getattr(cell, k).copy() for k in STATE + ("scr", "endF", "src", "end_aout", "end_ain", "end_pf",
                                                          "etr", "chv_old", "ech_old", "rec_next")}
 
 

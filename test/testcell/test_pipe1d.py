@@ -84,8 +84,7 @@ def _run(net, q, t_end, gas, cfl=0.8):
     Tc = np.full(nc, 300.0)
     endF = np.zeros((2 * len(net.pipes), 5))
     src = np.zeros((nc, 5))
-    WL = np.zeros((nc, 5))
-    WR = np.zeros((nc, 5))
+    scr = pipe1d.sweep_scratch(nc)
     vol = np.zeros((1, 9))
     z = np.zeros(2 * len(net.pipes))
     t = 0.0
@@ -95,7 +94,7 @@ def _run(net, q, t_end, gas, cfl=0.8):
         dt = min(pipe1d.stable_dt(W, net.dxc, cfl), t_end - t)
         pipe1d.pipes_step(q, W, dt, net.dxc, net.areac, net.aLc, net.aRc, net.dhc, net.twc, net.fmc,
                           net.htc, net.pipe_c0, net.pipe_n, net.end_vol, z, z, vol, par, R, cvt, et,
-                          endF, src, WL, WR, np.zeros((2, pipe1d.NQ)), np.zeros((2 * len(net.pipes), 2)))
+                          endF, src, scr, np.zeros((2 * len(net.pipes), 2)))
         t += dt
         steps += 1
     pipe1d.compute_primitives(q, Tc, W, par, R, cvt, et)
@@ -205,8 +204,7 @@ def _orifice_pipe_flow(p_a, p_b, frac, t_end=0.08):
     Tc = np.full(nc, 300.0)
     endF = np.zeros((2, 5))
     src = np.zeros((nc, 5))
-    WL = np.zeros((nc, 5))
-    WR = np.zeros((nc, 5))
+    scr = pipe1d.sweep_scratch(nc)
     vol = np.zeros((2, 9))
     e, _ = gasmix.mix_e_cv(300.0, 1.0, 0.0, par, cvt, et)
     for i, p in enumerate((p_a, p_b)):
@@ -219,8 +217,8 @@ def _orifice_pipe_flow(p_a, p_b, frac, t_end=0.08):
         pipe1d.compute_primitives(q, Tc, W, par, R, cvt, et)
         dt = pipe1d.stable_dt(W, net.dxc, 0.8)
         pipe1d.pipes_step(q, W, dt, net.dxc, net.areac, net.aLc, net.aRc, net.dhc, net.twc, net.fmc, net.htc,
-                          net.pipe_c0, net.pipe_n, net.end_vol, aout, ain, vol, par, R, cvt, et, endF, src, WL, WR,
-                          np.zeros((2, pipe1d.NQ)), end_pf)
+                          net.pipe_c0, net.pipe_n, net.end_vol, aout, ain, vol, par, R, cvt, et, endF, src, scr,
+                          end_pf)
         t += dt
     return endF[1, 0] * ap, endF[0, 0] * ap, frac * ap
 
