@@ -33,7 +33,7 @@ from .config import NmepControl, TestCellConfig
 from .controllers import (Actuators, BackPressureController, BoostController, CycleObservation, FuelController,
                           LoadByMapController, MapRamp, MapSetpoint, ThrottleController, air_orifice_flux)
 from .gasmix import GasTables, mix_e_cv, tables_from_physics
-from .pipe1d import NW, PipeNetwork, PipeSpec, conserved_from, sweep_scratch
+from .pipe1d import NW_BUF, PipeNetwork, PipeSpec, conserved_from, sweep_scratch
 
 TESTCELL_DIR = config_dir() / "testcell"   # see paths.config_dir(); looked up again at call time
 TABLE_STEP_DEG = 0.1   # crank resolution of valve-area and volume tables
@@ -244,7 +244,7 @@ class MultiCylinderEngine:
         nc = net.n_cells
         self.q = np.zeros((nc, 5))
         self.Tc = np.full(nc, 300.0)
-        self.W = np.zeros((nc, NW))
+        self.W = np.zeros((NW_BUF, nc))   # primitive record, a row per quantity (pipe1d.NW)
         self.scr = sweep_scratch(nc)   # pipes_step's face states and fluxes
         self.endF = np.zeros((2 * len(pipes), 5))
         self.src = np.zeros((nc, 5))

@@ -113,9 +113,10 @@ class PipeGeometry(NamedTuple):
 
 class PipeState(NamedTuple):
     """Pipe state and per-step work arrays: q (NC, NQ) conserved, Tc (NC) temperature guess,
-    W (NC, NW) primitives, scr (pipe1d.NSCR, NC) the pipe sweeps' scratch, endF (2*npipe, NQ) end fluxes,
-    src (NC, NQ) sources, end_aout/end_ain (2*npipe) orifice areas per pipe end, end_pf
-    (2*npipe, 2) each end's face pressure of the last two steps (the end solver's warm start)."""
+    W (pipe1d.NW_BUF, NC) primitives (a row per quantity), scr (pipe1d.NSCR, NC) the pipe
+    sweeps' scratch, endF (2*npipe, NQ) end fluxes, src (NC, NQ) sources, end_aout/end_ain
+    (2*npipe) orifice areas per pipe end, end_pf (2*npipe, 2) each end's face pressure of the
+    last two steps (the end solver's warm start)."""
 
     q: np.ndarray
     Tc: np.ndarray
@@ -291,13 +292,13 @@ def _channels(cpar, cs, vol_st, vm, vT, W, mdi, mde, i_plen, i_coll, chv, ech):
         chv[k, CH_M] = vm[k, 0] + vm[k, 1] + vm[k, 2]
         chv[k, CH_MDI] = mdi[k]
         chv[k, CH_MDE] = mde[k]
-        chv[k, CH_PIP] = W[int(cpar[k, C_PINT_CELL]), 2]
-        chv[k, CH_PEP] = W[int(cpar[k, C_PEXH_CELL]), 2]
+        chv[k, CH_PIP] = W[2, int(cpar[k, C_PINT_CELL])]
+        chv[k, CH_PEP] = W[2, int(cpar[k, C_PEXH_CELL])]
         ic = int(cpar[k, C_TC_CELL])
-        chv[k, CH_TEXH] = W[ic, 10]
-        chv[k, CH_UEXH] = W[ic, 1]
-        chv[k, CH_REXH] = W[ic, 0]
-        chv[k, CH_CPEXH] = W[ic, 9]
+        chv[k, CH_TEXH] = W[10, ic]
+        chv[k, CH_UEXH] = W[1, ic]
+        chv[k, CH_REXH] = W[0, ic]
+        chv[k, CH_CPEXH] = W[9, ic]
         chv[k, CH_XB] = cs[k, XB]
     ech[EC_PPLEN] = vol_st[i_plen, VS_P]
     ech[EC_PCOLL] = vol_st[i_coll, VS_P]
@@ -415,8 +416,8 @@ def _port_injection(phi, omega, dt, cpar, cs, areac, dxc, W, src, par, R, cvt, e
             rate = cpar[k, C_MFUEL] / (cpar[k, C_INJ_DUR] / omega)   # kg/s
             vcell = areac[ic] * dxc[ic]
             # vapour at the cell temperature (evaporation cooling neglected: engineering choice)
-            ef, cvf = mix_e_cv(W[ic, 10], 0.0, 1.0, par, cvt, et)
-            hf = ef + R[1] * W[ic, 10]
+            ef, cvf = mix_e_cv(W[10, ic], 0.0, 1.0, par, cvt, et)
+            hf = ef + R[1] * W[10, ic]
             src[ic, 0] = rate / vcell
             src[ic, 4] = rate / vcell
             src[ic, 2] = rate * hf / vcell

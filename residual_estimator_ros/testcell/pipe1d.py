@@ -32,14 +32,26 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+import llvmlite.binding as llvm
 import numpy as np
 from numba import njit
 
 from ..physics.valves import orifice_mdot
 from .gasmix import mix_e_cv
 
+# The cell sweeps read and write many rows of W and the scratch array; LLVM vectorises a loop
+# only after run-time checks that its arrays do not overlap, and by default gives up beyond 8
+# such checks ("too many memory checks needed"), which leaves most sweeps scalar. The limits
+# raised here (process-wide, before anything is compiled) only let it emit the checks: the
+# vector code computes every value with the same operations (no fast-math), so results are
+# unchanged, in the test cell and in anything else numba compiles in this process.
+VECTORISER_MEMORY_CHECKS = 1000
+llvm.set_option("", f"-runtime-memory-check-threshold={VECTORISER_MEMORY_CHECKS}")
+llvm.set_option("", f"-vectorize-memory-check-threshold={VECTORISER_MEMORY_CHECKS}")
+
 NQ = 5      # conserved variables per cell
-NW = 13     # primitive record: rho, u, p, ya, yf, a, gamma, e_off, R, cp, T, de/dya, de/dyf
+NW = 13     # primitive record (rows of W, NW x NC): rho, u, p, ya, yf, a, gamma, e_off, R, cp, T, de/dya, de/dyf
+NW_BUF = NW + 2   # rows of the W buffer compute_primitives fills: the record, then two rows of its scratch
 PR_GAS = 0.71  # Prandtl number used for wall heat transfer
 PR_COLBURN = PR_GAS ** (-2.0 / 3.0)  # Colburn factor Pr^(-2/3)
 # Reynolds number where the laminar 16/Re and Blasius 0.0791 Re^-0.25 friction factors cross
@@ -51,20 +63,26 @@ RE_LAMINAR_BLASIUS = (16.0 / 0.0791) ** (4.0 / 3.0)
 # ---------------------------------------------------------------------------
 @njit(cache=True, _nrt=False, error_model="numpy")
 def compute_primitives(q, Tc, W, par, R, cvt, et):
-    """Fill W (NC, NW) from q; Tc (the previous temperature) is the start of the table search
-    and gets the new temperature.
+    """Fill the primitive record W (NW_BUF, NC: one row per quantity, one column per cell; the
+    last NW_BUF - NW rows are scratch) from q; Tc (the previous temperature) is the start of
+    the table search and gets the new temperature.
 
-    The gasmix formulas (mix_t_from_e, mix_e_cv, mix_r, stream_e_diff) fused into one pass:
-    this is the hottest loop of the test cell (every cell, every step). cv is piecewise linear
-    in T, so within table interval j the mixture's e(T) is a quadratic, inverted in closed form
-    (the root that Newton's iteration of gasmix.mix_t_from_e converges to, to round-off): the
-    interval is found by comparing e with the node energies from the previous T's interval,
-    then one square root, and the same table entries give every property at the result."""
+    The gasmix formulas (mix_t_from_e, mix_e_cv, mix_r, stream_e_diff) fused: this is the
+    hottest loop of the test cell (every cell, every step). cv is piecewise linear in T, so
+    within table interval j the mixture's e(T) is a quadratic, inverted in closed form (the
+    root that Newton's iteration of gasmix.mix_t_from_e converges to, to round-off): the
+    interval is found by comparing e with the node energies from the previous T's interval
+    (a scalar sweep, which parks the cell's state and that interval's table entries in W), then
+    one square root, and the same table entries give every property at the result (a sweep
+    without branches, which the compiler vectorises)."""
+    if W.shape[0] < NW_BUF or W.shape[1] < q.shape[0]:
+        raise ValueError("compute_primitives: W must have NW_BUF rows and a column per cell")
     nc = q.shape[0]
     t0 = par[0]
     dtt = par[1]
     inv_dtt = 1.0 / dtt
     n = int(par[2])
+    nbad = 0
     for i in range(nc):
         rho = q[i, 0]
         inv = 1.0 / rho
@@ -73,10 +91,13 @@ def compute_primitives(q, Tc, W, par, R, cvt, et):
         yf = q[i, 4] * inv
         yb = 1.0 - ya - yf
         e = q[i, 2] * inv - 0.5 * u * u
+        W[10, i] = rho
+        W[11, i] = u
+        W[12, i] = ya
+        W[13, i] = yf
+        W[14, i] = e
         if not (e == e and ya == ya and yf == yf):
-            for v in range(NW):      # NaN state: NaN out (the divergence guard stops the cycle)
-                W[i, v] = math.nan
-            Tc[i] = math.nan
+            nbad += 1            # NaN state: NaN out below (the divergence guard stops the cycle)
             continue
         T = Tc[i]
         if T < 100.0 or T > 5000.0 or T != T:
@@ -99,67 +120,96 @@ def compute_primitives(q, Tc, W, par, R, cvt, et):
                 j += 1
                 continue
             break
-        cva0 = cvt[0, j]
-        cvf0 = cvt[1, j]
-        cvb0 = cvt[2, j]
-        dcva = cvt[0, j + 1] - cva0
-        dcvf = cvt[1, j + 1] - cvf0
-        dcvb = cvt[2, j + 1] - cvb0
+        # the interval's table entries and start, parked in W's rows until the second sweep
+        # overwrites them (a sweep with look-ups at a computed index does not vectorise)
+        W[0, i] = cvt[0, j]
+        W[1, i] = cvt[1, j]
+        W[2, i] = cvt[2, j]
+        W[3, i] = cvt[0, j + 1]
+        W[4, i] = cvt[1, j + 1]
+        W[5, i] = cvt[2, j + 1]
+        W[6, i] = et[0, j]
+        W[7, i] = et[1, j]
+        W[8, i] = et[2, j]
+        W[9, i] = t0 + j * dtt
+    for i in range(nc):
+        cva0 = W[0, i]
+        cvf0 = W[1, i]
+        cvb0 = W[2, i]
+        dcva = W[3, i] - cva0
+        dcvf = W[4, i] - cvf0
+        dcvb = W[5, i] - cvb0
+        eta = W[6, i]
+        etf = W[7, i]
+        etb = W[8, i]
+        t_j = W[9, i]
+        rho = W[10, i]
+        u = W[11, i]
+        ya = W[12, i]
+        yf = W[13, i]
+        e = W[14, i]
+        inv = 1.0 / rho
+        yb = 1.0 - ya - yf
         cv0 = ya * cva0 + yf * cvf0 + yb * cvb0
-        de = e - (ya * et[0, j] + yf * et[1, j] + yb * et[2, j])
-        if de < 0.0:
-            # below the table (j = 0): e linear in T with cv of the first node
-            d = de / cv0
-            T = t0 + d
-            cva = cva0
-            cvf = cvf0
-            cvb = cvb0
-            ea = et[0, j] + cva0 * d
-            ef = et[1, j] + cvf0 * d
-            eb = et[2, j] + cvb0 * d
-        else:
-            # e0 + cv0 d + k d^2 / 2 = e with k = dcv / dtt: d = 2 de / (cv0 + cv(T)),
-            # cv(T) = sqrt(cv0^2 + 2 k de) (no cancellation at k -> 0)
-            k = (ya * dcva + yf * dcvf + yb * dcvb) * inv_dtt
-            disc = cv0 * cv0 + 2.0 * k * de
-            if disc < 0.0:
-                disc = 0.0
-            d = 2.0 * de / (cv0 + math.sqrt(disc))
-            T = t0 + j * dtt + d
-            s = d * inv_dtt
-            cva = cva0 + dcva * s
-            cvf = cvf0 + dcvf * s
-            cvb = cvb0 + dcvb * s
-            ea = et[0, j] + cva0 * d + 0.5 * dcva * s * d
-            ef = et[1, j] + cvf0 * d + 0.5 * dcvf * s * d
-            eb = et[2, j] + cvb0 * d + 0.5 * dcvb * s * d
-        Tc[i] = T
+        de = e - (ya * eta + yf * etf + yb * etb)
+        below = de < 0.0
+        # below the table (j = 0): e linear in T with cv of the first node; in it,
+        # e0 + cv0 d + k d^2 / 2 = e with k = dcv / dtt: d = 2 de / (cv0 + cv(T)),
+        # cv(T) = sqrt(cv0^2 + 2 k de) (no cancellation at k -> 0)
+        k = (ya * dcva + yf * dcvf + yb * dcvb) * inv_dtt
+        disc = cv0 * cv0 + 2.0 * k * de
+        disc = 0.0 if disc < 0.0 else disc
+        d = de / cv0 if below else 2.0 * de / (cv0 + math.sqrt(disc))
+        T = t0 + d if below else t_j + d
+        s = 0.0 if below else d * inv_dtt     # cv held at the first node's below the table
+        cva = cva0 + dcva * s
+        cvf = cvf0 + dcvf * s
+        cvb = cvb0 + dcvb * s
+        ea = eta + cva0 * d + 0.5 * dcva * s * d
+        ef = etf + cvf0 * d + 0.5 * dcvf * s * d
+        eb = etb + cvb0 * d + 0.5 * dcvb * s * d
         cv = ya * cva + yf * cvf + yb * cvb
         r = ya * R[0] + yf * R[1] + yb * R[2]
         cp = cv + r
         gam = cp / cv
         p = rho * r * T
-        W[i, 0] = rho
-        W[i, 1] = u
-        W[i, 2] = p
-        W[i, 3] = ya
-        W[i, 4] = yf
-        W[i, 5] = math.sqrt(gam * p * inv)
-        W[i, 6] = gam
-        W[i, 7] = e - cv * T
-        W[i, 8] = r
-        W[i, 9] = cp
-        W[i, 10] = T
-        W[i, 11] = ea - eb
-        W[i, 12] = ef - eb
+        W[0, i] = rho
+        W[1, i] = u
+        W[2, i] = p
+        W[3, i] = ya
+        W[4, i] = yf
+        W[5, i] = math.sqrt(gam * p * inv)
+        W[6, i] = gam
+        W[7, i] = e - cv * T
+        W[8, i] = r
+        W[9, i] = cp
+        W[10, i] = T
+        W[11, i] = ea - eb
+        W[12, i] = ef - eb
+        Tc[i] = T
+    if nbad > 0:
+        _nan_out(q, Tc, W)
+
+
+@njit(cache=True, _nrt=False, error_model="numpy")
+def _nan_out(q, Tc, W):
+    """NaN primitives and temperature for every cell whose energy or composition is NaN."""
+    for i in range(q.shape[0]):
+        inv = 1.0 / q[i, 0]
+        u = q[i, 1] * inv
+        e = q[i, 2] * inv - 0.5 * u * u
+        if not (e == e and q[i, 3] * inv == q[i, 3] * inv and q[i, 4] * inv == q[i, 4] * inv):
+            for v in range(NW):
+                W[v, i] = math.nan
+            Tc[i] = math.nan
 
 
 @njit(cache=True, _nrt=False, error_model="numpy")
 def stable_dt(W, dxc, cfl):
-    """CFL-limited time step (s) over all cells."""
+    """CFL-limited time step (s) over all cells (W: the primitive record, NW x NC)."""
     smax = 0.0
-    for i in range(W.shape[0]):
-        s = (abs(W[i, 1]) + W[i, 5]) / dxc[i]
+    for i in range(W.shape[1]):
+        s = (abs(W[1, i]) + W[5, i]) / dxc[i]
         if s > smax:
             smax = s
     return cfl / smax
@@ -500,23 +550,21 @@ def end_flux(Wi, dirn, Ap, aout, ain, pv, Tv, rv, gv, cpv, yav, yfv, hv, par, R,
 # ---------------------------------------------------------------------------
 # one step of all pipes
 # ---------------------------------------------------------------------------
-# rows of the sweep scratch (pipes_step's scr, shape (NSCR, NC)): the primitive record W
-# transposed (rows 0..NW-1, so scr[v, i] == W[i, v]), the limited slopes of rho, u, p, ya, yf,
+# rows of the sweep scratch (pipes_step's scr, shape (NSCR, NC)): the limited slopes of rho, u, p, ya, yf,
 # the MUSCL-Hancock face states at the left and right face of each cell, the interior face
 # fluxes (row S_F + v: flux v through the face between cell i and i + 1), and per cell
 # dt / (2 dx), dt / volume, the momentum and energy sources and the wall heat over the step.
-# Each sweep writes at most six rows: with more output streams the compiler no longer
-# vectorises the loop.
-S_D = NW
-S_WL = NW + 5
-S_WR = NW + 10
-S_F = NW + 15
-S_C = NW + 20
-S_DTV = NW + 21
-S_SM = NW + 22
-S_SE = NW + 23
-S_QW = NW + 24
-NSCR = NW + 25
+# Each sweep is one loop over all cells without calls or branches, so that it vectorises.
+S_D = 0
+S_WL = 5
+S_WR = 10
+S_F = 15
+S_C = 20
+S_DTV = 21
+S_SM = 22
+S_SE = 23
+S_QW = 24
+NSCR = 25
 
 
 def sweep_scratch(n_cells: int) -> np.ndarray:
@@ -525,42 +573,42 @@ def sweep_scratch(n_cells: int) -> np.ndarray:
 
 
 @njit(cache=True, inline="always")
-def _slopes(S, i):
+def _slopes(W, S, i):
     """van Leer limited slopes of rho, u, p, ya, yf in cell i into S rows S_D..."""
     for v in range(5):
-        S[S_D + v, i] = _vl(S[v, i] - S[v, i - 1], S[v, i + 1] - S[v, i])
+        S[S_D + v, i] = _vl(W[v, i] - W[v, i - 1], W[v, i + 1] - W[v, i])
 
 
 @njit(cache=True, inline="always")
-def _predictor(S, i, c):
+def _predictor(W, S, i, c):
     """MUSCL-Hancock half-step state of cell i (the primitive predictor with the cell's sound
     speed, c = dt / (2 dx)), its slopes and whether a face state would be non-positive (then
     the cell is first order)."""
-    rho = S[0, i]
-    u = S[1, i]
-    p = S[2, i]
+    rho = W[0, i]
+    u = W[1, i]
+    p = W[2, i]
     dr = S[S_D, i]
     du = S[S_D + 1, i]
     dp = S[S_D + 2, i]
     dya = S[S_D + 3, i]
     dyf = S[S_D + 4, i]
-    a2 = S[5, i] * S[5, i]
+    a2 = W[5, i] * W[5, i]
     rb = rho - c * (u * dr + rho * du)
     ub = u - c * (u * du + dp / rho)
     pb = p - c * (rho * a2 * du + u * dp)
-    yab = S[3, i] - c * u * dya
-    yfb = S[4, i] - c * u * dyf
+    yab = W[3, i] - c * u * dya
+    yfb = W[4, i] - c * u * dyf
     bad = ((rb - 0.5 * dr <= 0.0) | (rb + 0.5 * dr <= 0.0) | (pb - 0.5 * dp <= 0.0)
            | (pb + 0.5 * dp <= 0.0))
     return rb, ub, pb, yab, yfb, dr, du, dp, dya, dyf, bad
 
 
 @njit(cache=True, inline="always")
-def _face_state(S, i, c, row, sgn):
+def _face_state(W, S, i, c, row, sgn):
     """Face state of cell i at its left (sgn -0.5, row S_WL) or right (sgn +0.5, row S_WR)
     face: predictor -/+ half the slope; the cell's own state where the predictor fails
     positivity (selects, not branches: the loop vectorises)."""
-    rb, ub, pb, yab, yfb, dr, du, dp, dya, dyf, bad = _predictor(S, i, c)
+    rb, ub, pb, yab, yfb, dr, du, dp, dya, dyf, bad = _predictor(W, S, i, c)
     if sgn < 0.0:
         w0 = rb - 0.5 * dr
         w1 = ub - 0.5 * du
@@ -573,15 +621,15 @@ def _face_state(S, i, c, row, sgn):
         w2 = pb + 0.5 * dp
         w3 = yab + 0.5 * dya
         w4 = yfb + 0.5 * dyf
-    S[row, i] = S[0, i] if bad else w0
-    S[row + 1, i] = S[1, i] if bad else w1
-    S[row + 2, i] = S[2, i] if bad else w2
-    S[row + 3, i] = S[3, i] if bad else w3
-    S[row + 4, i] = S[4, i] if bad else w4
+    S[row, i] = W[0, i] if bad else w0
+    S[row + 1, i] = W[1, i] if bad else w1
+    S[row + 2, i] = W[2, i] if bad else w2
+    S[row + 3, i] = W[3, i] if bad else w3
+    S[row + 4, i] = W[4, i] if bad else w4
 
 
 @njit(cache=True, inline="always")
-def _hllc_face(S, i):
+def _hllc_face(W, S, i):
     """HLLC flux through the face between cells i and i + 1 (Davis wave speeds; gamma and e_off
     per side, e_off corrected for the reconstructed composition) into S rows S_F... Branch-free:
     the side (left / right state and wave speed) and star-or-not are selected, which gives the
@@ -596,10 +644,10 @@ def _hllc_face(S, i):
     pr = S[S_WL + 2, i + 1]
     yar = S[S_WL + 3, i + 1]
     yfr = S[S_WL + 4, i + 1]
-    gl = S[6, i]
-    gr = S[6, i + 1]
-    eol = S[7, i] + S[11, i] * (yal - S[3, i]) + S[12, i] * (yfl - S[4, i])
-    eor = S[7, i + 1] + S[11, i + 1] * (yar - S[3, i + 1]) + S[12, i + 1] * (yfr - S[4, i + 1])
+    gl = W[6, i]
+    gr = W[6, i + 1]
+    eol = W[7, i] + W[11, i] * (yal - W[3, i]) + W[12, i] * (yfl - W[4, i])
+    eor = W[7, i + 1] + W[11, i + 1] * (yar - W[3, i + 1]) + W[12, i + 1] * (yfr - W[4, i + 1])
     al = math.sqrt(gl * pl / rl)
     ar = math.sqrt(gr * pr / rr)
     El = pl / ((gl - 1.0) * rl) + eol + 0.5 * ul * ul
@@ -632,7 +680,7 @@ def _hllc_face(S, i):
 
 
 @njit(cache=True, inline="always")
-def _cell_sources(S, i, dt, dxc, areac, aLc, aRc, dhc, twc, fmc, htc):
+def _cell_sources(W, S, i, dt, dxc, areac, aLc, aRc, dhc, twc, fmc, htc):
     """Cell i's dt / volume, its momentum source (p dA and wall friction, Fanning) and energy
     source (wall heat transfer, Colburn analogy) per unit volume, and the wall heat over the
     step (J), into S rows S_DTV, S_SM, S_SE, S_QW."""
@@ -640,10 +688,10 @@ def _cell_sources(S, i, dt, dxc, areac, aLc, aRc, dhc, twc, fmc, htc):
     dtv = dt / (areac[i] * dx)    # dt / cell volume: one division for the five updates
     al = aLc[i]
     ar = aRc[i]
-    rho = S[0, i]
-    u = S[1, i]
-    p = S[2, i]
-    T = S[10, i]
+    rho = W[0, i]
+    u = W[1, i]
+    p = W[2, i]
+    T = W[10, i]
     dh = dhc[i]
     # Sutherland viscosity inside Re (one division); the laminar / Blasius maximum picked by Re
     # against their crossing instead of computing both
@@ -653,7 +701,7 @@ def _cell_sources(S, i, dt, dxc, areac, aLc, aRc, dhc, twc, fmc, htc):
     cf_turb = 0.0791 / math.sqrt(math.sqrt(re))
     cf = (cf_lam if re < RE_LAMINAR_BLASIUS else cf_turb) if re > 1.0 else 0.0
     tau = 0.5 * cf * rho * u * au
-    hcoef = 0.5 * cf * rho * au * S[9, i] * PR_COLBURN * htc[i]
+    hcoef = 0.5 * cf * rho * au * W[9, i] * PR_COLBURN * htc[i]
     perim_per_area = 4.0 / dh
     S[S_DTV, i] = dtv
     S[S_SM, i] = p * (ar - al) - fmc[i] * tau * perim_per_area * (areac[i] * dx)
@@ -678,7 +726,7 @@ def _cell_update(q, S, i, dt, src, al, ar, fl0, fl1, fl2, fl3, fl4, fr0, fr1, fr
 def pipes_step(q, W, dt, dxc, areac, aLc, aRc, dhc, twc, fmc, htc,
                pipe_c0, pipe_n, end_vol, end_aout, end_ain,
                vol_st, par, R, cvt, et, end_F, src, scr, end_pf):
-    """Advance every pipe by dt (s). W must hold the primitives of q.
+    """Advance every pipe by dt (s). W (NW, NC) must hold the primitives of q.
 
     end_vol[2*k], end_vol[2*k+1]: volume index of pipe k's left/right end (-1 = wall);
     end_aout/end_ain: effective areas (m^2) per end; vol_st (NV, 9): volume state rows
@@ -698,27 +746,24 @@ def pipes_step(q, W, dt, dxc, areac, aLc, aRc, dhc, twc, fmc, htc,
     nc = q.shape[0]
     npipe = pipe_c0.shape[0]
     S = scr
-    for i in range(nc):                  # transpose: scr[v, i] = W[i, v]
-        for v in range(NW):
-            S[v, i] = W[i, v]
     for k in range(npipe):               # dt / (2 dx) of each pipe's cells
         c = 0.5 * dt / dxc[pipe_c0[k]]
         for i in range(pipe_c0[k], pipe_c0[k] + pipe_n[k]):
             S[S_C, i] = c
     # face states (a pipe's end cells are redone below); three sweeps of at most five outputs
     for i in range(1, nc - 1):
-        _slopes(S, i)
+        _slopes(W, S, i)
     for i in range(1, nc - 1):
-        _face_state(S, i, S[S_C, i], S_WL, -1.0)
+        _face_state(W, S, i, S[S_C, i], S_WL, -1.0)
     for i in range(1, nc - 1):
-        _face_state(S, i, S[S_C, i], S_WR, 1.0)
+        _face_state(W, S, i, S[S_C, i], S_WR, 1.0)
     for k in range(npipe):               # end cells: no slope across the pipe end (first order)
         for i in (pipe_c0[k], pipe_c0[k] + pipe_n[k] - 1):
             for v in range(5):
-                S[S_WL + v, i] = S[v, i]
-                S[S_WR + v, i] = S[v, i]
+                S[S_WL + v, i] = W[v, i]
+                S[S_WR + v, i] = W[v, i]
     for i in range(nc - 1):              # interior faces (those between two pipes are not used)
-        _hllc_face(S, i)
+        _hllc_face(W, S, i)
     for k in range(npipe):               # pipe ends: the coupled wave-curve / nozzle solver
         for side in range(2):
             e = 2 * k + side
@@ -727,14 +772,14 @@ def pipes_step(q, W, dt, dxc, areac, aLc, aRc, dhc, twc, fmc, htc,
             area = aRc[i] if side == 1 else aLc[i]
             vv = end_vol[e]
             if vv < 0:
-                end_flux(W[i], dirn, area, 0.0, 0.0, 1.0, 1.0, 1.0, 1.4, 1.0, 0.0, 0.0, 0.0,
+                end_flux(W[:, i], dirn, area, 0.0, 0.0, 1.0, 1.0, 1.0, 1.4, 1.0, 0.0, 0.0, 0.0,
                          par, R, cvt, et, end_F[e], end_pf[e])
             else:
-                end_flux(W[i], dirn, area, end_aout[e], end_ain[e],
+                end_flux(W[:, i], dirn, area, end_aout[e], end_ain[e],
                          vol_st[vv, 0], vol_st[vv, 1], vol_st[vv, 2], vol_st[vv, 3], vol_st[vv, 4],
                          vol_st[vv, 5], vol_st[vv, 6], vol_st[vv, 7], par, R, cvt, et, end_F[e], end_pf[e])
     for i in range(nc):
-        _cell_sources(S, i, dt, dxc, areac, aLc, aRc, dhc, twc, fmc, htc)
+        _cell_sources(W, S, i, dt, dxc, areac, aLc, aRc, dhc, twc, fmc, htc)
     for k in range(npipe):
         c0 = pipe_c0[k]
         n = pipe_n[k]

@@ -72,10 +72,10 @@ def _end_fluxes(pg, ps, gas, vol, F, hist):
             dirn = -1.0 if side == 0 else 1.0
             v = end_vol[e]
             if v < 0:
-                P.end_flux(W[i], dirn, a, 0.0, 0.0, 1.0, 1.0, 1.0, 1.4, 1.0, 0.0, 0.0, 0.0, par, R, cvt, et, F,
+                P.end_flux(W[:, i], dirn, a, 0.0, 0.0, 1.0, 1.0, 1.0, 1.4, 1.0, 0.0, 0.0, 0.0, par, R, cvt, et, F,
                            hist[e])
             else:
-                P.end_flux(W[i], dirn, a, ps.end_aout[e], ps.end_ain[e], vol_st[v, 0], vol_st[v, 1],
+                P.end_flux(W[:, i], dirn, a, ps.end_aout[e], ps.end_ain[e], vol_st[v, 0], vol_st[v, 1],
                            vol_st[v, 2], vol_st[v, 3], vol_st[v, 4], vol_st[v, 5], vol_st[v, 6], vol_st[v, 7],
                            par, R, cvt, et, F, hist[e])
 
@@ -130,7 +130,7 @@ def _count_ends(pg, ps, vol, cnt):
             v = pg.end_vol[e]
             aout = ps.end_aout[e] if v >= 0 else 0.0
             ain = ps.end_ain[e] if v >= 0 else 0.0
-            Wi = W[i]
+            Wi = W[:, i]
             rk, uk, pk, ak, g = Wi[0], dirn * Wi[1], Wi[2], Wi[5], Wi[6]
             if aout <= 0.0 and ain <= 0.0:
                 cnt[0] += 1

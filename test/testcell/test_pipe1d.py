@@ -80,7 +80,7 @@ def _single_pipe(n_cells, length=1.0, d=0.05, fm=0.0, ht=0.0):
 def _run(net, q, t_end, gas, cfl=0.8):
     par, R, cvt, et = gas.pack()
     nc = net.n_cells
-    W = np.empty((nc, pipe1d.NW))
+    W = np.empty((pipe1d.NW_BUF, nc))
     Tc = np.full(nc, 300.0)
     endF = np.zeros((2 * len(net.pipes), 5))
     src = np.zeros((nc, 5))
@@ -98,7 +98,7 @@ def _run(net, q, t_end, gas, cfl=0.8):
         t += dt
         steps += 1
     pipe1d.compute_primitives(q, Tc, W, par, R, cvt, et)
-    return W, steps
+    return W[:pipe1d.NW].T, steps   # [cell, quantity]
 
 
 def _sod_error(n_cells):
@@ -200,7 +200,7 @@ def _orifice_pipe_flow(p_a, p_b, frac, t_end=0.08):
     ap = net.aLc[0]
     nc = net.n_cells
     q = np.array([pipe1d.conserved_from(p_a / (287 * 300.0), 0.0, 300.0, 1.0, 0.0, par, R, cvt, et)] * nc)
-    W = np.empty((nc, pipe1d.NW))
+    W = np.empty((pipe1d.NW_BUF, nc))
     Tc = np.full(nc, 300.0)
     endF = np.zeros((2, 5))
     src = np.zeros((nc, 5))
@@ -257,18 +257,18 @@ def test_primitives_temperature_reproduces_the_energy_over_the_table_and_beyond(
     u = rng.uniform(-300.0, 300.0, n)
     q = np.array([pipe1d.conserved_from(rho[i], u[i], t_true[i], ya[i], yf[i], par, R, cvt, et) for i in range(n)])
     for start in (np.full(n, 300.0), t_true + rng.uniform(-800.0, 800.0, n), np.full(n, np.nan)):
-        W = np.empty((n, pipe1d.NW))
+        W = np.empty((pipe1d.NW_BUF, n))
         Tc = start.copy()
         pipe1d.compute_primitives(q, Tc, W, par, R, cvt, et)
-        T = W[:, 10]
+        T = W[10]
         assert np.all(np.abs(T / t_true - 1.0) < 1e-11), np.max(np.abs(T / t_true - 1.0))
         for i in range(n):
             e, cv = gasmix.mix_e_cv(T[i], ya[i], yf[i], par, cvt, et)
             assert abs(e + 0.5 * u[i] ** 2 - q[i, 2] / q[i, 0]) <= 1e-12 * abs(q[i, 2] / q[i, 0]) + 1e-6
             r = gasmix.mix_r(ya[i], yf[i], R)
-            assert W[i, 9] == pytest.approx(cv + r, rel=1e-12)
-            assert W[i, 6] == pytest.approx((cv + r) / cv, rel=1e-12)
-            assert W[i, 5] == pytest.approx(math.sqrt((cv + r) / cv * r * T[i]), rel=1e-12)
+            assert W[9, i] == pytest.approx(cv + r, rel=1e-12)
+            assert W[6, i] == pytest.approx((cv + r) / cv, rel=1e-12)
+            assert W[5, i] == pytest.approx(math.sqrt((cv + r) / cv * r * T[i]), rel=1e-12)
         assert np.array_equal(Tc, T)
 
 
@@ -277,9 +277,9 @@ def test_primitives_of_a_nan_cell_are_nan():
     look-up at a NaN index."""
     par, R, cvt, et = gasmix.tables_from_physics(14.5).pack()
     q = np.array([[1.0, 0.0, np.nan, 1.0, 0.0]])
-    W = np.zeros((1, pipe1d.NW))
+    W = np.zeros((pipe1d.NW_BUF, 1))
     pipe1d.compute_primitives(q, np.array([300.0]), W, par, R, cvt, et)
-    assert np.all(np.isnan(W))
+    assert np.all(np.isnan(W[:pipe1d.NW]))
 
 
 @pytest.mark.parametrize("p_cell,u_cell,p_vol", [(1.6e5, 40.0, 1.0e5), (1.02e5, -20.0, 1.0e5), (1.0e5, 10.0, 1.5e5),
@@ -292,11 +292,11 @@ def test_end_solver_warm_start_finds_the_cold_start_root(p_cell, u_cell, p_vol):
     T = 500.0
     rho = p_cell / (287.0 * T)
     q = pipe1d.conserved_from(rho, u_cell, T, 1.0, 0.0, par, R, cvt, et)[None, :]
-    W = np.empty((1, pipe1d.NW))
+    W = np.empty((pipe1d.NW_BUF, 1))
     pipe1d.compute_primitives(q, np.array([T]), W, par, R, cvt, et)
     e, cv = gasmix.mix_e_cv(600.0, 1.0, 0.0, par, cvt, et)
     r, g = 287.0, (cv + 287.0) / cv
-    args = (W[0], 1.0, 1e-3, 4e-4, 3e-4, p_vol, 600.0, r, g, cv + r, 1.0, 0.0, e + r * 600.0, par, R, cvt, et)
+    args = (W[:, 0], 1.0, 1e-3, 4e-4, 3e-4, p_vol, 600.0, r, g, cv + r, 1.0, 0.0, e + r * 600.0, par, R, cvt, et)
     F0 = np.empty(5)
     h0 = np.zeros(2)
     m0 = pipe1d.end_flux(*args, F0, h0)
