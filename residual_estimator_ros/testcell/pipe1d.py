@@ -550,21 +550,20 @@ def end_flux(Wi, dirn, Ap, aout, ain, pv, Tv, rv, gv, cpv, yav, yfv, hv, par, R,
 # ---------------------------------------------------------------------------
 # one step of all pipes
 # ---------------------------------------------------------------------------
-# rows of the sweep scratch (pipes_step's scr, shape (NSCR, NC)): the limited slopes of rho, u, p, ya, yf,
-# the MUSCL-Hancock face states at the left and right face of each cell, the interior face
-# fluxes (row S_F + v: flux v through the face between cell i and i + 1), and per cell
-# dt / (2 dx), dt / volume, the momentum and energy sources and the wall heat over the step.
-# Each sweep is one loop over all cells without calls or branches, so that it vectorises.
-S_D = 0
-S_WL = 5
-S_WR = 10
-S_F = 15
-S_C = 20
-S_DTV = 21
-S_SM = 22
-S_SE = 23
-S_QW = 24
-NSCR = 25
+# rows of the sweep scratch (pipes_step's scr, shape (NSCR, NC)): the MUSCL-Hancock face
+# states at the left and right face of each cell, the interior face fluxes (row S_F + v: flux
+# v through the face between cell i and i + 1), and per cell dt / (2 dx), dt / volume, the
+# momentum and energy sources and the wall heat over the step. Each sweep is one loop over
+# all cells without calls or branches, so that it vectorises.
+S_WL = 0
+S_WR = 5
+S_F = 10
+S_C = 15
+S_DTV = 16
+S_SM = 17
+S_SE = 18
+S_QW = 19
+NSCR = 20
 
 
 def sweep_scratch(n_cells: int) -> np.ndarray:
@@ -573,59 +572,43 @@ def sweep_scratch(n_cells: int) -> np.ndarray:
 
 
 @njit(cache=True, inline="always")
-def _slopes(W, S, i):
-    """van Leer limited slopes of rho, u, p, ya, yf in cell i into S rows S_D..."""
-    for v in range(5):
-        S[S_D + v, i] = _vl(W[v, i] - W[v, i - 1], W[v, i + 1] - W[v, i])
-
-
-@njit(cache=True, inline="always")
-def _predictor(W, S, i, c):
-    """MUSCL-Hancock half-step state of cell i (the primitive predictor with the cell's sound
-    speed, c = dt / (2 dx)), its slopes and whether a face state would be non-positive (then
-    the cell is first order)."""
+def _face_states(W, S, i, c):
+    """MUSCL-Hancock half-step states at the left and right face of cell i (van Leer limited
+    slopes of rho, u, p, ya, yf, the primitive predictor with the cell's sound speed, c =
+    dt / (2 dx)) into S rows S_WL... and S_WR...; the cell's own state on both faces where a
+    face density or pressure would be non-positive (selects, not branches: the loop
+    vectorises)."""
     rho = W[0, i]
     u = W[1, i]
     p = W[2, i]
-    dr = S[S_D, i]
-    du = S[S_D + 1, i]
-    dp = S[S_D + 2, i]
-    dya = S[S_D + 3, i]
-    dyf = S[S_D + 4, i]
+    ya = W[3, i]
+    yf = W[4, i]
+    dr = _vl(rho - W[0, i - 1], W[0, i + 1] - rho)
+    du = _vl(u - W[1, i - 1], W[1, i + 1] - u)
+    dp = _vl(p - W[2, i - 1], W[2, i + 1] - p)
+    dya = _vl(ya - W[3, i - 1], W[3, i + 1] - ya)
+    dyf = _vl(yf - W[4, i - 1], W[4, i + 1] - yf)
     a2 = W[5, i] * W[5, i]
     rb = rho - c * (u * dr + rho * du)
     ub = u - c * (u * du + dp / rho)
     pb = p - c * (rho * a2 * du + u * dp)
-    yab = W[3, i] - c * u * dya
-    yfb = W[4, i] - c * u * dyf
-    bad = ((rb - 0.5 * dr <= 0.0) | (rb + 0.5 * dr <= 0.0) | (pb - 0.5 * dp <= 0.0)
-           | (pb + 0.5 * dp <= 0.0))
-    return rb, ub, pb, yab, yfb, dr, du, dp, dya, dyf, bad
-
-
-@njit(cache=True, inline="always")
-def _face_state(W, S, i, c, row, sgn):
-    """Face state of cell i at its left (sgn -0.5, row S_WL) or right (sgn +0.5, row S_WR)
-    face: predictor -/+ half the slope; the cell's own state where the predictor fails
-    positivity (selects, not branches: the loop vectorises)."""
-    rb, ub, pb, yab, yfb, dr, du, dp, dya, dyf, bad = _predictor(W, S, i, c)
-    if sgn < 0.0:
-        w0 = rb - 0.5 * dr
-        w1 = ub - 0.5 * du
-        w2 = pb - 0.5 * dp
-        w3 = yab - 0.5 * dya
-        w4 = yfb - 0.5 * dyf
-    else:
-        w0 = rb + 0.5 * dr
-        w1 = ub + 0.5 * du
-        w2 = pb + 0.5 * dp
-        w3 = yab + 0.5 * dya
-        w4 = yfb + 0.5 * dyf
-    S[row, i] = W[0, i] if bad else w0
-    S[row + 1, i] = W[1, i] if bad else w1
-    S[row + 2, i] = W[2, i] if bad else w2
-    S[row + 3, i] = W[3, i] if bad else w3
-    S[row + 4, i] = W[4, i] if bad else w4
+    yab = ya - c * u * dya
+    yfb = yf - c * u * dyf
+    l0 = rb - 0.5 * dr
+    l2 = pb - 0.5 * dp
+    r0 = rb + 0.5 * dr
+    r2 = pb + 0.5 * dp
+    bad = (l0 <= 0.0) | (r0 <= 0.0) | (l2 <= 0.0) | (r2 <= 0.0)
+    S[S_WL, i] = rho if bad else l0
+    S[S_WL + 1, i] = u if bad else ub - 0.5 * du
+    S[S_WL + 2, i] = p if bad else l2
+    S[S_WL + 3, i] = ya if bad else yab - 0.5 * dya
+    S[S_WL + 4, i] = yf if bad else yfb - 0.5 * dyf
+    S[S_WR, i] = rho if bad else r0
+    S[S_WR + 1, i] = u if bad else ub + 0.5 * du
+    S[S_WR + 2, i] = p if bad else r2
+    S[S_WR + 3, i] = ya if bad else yab + 0.5 * dya
+    S[S_WR + 4, i] = yf if bad else yfb + 0.5 * dyf
 
 
 @njit(cache=True, inline="always")
@@ -750,13 +733,8 @@ def pipes_step(q, W, dt, dxc, areac, aLc, aRc, dhc, twc, fmc, htc,
         c = 0.5 * dt / dxc[pipe_c0[k]]
         for i in range(pipe_c0[k], pipe_c0[k] + pipe_n[k]):
             S[S_C, i] = c
-    # face states (a pipe's end cells are redone below); three sweeps of at most five outputs
-    for i in range(1, nc - 1):
-        _slopes(W, S, i)
-    for i in range(1, nc - 1):
-        _face_state(W, S, i, S[S_C, i], S_WL, -1.0)
-    for i in range(1, nc - 1):
-        _face_state(W, S, i, S[S_C, i], S_WR, 1.0)
+    for i in range(1, nc - 1):           # face states (a pipe's end cells are redone below)
+        _face_states(W, S, i, S[S_C, i])
     for k in range(npipe):               # end cells: no slope across the pipe end (first order)
         for i in (pipe_c0[k], pipe_c0[k] + pipe_n[k] - 1):
             for v in range(5):
