@@ -29,15 +29,14 @@ independent correlation (e.g. Hohenberg, Annand) or another blowby model.
 
 Speed: every array is borrowed (physics.borrow) at the top of engine_cycle, and the stages
 it calls allocate nothing and are compiled without reference counting (_nrt=False); the
-small table / gas-property helpers are inline="always". Unlike the core's crank loop (one
-call per substep on a few numbers), each call here does a whole network's work, so the
-reference counting was only ~1 % of a step and shedding it did not change the speed
-measurably. A step (GM case 8: 334 cells, 32 pipe ends, ~2960 steps per cycle) is ~38 %
-pipe-cell updates (pipe1d.pipes_step: MUSCL-Hancock, HLLC, friction and wall heat), ~26 %
-the pipe-end / valve boundary solver (pipe1d.end_flux: exact wave curve and nozzle, Illinois
-root finding warm-started from the end's last two face pressures), ~23 % primitives
-(pipe1d.compute_primitives: closed-form T(e)), ~13 % volumes, cylinders, recorder
-(test/benchmarks/profile_testcell_kernel.py measures it).
+small table / gas-property helpers are inline="always". The pipe data are structure-of-arrays
+(W and the sweep scratch one row per quantity), and pipe1d's cell sweeps are loops without
+calls or branches that LLVM vectorises. A step (GM case 8: 334 cells, 32 pipe ends, ~2960
+steps per cycle, ~33 us) is ~43 % the pipe-end / valve boundary solver (pipe1d.end_flux:
+exact wave curve and nozzle, Illinois root finding warm-started from the end's last two
+face pressures; scalar), ~24 % pipe-cell updates (pipe1d.pipes_step: MUSCL-Hancock, HLLC,
+friction and wall heat), ~19 % primitives (pipe1d.compute_primitives: closed-form T(e)),
+~14 % volumes, cylinders, recorder (test/benchmarks/profile_testcell_kernel.py measures it).
 """
 
 from __future__ import annotations

@@ -310,3 +310,17 @@ def test_end_solver_warm_start_finds_the_cold_start_root(p_cell, u_cell, p_vol):
         assert m == pytest.approx(m0, rel=1e-9, abs=1e-12)
         assert np.allclose(F, F0, rtol=1e-9, atol=1e-9 * np.max(np.abs(F0)))
         assert h[1] == hist[0] and h[0] == pytest.approx(pf, rel=1e-10)
+
+
+def test_primitives_refuse_a_record_without_the_scratch_rows():
+    """compute_primitives writes NW_BUF rows (the record and its scratch): a W with only the NW
+    record rows, or fewer columns than cells, is refused with a clear error instead of being
+    written past its end."""
+    par, R, cvt, et = gasmix.tables_from_physics(14.5).pack()
+    q = np.array([pipe1d.conserved_from(1.0, 10.0, 500.0, 1.0, 0.0, par, R, cvt, et)] * 3)
+    for shape in ((pipe1d.NW, 3), (pipe1d.NW_BUF, 2)):
+        with pytest.raises(ValueError, match="NW_BUF"):
+            pipe1d.compute_primitives(q, np.full(3, 500.0), np.zeros(shape), par, R, cvt, et)
+    W = np.zeros((pipe1d.NW_BUF, 3))
+    pipe1d.compute_primitives(q, np.full(3, 500.0), W, par, R, cvt, et)
+    assert np.allclose(W[10], 500.0, rtol=1e-12) and np.all(W[1] == 10.0)
