@@ -29,15 +29,14 @@ independent correlation (e.g. Hohenberg, Annand) or another blowby model.
 
 Speed: every array is borrowed (physics.borrow) at the top of engine_cycle, and the stages
 it calls allocate nothing and are compiled without reference counting (_nrt=False); the
-small table / gas-property helpers are inline="always". Unlike the core's crank loop (one
-call per substep on a few numbers), each call here does a whole network's work, so the
-reference counting was only ~1 % of a step and shedding it did not change the speed
-measurably. A step (GM case 8: 334 cells, 32 pipe ends, ~2960 steps per cycle) is ~38 %
-pipe-cell updates (pipe1d.pipes_step: MUSCL-Hancock, HLLC, friction and wall heat), ~26 %
-the pipe-end / valve boundary solver (pipe1d.end_flux: exact wave curve and nozzle, Illinois
-root finding warm-started from the end's last two face pressures), ~23 % primitives
-(pipe1d.compute_primitives: closed-form T(e)), ~13 % volumes, cylinders, recorder
-(test/benchmarks/profile_testcell_kernel.py measures it).
+small table / gas-property helpers are inline="always". The pipe data are structure-of-arrays
+(W and the sweep scratch one row per quantity), and pipe1d's cell sweeps are loops without
+calls or branches that LLVM vectorises. A step (GM case 8: 334 cells, 32 pipe ends, ~2960
+steps per cycle, ~33 us) is ~43 % the pipe-end / valve boundary solver (pipe1d.end_flux:
+exact wave curve and nozzle, Illinois root finding warm-started from the end's last two
+face pressures; scalar), ~24 % pipe-cell updates (pipe1d.pipes_step: MUSCL-Hancock, HLLC,
+friction and wall heat), ~19 % primitives (pipe1d.compute_primitives: closed-form T(e)),
+~14 % volumes, cylinders, recorder (test/benchmarks/profile_testcell_kernel.py measures it).
 """
 
 from __future__ import annotations
@@ -69,7 +68,7 @@ from .layout import (C_BB_AREA, C_V_CREV, CREV_H, CREV_MA, CREV_MB, CREV_MF,
                      PDT_PREV, PSI_PREV, QCOMB_FUEL, QWALL, T_IVC, V_IVC, VS_CP, VS_GAMMA, VS_H,
                      VS_P, VS_R, VS_T, VS_YA, VS_YF, WORK, WORK_GROSS, XB, CylBlowby,
                      CylHeatTransfer, InjectionMode)
-from .pipe1d import NQ, compute_primitives, pipes_step, stable_dt
+from .pipe1d import compute_primitives, pipes_step, stable_dt
 
 _HT_WOSCHNI = int(CylHeatTransfer.WOSCHNI)
 _HT_HOHENBERG = int(CylHeatTransfer.HOHENBERG)
@@ -113,15 +112,15 @@ class PipeGeometry(NamedTuple):
 
 class PipeState(NamedTuple):
     """Pipe state and per-step work arrays: q (NC, NQ) conserved, Tc (NC) temperature guess,
-    W (NC, NW) primitives, WL/WR (NC, 5) face states, endF (2*npipe, NQ) end fluxes,
-    src (NC, NQ) sources, end_aout/end_ain (2*npipe) orifice areas per pipe end, end_pf
-    (2*npipe, 2) each end's face pressure of the last two steps (the end solver's warm start)."""
+    W (pipe1d.NW_BUF, NC) primitives (a row per quantity), scr (pipe1d.NSCR, NC) the pipe
+    sweeps' scratch, endF (2*npipe, NQ) end fluxes, src (NC, NQ) sources, end_aout/end_ain
+    (2*npipe) orifice areas per pipe end, end_pf (2*npipe, 2) each end's face pressure of the
+    last two steps (the end solver's warm start)."""
 
     q: np.ndarray
     Tc: np.ndarray
     W: np.ndarray
-    WL: np.ndarray
-    WR: np.ndarray
+    scr: np.ndarray
     endF: np.ndarray
     src: np.ndarray
     end_aout: np.ndarray
@@ -292,13 +291,13 @@ def _channels(cpar, cs, vol_st, vm, vT, W, mdi, mde, i_plen, i_coll, chv, ech):
         chv[k, CH_M] = vm[k, 0] + vm[k, 1] + vm[k, 2]
         chv[k, CH_MDI] = mdi[k]
         chv[k, CH_MDE] = mde[k]
-        chv[k, CH_PIP] = W[int(cpar[k, C_PINT_CELL]), 2]
-        chv[k, CH_PEP] = W[int(cpar[k, C_PEXH_CELL]), 2]
+        chv[k, CH_PIP] = W[2, int(cpar[k, C_PINT_CELL])]
+        chv[k, CH_PEP] = W[2, int(cpar[k, C_PEXH_CELL])]
         ic = int(cpar[k, C_TC_CELL])
-        chv[k, CH_TEXH] = W[ic, 10]
-        chv[k, CH_UEXH] = W[ic, 1]
-        chv[k, CH_REXH] = W[ic, 0]
-        chv[k, CH_CPEXH] = W[ic, 9]
+        chv[k, CH_TEXH] = W[10, ic]
+        chv[k, CH_UEXH] = W[1, ic]
+        chv[k, CH_REXH] = W[0, ic]
+        chv[k, CH_CPEXH] = W[9, ic]
         chv[k, CH_XB] = cs[k, XB]
     ech[EC_PPLEN] = vol_st[i_plen, VS_P]
     ech[EC_PCOLL] = vol_st[i_coll, VS_P]
@@ -416,8 +415,8 @@ def _port_injection(phi, omega, dt, cpar, cs, areac, dxc, W, src, par, R, cvt, e
             rate = cpar[k, C_MFUEL] / (cpar[k, C_INJ_DUR] / omega)   # kg/s
             vcell = areac[ic] * dxc[ic]
             # vapour at the cell temperature (evaporation cooling neglected: engineering choice)
-            ef, cvf = mix_e_cv(W[ic, 10], 0.0, 1.0, par, cvt, et)
-            hf = ef + R[1] * W[ic, 10]
+            ef, cvf = mix_e_cv(W[10, ic], 0.0, 1.0, par, cvt, et)
+            hf = ef + R[1] * W[10, ic]
             src[ic, 0] = rate / vcell
             src[ic, 4] = rate / vcell
             src[ic, 2] = rate * hf / vcell
@@ -700,7 +699,7 @@ def engine_cycle(run, pg, ps, gas, vol, cyl, out):
     dxc, areac, aLc, aRc = borrow(pg.dxc), borrow(pg.areac), borrow(pg.aLc), borrow(pg.aRc)
     dhc, twc, fmc, htc = borrow(pg.dhc), borrow(pg.twc), borrow(pg.fmc), borrow(pg.htc)
     pipe_c0, pipe_n, end_vol = borrow(pg.pipe_c0), borrow(pg.pipe_n), borrow(pg.end_vol)
-    q, Tc, W, WL, WR = borrow(ps.q), borrow(ps.Tc), borrow(ps.W), borrow(ps.WL), borrow(ps.WR)
+    q, Tc, W, scr = borrow(ps.q), borrow(ps.Tc), borrow(ps.W), borrow(ps.scr)
     endF, src, end_aout, end_ain = borrow(ps.endF), borrow(ps.src), borrow(ps.end_aout), borrow(ps.end_ain)
     end_pf = borrow(ps.end_pf)
     par, R, cvt, et = borrow(gas.par), borrow(gas.R), borrow(gas.cvt), borrow(gas.et)
@@ -718,7 +717,7 @@ def engine_cycle(run, pg, ps, gas, vol, cyl, out):
     i_coll = run.i_coll
     ncyl = cs.shape[0]
     # all scratch in one owned buffer, used through borrowed views
-    work = np.zeros(ncyl * NCH + 2 * NECH + 2 * ncyl + 2 * NQ)
+    work = np.zeros(ncyl * NCH + 2 * NECH + 2 * ncyl)
     wb = borrow(work)
     chv_new = wb[0:ncyl * NCH].reshape((ncyl, NCH))
     o = ncyl * NCH
@@ -727,8 +726,6 @@ def engine_cycle(run, pg, ps, gas, vol, cyl, out):
     o += 2 * NECH
     mdi = wb[o:o + ncyl]
     mde = wb[o + ncyl:o + 2 * ncyl]
-    o += 2 * ncyl
-    fscr = wb[o:o + 2 * NQ].reshape((2, NQ))
     omega = run.rpm * 6.0               # deg/s
     phi = phi0
     phi_end = phi0 + 720.0
@@ -752,7 +749,7 @@ def engine_cycle(run, pg, ps, gas, vol, cyl, out):
             dt = rem
         _port_injection(phi, omega, dt, cpar, cs, areac, dxc, W, src, par, R, cvt, et, eacc)
         eacc[E_QW] += pipes_step(q, W, dt, dxc, areac, aLc, aRc, dhc, twc, fmc, htc, pipe_c0, pipe_n, end_vol,
-                   end_aout, end_ain, vol_st, par, R, cvt, et, endF, src, WL, WR, fscr, end_pf)
+                   end_aout, end_ain, vol_st, par, R, cvt, et, endF, src, scr, end_pf)
         _volume_fluxes(dt, ncyl, cpar, cs, aLc, aRc, pipe_c0, pipe_n, end_vol, endF, vm, vU, vfixed,
                        eacc, mdi, mde)
         # ---- plenum / collector wall heat

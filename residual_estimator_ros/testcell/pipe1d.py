@@ -32,14 +32,26 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+import llvmlite.binding as llvm
 import numpy as np
 from numba import njit
 
 from ..physics.valves import orifice_mdot
 from .gasmix import mix_e_cv
 
+# The cell sweeps read and write many rows of W and the scratch array; LLVM vectorises a loop
+# only after run-time checks that its arrays do not overlap, and by default gives up beyond 8
+# such checks ("too many memory checks needed"), which leaves most sweeps scalar. The limits
+# raised here (process-wide, before anything is compiled) only let it emit the checks: the
+# vector code computes every value with the same operations (no fast-math), so results are
+# unchanged, in the test cell and in anything else numba compiles in this process.
+VECTORISER_MEMORY_CHECKS = 1000
+llvm.set_option("", f"-runtime-memory-check-threshold={VECTORISER_MEMORY_CHECKS}")
+llvm.set_option("", f"-vectorize-memory-check-threshold={VECTORISER_MEMORY_CHECKS}")
+
 NQ = 5      # conserved variables per cell
-NW = 13     # primitive record: rho, u, p, ya, yf, a, gamma, e_off, R, cp, T, de/dya, de/dyf
+NW = 13     # primitive record (rows of W, NW x NC): rho, u, p, ya, yf, a, gamma, e_off, R, cp, T, de/dya, de/dyf
+NW_BUF = NW + 2   # rows of the W buffer compute_primitives fills: the record, then two rows of its scratch
 PR_GAS = 0.71  # Prandtl number used for wall heat transfer
 PR_COLBURN = PR_GAS ** (-2.0 / 3.0)  # Colburn factor Pr^(-2/3)
 # Reynolds number where the laminar 16/Re and Blasius 0.0791 Re^-0.25 friction factors cross
@@ -51,20 +63,26 @@ RE_LAMINAR_BLASIUS = (16.0 / 0.0791) ** (4.0 / 3.0)
 # ---------------------------------------------------------------------------
 @njit(cache=True, _nrt=False, error_model="numpy")
 def compute_primitives(q, Tc, W, par, R, cvt, et):
-    """Fill W (NC, NW) from q; Tc (the previous temperature) is the start of the table search
-    and gets the new temperature.
+    """Fill the primitive record W (NW_BUF, NC: one row per quantity, one column per cell; the
+    last NW_BUF - NW rows are scratch) from q; Tc (the previous temperature) is the start of
+    the table search and gets the new temperature.
 
-    The gasmix formulas (mix_t_from_e, mix_e_cv, mix_r, stream_e_diff) fused into one pass:
-    this is the hottest loop of the test cell (every cell, every step). cv is piecewise linear
-    in T, so within table interval j the mixture's e(T) is a quadratic, inverted in closed form
-    (the root that Newton's iteration of gasmix.mix_t_from_e converges to, to round-off): the
-    interval is found by comparing e with the node energies from the previous T's interval,
-    then one square root, and the same table entries give every property at the result."""
+    The gasmix formulas (mix_t_from_e, mix_e_cv, mix_r, stream_e_diff) fused: this is the
+    hottest loop of the test cell (every cell, every step). cv is piecewise linear in T, so
+    within table interval j the mixture's e(T) is a quadratic, inverted in closed form (the
+    root that Newton's iteration of gasmix.mix_t_from_e converges to, to round-off): the
+    interval is found by comparing e with the node energies from the previous T's interval
+    (a scalar sweep, which parks the cell's state and that interval's table entries in W), then
+    one square root, and the same table entries give every property at the result (a sweep
+    without branches, which the compiler vectorises)."""
+    if W.shape[0] < NW_BUF or W.shape[1] < q.shape[0]:
+        raise ValueError("compute_primitives: W must have NW_BUF rows and a column per cell")
     nc = q.shape[0]
     t0 = par[0]
     dtt = par[1]
     inv_dtt = 1.0 / dtt
     n = int(par[2])
+    nbad = 0
     for i in range(nc):
         rho = q[i, 0]
         inv = 1.0 / rho
@@ -73,10 +91,13 @@ def compute_primitives(q, Tc, W, par, R, cvt, et):
         yf = q[i, 4] * inv
         yb = 1.0 - ya - yf
         e = q[i, 2] * inv - 0.5 * u * u
+        W[10, i] = rho
+        W[11, i] = u
+        W[12, i] = ya
+        W[13, i] = yf
+        W[14, i] = e
         if not (e == e and ya == ya and yf == yf):
-            for v in range(NW):      # NaN state: NaN out (the divergence guard stops the cycle)
-                W[i, v] = math.nan
-            Tc[i] = math.nan
+            nbad += 1            # NaN state: NaN out below (the divergence guard stops the cycle)
             continue
         T = Tc[i]
         if T < 100.0 or T > 5000.0 or T != T:
@@ -99,67 +120,96 @@ def compute_primitives(q, Tc, W, par, R, cvt, et):
                 j += 1
                 continue
             break
-        cva0 = cvt[0, j]
-        cvf0 = cvt[1, j]
-        cvb0 = cvt[2, j]
-        dcva = cvt[0, j + 1] - cva0
-        dcvf = cvt[1, j + 1] - cvf0
-        dcvb = cvt[2, j + 1] - cvb0
+        # the interval's table entries and start, parked in W's rows until the second sweep
+        # overwrites them (a sweep with look-ups at a computed index does not vectorise)
+        W[0, i] = cvt[0, j]
+        W[1, i] = cvt[1, j]
+        W[2, i] = cvt[2, j]
+        W[3, i] = cvt[0, j + 1]
+        W[4, i] = cvt[1, j + 1]
+        W[5, i] = cvt[2, j + 1]
+        W[6, i] = et[0, j]
+        W[7, i] = et[1, j]
+        W[8, i] = et[2, j]
+        W[9, i] = t0 + j * dtt
+    for i in range(nc):
+        cva0 = W[0, i]
+        cvf0 = W[1, i]
+        cvb0 = W[2, i]
+        dcva = W[3, i] - cva0
+        dcvf = W[4, i] - cvf0
+        dcvb = W[5, i] - cvb0
+        eta = W[6, i]
+        etf = W[7, i]
+        etb = W[8, i]
+        t_j = W[9, i]
+        rho = W[10, i]
+        u = W[11, i]
+        ya = W[12, i]
+        yf = W[13, i]
+        e = W[14, i]
+        inv = 1.0 / rho
+        yb = 1.0 - ya - yf
         cv0 = ya * cva0 + yf * cvf0 + yb * cvb0
-        de = e - (ya * et[0, j] + yf * et[1, j] + yb * et[2, j])
-        if de < 0.0:
-            # below the table (j = 0): e linear in T with cv of the first node
-            d = de / cv0
-            T = t0 + d
-            cva = cva0
-            cvf = cvf0
-            cvb = cvb0
-            ea = et[0, j] + cva0 * d
-            ef = et[1, j] + cvf0 * d
-            eb = et[2, j] + cvb0 * d
-        else:
-            # e0 + cv0 d + k d^2 / 2 = e with k = dcv / dtt: d = 2 de / (cv0 + cv(T)),
-            # cv(T) = sqrt(cv0^2 + 2 k de) (no cancellation at k -> 0)
-            k = (ya * dcva + yf * dcvf + yb * dcvb) * inv_dtt
-            disc = cv0 * cv0 + 2.0 * k * de
-            if disc < 0.0:
-                disc = 0.0
-            d = 2.0 * de / (cv0 + math.sqrt(disc))
-            T = t0 + j * dtt + d
-            s = d * inv_dtt
-            cva = cva0 + dcva * s
-            cvf = cvf0 + dcvf * s
-            cvb = cvb0 + dcvb * s
-            ea = et[0, j] + cva0 * d + 0.5 * dcva * s * d
-            ef = et[1, j] + cvf0 * d + 0.5 * dcvf * s * d
-            eb = et[2, j] + cvb0 * d + 0.5 * dcvb * s * d
-        Tc[i] = T
+        de = e - (ya * eta + yf * etf + yb * etb)
+        below = de < 0.0
+        # below the table (j = 0): e linear in T with cv of the first node; in it,
+        # e0 + cv0 d + k d^2 / 2 = e with k = dcv / dtt: d = 2 de / (cv0 + cv(T)),
+        # cv(T) = sqrt(cv0^2 + 2 k de) (no cancellation at k -> 0)
+        k = (ya * dcva + yf * dcvf + yb * dcvb) * inv_dtt
+        disc = cv0 * cv0 + 2.0 * k * de
+        disc = 0.0 if disc < 0.0 else disc
+        d = de / cv0 if below else 2.0 * de / (cv0 + math.sqrt(disc))
+        T = t0 + d if below else t_j + d
+        s = 0.0 if below else d * inv_dtt     # cv held at the first node's below the table
+        cva = cva0 + dcva * s
+        cvf = cvf0 + dcvf * s
+        cvb = cvb0 + dcvb * s
+        ea = eta + cva0 * d + 0.5 * dcva * s * d
+        ef = etf + cvf0 * d + 0.5 * dcvf * s * d
+        eb = etb + cvb0 * d + 0.5 * dcvb * s * d
         cv = ya * cva + yf * cvf + yb * cvb
         r = ya * R[0] + yf * R[1] + yb * R[2]
         cp = cv + r
         gam = cp / cv
         p = rho * r * T
-        W[i, 0] = rho
-        W[i, 1] = u
-        W[i, 2] = p
-        W[i, 3] = ya
-        W[i, 4] = yf
-        W[i, 5] = math.sqrt(gam * p * inv)
-        W[i, 6] = gam
-        W[i, 7] = e - cv * T
-        W[i, 8] = r
-        W[i, 9] = cp
-        W[i, 10] = T
-        W[i, 11] = ea - eb
-        W[i, 12] = ef - eb
+        W[0, i] = rho
+        W[1, i] = u
+        W[2, i] = p
+        W[3, i] = ya
+        W[4, i] = yf
+        W[5, i] = math.sqrt(gam * p * inv)
+        W[6, i] = gam
+        W[7, i] = e - cv * T
+        W[8, i] = r
+        W[9, i] = cp
+        W[10, i] = T
+        W[11, i] = ea - eb
+        W[12, i] = ef - eb
+        Tc[i] = T
+    if nbad > 0:
+        _nan_out(q, Tc, W)
+
+
+@njit(cache=True, _nrt=False, error_model="numpy")
+def _nan_out(q, Tc, W):
+    """NaN primitives and temperature for every cell whose energy or composition is NaN."""
+    for i in range(q.shape[0]):
+        inv = 1.0 / q[i, 0]
+        u = q[i, 1] * inv
+        e = q[i, 2] * inv - 0.5 * u * u
+        if not (e == e and q[i, 3] * inv == q[i, 3] * inv and q[i, 4] * inv == q[i, 4] * inv):
+            for v in range(NW):
+                W[v, i] = math.nan
+            Tc[i] = math.nan
 
 
 @njit(cache=True, _nrt=False, error_model="numpy")
 def stable_dt(W, dxc, cfl):
-    """CFL-limited time step (s) over all cells."""
+    """CFL-limited time step (s) over all cells (W: the primitive record, NW x NC)."""
     smax = 0.0
-    for i in range(W.shape[0]):
-        s = (abs(W[i, 1]) + W[i, 5]) / dxc[i]
+    for i in range(W.shape[1]):
+        s = (abs(W[1, i]) + W[5, i]) / dxc[i]
         if s > smax:
             smax = s
     return cfl / smax
@@ -500,132 +550,235 @@ def end_flux(Wi, dirn, Ap, aout, ain, pv, Tv, rv, gv, cpv, yav, yfv, hv, par, R,
 # ---------------------------------------------------------------------------
 # one step of all pipes
 # ---------------------------------------------------------------------------
+# rows of the sweep scratch (pipes_step's scr, shape (NSCR, NC)): the MUSCL-Hancock face
+# states at the left and right face of each cell, the interior face fluxes (row S_F + v: flux
+# v through the face between cell i and i + 1), and per cell dt / (2 dx), dt / volume, the
+# momentum and energy sources and the wall heat over the step. Each sweep is one loop over
+# all cells without calls or branches, so that it vectorises.
+S_WL = 0
+S_WR = 5
+S_F = 10
+S_C = 15
+S_DTV = 16
+S_SM = 17
+S_SE = 18
+S_QW = 19
+NSCR = 20
+
+
+def sweep_scratch(n_cells: int) -> np.ndarray:
+    """The scratch array pipes_step needs for a network of n_cells cells."""
+    return np.zeros((NSCR, n_cells))
+
+
+@njit(cache=True, inline="always")
+def _face_states(W, S, i, c):
+    """MUSCL-Hancock half-step states at the left and right face of cell i (van Leer limited
+    slopes of rho, u, p, ya, yf, the primitive predictor with the cell's sound speed, c =
+    dt / (2 dx)) into S rows S_WL... and S_WR...; the cell's own state on both faces where a
+    face density or pressure would be non-positive (selects, not branches: the loop
+    vectorises)."""
+    rho = W[0, i]
+    u = W[1, i]
+    p = W[2, i]
+    ya = W[3, i]
+    yf = W[4, i]
+    dr = _vl(rho - W[0, i - 1], W[0, i + 1] - rho)
+    du = _vl(u - W[1, i - 1], W[1, i + 1] - u)
+    dp = _vl(p - W[2, i - 1], W[2, i + 1] - p)
+    dya = _vl(ya - W[3, i - 1], W[3, i + 1] - ya)
+    dyf = _vl(yf - W[4, i - 1], W[4, i + 1] - yf)
+    a2 = W[5, i] * W[5, i]
+    rb = rho - c * (u * dr + rho * du)
+    ub = u - c * (u * du + dp / rho)
+    pb = p - c * (rho * a2 * du + u * dp)
+    yab = ya - c * u * dya
+    yfb = yf - c * u * dyf
+    l0 = rb - 0.5 * dr
+    l2 = pb - 0.5 * dp
+    r0 = rb + 0.5 * dr
+    r2 = pb + 0.5 * dp
+    bad = (l0 <= 0.0) | (r0 <= 0.0) | (l2 <= 0.0) | (r2 <= 0.0)
+    S[S_WL, i] = rho if bad else l0
+    S[S_WL + 1, i] = u if bad else ub - 0.5 * du
+    S[S_WL + 2, i] = p if bad else l2
+    S[S_WL + 3, i] = ya if bad else yab - 0.5 * dya
+    S[S_WL + 4, i] = yf if bad else yfb - 0.5 * dyf
+    S[S_WR, i] = rho if bad else r0
+    S[S_WR + 1, i] = u if bad else ub + 0.5 * du
+    S[S_WR + 2, i] = p if bad else r2
+    S[S_WR + 3, i] = ya if bad else yab + 0.5 * dya
+    S[S_WR + 4, i] = yf if bad else yfb + 0.5 * dyf
+
+
+@njit(cache=True, inline="always")
+def _hllc_face(W, S, i):
+    """HLLC flux through the face between cells i and i + 1 (Davis wave speeds; gamma and e_off
+    per side, e_off corrected for the reconstructed composition) into S rows S_F... Branch-free:
+    the side (left / right state and wave speed) and star-or-not are selected, which gives the
+    textbook four-case flux operation for operation."""
+    rl = S[S_WR, i]
+    ul = S[S_WR + 1, i]
+    pl = S[S_WR + 2, i]
+    yal = S[S_WR + 3, i]
+    yfl = S[S_WR + 4, i]
+    rr = S[S_WL, i + 1]
+    ur = S[S_WL + 1, i + 1]
+    pr = S[S_WL + 2, i + 1]
+    yar = S[S_WL + 3, i + 1]
+    yfr = S[S_WL + 4, i + 1]
+    gl = W[6, i]
+    gr = W[6, i + 1]
+    eol = W[7, i] + W[11, i] * (yal - W[3, i]) + W[12, i] * (yfl - W[4, i])
+    eor = W[7, i + 1] + W[11, i + 1] * (yar - W[3, i + 1]) + W[12, i + 1] * (yfr - W[4, i + 1])
+    al = math.sqrt(gl * pl / rl)
+    ar = math.sqrt(gr * pr / rr)
+    El = pl / ((gl - 1.0) * rl) + eol + 0.5 * ul * ul
+    Er = pr / ((gr - 1.0) * rr) + eor + 0.5 * ur * ur
+    sl = min(ul - al, ur - ar)
+    sr = max(ul + al, ur + ar)
+    ss = (pr - pl + rl * ul * (sl - ul) - rr * ur * (sr - ur)) / (rl * (sl - ul) - rr * (sr - ur))
+    left_sup = sl >= 0.0
+    right_sup = sr <= 0.0
+    use_l = left_sup | ((not right_sup) & (ss >= 0.0))
+    star = (not left_sup) & (not right_sup)
+    r = rl if use_l else rr
+    u = ul if use_l else ur
+    p = pl if use_l else pr
+    ya = yal if use_l else yar
+    yf = yfl if use_l else yfr
+    E = El if use_l else Er
+    s = sl if use_l else sr
+    m = r * u
+    c = r * (s - u) / (s - ss)
+    Es = E + (ss - u) * (ss + p / (r * (s - u)))
+    f0 = m + s * (c - r) if star else m
+    f1 = m * u + p + s * (c * ss - m) if star else m * u + p
+    f2 = u * (r * E + p) + s * (c * Es - r * E) if star else u * (r * E + p)
+    S[S_F, i] = f0
+    S[S_F + 1, i] = f1
+    S[S_F + 2, i] = f2
+    S[S_F + 3, i] = f0 * ya
+    S[S_F + 4, i] = f0 * yf
+
+
+@njit(cache=True, inline="always")
+def _cell_sources(W, S, i, dt, dxc, areac, aLc, aRc, dhc, twc, fmc, htc):
+    """Cell i's dt / volume, its momentum source (p dA and wall friction, Fanning) and energy
+    source (wall heat transfer, Colburn analogy) per unit volume, and the wall heat over the
+    step (J), into S rows S_DTV, S_SM, S_SE, S_QW."""
+    dx = dxc[i]
+    dtv = dt / (areac[i] * dx)    # dt / cell volume: one division for the five updates
+    al = aLc[i]
+    ar = aRc[i]
+    rho = W[0, i]
+    u = W[1, i]
+    p = W[2, i]
+    T = W[10, i]
+    dh = dhc[i]
+    # Sutherland viscosity inside Re (one division); the laminar / Blasius maximum picked by Re
+    # against their crossing instead of computing both
+    au = abs(u)
+    re = rho * au * dh * (T + 110.4) / (1.458e-6 * T * math.sqrt(T))
+    cf_lam = 16.0 / re
+    cf_turb = 0.0791 / math.sqrt(math.sqrt(re))
+    cf = (cf_lam if re < RE_LAMINAR_BLASIUS else cf_turb) if re > 1.0 else 0.0
+    tau = 0.5 * cf * rho * u * au
+    hcoef = 0.5 * cf * rho * au * W[9, i] * PR_COLBURN * htc[i]
+    perim_per_area = 4.0 / dh
+    S[S_DTV, i] = dtv
+    S[S_SM, i] = p * (ar - al) - fmc[i] * tau * perim_per_area * (areac[i] * dx)
+    se = hcoef * (twc[i] - T) * perim_per_area
+    S[S_SE, i] = se
+    S[S_QW, i] = dt * se * (areac[i] * dx)
+
+
+@njit(cache=True, inline="always")
+def _cell_update(q, S, i, dt, src, al, ar, fl0, fl1, fl2, fl3, fl4, fr0, fr1, fr2, fr3, fr4):
+    """Finite-volume update of cell i with its left / right face fluxes (per unit area; face
+    areas al, ar), its sources (_cell_sources) and the external source."""
+    dtv = S[S_DTV, i]
+    q[i, 0] += -dtv * (ar * fr0 - al * fl0) + dt * src[i, 0]
+    q[i, 1] += -dtv * (ar * fr1 - al * fl1 - S[S_SM, i])
+    q[i, 2] += -dtv * (ar * fr2 - al * fl2) + dt * (S[S_SE, i] + src[i, 2])
+    q[i, 3] += -dtv * (ar * fr3 - al * fl3) + dt * src[i, 3]
+    q[i, 4] += -dtv * (ar * fr4 - al * fl4) + dt * src[i, 4]
+
+
 @njit(cache=True, _nrt=False, error_model="numpy")   # allocates nothing: no reference counting of its arrays
 def pipes_step(q, W, dt, dxc, areac, aLc, aRc, dhc, twc, fmc, htc,
                pipe_c0, pipe_n, end_vol, end_aout, end_ain,
-               vol_st, par, R, cvt, et, end_F, src, WL, WR, fscr, end_pf):
-    """Advance every pipe by dt (s). W must hold the primitives of q.
+               vol_st, par, R, cvt, et, end_F, src, scr, end_pf):
+    """Advance every pipe by dt (s). W (NW, NC) must hold the primitives of q.
 
     end_vol[2*k], end_vol[2*k+1]: volume index of pipe k's left/right end (-1 = wall);
     end_aout/end_ain: effective areas (m^2) per end; vol_st (NV, 9): volume state rows
     [p, T, R, gamma, cp, ya, yf, h, unused]; end_F (2*npipe, 5) receives the end fluxes
     in the x direction per unit area; src (NC, 5) is an external source per unit volume
-    and time (fuel injection), added to the cell update; WL, WR (NC, 5) and fscr (2, NQ) are
-    scratch.
+    and time (fuel injection), added to the cell update; scr (NSCR, NC) is scratch
+    (sweep_scratch).
     Returns the wall heat into the gas over the step (J, all pipes; for the engine's energy
     balance); volume fluxes are end_F * face area * dirn (positive into the volume).
+
+    The sweeps run over the cells of all pipes back to back on the transposed primitives
+    (structure of arrays, no per-cell calls, selects instead of branches), so that the
+    compiler vectorises them; a pipe's end cells get first-order face states (no slope across
+    the end) and the end solver's fluxes, in scalar code. Every flux and update is the same
+    operation sequence as cell by cell, so the result does not depend on the order.
     """
+    nc = q.shape[0]
     npipe = pipe_c0.shape[0]
-    qwall_j = 0.0
-    F = fscr[0]
-    Fl = fscr[1]
+    S = scr
+    for k in range(npipe):               # dt / (2 dx) of each pipe's cells
+        c = 0.5 * dt / dxc[pipe_c0[k]]
+        for i in range(pipe_c0[k], pipe_c0[k] + pipe_n[k]):
+            S[S_C, i] = c
+    for i in range(1, nc - 1):           # face states (a pipe's end cells are redone below)
+        _face_states(W, S, i, S[S_C, i])
+    for k in range(npipe):               # end cells: no slope across the pipe end (first order)
+        for i in (pipe_c0[k], pipe_c0[k] + pipe_n[k] - 1):
+            for v in range(5):
+                S[S_WL + v, i] = W[v, i]
+                S[S_WR + v, i] = W[v, i]
+    for i in range(nc - 1):              # interior faces (those between two pipes are not used)
+        _hllc_face(W, S, i)
+    for k in range(npipe):               # pipe ends: the coupled wave-curve / nozzle solver
+        for side in range(2):
+            e = 2 * k + side
+            i = pipe_c0[k] + (pipe_n[k] - 1 if side == 1 else 0)
+            dirn = 1.0 if side == 1 else -1.0
+            area = aRc[i] if side == 1 else aLc[i]
+            vv = end_vol[e]
+            if vv < 0:
+                end_flux(W[:, i], dirn, area, 0.0, 0.0, 1.0, 1.0, 1.0, 1.4, 1.0, 0.0, 0.0, 0.0,
+                         par, R, cvt, et, end_F[e], end_pf[e])
+            else:
+                end_flux(W[:, i], dirn, area, end_aout[e], end_ain[e],
+                         vol_st[vv, 0], vol_st[vv, 1], vol_st[vv, 2], vol_st[vv, 3], vol_st[vv, 4],
+                         vol_st[vv, 5], vol_st[vv, 6], vol_st[vv, 7], par, R, cvt, et, end_F[e], end_pf[e])
+    for i in range(nc):
+        _cell_sources(W, S, i, dt, dxc, areac, aLc, aRc, dhc, twc, fmc, htc)
     for k in range(npipe):
         c0 = pipe_c0[k]
         n = pipe_n[k]
-        dx = dxc[c0]
-        c = 0.5 * dt / dx
-        # predictor (half step) states at the left / right face of each cell
-        for j in range(n):
-            i = c0 + j
-            rho = W[i, 0]
-            u = W[i, 1]
-            p = W[i, 2]
-            ya = W[i, 3]
-            yf = W[i, 4]
-            if j == 0 or j == n - 1:
-                dr = du = dp = dya = dyf = 0.0
-            else:
-                dr = _vl(rho - W[i - 1, 0], W[i + 1, 0] - rho)
-                du = _vl(u - W[i - 1, 1], W[i + 1, 1] - u)
-                dp = _vl(p - W[i - 1, 2], W[i + 1, 2] - p)
-                dya = _vl(ya - W[i - 1, 3], W[i + 1, 3] - ya)
-                dyf = _vl(yf - W[i - 1, 4], W[i + 1, 4] - yf)
-            a2 = W[i, 5] * W[i, 5]
-            rb = rho - c * (u * dr + rho * du)
-            ub = u - c * (u * du + dp / rho)
-            pb = p - c * (rho * a2 * du + u * dp)
-            yab = ya - c * u * dya
-            yfb = yf - c * u * dyf
-            WL[i, 0] = rb - 0.5 * dr
-            WL[i, 1] = ub - 0.5 * du
-            WL[i, 2] = pb - 0.5 * dp
-            WL[i, 3] = yab - 0.5 * dya
-            WL[i, 4] = yfb - 0.5 * dyf
-            WR[i, 0] = rb + 0.5 * dr
-            WR[i, 1] = ub + 0.5 * du
-            WR[i, 2] = pb + 0.5 * dp
-            WR[i, 3] = yab + 0.5 * dya
-            WR[i, 4] = yfb + 0.5 * dyf
-            if WL[i, 0] <= 0.0 or WR[i, 0] <= 0.0 or WL[i, 2] <= 0.0 or WR[i, 2] <= 0.0:
-                for v in range(5):  # positivity fallback: first order in this cell
-                    WL[i, v] = W[i, v]
-                    WR[i, v] = W[i, v]
-        # left end
-        il = c0
-        vl_ = end_vol[2 * k]
-        if vl_ < 0:
-            end_flux(W[il], -1.0, aLc[il], 0.0, 0.0, 1.0, 1.0, 1.0, 1.4, 1.0, 0.0, 0.0, 0.0,
-                     par, R, cvt, et, Fl, end_pf[2 * k])
-        else:
-            end_flux(W[il], -1.0, aLc[il], end_aout[2 * k], end_ain[2 * k],
-                     vol_st[vl_, 0], vol_st[vl_, 1], vol_st[vl_, 2], vol_st[vl_, 3], vol_st[vl_, 4],
-                     vol_st[vl_, 5], vol_st[vl_, 6], vol_st[vl_, 7], par, R, cvt, et, Fl, end_pf[2 * k])
-        for v in range(NQ):
-            end_F[2 * k, v] = Fl[v]
-        # sweep faces left to right, updating cell j once its right flux is known
-        for j in range(n):
-            i = c0 + j
-            if j < n - 1:
-                # e_off of each face state corrected for its reconstructed composition
-                eol = W[i, 7] + W[i, 11] * (WR[i, 3] - W[i, 3]) + W[i, 12] * (WR[i, 4] - W[i, 4])
-                eor = (W[i + 1, 7] + W[i + 1, 11] * (WL[i + 1, 3] - W[i + 1, 3])
-                       + W[i + 1, 12] * (WL[i + 1, 4] - W[i + 1, 4]))
-                _hllc(WR[i, 0], WR[i, 1], WR[i, 2], WR[i, 3], WR[i, 4], W[i, 6], eol,
-                      WL[i + 1, 0], WL[i + 1, 1], WL[i + 1, 2], WL[i + 1, 3], WL[i + 1, 4],
-                      W[i + 1, 6], eor, F)
-            else:
-                vr = end_vol[2 * k + 1]
-                if vr < 0:
-                    end_flux(W[i], 1.0, aRc[i], 0.0, 0.0, 1.0, 1.0, 1.0, 1.4, 1.0, 0.0, 0.0, 0.0,
-                             par, R, cvt, et, F, end_pf[2 * k + 1])
-                else:
-                    end_flux(W[i], 1.0, aRc[i], end_aout[2 * k + 1], end_ain[2 * k + 1],
-                             vol_st[vr, 0], vol_st[vr, 1], vol_st[vr, 2], vol_st[vr, 3], vol_st[vr, 4],
-                             vol_st[vr, 5], vol_st[vr, 6], vol_st[vr, 7], par, R, cvt, et, F,
-                             end_pf[2 * k + 1])
-                for v in range(NQ):
-                    end_F[2 * k + 1, v] = F[v]
-            dtv = dt / (areac[i] * dx)    # dt / cell volume: one division for the five updates
-            al = aLc[i]
-            ar = aRc[i]
-            rho = W[i, 0]
-            u = W[i, 1]
-            p = W[i, 2]
-            T = W[i, 10]
-            # wall friction and heat transfer (Fanning friction, Colburn analogy)
-            dh = dhc[i]
-            # Sutherland viscosity inside Re (one division); the laminar / Blasius maximum picked
-            # by Re against their crossing instead of computing both
-            re = rho * abs(u) * dh * (T + 110.4) / (1.458e-6 * T * math.sqrt(T))
-            cf = 0.0
-            if re > 1.0:
-                if re < RE_LAMINAR_BLASIUS:
-                    cf = 16.0 / re
-                else:
-                    cf = 0.0791 / math.sqrt(math.sqrt(re))
-            tau = 0.5 * cf * rho * u * abs(u)
-            hcoef = 0.5 * cf * rho * abs(u) * W[i, 9] * PR_COLBURN * htc[i]
-            perim_per_area = 4.0 / dh
-            sm = p * (ar - al) - fmc[i] * tau * perim_per_area * (areac[i] * dx)
-            se = hcoef * (twc[i] - T) * perim_per_area
-            q[i, 0] += -dtv * (ar * F[0] - al * Fl[0]) + dt * src[i, 0]
-            q[i, 1] += -dtv * (ar * F[1] - al * Fl[1] - sm)
-            q[i, 2] += -dtv * (ar * F[2] - al * Fl[2]) + dt * (se + src[i, 2])
-            qwall_j += dt * se * (areac[i] * dx)
-            q[i, 3] += -dtv * (ar * F[3] - al * Fl[3]) + dt * src[i, 3]
-            q[i, 4] += -dtv * (ar * F[4] - al * Fl[4]) + dt * src[i, 4]
-            for v in range(NQ):
-                Fl[v] = F[v]
+        for i in range(c0 + 1, c0 + n - 1):
+            _cell_update(q, S, i, dt, src, aLc[i], aRc[i],
+                         S[S_F, i - 1], S[S_F + 1, i - 1], S[S_F + 2, i - 1], S[S_F + 3, i - 1],
+                         S[S_F + 4, i - 1], S[S_F, i], S[S_F + 1, i], S[S_F + 2, i], S[S_F + 3, i],
+                         S[S_F + 4, i])
+        eL = 2 * k
+        i = c0
+        _cell_update(q, S, i, dt, src, aLc[i], aRc[i],
+                     end_F[eL, 0], end_F[eL, 1], end_F[eL, 2], end_F[eL, 3], end_F[eL, 4],
+                     S[S_F, i], S[S_F + 1, i], S[S_F + 2, i], S[S_F + 3, i], S[S_F + 4, i])
+        eR = 2 * k + 1
+        i = c0 + n - 1
+        _cell_update(q, S, i, dt, src, aLc[i], aRc[i],
+                     S[S_F, i - 1], S[S_F + 1, i - 1], S[S_F + 2, i - 1], S[S_F + 3, i - 1], S[S_F + 4, i - 1],
+                     end_F[eR, 0], end_F[eR, 1], end_F[eR, 2], end_F[eR, 3], end_F[eR, 4])
+    qwall_j = 0.0
+    for i in range(nc):                  # summed in cell order (the energy balance's round-off)
+        qwall_j += S[S_QW, i]
     return qwall_j
 
 

@@ -80,12 +80,11 @@ def _single_pipe(n_cells, length=1.0, d=0.05, fm=0.0, ht=0.0):
 def _run(net, q, t_end, gas, cfl=0.8):
     par, R, cvt, et = gas.pack()
     nc = net.n_cells
-    W = np.empty((nc, pipe1d.NW))
+    W = np.empty((pipe1d.NW_BUF, nc))
     Tc = np.full(nc, 300.0)
     endF = np.zeros((2 * len(net.pipes), 5))
     src = np.zeros((nc, 5))
-    WL = np.zeros((nc, 5))
-    WR = np.zeros((nc, 5))
+    scr = pipe1d.sweep_scratch(nc)
     vol = np.zeros((1, 9))
     z = np.zeros(2 * len(net.pipes))
     t = 0.0
@@ -95,11 +94,11 @@ def _run(net, q, t_end, gas, cfl=0.8):
         dt = min(pipe1d.stable_dt(W, net.dxc, cfl), t_end - t)
         pipe1d.pipes_step(q, W, dt, net.dxc, net.areac, net.aLc, net.aRc, net.dhc, net.twc, net.fmc,
                           net.htc, net.pipe_c0, net.pipe_n, net.end_vol, z, z, vol, par, R, cvt, et,
-                          endF, src, WL, WR, np.zeros((2, pipe1d.NQ)), np.zeros((2 * len(net.pipes), 2)))
+                          endF, src, scr, np.zeros((2 * len(net.pipes), 2)))
         t += dt
         steps += 1
     pipe1d.compute_primitives(q, Tc, W, par, R, cvt, et)
-    return W, steps
+    return W[:pipe1d.NW].T, steps   # [cell, quantity]
 
 
 def _sod_error(n_cells):
@@ -201,12 +200,11 @@ def _orifice_pipe_flow(p_a, p_b, frac, t_end=0.08):
     ap = net.aLc[0]
     nc = net.n_cells
     q = np.array([pipe1d.conserved_from(p_a / (287 * 300.0), 0.0, 300.0, 1.0, 0.0, par, R, cvt, et)] * nc)
-    W = np.empty((nc, pipe1d.NW))
+    W = np.empty((pipe1d.NW_BUF, nc))
     Tc = np.full(nc, 300.0)
     endF = np.zeros((2, 5))
     src = np.zeros((nc, 5))
-    WL = np.zeros((nc, 5))
-    WR = np.zeros((nc, 5))
+    scr = pipe1d.sweep_scratch(nc)
     vol = np.zeros((2, 9))
     e, _ = gasmix.mix_e_cv(300.0, 1.0, 0.0, par, cvt, et)
     for i, p in enumerate((p_a, p_b)):
@@ -219,8 +217,8 @@ def _orifice_pipe_flow(p_a, p_b, frac, t_end=0.08):
         pipe1d.compute_primitives(q, Tc, W, par, R, cvt, et)
         dt = pipe1d.stable_dt(W, net.dxc, 0.8)
         pipe1d.pipes_step(q, W, dt, net.dxc, net.areac, net.aLc, net.aRc, net.dhc, net.twc, net.fmc, net.htc,
-                          net.pipe_c0, net.pipe_n, net.end_vol, aout, ain, vol, par, R, cvt, et, endF, src, WL, WR,
-                          np.zeros((2, pipe1d.NQ)), end_pf)
+                          net.pipe_c0, net.pipe_n, net.end_vol, aout, ain, vol, par, R, cvt, et, endF, src, scr,
+                          end_pf)
         t += dt
     return endF[1, 0] * ap, endF[0, 0] * ap, frac * ap
 
@@ -259,18 +257,18 @@ def test_primitives_temperature_reproduces_the_energy_over_the_table_and_beyond(
     u = rng.uniform(-300.0, 300.0, n)
     q = np.array([pipe1d.conserved_from(rho[i], u[i], t_true[i], ya[i], yf[i], par, R, cvt, et) for i in range(n)])
     for start in (np.full(n, 300.0), t_true + rng.uniform(-800.0, 800.0, n), np.full(n, np.nan)):
-        W = np.empty((n, pipe1d.NW))
+        W = np.empty((pipe1d.NW_BUF, n))
         Tc = start.copy()
         pipe1d.compute_primitives(q, Tc, W, par, R, cvt, et)
-        T = W[:, 10]
+        T = W[10]
         assert np.all(np.abs(T / t_true - 1.0) < 1e-11), np.max(np.abs(T / t_true - 1.0))
         for i in range(n):
             e, cv = gasmix.mix_e_cv(T[i], ya[i], yf[i], par, cvt, et)
             assert abs(e + 0.5 * u[i] ** 2 - q[i, 2] / q[i, 0]) <= 1e-12 * abs(q[i, 2] / q[i, 0]) + 1e-6
             r = gasmix.mix_r(ya[i], yf[i], R)
-            assert W[i, 9] == pytest.approx(cv + r, rel=1e-12)
-            assert W[i, 6] == pytest.approx((cv + r) / cv, rel=1e-12)
-            assert W[i, 5] == pytest.approx(math.sqrt((cv + r) / cv * r * T[i]), rel=1e-12)
+            assert W[9, i] == pytest.approx(cv + r, rel=1e-12)
+            assert W[6, i] == pytest.approx((cv + r) / cv, rel=1e-12)
+            assert W[5, i] == pytest.approx(math.sqrt((cv + r) / cv * r * T[i]), rel=1e-12)
         assert np.array_equal(Tc, T)
 
 
@@ -279,9 +277,9 @@ def test_primitives_of_a_nan_cell_are_nan():
     look-up at a NaN index."""
     par, R, cvt, et = gasmix.tables_from_physics(14.5).pack()
     q = np.array([[1.0, 0.0, np.nan, 1.0, 0.0]])
-    W = np.zeros((1, pipe1d.NW))
+    W = np.zeros((pipe1d.NW_BUF, 1))
     pipe1d.compute_primitives(q, np.array([300.0]), W, par, R, cvt, et)
-    assert np.all(np.isnan(W))
+    assert np.all(np.isnan(W[:pipe1d.NW]))
 
 
 @pytest.mark.parametrize("p_cell,u_cell,p_vol", [(1.6e5, 40.0, 1.0e5), (1.02e5, -20.0, 1.0e5), (1.0e5, 10.0, 1.5e5),
@@ -294,11 +292,11 @@ def test_end_solver_warm_start_finds_the_cold_start_root(p_cell, u_cell, p_vol):
     T = 500.0
     rho = p_cell / (287.0 * T)
     q = pipe1d.conserved_from(rho, u_cell, T, 1.0, 0.0, par, R, cvt, et)[None, :]
-    W = np.empty((1, pipe1d.NW))
+    W = np.empty((pipe1d.NW_BUF, 1))
     pipe1d.compute_primitives(q, np.array([T]), W, par, R, cvt, et)
     e, cv = gasmix.mix_e_cv(600.0, 1.0, 0.0, par, cvt, et)
     r, g = 287.0, (cv + 287.0) / cv
-    args = (W[0], 1.0, 1e-3, 4e-4, 3e-4, p_vol, 600.0, r, g, cv + r, 1.0, 0.0, e + r * 600.0, par, R, cvt, et)
+    args = (W[:, 0], 1.0, 1e-3, 4e-4, 3e-4, p_vol, 600.0, r, g, cv + r, 1.0, 0.0, e + r * 600.0, par, R, cvt, et)
     F0 = np.empty(5)
     h0 = np.zeros(2)
     m0 = pipe1d.end_flux(*args, F0, h0)
@@ -312,3 +310,17 @@ def test_end_solver_warm_start_finds_the_cold_start_root(p_cell, u_cell, p_vol):
         assert m == pytest.approx(m0, rel=1e-9, abs=1e-12)
         assert np.allclose(F, F0, rtol=1e-9, atol=1e-9 * np.max(np.abs(F0)))
         assert h[1] == hist[0] and h[0] == pytest.approx(pf, rel=1e-10)
+
+
+def test_primitives_refuse_a_record_without_the_scratch_rows():
+    """compute_primitives writes NW_BUF rows (the record and its scratch): a W with only the NW
+    record rows, or fewer columns than cells, is refused with a clear error instead of being
+    written past its end."""
+    par, R, cvt, et = gasmix.tables_from_physics(14.5).pack()
+    q = np.array([pipe1d.conserved_from(1.0, 10.0, 500.0, 1.0, 0.0, par, R, cvt, et)] * 3)
+    for shape in ((pipe1d.NW, 3), (pipe1d.NW_BUF, 2)):
+        with pytest.raises(ValueError, match="NW_BUF"):
+            pipe1d.compute_primitives(q, np.full(3, 500.0), np.zeros(shape), par, R, cvt, et)
+    W = np.zeros((pipe1d.NW_BUF, 3))
+    pipe1d.compute_primitives(q, np.full(3, 500.0), W, par, R, cvt, et)
+    assert np.allclose(W[10], 500.0, rtol=1e-12) and np.all(W[1] == 10.0)
