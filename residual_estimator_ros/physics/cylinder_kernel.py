@@ -31,23 +31,26 @@ from .gas import BURNED, R_mass, T_cp_from_h, T_cp_from_u, stream_h
 from .heat_transfer import (WOSCHNI_C2_COMBUSTION, cylinder_wall_heat, pipe_h, woschni_h_from_factor, woschni_velocity)
 from .valves import valve_mdot
 
-# ---- state layout
-CYL, INT, EXH, UPS = 0, 5, 10, 15   # UPS: intake upstream store (overflow of the intake pipe)
-NSTATE = 20
-A_W, A_QC, A_QI, A_QE = 20, 21, 22, 23
-A_QP = 24      # port wall heat to the gas flowing through the intake pipe (upstream store + boundary)
-A_IB = 25      # 5: drawn from intake boundary into the cylinder (a, f, b, fresh, H)
-A_EB = 30      # 5: drawn from exhaust far field into the cylinder
-A_BB = 35      # 5: blowby out of the cylinder
-A_INJ = 40     # 2: DI fuel in (m, H)
-A_SRC = 42     # 2: burned-gas source (m, H), signed
-A_IVF = 44     # 2: intake valve port -> cylinder (m, H)
-A_IVR = 46     # 2: intake valve cylinder -> port (m, H)
-A_EVF = 48     # 5: exhaust valve cylinder -> port (a, f, b, fresh, H)
-A_EVR = 53     # 2: exhaust valve port -> cylinder (m, H)
-A_BURN = 55    # fuel converted
-A_BBI = 56     # integral of m (p - p_cc)+ dt over the closed period (blowby calibration)
-NX = 57
+# ---- state layout (blocks of 5: [m_air, m_fuel, m_burned, m_fresh, U or H])
+CYL, INT, EXH, UPS = 0, 5, 10, 15   # UPS: intake upstream store (overflow of the intake pipe / runner)
+RUN = 20          # intake runner cells, RUN + NB * k, k = 0 (valve end) .. Q_NCELL - 1 (far end)
+NB = 5            # size of a gas block
+NCELL_MAX = 8     # most runner cells the layout holds
+NSTATE = RUN + NB * NCELL_MAX
+A_W, A_QC, A_QI, A_QE = NSTATE, NSTATE + 1, NSTATE + 2, NSTATE + 3
+A_QP = NSTATE + 4   # port wall heat to the gas flowing through the intake pipe (mixed-pipe model only)
+A_IB = NSTATE + 5   # 5: drawn from intake boundary into the system (a, f, b, fresh, H)
+A_EB = A_IB + 5     # 5: drawn from exhaust far field into the cylinder
+A_BB = A_EB + 5     # 5: blowby out of the cylinder
+A_INJ = A_BB + 5    # 2: DI fuel in (m, H)
+A_SRC = A_INJ + 2   # 2: burned-gas source (m, H), signed
+A_IVF = A_SRC + 2   # 2: intake valve port -> cylinder (m, H)
+A_IVR = A_IVF + 2   # 2: intake valve cylinder -> port (m, H)
+A_EVF = A_IVR + 2   # 5: exhaust valve cylinder -> port (a, f, b, fresh, H)
+A_EVR = A_EVF + 5   # 2: exhaust valve port -> cylinder (m, H)
+A_BURN = A_EVR + 2  # fuel converted
+A_BBI = A_BURN + 1  # integral of m (p - p_cc)+ dt over the closed period (blowby calibration)
+NX = A_BBI + 1
 
 # ---- point profiles (index = grid point)
 P_V, P_DV, P_AL, P_AIF, P_AIR, P_AEF, P_AER, P_C1, P_C2, P_CLOSED, P_PINT, P_PEXH, P_DPINT, P_DPEXH = range(14)
@@ -61,16 +64,23 @@ NINC = 3
  Q_HTC, Q_HTI, Q_HTE, Q_BORE, Q_SP, Q_VD, Q_AHEAD, Q_APISTON, Q_DI_PORT, Q_DE_PORT, Q_VINT, Q_VEXH,
  Q_HMIN, Q_KBB, Q_PCC, Q_AFR, Q_ETA, Q_MFUEL_REF, Q_MINJ, Q_HFUEL, Q_SRCMODE, Q_SRCKG, Q_YE0, Q_YE1,
  Q_YE2, Q_ZE, Q_TE, Q_IDX_IVC, Q_IDX_TDC, Q_DI, Q_STEP, Q_NSTEP, Q_HFRESH, Q_RFRESH, Q_GFRESH,
- Q_HE, Q_CPFRESH, Q_APORT_I, Q_RE, Q_GE, Q_CPE, Q_KPORT, Q_CBORE) = range(55)
-NPAR = 55
+ Q_HE, Q_CPFRESH, Q_APORT_I, Q_RE, Q_GE, Q_CPE, Q_KPORT, Q_CBORE, Q_NCELL, Q_TW_FAR, Q_HMIN_RUN) = range(58)
+NPAR = 58
 # Q_CPFRESH: cp of the fresh charge at t_int (J/kg/K); Q_APORT_I: wall area of the intake pipe,
 # 4 V / D (m^2); Q_RE/Q_GE/Q_CPE: R, gamma, cp of the exhaust far-field gas (constant over a
 # cycle); Q_KPORT: pipe correlation for the fresh charge, h = Q_KPORT mdot^0.8 (W/m^2/K, mdot kg/s);
-# Q_CBORE: Woschni bore factor 3.26 B^-0.2
+# Q_CBORE: Woschni bore factor 3.26 B^-0.2; Q_NCELL: intake runner cells (0: the mixed intake pipe);
+# Q_TW_FAR: runner wall temperature at its far (boundary) end, K (Q_TWI at the valve, linear between);
+# Q_HMIN_RUN: floor of the runner cells' wall HT coefficient, W/m^2/K
 
 SRC_NONE, SRC_INT_BACKFLOW, SRC_NVO, SRC_LATE_EVC = 0, 1, 2, 3
 EPS_M = 1e-13  # kg: a slug lighter than this is empty
 LAMBDA_DT_MAX = 1.0  # substep target of the valve-flow stiffness estimate (Heun limit 2)
+TAU_RUN_STEPS = 4.0  # runner cells relax to their volume within this many crank steps (Heun-stable)
+# ---- runner-cell scratch (cs[NCS * k + ...], one rhs evaluation)
+CS_M, CS_T, CS_R, CS_G, CS_CP, CS_V, CS_H, CS_Z = range(8)
+NCS = 8   # CS_V: specific volume R T / p (m^3/kg); CS_H: specific enthalpy (J/kg)
+NTG = 4 + NCELL_MAX   # temperature guesses: cylinder, intake pipe, exhaust pipe, upstream store, cells
 
 # ---- traces
 (T_P, T_T, T_M, T_MDI, T_MDE, T_TEP, T_RHOEP, T_CPEP, T_TIP, T_MSI, T_MSE, T_YB, T_Q) = range(13)
@@ -265,17 +275,122 @@ def _intake_from_stores(X, D, pc, p_c, T_c, R_c, g_c, md_f, ms_i, T_si, h_si, z_
     return md_i, T_ui
 
 
+@njit(cache=True, inline="always")
+def _cell_flux(D, i_from, i_to, mdot, X, m_from):
+    """Move gas at rate mdot (kg/s >= 0) from block i_from of X (mass m_from > 0, its own
+    composition, fresh fraction and enthalpy) to block i_to of D (< 0: outside)."""
+    f = mdot / m_from
+    for j in range(NB):
+        D[i_from + j] -= f * X[i_from + j]
+        if i_to >= 0:
+            D[i_to + j] += f * X[i_from + j]
+
+
+@njit(cache=True, _nrt=False)   # no allocation (see _rhs)
+def _intake_runner(X, D, pc, p_c, T_c, R_c, g_c, h_c, y_c, z_c, C, par, tg, cs, y, yb_i, y_u):
+    """Intake side as a runner of Q_NCELL plug-flow cells of the intake-pipe volume (cell 0 at
+    the valve), always full, at the boundary pressure. The valve draws from / pushes into
+    cell 0; the column moves so that every cell keeps its volume V/N: the volume flux
+    through each face follows, cell by cell from the valve, from the cell's volume balance
+    (heat expands, a pressure rise compresses, a drift from V/N relaxes within
+    TAU_RUN_STEPS crank steps), each face carrying the gas of its upwind cell. At the far
+    end gas enters from the upstream store first, then from the boundary (fresh charge at
+    t_int, drawn into A_IB), and leaves into the upstream store. Every cell exchanges wall
+    heat with the port wall all cycle, h = pipe correlation at the mass flow through its
+    valve-side face (>= h_min) x the intake HT multiplier over its share A/N of the wall,
+    and gets V dp for a boundary-pressure change (dH = dQ + V dp). Adds the fluxes to D;
+    returns (valve flow kg/s, T of the gas at the valve K, burned mass in the runner kg)."""
+    om = par[Q_OMEGA]
+    nc = int(par[Q_NCELL])
+    p = pc[P_PINT]
+    dpdt = pc[P_DPINT] * om
+    vc = par[Q_VINT] / nc
+    a_c = par[Q_APORT_I] / nc
+    m_burned = 0.0
+    for k in range(nc):
+        i0 = RUN + NB * k
+        o = NCS * k
+        m, T, h, z, R, g, cp = _slug_state(X, i0, C, tg, 4 + k, y)
+        if m <= 0.0:   # only before a cold start has filled the cells
+            T, h, z, R, g, cp = par[Q_TINT], par[Q_HFRESH], 1.0, par[Q_RFRESH], par[Q_GFRESH], par[Q_CPFRESH]
+        cs[o + CS_M] = m
+        cs[o + CS_T] = T
+        cs[o + CS_R] = R
+        cs[o + CS_G] = g
+        cs[o + CS_CP] = cp
+        cs[o + CS_V] = R * T / p
+        cs[o + CS_H] = h
+        cs[o + CS_Z] = z
+        m_burned += X[i0 + 2]
+    md = valve_mdot(p, cs[CS_T], cs[CS_R], cs[CS_G], p_c, T_c, R_c, g_c, pc[P_AIF], pc[P_AIR], True)
+    vf = 0.0      # volume flux through the current face towards the valve, m^3/s
+    if md > 0.0:
+        if cs[CS_M] > 0.0:
+            _cell_flux(D, RUN, CYL, md, X, cs[CS_M])
+        D[A_IVF] += md
+        D[A_IVF + 1] += md * cs[CS_H]
+        vf = md * cs[CS_V]
+    elif md < 0.0:
+        add_stream_flux(D, CYL, RUN, -md, y_c, z_c, h_c)
+        D[A_IVR] -= md
+        D[A_IVR + 1] -= md * h_c
+        vf = md * R_c * T_c / p
+    g_face = md   # mass flow through the valve-side face of cell k, towards the valve
+    tau = TAU_RUN_STEPS * par[Q_STEP] / om
+    dt_step = par[Q_STEP] / om
+    for k in range(nc):
+        i0 = RUN + NB * k
+        o = NCS * k
+        T = cs[o + CS_T]
+        g = cs[o + CS_G]
+        hp = par[Q_HTI] * pipe_h(abs(g_face), par[Q_DI_PORT], T, cs[o + CS_CP], par[Q_HMIN_RUN])
+        t_wall = par[Q_TWI] + (par[Q_TW_FAR] - par[Q_TWI]) * (k + 0.5) / nc
+        q = hp * a_c * (t_wall - T)
+        Vk = cs[o + CS_M] * cs[o + CS_V]
+        D[i0 + 4] += q + Vk * dpdt
+        D[A_QI] += q
+        # volume balance of cell k at its volume: what enters at the far face
+        vf += (Vk * dpdt - (g - 1.0) * q) / (g * p) - (Vk - vc) / tau
+        if k + 1 < nc:
+            j0 = i0 + NB
+            if vf > 0.0:       # the column moves towards the valve: cell k+1 -> cell k
+                g_face = vf / cs[o + NCS + CS_V]
+                if cs[o + NCS + CS_M] > 0.0:
+                    _cell_flux(D, j0, i0, g_face, X, cs[o + NCS + CS_M])
+            else:              # pushed back: cell k -> cell k+1
+                g_face = vf / cs[o + CS_V]
+                if cs[o + CS_M] > 0.0:
+                    _cell_flux(D, i0, j0, -g_face, X, cs[o + CS_M])
+        elif vf > 0.0:
+            # the far end: the upstream store first, then the boundary
+            v_f = par[Q_RFRESH] * par[Q_TINT] / p
+            g_f = vf / v_f
+            ms_u, T_su, h_su, z_su, R_su, g_su, cp_su = _slug_state(X, UPS, C, tg, 3, y_u)
+            sh = _store_share(ms_u, g_f, dt_step)
+            gq = g_f
+            if sh > 0.0:
+                gq = vf / (sh * R_su * T_su / p + (1.0 - sh) * v_f)
+                add_stream_flux(D, UPS, i0, sh * gq, y_u, z_su, h_su)
+            if sh < 1.0:
+                add_stream_flux(D, -1, i0, (1.0 - sh) * gq, yb_i, 1.0, par[Q_HFRESH])
+                add_stream_flux(D, -1, A_IB, (1.0 - sh) * gq, yb_i, 1.0, par[Q_HFRESH])
+        elif cs[o + CS_M] > 0.0:
+            _cell_flux(D, i0, UPS, -vf / cs[o + CS_V], X, cs[o + CS_M])
+    return md, cs[CS_T], m_burned
+
+
 # _nrt=False: the rhs allocates nothing, so it is compiled without the runtime's
 # reference counting (its 15 array arguments cost a call each way per evaluation
 # otherwise); inline="always" would do the same but triples run_cycle's compile time
 @njit(cache=True, _nrt=False)
-def _rhs(X, pc, conv_deg, inj_deg, src_deg, C, par, ref, tg, D, aux, y_c, y_i, y_e, yb_i, yb_e, y_u, y_p):
+def _rhs(X, pc, conv_deg, inj_deg, src_deg, C, par, ref, tg, D, aux, y_c, y_i, y_e, yb_i, yb_e, y_u, y_p, cs):
     """dX/dt (per second; run_cycle scales by dt/dtheta) for the profile column
     pc (NPROF values at the evaluation angle) with the interval rates given. y_*: mass-fraction scratch
     (3 each; separate arrays, not views of one, so the hot loop creates none)
     of the cylinder, the intake pipe, the exhaust pipe, the upstream store and
     the stream through the intake pipe; yb_i / yb_e hold the (per-cycle
-    constant) fresh charge and exhaust far-field compositions."""
+    constant) fresh charge and exhaust far-field compositions; cs: runner-cell scratch
+    (NCS x NCELL_MAX)."""
     for k in range(NX):
         D[k] = 0.0
     om = par[Q_OMEGA]
@@ -284,43 +399,55 @@ def _rhs(X, pc, conv_deg, inj_deg, src_deg, C, par, ref, tg, D, aux, y_c, y_i, y
     T_c, p_c, R_c, g_c, h_c = cylinder_thermo(X[0], X[1], X[2], X[4], V, C, tg[0], y_c)
     tg[0] = T_c
     z_c = X[3] / m
-    # ---------------- intake side. Gas flowing into the cylinder comes from the
+    # ---------------- intake side: the runner cells (Q_NCELL > 0), or the mixed
+    # pipe (Q_NCELL = 0). Mixed pipe: gas flowing into the cylinder comes from the
     # intake pipe's store of backflow first, then from the upstream store (gas
     # that overflowed the pipe), then from the boundary; as a store runs empty
     # (less than about two steps of flow) the supply blends smoothly into the
     # next source, so no store overshoots below zero and the switch is
     # continuous. Gas from the upstream store and the boundary flows through
     # the pipe and exchanges heat with its wall (effectiveness eps).
-    ms_i, T_si, h_si, z_si, R_si, g_si, cp_si = _slug_state(X, INT, C, tg, 1, y_i)
+    nc = int(par[Q_NCELL])
     m_u = X[UPS] + X[UPS + 1] + X[UPS + 2]
     p_i = pc[P_PINT]
     T_tf = par[Q_TINT]
-    T_ui = T_si if ms_i > 0.0 else T_tf
     md_i = 0.0
-    if p_i >= p_c:
-        # store shares and port effectiveness from the flow of boundary gas (continuous
-        # in the pressures whatever the stores hold); the flow itself from the state
-        # arriving at the valve
-        md_f = valve_mdot(p_i, T_tf, par[Q_RFRESH], par[Q_GFRESH], p_c, T_c, R_c, g_c, pc[P_AIF], pc[P_AIR], True)
-        if md_f > 0.0:
-            if ms_i > 0.0 or m_u > EPS_M:
-                md_i, T_ui = _intake_from_stores(X, D, pc, p_c, T_c, R_c, g_c, md_f, ms_i, T_si, h_si, z_si, R_si,
-                                                 g_si, C, par, tg, y_i, yb_i, y_u, y_p)
-            else:
-                # boundary gas alone (most of the intake event)
-                md_i, T_out = _fresh_through_port(md_f, par)
-                T_ui = T_out
-                h_out = par[Q_HFRESH] + par[Q_CPFRESH] * (T_out - T_tf)
-                add_stream_flux(D, -1, A_IB, md_i, yb_i, 1.0, par[Q_HFRESH])
-                add_stream_flux(D, -1, CYL, md_i, yb_i, 1.0, h_out)
-                D[A_QP] += md_i * (h_out - par[Q_HFRESH])
-                D[A_IVF] += md_i
-                D[A_IVF + 1] += md_i * h_out
+    i_ib = INT      # block the intake-backflow source hook acts on
+    if nc > 0:
+        # the runner model (_intake_runner); ms_i is the runner's burned gas (trace)
+        md_i, T_ui, ms_i = _intake_runner(X, D, pc, p_c, T_c, R_c, g_c, h_c, y_c, z_c, C, par, tg, cs, y_i,
+                                          yb_i, y_u)
+        T_si = T_ui
+        cp_si = cs[CS_CP]
+        R_si = cs[CS_R]
+        i_ib = RUN
     else:
-        md_i = valve_mdot(p_i, T_tf, par[Q_RFRESH], par[Q_GFRESH], p_c, T_c, R_c, g_c, pc[P_AIF], pc[P_AIR], True)
-        add_stream_flux(D, CYL, INT, -md_i, y_c, z_c, h_c)
-        D[A_IVR] -= md_i
-        D[A_IVR + 1] -= md_i * h_c
+        ms_i, T_si, h_si, z_si, R_si, g_si, cp_si = _slug_state(X, INT, C, tg, 1, y_i)
+        T_ui = T_si if ms_i > 0.0 else T_tf
+        if p_i >= p_c:
+            # store shares and port effectiveness from the flow of boundary gas (continuous
+            # in the pressures whatever the stores hold); the flow itself from the state
+            # arriving at the valve
+            md_f = valve_mdot(p_i, T_tf, par[Q_RFRESH], par[Q_GFRESH], p_c, T_c, R_c, g_c, pc[P_AIF], pc[P_AIR], True)
+            if md_f > 0.0:
+                if ms_i > 0.0 or m_u > EPS_M:
+                    md_i, T_ui = _intake_from_stores(X, D, pc, p_c, T_c, R_c, g_c, md_f, ms_i, T_si, h_si, z_si, R_si,
+                                                     g_si, C, par, tg, y_i, yb_i, y_u, y_p)
+                else:
+                    # boundary gas alone (most of the intake event)
+                    md_i, T_out = _fresh_through_port(md_f, par)
+                    T_ui = T_out
+                    h_out = par[Q_HFRESH] + par[Q_CPFRESH] * (T_out - T_tf)
+                    add_stream_flux(D, -1, A_IB, md_i, yb_i, 1.0, par[Q_HFRESH])
+                    add_stream_flux(D, -1, CYL, md_i, yb_i, 1.0, h_out)
+                    D[A_QP] += md_i * (h_out - par[Q_HFRESH])
+                    D[A_IVF] += md_i
+                    D[A_IVF + 1] += md_i * h_out
+        else:
+            md_i = valve_mdot(p_i, T_tf, par[Q_RFRESH], par[Q_GFRESH], p_c, T_c, R_c, g_c, pc[P_AIF], pc[P_AIR], True)
+            add_stream_flux(D, CYL, INT, -md_i, y_c, z_c, h_c)
+            D[A_IVR] -= md_i
+            D[A_IVR + 1] -= md_i * h_c
     # ---------------- exhaust side (far field = last cycle's mean exhaust gas)
     ms_e, T_se, h_se, z_se, R_se, g_se, cp_se = _slug_state(X, EXH, C, tg, 2, y_e)
     if ms_e > 0.0:
@@ -385,11 +512,11 @@ def _rhs(X, pc, conv_deg, inj_deg, src_deg, C, par, ref, tg, D, aux, y_c, y_i, y
             if s > 0.0:
                 hb = stream_h(T_c, C, BURNED)
             else:
-                hb = stream_h(T_si, C, BURNED) if X[INT + 2] > 0.0 else 0.0
-                if X[INT + 2] <= 0.0:
+                hb = stream_h(T_si, C, BURNED) if X[i_ib + 2] > 0.0 else 0.0
+                if X[i_ib + 2] <= 0.0:
                     s = 0.0
-            D[INT + 2] += s
-            D[INT + 4] += s * hb
+            D[i_ib + 2] += s
+            D[i_ib + 4] += s * hb
         else:
             if s > 0.0 and mode == SRC_LATE_EVC:
                 hb = stream_h(T_ue, C, BURNED)
@@ -401,8 +528,8 @@ def _rhs(X, pc, conv_deg, inj_deg, src_deg, C, par, ref, tg, D, aux, y_c, y_i, y
             D[CYL + 4] += s * hb
         D[A_SRC] += s
         D[A_SRC + 1] += s * hb
-    # ---------------- imaginary-pipe wall heat transfer
-    if ms_i > 0.0:
+    # ---------------- imaginary-pipe wall heat transfer (the runner cells' is in _intake_runner)
+    if nc == 0 and ms_i > 0.0:
         vs = ms_i * R_si * T_si / pc[P_PINT]
         hp = par[Q_HTI] * pipe_h(abs(md_i), par[Q_DI_PORT], T_si, cp_si, par[Q_HMIN])
         qi = hp * 4.0 * vs / par[Q_DI_PORT] * (par[Q_TWI] - T_si)
@@ -547,7 +674,8 @@ def run_cycle(X, prof, inc, C, par, tr, ivc_out, ovf_int, ovf_exh, nsub_arr):
     # all scratch in one owned buffer; the loop works on borrowed
     # (not reference-counted) views of it and of the arguments (see _borrow)
     o_tg = 3 * NX + 2 * NTRACE + 2 * NPROF
-    work = np.zeros(o_tg + 8 + 24)
+    o_cs = o_tg + NTG + 4 + 24
+    work = np.zeros(o_cs + NCS * NCELL_MAX)
     wb = _borrow(work)
     D1 = wb[0:NX]
     D2 = wb[NX:2 * NX]
@@ -558,12 +686,15 @@ def run_cycle(X, prof, inc, C, par, tr, ivc_out, ovf_int, ovf_exh, nsub_arr):
     o += 2 * NTRACE
     c0 = wb[o:o + NPROF]
     c1 = wb[o + NPROF:o + 2 * NPROF]
-    tg = wb[o_tg:o_tg + 4]
-    ref = wb[o_tg + 4:o_tg + 8]
-    o = o_tg + 8
+    tg = wb[o_tg:o_tg + NTG]
+    ref = wb[o_tg + NTG:o_tg + NTG + 4]
+    cs = wb[o_cs:o_cs + NCS * NCELL_MAX]
+    o = o_tg + NTG + 4
     y_c, y_i, y_e, y_u = wb[o:o + 3], wb[o + 3:o + 6], wb[o + 6:o + 9], wb[o + 9:o + 12]
     y_p, y, yb_i, yb_e = wb[o + 12:o + 15], wb[o + 15:o + 18], wb[o + 18:o + 21], wb[o + 21:o + 24]
     tg[0], tg[1], tg[2], tg[3] = 800.0, 350.0, 800.0, 400.0
+    for k in range(4, NTG):
+        tg[k] = 350.0
     ref[0], ref[1], ref[2], ref[3] = 1e5, 1e-4, 300.0, 1.35
     yb_i[0], yb_i[1], yb_i[2] = par[Q_YF0], par[Q_YF1], par[Q_YF2]
     yb_e[0], yb_e[1], yb_e[2] = par[Q_YE0], par[Q_YE1], par[Q_YE2]
@@ -579,6 +710,7 @@ def run_cycle(X, prof, inc, C, par, tr, ivc_out, ovf_int, ovf_exh, nsub_arr):
     nsub_arr = _borrow(nsub_arr)
     idx_ivc = int(par[Q_IDX_IVC])
     idx_tdc = int(par[Q_IDX_TDC])
+    nc = int(par[Q_NCELL])
     m_fuel_ref = par[Q_MFUEL_REF]
     for i in range(n):
         if i == idx_ivc:
@@ -605,7 +737,7 @@ def run_cycle(X, prof, inc, C, par, tr, ivc_out, ovf_int, ovf_exh, nsub_arr):
         src = par[Q_SRCKG] * inc[I_SRC, i] / h
         for k in range(NPROF):
             c0[k] = prof[k, i]
-        _rhs(X, c0, conv, inj, src, C, par, ref, tg, D1, aux, y_c, y_i, y_e, yb_i, yb_e, y_u, y_p)
+        _rhs(X, c0, conv, inj, src, C, par, ref, tg, D1, aux, y_c, y_i, y_e, yb_i, yb_e, y_u, y_p, cs)
         for k in range(NTRACE):
             tr[k, i] = aux[k]
         nsub = _substeps(_n_substeps(aux, c0, par, h), nsub_arr, i)
@@ -615,19 +747,23 @@ def run_cycle(X, prof, inc, C, par, tr, ivc_out, ovf_int, ovf_exh, nsub_arr):
             for k in range(NPROF):
                 c1[k] = prof[k, i] + f1 * (prof[k, i + 1] - prof[k, i])
             if j > 0:
-                _rhs(X, c0, conv, inj, src, C, par, ref, tg, D1, aux2, y_c, y_i, y_e, yb_i, yb_e, y_u, y_p)
+                _rhs(X, c0, conv, inj, src, C, par, ref, tg, D1, aux2, y_c, y_i, y_e, yb_i, yb_e, y_u, y_p, cs)
             for k in range(NX):
                 Xp[k] = X[k] + hs * D1[k]
-            _rhs(Xp, c1, conv, inj, src, C, par, ref, tg, D2, aux2, y_c, y_i, y_e, yb_i, yb_e, y_u, y_p)
+            _rhs(Xp, c1, conv, inj, src, C, par, ref, tg, D2, aux2, y_c, y_i, y_e, yb_i, yb_e, y_u, y_p, cs)
             for k in range(NX):
                 X[k] += 0.5 * hs * (D1[k] + D2[k])
-            _project_slug(X, INT, A_IB, ovf_int, UPS, c1[P_PINT], par[Q_VINT], C, tg, 1, y)
+            if nc == 0:
+                _project_slug(X, INT, A_IB, ovf_int, UPS, c1[P_PINT], par[Q_VINT], C, tg, 1, y)
+            else:
+                for k in range(nc):
+                    _clip_negative(X, RUN + NB * k, A_IB)
             _clip_negative(X, UPS, A_IB)
             _project_slug(X, EXH, A_EB, ovf_exh, -1, c1[P_PEXH], par[Q_VEXH], C, tg, 2, y)
             for k in range(NPROF):
                 c0[k] = c1[k]
     for k in range(NPROF):
         c0[k] = prof[k, n]
-    _rhs(X, c0, 0.0, 0.0, 0.0, C, par, ref, tg, D1, aux, y_c, y_i, y_e, yb_i, yb_e, y_u, y_p)
+    _rhs(X, c0, 0.0, 0.0, 0.0, C, par, ref, tg, D1, aux, y_c, y_i, y_e, yb_i, yb_e, y_u, y_p, cs)
     for k in range(NTRACE):
         tr[k, n] = aux[k]

@@ -72,6 +72,7 @@ from .gas import AIR, BURNED, FUEL, GasModel, R_mass, T_from_h, cp_mass, h_mass,
 from .polytropic import polytropic_exponent
 from .thermocouple import thermocouple_reading
 
+INT_RUNNER_CELLS = 0   # default of SimInputs.int_runner_cells
 RESID_MODES = ("none", "a_intake_backflow", "a_nvo", "a_late_evc", "b", "c", "bc")
 
 
@@ -132,6 +133,12 @@ class SimInputs:
     exh_pipe_volume_m3: float | None = None
     int_port_diameter_m: float | None = None
     exh_port_diameter_m: float | None = None
+    # intake side model: the runner as this many plug-flow cells of the intake-pipe volume
+    # (1..cylinder_kernel.NCELL_MAX), or 0 for the mixed imaginary pipe; None = INT_RUNNER_CELLS
+    int_runner_cells: int | None = None
+    # runner wall at its far (plenum) end, K; the port wall temperature at the valve end,
+    # linear between; None = t_int_k (the manifold air temperature)
+    t_wall_int_runner_far_k: float | None = None
 
 
 @dataclass
@@ -242,6 +249,8 @@ class SingleCylinderSim:
         d = self.default_inputs()
         kw = {f.name: getattr(d, f.name) for f in dataclasses.fields(SimInputs)
               if getattr(inp, f.name) is None and getattr(d, f.name) is not None}
+        if inp.int_runner_cells is None:
+            kw["int_runner_cells"] = INT_RUNNER_CELLS
         r = dataclasses.replace(inp, **kw)
         _validate(r)
         return r
@@ -393,6 +402,9 @@ class SingleCylinderSim:
         par[K.Q_DI] = 1.0 if info["di"] else 0.0
         par[K.Q_STEP] = self.step_deg
         par[K.Q_NSTEP] = self.n
+        par[K.Q_NCELL] = inp.int_runner_cells
+        par[K.Q_TW_FAR] = inp.t_int_k if inp.t_wall_int_runner_far_k is None else inp.t_wall_int_runner_far_k
+        par[K.Q_HMIN_RUN] = e.pipe_h_min_w_m2k
         return par
 
     def _cold_state(self, inp: SimInputs, g: GasModel, info: dict) -> SimState:
@@ -409,9 +421,26 @@ class SingleCylinderSim:
         x[K.EXH + 2] = me
         x[K.EXH + 4] = me * h_mass(Te, yb, C)
         yf = _fresh_y(inp)
+        self._fill_runner(x, inp, C)
         m_air = inp.p_int_pa * geo.displacement_m3 * 0.8 / (R_mass(yf, C) * inp.t_int_k) * yf[AIR]
         return SimState(x=x, k_blowby=0.0, far_exh=np.array([0.0, 0.0, 1.0, 0.0, Te]),
                         m_fuel_ref=m_air / inp.afr, m_inj=m_air / inp.afr, step_deg=self.step_deg)
+
+    def _fill_runner(self, x: np.ndarray, inp: SimInputs, C: np.ndarray) -> None:
+        """Fill the runner cells of state x (in place) with fresh charge at the boundary state
+        (cold start; a warm state of the mixed-pipe model has them empty); others are zeroed."""
+        nc = inp.int_runner_cells or 0
+        yf = _fresh_y(inp)
+        v_int = inp.int_pipe_volume_m3 or self.engine.intake_pipe_volume_m3
+        x[K.RUN:K.NSTATE] = 0.0
+        if nc == 0:
+            return
+        mc = inp.p_int_pa * v_int / nc / (R_mass(yf, C) * inp.t_int_k)
+        for k in range(nc):
+            i0 = K.RUN + K.NB * k
+            x[i0:i0 + 3] = mc * yf
+            x[i0 + 3] = mc
+            x[i0 + 4] = mc * h_mass(inp.t_int_k, yf, C)
 
     # -------------------------------------------------------------- run
     def run(self, inputs: SimInputs, warm: SimState | None = None, tol: float | None = None,
@@ -428,6 +457,11 @@ class SingleCylinderSim:
             st = self._cold_state(inp, g, info)
         else:
             st = dataclasses.replace(st, x=st.x.copy(), far_exh=st.far_exh.copy())
+            nc = inp.int_runner_cells or 0
+            cells = st.x[K.RUN:K.RUN + K.NB * nc].reshape(nc, K.NB)[:, :3].sum(axis=1)
+            if np.any(cells <= 0.0) or np.any(st.x[K.RUN + K.NB * nc:K.NSTATE] != 0.0):
+                # a warm state of another intake model: start the runner full of fresh charge
+                self._fill_runner(st.x, inp, g.C)
         nsub = st.nsub.copy() if st.nsub is not None and st.nsub.size == self.n else np.zeros(self.n, np.int64)
         C = g.C
         X = np.zeros(K.NX)
@@ -451,8 +485,8 @@ class SingleCylinderSim:
                 raise FloatingPointError(f"simulation diverged in cycle {cycles} (non-finite state); "
                                          f"check inputs: {inp}")
             m_trap = ivc[0] + ivc[1] + ivc[2]
-            cur = np.array([m_trap, m_trap - ivc[3], ivc[5], X[K.INT:K.INT + 3].sum(), X[K.EXH:K.EXH + 3].sum(),
-                            X[K.UPS:K.UPS + 3].sum()])
+            cur = np.array([m_trap, m_trap - ivc[3], ivc[5], X[K.INT:K.INT + 3].sum() + _runner_burned(X),
+                            X[K.EXH:K.EXH + 3].sum(), X[K.UPS:K.UPS + 3].sum()])
             # update the cycle-to-cycle carried quantities
             new_k = st.k_blowby
             if inp.blowby_fraction > 0 and X[K.A_BBI] > 0:
@@ -536,7 +570,7 @@ class SingleCylinderSim:
         rho_ref = inp.p_int_pa / (R_mass(yf, C) * inp.t_int_k)
         ve = (air_in / yf[AIR] if yf[AIR] > 0 else 0.0) / (rho_ref * geo.displacement_m3)
         # balances over the last cycle
-        blocks = (K.CYL, K.INT, K.EXH, K.UPS)
+        blocks = (K.CYL, K.INT, K.EXH, K.UPS, *_runner_blocks(inp))
         m0_sys = sum(x0[b:b + 3].sum() for b in blocks)
         m1_sys = sum(X[b:b + 3].sum() for b in blocks)
         m_in = X[K.A_IB:K.A_IB + 3].sum() + X[K.A_EB:K.A_EB + 3].sum() + X[K.A_INJ] + X[K.A_SRC]
@@ -554,7 +588,7 @@ class SingleCylinderSim:
             species[f"{nm}_change_kg"] = sum(X[b + j] - x0[b + j] for b in blocks)
         # intake side (pipe store + upstream store + flow through the pipe); exact with
         # constant boundary pressure (a pressure trace adds V dp)
-        dh_int = X[K.INT + 4] + X[K.UPS + 4] - x0[K.INT + 4] - x0[K.UPS + 4]
+        dh_int = sum(X[b + 4] - x0[b + 4] for b in (K.INT, K.UPS, *_runner_blocks(inp)))
         h_cyl_in = X[K.A_IVF + 1] + X[K.A_EVR + 1] + X[K.A_INJ + 1] + (
             X[K.A_SRC + 1] if info["srcmode"] != K.SRC_INT_BACKFLOW else 0.0)
         h_cyl_out = X[K.A_IVR + 1] + X[K.A_EVF + 4] + X[K.A_BB + 4]
@@ -569,6 +603,7 @@ class SingleCylinderSim:
             h_int_boundary_in_j=X[K.A_IB + 4], h_int_valve_fwd_j=X[K.A_IVF + 1], h_int_valve_rev_j=X[K.A_IVR + 1],
             dh_int_stores_j=dh_int, m_int_valve_fwd_kg=X[K.A_IVF], m_int_valve_rev_kg=X[K.A_IVR],
             m_int_overflow_kg=ovf_i[:3].sum(), m_int_upstream_store_kg=X[K.UPS:K.UPS + 3].sum(),
+            m_int_runner_burned_kg=_runner_burned(X),
             **species, h_cyl_in_j=h_cyl_in, h_cyl_out_j=h_cyl_out,
             du_cyl_j=dU, fuel_energy_j=fuel_energy, fuel_burned_kg=X[K.A_BURN],
             energy_residual_rel=(dU - (h_cyl_in - h_cyl_out - X[K.A_W] - X[K.A_QC])) / fuel_energy
@@ -593,6 +628,16 @@ class SingleCylinderSim:
             imep_gross_pa=imep_g, imep_net_pa=imep_n, volumetric_efficiency=ve, converged=converged,
             cycles=cycles, cyc_residual=resid, tolerance=tol, state=st, balance=balance, wall_time_s=wall,
             diagnostics=diag, m_burned_ivc_kg=float(ivc[2]), m_trap_ivc_kg=float(m_trap_ivc))
+
+
+def _runner_blocks(inp: SimInputs) -> tuple[int, ...]:
+    """State indices of the intake runner cells in use."""
+    return tuple(K.RUN + K.NB * k for k in range(inp.int_runner_cells or 0))
+
+
+def _runner_burned(X: np.ndarray) -> float:
+    """Burned-gas mass in the intake runner cells, kg (0 for the mixed pipe)."""
+    return float(sum(X[K.RUN + K.NB * k + 2] for k in range(K.NCELL_MAX)))
 
 
 def _common_lash(e: EngineConfig) -> float | None:
@@ -663,10 +708,14 @@ def _validate(inp: SimInputs) -> None:
         v = getattr(inp, nm)
         if not (np.isfinite(v) and v >= 0):
             raise ValueError(f"{nm} must be >= 0, got {v!r}")
-    for nm in ("int_pipe_volume_m3", "exh_pipe_volume_m3", "int_port_diameter_m", "exh_port_diameter_m"):
+    for nm in ("int_pipe_volume_m3", "exh_pipe_volume_m3", "int_port_diameter_m", "exh_port_diameter_m",
+               "t_wall_int_runner_far_k"):
         v = getattr(inp, nm)
         if v is not None and not (np.isfinite(v) and v > 0):
             raise ValueError(f"{nm} must be > 0 when given, got {v!r}")
+    nc = inp.int_runner_cells
+    if not (isinstance(nc, (int, np.integer)) and 0 <= nc <= K.NCELL_MAX):
+        raise ValueError(f"int_runner_cells must be an integer 0..{K.NCELL_MAX}, got {nc!r}")
     if not 0.0 <= inp.egr_fraction < 1.0:
         raise ValueError(f"egr_fraction must be in [0, 1), got {inp.egr_fraction}")
     if not 0.0 <= inp.blowby_fraction < 0.2:

@@ -32,14 +32,16 @@ def _air_cp(T: float, C: np.ndarray) -> float:
     return float(sol.cp_mass)
 
 
-def _steady_through_flow(sim, ht_mult, t_wall, area=1.5e-4, p_int=1.0e5, p_exh=0.9e5, cycles=10):
+def _steady_through_flow(sim, ht_mult, t_wall, area=1.5e-4, p_int=1.0e5, p_exh=0.9e5, cycles=10, cells=0,
+                         far_wall=None):
     """Cylinder at fixed volume, adiabatic, no burn, both valves held open at
     `area`: fresh air flows from the intake boundary through the intake pipe
     and the cylinder to the exhaust. Returns (T_cyl, T at the intake valve,
     mdot_int, p_cyl) at the end, once steady, and the gas coefficients."""
     inp = sim._resolve(SimInputs(rpm=1500, p_int_pa=p_int, t_int_k=298.15, p_exh_pa=p_exh, ht_mult_cyl=0.0,
                                  ht_mult_exh_pipe=0.0, ht_mult_int_pipe=ht_mult, t_wall_int_port_k=t_wall,
-                                 injection="di", injection_start_deg=-300.0, injection_duration_deg=10.0))
+                                 injection="di", injection_start_deg=-300.0, injection_duration_deg=10.0,
+                                 int_runner_cells=cells, t_wall_int_runner_far_k=far_wall))
     g = sim.gas(inp.fuel, inp.afr)
     prof, inc, info = sim._setup(inp)
     v0 = prof[K.P_V].max()
@@ -56,6 +58,7 @@ def _steady_through_flow(sim, ht_mult, t_wall, area=1.5e-4, p_int=1.0e5, p_exh=0
     m = 0.5 * (p_int + p_exh) * v0 / (R_mass(y, g.C) * T0)
     st.x[K.CYL + AIR] = m
     st.x[K.CYL + 4] = m * u_mass(T0, y, g.C)
+    sim._fill_runner(st.x, inp, g.C)
     X = np.zeros(K.NX)
     X[:K.NSTATE] = st.x
     tr = np.zeros((K.NTRACE, sim.n + 1))
@@ -68,6 +71,63 @@ def _steady_through_flow(sim, ht_mult, t_wall, area=1.5e-4, p_int=1.0e5, p_exh=0
     assert np.ptp(tr[K.T_T][-100:]) < 1e-6 * tr[K.T_T][-1]
     assert X[K.INT:K.INT + 3].sum() == 0.0 and X[K.UPS:K.UPS + 3].sum() == 0.0   # no backflow stored
     return tr[K.T_T][-1], tr[K.T_TIP][-1], tr[K.T_MDI][-1], tr[K.T_P][-1], g.C
+
+
+def _colburn_h(mdot, d, t_gas, cp):
+    """Textbook Colburn pipe coefficient (Pr = 0.7, mu = 1.716e-5 (T/273.15)^0.7), W/m^2/K."""
+    mu = 1.716e-5 * (t_gas / 273.15) ** 0.7
+    re = 4.0 * mdot / (np.pi * d * mu)
+    return 0.023 * re ** 0.8 * 0.7 ** (1.0 / 3.0) * (mu * cp / 0.7) / d, re
+
+
+@pytest.mark.parametrize("cells", [1, 4, 8])
+@pytest.mark.parametrize("ht_mult", [1.0, 7.0])
+def test_runner_steady_through_flow_matches_cells_in_series(engine, sim, cells, ht_mult):
+    """The runner of N well-mixed cells in steady through-flow: each cell's balance
+    mdot cp (T_up - T_k) = h_k A/N (T_k - T_wall,k) gives, cell by cell from the far end, the
+    outlet temperature; with a uniform wall it is T_w - (T_w - T_in) / (1 + NTU/N)^N (the
+    tanks-in-series form of a heat exchanger, -> exp(-NTU) for N -> inf). The wall runs
+    linearly from the port temperature at the valve to t_int at the far end (cell centres)."""
+    t_in, t_wall = 298.15, 393.15
+    T_cyl, T_valve, mdot, p_cyl, C = _steady_through_flow(sim, ht_mult, t_wall, cells=cells)
+    d = engine.intake.port_diameter_m
+    a_cell = 4.0 * engine.intake_pipe_volume_m3 / d / cells
+    cp = _air_cp(t_in, C)
+    T = t_in
+    for k in reversed(range(cells)):
+        tw = t_wall + (t_in - t_wall) * (k + 0.5) / cells
+        T_k = T
+        for _ in range(20):            # h at the cell's own temperature
+            h, re = _colburn_h(mdot, d, T_k, cp)
+            T_k = (mdot * cp * T + ht_mult * h * a_cell * tw) / (mdot * cp + ht_mult * h * a_cell)
+        assert re > 1e4 and h > engine.pipe_h_min_w_m2k
+        T = T_k
+    assert T_valve - t_in == pytest.approx(T - t_in, rel=0.01)
+    # the adiabatic cylinder in steady through-flow holds gas of the inflow's enthalpy
+    assert T_cyl - t_in == pytest.approx(T - t_in, rel=0.01)
+    # the valve passes the heated gas: textbook orifice flow at the runner's outlet temperature
+    R = R_mass(np.array([1.0, 0.0, 0.0]), C)
+    ref = orifice_mdot_closed_form(1.0e5, T_cyl, R, cp / (cp - R), p_cyl, 1.5e-4)
+    assert mdot == pytest.approx(ref, rel=3e-3)
+
+
+def test_runner_uniform_wall_tanks_in_series_limit(engine, sim):
+    """The closed form of N cells at one wall temperature, 1 - (1 + NTU/N)^-N, is what the
+    runner gives when its far-end wall is held at the port temperature (the variant measured
+    in docs/findings/intrinsic_error.md); and more cells approach the pipe's exp(-NTU)."""
+    t_in, t_wall = 298.15, 393.15
+    out = {n: _steady_through_flow(sim, 7.0, t_wall, cells=n, far_wall=t_wall) for n in (1, 8)}
+    d = engine.intake.port_diameter_m
+    area = 4.0 * engine.intake_pipe_volume_m3 / d
+    for n, (T_cyl, T_valve, mdot, _, C) in out.items():
+        cp = _air_cp(t_in, C)
+        h, _ = _colburn_h(mdot, d, 0.5 * (t_in + T_valve), cp)
+        ntu = 7.0 * h * area / (mdot * cp)
+        eps = 1.0 - (1.0 + ntu / n) ** -n
+        assert (T_valve - t_in) / (t_wall - t_in) == pytest.approx(eps, rel=0.01)
+    mixed = _steady_through_flow(sim, 7.0, t_wall, cells=0)
+    e = {n: (v[1] - t_in) / (t_wall - t_in) for n, v in (*out.items(), (0, mixed))}
+    assert e[1] < e[8] < e[0]      # N = 1 .. 8 .. the pipe's exponential (the mixed model's eps)
 
 
 @pytest.mark.parametrize("ht_mult", [1.0, 7.0])   # 7: about the NTU of 25 on a 0.18 L pipe
