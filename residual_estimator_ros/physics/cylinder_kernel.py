@@ -1,15 +1,19 @@
 """Numba kernel of the single-cylinder simulation (crank-angle loop).
 
-State vector X (float64, NX): the cylinder [m_air, m_fuel, m_burned, m_fresh,
-U], the intake and exhaust imaginary pipes ("slugs") [m_air, m_fuel,
-m_burned, m_fresh, H], the intake upstream store (gas pushed beyond the
-intake pipe, same layout) and flow/energy accumulators (integrated with the same
-Heun weights, so every balance closes to round-off by construction of the
-scheme, and the tests check the balances against independently computed
-traces). m_fresh tags gas that came from the intake boundary in the current
-cycle (reset at firing TDC); residual = trapped - fresh. Intake supply order
-on forward flow: pipe store, upstream store, boundary; the last two pass the
-port wall (``_port_effectiveness``). See single_cylinder.py for the model.
+State vector X (float64, NX): gas blocks of NB = 5 [m_air, m_fuel, m_burned,
+m_fresh, U or H]: the cylinder (CYL, U), the intake and exhaust imaginary pipes
+("slugs", INT / EXH, H), the intake upstream store (UPS, H), the intake runner
+cells (RUN + NB k, k = 0 at the valve .. Q_NCELL - 1; H, except cell 0 with
+column inertia: U, the port at its own pressure), the runner column's mass flow
+(COL, kg/s), then flow/energy accumulators (integrated with the same Heun weights,
+so every balance closes to round-off by construction of the scheme, and the tests
+check the balances against independently computed traces). m_fresh tags gas that
+came from the intake boundary in the current cycle (reset at firing TDC);
+residual = trapped - fresh. Intake side: Q_NCELL > 0 the runner cells
+(``_intake_runner``: plug-flow column, wall heat all cycle, optional column
+inertia), Q_NCELL = 0 the mixed pipe (supply order on forward flow: pipe store,
+upstream store, boundary; the last two pass the port wall, ``_port_effectiveness``).
+See single_cylinder.py for the model.
 
 Building blocks of this kernel (all rates per second): ``cylinder_thermo`` (T, p, R,
 gamma, h from the conserved state), ``valves.valve_mdot`` (signed valve flow),
@@ -28,7 +32,8 @@ from numba import njit
 
 from .borrow import borrow as _borrow   # not reference-counted views for the crank loop
 from .gas import BURNED, R_mass, T_cp_from_h, T_cp_from_u, stream_h
-from .heat_transfer import (WOSCHNI_C2_COMBUSTION, cylinder_wall_heat, pipe_h, woschni_h_from_factor, woschni_velocity)
+from .heat_transfer import (WOSCHNI_C2_COMBUSTION, cylinder_wall_heat, gas_viscosity, pipe_h, woschni_h_from_factor,
+                            woschni_velocity)
 from .valves import valve_mdot
 
 # ---- state layout (blocks of 5: [m_air, m_fuel, m_burned, m_fresh, U or H])
@@ -36,7 +41,8 @@ CYL, INT, EXH, UPS = 0, 5, 10, 15   # UPS: intake upstream store (overflow of th
 RUN = 20          # intake runner cells, RUN + NB * k, k = 0 (valve end) .. Q_NCELL - 1 (far end)
 NB = 5            # size of a gas block
 NCELL_MAX = 8     # most runner cells the layout holds
-NSTATE = RUN + NB * NCELL_MAX
+COL = RUN + NB * NCELL_MAX   # runner column mass flow into cell 0, kg/s (inertia on; + towards the valve)
+NSTATE = COL + 1
 A_W, A_QC, A_QI, A_QE = NSTATE, NSTATE + 1, NSTATE + 2, NSTATE + 3
 A_QP = NSTATE + 4   # port wall heat to the gas flowing through the intake pipe (mixed-pipe model only)
 A_IB = NSTATE + 5   # 5: drawn from intake boundary into the system (a, f, b, fresh, H)
@@ -64,14 +70,16 @@ NINC = 3
  Q_HTC, Q_HTI, Q_HTE, Q_BORE, Q_SP, Q_VD, Q_AHEAD, Q_APISTON, Q_DI_PORT, Q_DE_PORT, Q_VINT, Q_VEXH,
  Q_HMIN, Q_KBB, Q_PCC, Q_AFR, Q_ETA, Q_MFUEL_REF, Q_MINJ, Q_HFUEL, Q_SRCMODE, Q_SRCKG, Q_YE0, Q_YE1,
  Q_YE2, Q_ZE, Q_TE, Q_IDX_IVC, Q_IDX_TDC, Q_DI, Q_STEP, Q_NSTEP, Q_HFRESH, Q_RFRESH, Q_GFRESH,
- Q_HE, Q_CPFRESH, Q_APORT_I, Q_RE, Q_GE, Q_CPE, Q_KPORT, Q_CBORE, Q_NCELL, Q_TW_FAR, Q_HMIN_RUN) = range(58)
-NPAR = 58
+ Q_HE, Q_CPFRESH, Q_APORT_I, Q_RE, Q_GE, Q_CPE, Q_KPORT, Q_CBORE, Q_NCELL, Q_TW_FAR, Q_HMIN_RUN,
+ Q_KCOL) = range(59)
+NPAR = 59
 # Q_CPFRESH: cp of the fresh charge at t_int (J/kg/K); Q_APORT_I: wall area of the intake pipe,
 # 4 V / D (m^2); Q_RE/Q_GE/Q_CPE: R, gamma, cp of the exhaust far-field gas (constant over a
 # cycle); Q_KPORT: pipe correlation for the fresh charge, h = Q_KPORT mdot^0.8 (W/m^2/K, mdot kg/s);
 # Q_CBORE: Woschni bore factor 3.26 B^-0.2; Q_NCELL: intake runner cells (0: the mixed intake pipe);
 # Q_TW_FAR: runner wall temperature at its far (boundary) end, K (Q_TWI at the valve, linear between);
-# Q_HMIN_RUN: floor of the runner cells' wall HT coefficient, W/m^2/K
+# Q_HMIN_RUN: floor of the runner cells' wall HT coefficient, W/m^2/K; Q_KCOL: A/L of the
+# runner column (m; A^2 / V_int), 0 = no column inertia
 
 SRC_NONE, SRC_INT_BACKFLOW, SRC_NVO, SRC_LATE_EVC = 0, 1, 2, 3
 EPS_M = 1e-13  # kg: a slug lighter than this is empty
@@ -83,8 +91,8 @@ NCS = 8   # CS_V: specific volume R T / p (m^3/kg); CS_H: specific enthalpy (J/k
 NTG = 4 + NCELL_MAX   # temperature guesses: cylinder, intake pipe, exhaust pipe, upstream store, cells
 
 # ---- traces
-(T_P, T_T, T_M, T_MDI, T_MDE, T_TEP, T_RHOEP, T_CPEP, T_TIP, T_MSI, T_MSE, T_YB, T_Q) = range(13)
-NTRACE = 13
+(T_P, T_T, T_M, T_MDI, T_MDE, T_TEP, T_RHOEP, T_CPEP, T_TIP, T_MSI, T_MSE, T_YB, T_Q, T_P0, T_M0) = range(15)
+NTRACE = 15   # T_P0 / T_M0: pressure (Pa) and mass (kg) of runner cell 0 (the port; inertia on)
 
 
 @njit(cache=True, inline="always")
@@ -286,31 +294,76 @@ def _cell_flux(D, i_from, i_to, mdot, X, m_from):
             D[i_to + j] += f * X[i_from + j]
 
 
+@njit(cache=True, inline="always")
+def _port_flux(D, i_to, mdot, X, m0, h0):
+    """Move gas at rate mdot (kg/s >= 0) out of the port cell (runner cell 0 with inertia,
+    whose block holds U) to block i_to of D: its composition and fresh fraction, and its
+    specific enthalpy h0 (J/kg) off its internal energy."""
+    f = mdot / m0
+    for j in range(4):
+        D[RUN + j] -= f * X[RUN + j]
+        D[i_to + j] += f * X[RUN + j]
+    D[RUN + 4] -= mdot * h0
+    D[i_to + 4] += mdot * h0
+
+
+@njit(cache=True, inline="always")
+def _column_friction(W, rho, T, par):
+    """Wall friction of the runner column on its mass flow W (kg/s): the rate of change of W
+    it causes, 2 c_f W |W| / (rho A D) (Fanning c_f: the larger of laminar 16/Re and
+    Blasius 0.0791 Re^-0.25; both vanish smoothly with W)."""
+    d = par[Q_DI_PORT]
+    area = 0.25 * np.pi * d * d
+    aw = abs(W)
+    if aw <= 0.0:
+        return 0.0
+    re = aw * d / (area * gas_viscosity(T))
+    cf = 16.0 / re
+    cb = 0.0791 * np.exp(-0.25 * np.log(re))
+    if cb > cf:
+        cf = cb
+    return 2.0 * cf * W * aw / (rho * area * d)
+
+
 @njit(cache=True, _nrt=False)   # no allocation (see _rhs)
-def _intake_runner(X, D, pc, p_c, T_c, R_c, g_c, h_c, y_c, z_c, C, par, tg, cs, y, yb_i, y_u):
+def _intake_runner(X, D, pc, p_c, T_c, R_c, g_c, h_c, y_c, z_c, C, par, tg, cs, y, yb_i, y_u, aux):
     """Intake side as a runner of Q_NCELL plug-flow cells of the intake-pipe volume (cell 0 at
-    the valve), always full, at the boundary pressure. The valve draws from / pushes into
-    cell 0; the column moves so that every cell keeps its volume V/N: the volume flux
-    through each face follows, cell by cell from the valve, from the cell's volume balance
-    (heat expands, a pressure rise compresses, a drift from V/N relaxes within
-    TAU_RUN_STEPS crank steps), each face carrying the gas of its upwind cell. At the far
-    end gas enters from the upstream store first, then from the boundary (fresh charge at
-    t_int, drawn into A_IB), and leaves into the upstream store. Every cell exchanges wall
-    heat with the port wall all cycle, h = pipe correlation at the mass flow through its
-    valve-side face (>= h_min) x the intake HT multiplier over its share A/N of the wall,
-    and gets V dp for a boundary-pressure change (dH = dQ + V dp). Adds the fluxes to D;
-    returns (valve flow kg/s, T of the gas at the valve K, burned mass in the runner kg)."""
+    the valve), always full. Cells at the boundary pressure keep their volume V/N: the volume
+    flux through each face follows, cell by cell from the valve, from the cell's volume
+    balance (heat expands, a pressure rise compresses, a drift from V/N relaxes within
+    TAU_RUN_STEPS crank steps), each face carrying the gas of its upwind cell. With column
+    inertia (Q_KCOL > 0) cell 0 is the port, a fixed volume V/N at its own pressure p_0 (its
+    block holds U, not H), and the flow from cell 1 into it is the column's state W:
+    dW/dt = A/L (p_boundary - p_0) - wall friction (a Helmholtz resonator of the runner
+    column on the port volume); the valve then sees p_0. At the far end gas enters from the
+    upstream store first, then from the boundary (fresh charge at t_int, drawn into A_IB),
+    and leaves into the upstream store. Every cell exchanges wall heat with the runner wall
+    all cycle, h = pipe correlation at the mass flow through its valve-side face (>= h_min)
+    x the intake HT multiplier over its share A/N of the wall (wall temperature linear from
+    the port's at the valve to Q_TW_FAR at the far end), and cells at the boundary pressure
+    get V dp for its change (dH = dQ + V dp). Adds the fluxes to D; aux[T_P0], aux[T_M0]
+    get the port state; returns (valve flow kg/s, T of the gas at the valve K, burned mass
+    in the runner kg)."""
     om = par[Q_OMEGA]
     nc = int(par[Q_NCELL])
     p = pc[P_PINT]
     dpdt = pc[P_DPINT] * om
     vc = par[Q_VINT] / nc
     a_c = par[Q_APORT_I] / nc
+    inertia = par[Q_KCOL] > 0.0
     m_burned = 0.0
+    p0 = p
     for k in range(nc):
         i0 = RUN + NB * k
         o = NCS * k
-        m, T, h, z, R, g, cp = _slug_state(X, i0, C, tg, 4 + k, y)
+        if k == 0 and inertia:
+            m = X[i0] + X[i0 + 1] + X[i0 + 2]
+            T, p0, R, g, h = cylinder_thermo(X[i0], X[i0 + 1], X[i0 + 2], X[i0 + 4], vc, C, tg[4], y)
+            tg[4] = T
+            cp = g * R / (g - 1.0)
+            z = X[i0 + 3] / m
+        else:
+            m, T, h, z, R, g, cp = _slug_state(X, i0, C, tg, 4 + k, y)
         if m <= 0.0:   # only before a cold start has filled the cells
             T, h, z, R, g, cp = par[Q_TINT], par[Q_HFRESH], 1.0, par[Q_RFRESH], par[Q_GFRESH], par[Q_CPFRESH]
         cs[o + CS_M] = m
@@ -322,10 +375,14 @@ def _intake_runner(X, D, pc, p_c, T_c, R_c, g_c, h_c, y_c, z_c, C, par, tg, cs, 
         cs[o + CS_H] = h
         cs[o + CS_Z] = z
         m_burned += X[i0 + 2]
-    md = valve_mdot(p, cs[CS_T], cs[CS_R], cs[CS_G], p_c, T_c, R_c, g_c, pc[P_AIF], pc[P_AIR], True)
-    vf = 0.0      # volume flux through the current face towards the valve, m^3/s
+    aux[T_P0] = p0
+    aux[T_M0] = cs[CS_M]
+    md = valve_mdot(p0, cs[CS_T], cs[CS_R], cs[CS_G], p_c, T_c, R_c, g_c, pc[P_AIF], pc[P_AIR], True)
+    vf = 0.0      # volume flux through the current face towards the valve, m^3/s (at p)
     if md > 0.0:
-        if cs[CS_M] > 0.0:
+        if inertia and cs[CS_M] > 0.0:
+            _port_flux(D, CYL, md, X, cs[CS_M], cs[CS_H])
+        elif cs[CS_M] > 0.0:
             _cell_flux(D, RUN, CYL, md, X, cs[CS_M])
         D[A_IVF] += md
         D[A_IVF + 1] += md * cs[CS_H]
@@ -338,7 +395,29 @@ def _intake_runner(X, D, pc, p_c, T_c, R_c, g_c, h_c, y_c, z_c, C, par, tg, cs, 
     g_face = md   # mass flow through the valve-side face of cell k, towards the valve
     tau = TAU_RUN_STEPS * par[Q_STEP] / om
     dt_step = par[Q_STEP] / om
-    for k in range(nc):
+    k0 = 0
+    if inertia:
+        # the port: wall heat into U, no V dp (fixed volume); the column flow into it
+        T = cs[CS_T]
+        hp = par[Q_HTI] * pipe_h(abs(md), par[Q_DI_PORT], T, cs[CS_CP], par[Q_HMIN_RUN])
+        q = hp * a_c * (par[Q_TWI] + (par[Q_TW_FAR] - par[Q_TWI]) * 0.5 / nc - T)
+        D[RUN + 4] += q
+        D[A_QI] += q
+        W = X[COL]
+        D[COL] = par[Q_KCOL] * (p - p0) - _column_friction(W, p / (cs[NCS + CS_R] * cs[NCS + CS_T]),
+                                                         cs[NCS + CS_T], par)
+        if nc > 1:
+            if W > 0.0:
+                if cs[NCS + CS_M] > 0.0:
+                    _cell_flux(D, RUN + NB, RUN, W, X, cs[NCS + CS_M])
+                vf = W * cs[NCS + CS_V]
+            else:
+                if cs[CS_M] > 0.0:
+                    _port_flux(D, RUN + NB, -W, X, cs[CS_M], cs[CS_H])
+                vf = W * cs[CS_V]
+        g_face = W
+        k0 = 1
+    for k in range(k0, nc):
         i0 = RUN + NB * k
         o = NCS * k
         T = cs[o + CS_T]
@@ -408,6 +487,8 @@ def _rhs(X, pc, conv_deg, inj_deg, src_deg, C, par, ref, tg, D, aux, y_c, y_i, y
     # continuous. Gas from the upstream store and the boundary flows through
     # the pipe and exchanges heat with its wall (effectiveness eps).
     nc = int(par[Q_NCELL])
+    aux[T_P0] = pc[P_PINT]     # the port's state (the runner with inertia sets its own)
+    aux[T_M0] = 0.0
     m_u = X[UPS] + X[UPS + 1] + X[UPS + 2]
     p_i = pc[P_PINT]
     T_tf = par[Q_TINT]
@@ -416,7 +497,7 @@ def _rhs(X, pc, conv_deg, inj_deg, src_deg, C, par, ref, tg, D, aux, y_c, y_i, y
     if nc > 0:
         # the runner model (_intake_runner); ms_i is the runner's burned gas (trace)
         md_i, T_ui, ms_i = _intake_runner(X, D, pc, p_c, T_c, R_c, g_c, h_c, y_c, z_c, C, par, tg, cs, y_i,
-                                          yb_i, y_u)
+                                          yb_i, y_u, aux)
         T_si = T_ui
         cp_si = cs[CS_CP]
         R_si = cs[CS_R]
@@ -621,17 +702,25 @@ def _n_substeps(aux, pc, par, h):
     m = aux[T_M]
     rho = m / pc[P_V]
     g = 0.0
-    for k, pb, a1, a2 in ((T_MDI, pc[P_PINT], pc[P_AIF], pc[P_AIR]), (T_MDE, pc[P_PEXH], pc[P_AEF], pc[P_AER])):
+    g_i = 0.0
+    for k, pb, a1, a2 in ((T_MDI, aux[T_P0], pc[P_AIF], pc[P_AIR]), (T_MDE, pc[P_PEXH], pc[P_AEF], pc[P_AER])):
         a = a1 if a1 > a2 else a2
         if a > 0.0:
             dp = abs(pb - p)
             dmin = 2e-3 * (pb if pb > p else p)
             if dp < dmin:
-                g += a * np.sqrt(2.0 * rho / dmin)       # slope of the linear band
+                gk = a * np.sqrt(2.0 * rho / dmin)       # slope of the linear band
             else:
-                g += a * np.sqrt(0.5 * rho / dp)         # d/d(dp) of A sqrt(2 rho dp)
-            g += abs(aux[k]) / p
+                gk = a * np.sqrt(0.5 * rho / dp)         # d/d(dp) of A sqrt(2 rho dp)
+            gk += abs(aux[k]) / p
+            g += gk
+            if k == T_MDI:
+                g_i = gk
     lam = 1.4 * p / m * g
+    m0 = aux[T_M0]
+    if par[Q_KCOL] > 0.0 and m0 > 0.0:
+        # the port volume (runner cell 0): its valve coupling and the column's Helmholtz frequency
+        lam += 1.4 * aux[T_P0] / m0 * g_i + np.sqrt(par[Q_KCOL] * 1.4 * aux[T_P0] / m0)
     return lam * h / par[Q_OMEGA]
 
 

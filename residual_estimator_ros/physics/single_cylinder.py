@@ -1,37 +1,49 @@
 """The estimator's single-cylinder simulation (docs/method.md section 2.1).
 
 Constant pressures P_int upstream of the intake valves and P_exh downstream
-of the exhaust valves; an "imaginary pipe" on each side (a control volume at
-the boundary pressure with the engine file's pipe volume) stores gas that
-flows out of the cylinder with its composition and temperature and exchanges
-heat with the port wall (pipe correlation x multiplier). Gas flowing back into
-the cylinder comes from that store first, then from the boundary (intake:
-fresh charge at t_int_k; exhaust: last cycle's mean gas delivered downstream).
+of the exhaust valves (or crank-angle traces of them, port-pressure method).
 
-Intake port heat: gas that flows through the intake pipe into the cylinder
-(from the boundary or the upstream store, below) exchanges heat with the port
-wall (t_wall_int_port_k) as in a pipe at uniform wall temperature:
-T_out = T_in + eps (T_wall - T_in), eps = 1 - exp(-h A / (mdot cp)), h the
-pipe correlation at the through-flow x ht_mult_int_pipe, A = 4 V / D the
-pipe's wall area, cp at the inlet; the valve flow sees the heated gas. The
-heat is booked (balance["q_int_port_flow_j"]); stored backflow keeps its own
-volume-based wall heat (q_int_pipe_j).
+Intake side, default (since 2026-12-17): a runner the gas lives in. The engine
+file's intake-pipe volume V (diameter D) is int_runner_cells plug-flow cells
+(default 6), always full, cell 0 at the valve. Backflow enters cell 0 and pushes
+the column upstream; forward flow draws from cell 0, the column moves down and
+fresh charge (t_int_k) enters at the far end. Each cell at the boundary pressure
+keeps its volume V/N: the flow through each face follows from the cell's volume
+balance (wall heat expands it, a pressure rise compresses it), each face carrying
+its upwind cell's gas, so backflow and fresh charge keep their order and mix only
+over a cell (numerical diffusion of the donor cells). Every cell exchanges wall
+heat with the runner wall the whole cycle, h = pipe correlation at the flow
+through the cell (>= h_min) x ht_mult_int_pipe over its share 4 V / (D N) of the
+wall, at a wall temperature linear from t_wall_int_port_k at the valve to
+t_wall_int_runner_far_k (default t_int_k, the manifold) at the far end; cells get
+V dp for a boundary-pressure change (dH = dQ + V dp). With int_runner_inertia
+(default on) cell 0 is the port, a fixed volume V/N at its own pressure p_0,
+fed by the runner column's mass flow W, a state: dW/dt = (A/L)(P_int - p_0) -
+wall friction, A the port area, L = V/A (a Helmholtz resonator of the column on
+the port volume); the valve sees p_0. Gas pushed out at the far end goes into an
+adiabatic upstream store (mass, streams, fresh tag, enthalpy, at P_int) that
+returns first, before any boundary gas: nothing leaves the system at the intake
+boundary, so the boundary draw (airflow_kg_s) is the fresh-air flux a meter reads
+and every kg of it is trapped or blown through. All runner wall heat is booked
+as balance["q_int_pipe_j"]. Measured on the 26 GM cases (docs/findings/
+intrinsic_error.md, section "Intake runner"): the estimator's bias +0.9 -> +0.3 %.
 
-Overflow: intake backflow beyond the intake pipe's capacity p V / (R T) is not
-lost. A real runner holds its backflow and re-inducts it before fresh air (in a
-multi-cylinder manifold the plenum shares it out, which comes to the same per
-cylinder in steady running), so the overflow goes into an adiabatic upstream
-store (mass, streams, fresh tag, enthalpy, at P_int) that empties into the
-cylinder, through the port, before any boundary gas. Nothing leaves the
-system at the intake boundary, so the boundary draw (airflow_kg_s) is the
-fresh-air flux a meter reads and every kg of it is trapped or blown through.
-(Before, the overflow left through the boundary: with large backflow the
-core inducted more fresh air than its net airflow said, and lost residual.)
-Exhaust side: gas beyond the exhaust pipe's capacity leaves to the far
-field, and exhaust backflow beyond the pipe's store comes from the far field
-with the mean composition, fresh tag and mixing-cup temperature of what left
-it in the last cycle; at convergence that is the manifold's burned gas (plus
-any blown-through charge), so nothing is lost or invented there either.
+Intake side, int_runner_cells = 0 (the model before 2026-12-17): a well-mixed
+"imaginary pipe" (control volume at the boundary pressure with the engine file's
+pipe volume) stores backflow with its composition and temperature and exchanges
+heat with the port wall (pipe correlation x multiplier); gas flowing back into
+the cylinder comes from that store first, then from the upstream store (the
+pipe's overflow, as above), then from the boundary. Gas that flows through the
+pipe from the boundary or the upstream store exchanges heat with the port wall
+once, in passing: T_out = T_in + eps (T_wall - T_in), eps = 1 - exp(-h A /
+(mdot cp)), A = 4 V / D (balance["q_int_port_flow_j"]).
+
+Exhaust side: an imaginary pipe as the mixed intake pipe; gas beyond the exhaust
+pipe's capacity leaves to the far field, and exhaust backflow beyond the pipe's
+store comes from the far field with the mean composition, fresh tag and
+mixing-cup temperature of what left it in the last cycle; at convergence that is
+the manifold's burned gas (plus any blown-through charge), so nothing is lost or
+invented there either.
 
 Exhaust thermocouple: the bead model (physics/thermocouple.py) sees the exhaust pipe gas;
 between pulses, when the pipe's store is empty, that is runner gas at rest, which cools to
@@ -72,7 +84,10 @@ from .gas import AIR, BURNED, FUEL, GasModel, R_mass, T_from_h, cp_mass, h_mass,
 from .polytropic import polytropic_exponent
 from .thermocouple import thermocouple_reading
 
-INT_RUNNER_CELLS = 0   # default of SimInputs.int_runner_cells
+# defaults of SimInputs.int_runner_cells / int_runner_inertia: the runner of 6 cells with column
+# inertia (chosen on the 26 GM cases, both truths: docs/findings/intrinsic_error.md, 2026-12-17 runner)
+INT_RUNNER_CELLS = 6
+INT_RUNNER_INERTIA = True
 RESID_MODES = ("none", "a_intake_backflow", "a_nvo", "a_late_evc", "b", "c", "bc")
 
 
@@ -139,6 +154,10 @@ class SimInputs:
     # runner wall at its far (plenum) end, K; the port wall temperature at the valve end,
     # linear between; None = t_int_k (the manifold air temperature)
     t_wall_int_runner_far_k: float | None = None
+    # runner column inertia (cell 0 becomes the port volume at its own pressure, fed by the
+    # column's mass flow, a state); needs int_runner_cells >= 2; None = INT_RUNNER_INERTIA
+    # where there are >= 2 cells, else off
+    int_runner_inertia: bool | None = None
 
 
 @dataclass
@@ -153,6 +172,7 @@ class SimState:
     step_deg: float
     nsub: np.ndarray | None = None   # substep counts per crank step (int64)
     last_cycle: np.ndarray | None = None  # convergence vector of the cycle that ended here
+    intake_model: tuple[int, bool] = (0, False)   # (int_runner_cells, int_runner_inertia) of x
 
 
 @dataclass
@@ -251,6 +271,10 @@ class SingleCylinderSim:
               if getattr(inp, f.name) is None and getattr(d, f.name) is not None}
         if inp.int_runner_cells is None:
             kw["int_runner_cells"] = INT_RUNNER_CELLS
+        if inp.int_runner_inertia is None:
+            # the default applies to a runner of >= 2 cells (cell 0 is the port, cell 1 on the column)
+            cells = kw.get("int_runner_cells", inp.int_runner_cells)
+            kw["int_runner_inertia"] = INT_RUNNER_INERTIA and cells >= 2
         r = dataclasses.replace(inp, **kw)
         _validate(r)
         return r
@@ -405,6 +429,9 @@ class SingleCylinderSim:
         par[K.Q_NCELL] = inp.int_runner_cells
         par[K.Q_TW_FAR] = inp.t_int_k if inp.t_wall_int_runner_far_k is None else inp.t_wall_int_runner_far_k
         par[K.Q_HMIN_RUN] = e.pipe_h_min_w_m2k
+        # column A/L = A^2 / V of a runner of the port diameter and the intake-pipe volume
+        a_port = 0.25 * np.pi * par[K.Q_DI_PORT] ** 2
+        par[K.Q_KCOL] = a_port ** 2 / par[K.Q_VINT] if inp.int_runner_inertia and inp.int_runner_cells else 0.0
         return par
 
     def _cold_state(self, inp: SimInputs, g: GasModel, info: dict) -> SimState:
@@ -424,7 +451,8 @@ class SingleCylinderSim:
         self._fill_runner(x, inp, C)
         m_air = inp.p_int_pa * geo.displacement_m3 * 0.8 / (R_mass(yf, C) * inp.t_int_k) * yf[AIR]
         return SimState(x=x, k_blowby=0.0, far_exh=np.array([0.0, 0.0, 1.0, 0.0, Te]),
-                        m_fuel_ref=m_air / inp.afr, m_inj=m_air / inp.afr, step_deg=self.step_deg)
+                        m_fuel_ref=m_air / inp.afr, m_inj=m_air / inp.afr, step_deg=self.step_deg,
+                        intake_model=_intake_model(inp))
 
     def _fill_runner(self, x: np.ndarray, inp: SimInputs, C: np.ndarray) -> None:
         """Fill the runner cells of state x (in place) with fresh charge at the boundary state
@@ -435,12 +463,15 @@ class SingleCylinderSim:
         x[K.RUN:K.NSTATE] = 0.0
         if nc == 0:
             return
-        mc = inp.p_int_pa * v_int / nc / (R_mass(yf, C) * inp.t_int_k)
+        R = R_mass(yf, C)
+        mc = inp.p_int_pa * v_int / nc / (R * inp.t_int_k)
         for k in range(nc):
             i0 = K.RUN + K.NB * k
             x[i0:i0 + 3] = mc * yf
             x[i0 + 3] = mc
             x[i0 + 4] = mc * h_mass(inp.t_int_k, yf, C)
+        if inp.int_runner_inertia:
+            x[K.RUN + 4] -= mc * R * inp.t_int_k      # the port cell holds U
 
     # -------------------------------------------------------------- run
     def run(self, inputs: SimInputs, warm: SimState | None = None, tol: float | None = None,
@@ -457,11 +488,10 @@ class SingleCylinderSim:
             st = self._cold_state(inp, g, info)
         else:
             st = dataclasses.replace(st, x=st.x.copy(), far_exh=st.far_exh.copy())
-            nc = inp.int_runner_cells or 0
-            cells = st.x[K.RUN:K.RUN + K.NB * nc].reshape(nc, K.NB)[:, :3].sum(axis=1)
-            if np.any(cells <= 0.0) or np.any(st.x[K.RUN + K.NB * nc:K.NSTATE] != 0.0):
+            if st.intake_model != _intake_model(inp):
                 # a warm state of another intake model: start the runner full of fresh charge
                 self._fill_runner(st.x, inp, g.C)
+                st.intake_model = _intake_model(inp)
         nsub = st.nsub.copy() if st.nsub is not None and st.nsub.size == self.n else np.zeros(self.n, np.int64)
         C = g.C
         X = np.zeros(K.NX)
@@ -509,7 +539,7 @@ class SingleCylinderSim:
             prev = cur
             st = SimState(x=X[:K.NSTATE].copy(), k_blowby=new_k, far_exh=fe, m_fuel_ref=ivc[1] if not info["di"]
                           else m_inj_new, m_inj=m_inj_new, step_deg=self.step_deg, nsub=nsub.copy(),
-                          last_cycle=cur.copy())
+                          last_cycle=cur.copy(), intake_model=_intake_model(inp))
             del m_fuel_ref
             if resid <= tol:
                 break
@@ -630,6 +660,11 @@ class SingleCylinderSim:
             diagnostics=diag, m_burned_ivc_kg=float(ivc[2]), m_trap_ivc_kg=float(m_trap_ivc))
 
 
+def _intake_model(inp: SimInputs) -> tuple[int, bool]:
+    """What a state's runner blocks mean: (cells, inertia) of a resolved input."""
+    return int(inp.int_runner_cells or 0), bool(inp.int_runner_inertia)
+
+
 def _runner_blocks(inp: SimInputs) -> tuple[int, ...]:
     """State indices of the intake runner cells in use."""
     return tuple(K.RUN + K.NB * k for k in range(inp.int_runner_cells or 0))
@@ -716,6 +751,8 @@ def _validate(inp: SimInputs) -> None:
     nc = inp.int_runner_cells
     if not (isinstance(nc, (int, np.integer)) and 0 <= nc <= K.NCELL_MAX):
         raise ValueError(f"int_runner_cells must be an integer 0..{K.NCELL_MAX}, got {nc!r}")
+    if inp.int_runner_inertia and nc < 2:
+        raise ValueError(f"int_runner_inertia needs int_runner_cells >= 2, got {nc!r}")
     if not 0.0 <= inp.egr_fraction < 1.0:
         raise ValueError(f"egr_fraction must be in [0, 1), got {inp.egr_fraction}")
     if not 0.0 <= inp.blowby_fraction < 0.2:

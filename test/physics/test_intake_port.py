@@ -41,7 +41,8 @@ def _steady_through_flow(sim, ht_mult, t_wall, area=1.5e-4, p_int=1.0e5, p_exh=0
     inp = sim._resolve(SimInputs(rpm=1500, p_int_pa=p_int, t_int_k=298.15, p_exh_pa=p_exh, ht_mult_cyl=0.0,
                                  ht_mult_exh_pipe=0.0, ht_mult_int_pipe=ht_mult, t_wall_int_port_k=t_wall,
                                  injection="di", injection_start_deg=-300.0, injection_duration_deg=10.0,
-                                 int_runner_cells=cells, t_wall_int_runner_far_k=far_wall))
+                                 int_runner_cells=cells, int_runner_inertia=False,
+                                 t_wall_int_runner_far_k=far_wall))
     g = sim.gas(inp.fuel, inp.afr)
     prof, inc, info = sim._setup(inp)
     v0 = prof[K.P_V].max()
@@ -119,7 +120,7 @@ def test_runner_uniform_wall_tanks_in_series_limit(engine, sim):
     out = {n: _steady_through_flow(sim, 7.0, t_wall, cells=n, far_wall=t_wall) for n in (1, 8)}
     d = engine.intake.port_diameter_m
     area = 4.0 * engine.intake_pipe_volume_m3 / d
-    for n, (T_cyl, T_valve, mdot, _, C) in out.items():
+    for n, (_t_cyl, T_valve, mdot, _, C) in out.items():
         cp = _air_cp(t_in, C)
         h, _ = _colburn_h(mdot, d, 0.5 * (t_in + T_valve), cp)
         ntu = 7.0 * h * area / (mdot * cp)
@@ -175,7 +176,7 @@ def _case(sim, engine, ivo, evc, map_bar, rpm, cam="eivc", **kw):
 
 @pytest.mark.parametrize("case", [(350, 406, 0.89, 1400), (315, 456, 0.91, 4000)])   # docs/method.md §3 cases 6, 12
 def test_port_wall_temperature_heats_the_charge(sim, engine, case):
-    inp = _case(sim, engine, *case)
+    inp = _case(sim, engine, *case, int_runner_cells=0)     # the mixed pipe's through-flow heat
     tw = inp.t_wall_int_port_k
     runs = {dt: sim.run(dataclasses.replace(inp, t_wall_int_port_k=tw + dt), tol=1e-8, max_cycles=80)
             for dt in (-40.0, 0.0, 40.0)}
@@ -196,12 +197,31 @@ def test_port_wall_temperature_heats_the_charge(sim, engine, case):
     assert 0.3 * dT_heat < t_ivc[2] - t_ivc[0] < 2.0 * dT_heat
 
 
-def test_no_port_heat_no_wall_temperature_effect(sim, engine):
-    inp = _case(sim, engine, 350, 406, 0.89, 1400, ht_mult_int_pipe=0.0)
+@pytest.mark.parametrize("model", [dict(int_runner_cells=0), dict(int_runner_cells=6, int_runner_inertia=True)])
+def test_no_port_heat_no_wall_temperature_effect(sim, engine, model):
+    inp = _case(sim, engine, 350, 406, 0.89, 1400, ht_mult_int_pipe=0.0, **model)
     a = sim.run(inp, tol=1e-8, max_cycles=80)
     b = sim.run(dataclasses.replace(inp, t_wall_int_port_k=inp.t_wall_int_port_k + 60.0), tol=1e-8, max_cycles=80)
     assert a.balance["q_int_port_flow_j"] == 0.0 and a.balance["q_int_pipe_j"] == 0.0
     assert b.t_ivc_k == a.t_ivc_k and b.rgf == a.rgf
+
+
+@pytest.mark.parametrize("case", [(350, 406, 0.89, 1400), (315, 456, 0.91, 4000)])   # docs/method.md §3 cases 6, 12
+def test_runner_wall_temperature_heats_the_charge(sim, engine, case):
+    """The runner's wall heat (all of it booked as q_int_pipe_j) grows with the port wall
+    temperature, and the charge at IVC warms by the size of that heat on the trapped mass."""
+    inp = _case(sim, engine, *case, int_runner_cells=6, int_runner_inertia=True)
+    tw = inp.t_wall_int_port_k
+    runs = {dt: sim.run(dataclasses.replace(inp, t_wall_int_port_k=tw + dt), tol=1e-8, max_cycles=80)
+            for dt in (-40.0, 0.0, 40.0)}
+    assert all(r.converged for r in runs.values())
+    t_ivc = [runs[dt].t_ivc_k for dt in (-40.0, 0.0, 40.0)]
+    q = [runs[dt].balance["q_int_pipe_j"] for dt in (-40.0, 0.0, 40.0)]
+    assert t_ivc[0] < t_ivc[1] < t_ivc[2]
+    assert 0.0 < q[1] and q[0] < q[1] < q[2]
+    assert all(r.balance["q_int_port_flow_j"] == 0.0 for r in runs.values())   # the mixed pipe's term
+    dT_heat = (q[2] - q[0]) / (runs[0.0].m_trap_kg * 1.05e3)
+    assert 0.3 * dT_heat < t_ivc[2] - t_ivc[0] < 2.0 * dT_heat
 
 
 @pytest.mark.parametrize("case", [(308, 443, 0.90, 1400, "eivc"),            # case 8: 135 deg overlap
@@ -211,7 +231,7 @@ def test_backflow_overflowing_the_pipe_is_reinducted(sim, engine, case):
     (so the pipe's wall area plays no part) the converged cycle is the same for
     a pipe that overflows and one that holds everything, and all fresh air
     drawn at the boundary is trapped."""
-    base = _case(sim, engine, *case, ht_mult_int_pipe=0.0)
+    base = _case(sim, engine, *case, ht_mult_int_pipe=0.0, int_runner_cells=0)
     small = sim.run(dataclasses.replace(base, int_pipe_volume_m3=0.03e-3), tol=1e-8, max_cycles=100)
     large = sim.run(dataclasses.replace(base, int_pipe_volume_m3=0.67e-3), tol=1e-8, max_cycles=100)
     assert small.converged and large.converged
@@ -227,9 +247,42 @@ def test_backflow_overflowing_the_pipe_is_reinducted(sim, engine, case):
         assert r.m_air_kg == pytest.approx(r.airflow_kg_s * cyc_s, rel=1e-6)
 
 
+@pytest.mark.parametrize("case", [(308, 443, 0.90, 1400, "eivc"),            # case 8: 135 deg overlap
+                                  (340, 406, 0.40, 1600, "conventional")])   # case 14: MAP 0.40 bar
+def test_runner_pushes_backflow_beyond_its_far_end_and_gets_it_back(sim, engine, case):
+    """A runner too small for the backflow pushes its column out at the far end into the
+    upstream store and draws it back first: nothing is lost at the intake boundary (all fresh
+    air drawn there is trapped), and the converged cycle differs from a runner that holds
+    everything only by where and when the backflow mixes (no wall heat: < 0.3 % RGF)."""
+    base = _case(sim, engine, *case, ht_mult_int_pipe=0.0, int_runner_cells=6, int_runner_inertia=False)
+    small = sim.run(dataclasses.replace(base, int_pipe_volume_m3=0.03e-3), tol=1e-8, max_cycles=100)
+    large = sim.run(dataclasses.replace(base, int_pipe_volume_m3=0.67e-3), tol=1e-8, max_cycles=100)
+    assert small.converged and large.converged
+    # the small runner's cells hold less burned gas than came back through the valve
+    assert small.balance["m_int_runner_burned_kg"] < 0.5 * small.balance["m_int_valve_rev_kg"]
+    assert small.rgf == pytest.approx(large.rgf, abs=3e-3)
+    assert small.airflow_kg_s == pytest.approx(large.airflow_kg_s, rel=1.5e-2)
+    cyc_s = 120.0 / base.rpm
+    for r in (small, large):
+        assert r.m_air_kg == pytest.approx(r.airflow_kg_s * cyc_s, rel=1e-6)
+        assert abs(r.balance["mass_residual_rel"]) < 1e-12
+
+
+@pytest.mark.parametrize("inertia", [False, True])
+def test_runner_step_halving(sim, engine, inertia):
+    """Grid convergence of the runner: < 0.05 % RGF, 0.2 % airflow, 0.5 K at IVC between
+    0.5 and 0.25 deg (case 8: large overlap and backflow; case 12 is checked in the study)."""
+    inp = _case(sim, engine, 308, 443, 0.90, 1400, int_runner_cells=6, int_runner_inertia=inertia)
+    a = sim.run(inp, tol=1e-8, max_cycles=80)
+    b = SingleCylinderSim(engine, step_deg=0.25).run(inp, tol=1e-7, max_cycles=80)
+    assert abs(b.rgf - a.rgf) < 0.0005
+    assert b.airflow_kg_s == pytest.approx(a.airflow_kg_s, rel=2e-3)
+    assert b.t_ivc_k == pytest.approx(a.t_ivc_k, abs=0.5)
+
+
 def test_step_halving_with_overflow(sim, engine):
     """< 0.05 % RGF between 0.5 and 0.25 deg when the intake pipe overflows."""
-    inp = _case(sim, engine, 308, 443, 0.90, 1400, int_pipe_volume_m3=0.03e-3)
+    inp = _case(sim, engine, 308, 443, 0.90, 1400, int_pipe_volume_m3=0.03e-3, int_runner_cells=0)
     a = sim.run(inp, tol=1e-8, max_cycles=80)
     b = SingleCylinderSim(engine, step_deg=0.25).run(inp, tol=1e-7, max_cycles=80)
     assert a.balance["m_int_overflow_kg"] > 0.0
@@ -268,7 +321,7 @@ def test_port_heating_matches_the_test_cell_runner(tmp_path, engine, sim):
     op = load_cases("gm42_l6")["6"]
     ip, ep = op.phases(engine)
     t_int = 298.15
-    d_tc, d_core = [], []
+    models = {"mixed": dict(int_runner_cells=0), "runner": dict(int_runner_cells=6, int_runner_inertia=True)}
     runs = []
     for tw in (t_int, 393.15):
         r = cell(tw).run_to_convergence(op, max_cycles=60)
@@ -277,9 +330,58 @@ def test_port_heating_matches_the_test_cell_runner(tmp_path, engine, sim):
         inp = dataclasses.replace(sim.default_inputs(), rpm=op.rpm, p_int_pa=L.map_pa, p_exh_pa=L.pexh_pa,
                                   t_int_k=t_int, intake_phase_deg=ip, exhaust_phase_deg=ep,
                                   intake_cam=op.intake_cam, exhaust_cam=op.exhaust_cam, afr=14.5,
-                                  t_wall_int_port_k=tw, int_pipe_volume_m3=0.25 * np.pi * 0.045 ** 2 * 0.42)
-        runs.append((float(np.mean(L.t_ivc_k)), sim.run(inp, tol=1e-7, max_cycles=80).t_ivc_k))
+                                  t_wall_int_port_k=tw, t_wall_int_runner_far_k=tw,   # a uniform wall, as here
+                                  int_pipe_volume_m3=0.25 * np.pi * 0.045 ** 2 * 0.42)
+        core = {k: sim.run(dataclasses.replace(inp, **m), tol=1e-7, max_cycles=80).t_ivc_k for k, m in models.items()}
+        runs.append((float(np.mean(L.t_ivc_k)), core))
     d_tc = runs[1][0] - runs[0][0]
-    d_core = runs[1][1] - runs[0][1]
     assert d_tc > 1.0
-    assert 0.5 < d_core / d_tc < 1.4, (d_core, d_tc)
+    ratio = {k: (runs[1][1][k] - runs[0][1][k]) / d_tc for k in models}
+    print("core / test cell warming:", ratio, "test cell", d_tc)
+    assert 0.5 < ratio["mixed"] < 1.4, ratio
+    assert 0.5 < ratio["runner"] < 1.4, ratio
+
+
+def test_runner_column_on_the_port_volume_rings_at_the_helmholtz_frequency(engine, sim):
+    """Column inertia: with both valves shut, a port (runner cell 0) pressure 2 kPa above the
+    boundary's sets the runner column ringing on the port volume. Textbook Helmholtz
+    resonator: omega = c sqrt(A / (L V_port)), c = sqrt(gamma R T), A the port area, L = V/A
+    the column length of a runner of the intake-pipe volume V, V_port = V/N. The pressure
+    trace's period (zero crossings of p_0 - p_boundary) must match within 2 %, and the
+    oscillation decays (wall friction) without growing."""
+    n = 6
+    inp = sim._resolve(SimInputs(rpm=1500, p_int_pa=1.0e5, t_int_k=298.15, p_exh_pa=1.0e5, ht_mult_cyl=0.0,
+                                 ht_mult_exh_pipe=0.0, ht_mult_int_pipe=0.0, injection="di",
+                                 injection_start_deg=-300.0, injection_duration_deg=10.0,
+                                 int_runner_cells=n, int_runner_inertia=True))
+    g = sim.gas(inp.fuel, inp.afr)
+    prof, inc, info = sim._setup(inp)
+    for row in (K.P_AIF, K.P_AIR, K.P_AEF, K.P_AER):
+        prof[row] = 0.0
+    prof[K.P_CLOSED] = 0.0
+    inc[:] = 0.0
+    st = sim._cold_state(inp, g, info)
+    x = st.x
+    x[K.RUN:K.RUN + 5] *= 1.02           # the port cell 2 % denser at the same temperature
+    X = np.zeros(K.NX)
+    X[:K.NSTATE] = x
+    tr = np.zeros((K.NTRACE, sim.n + 1))
+    par = sim._params(inp, g, info, st)
+    K.run_cycle(X, prof, inc, g.C, par, tr, np.zeros(9), np.zeros(5), np.zeros(5), np.zeros(sim.n, np.int64))
+    dp = tr[K.T_P0] - 1.0e5
+    t = sim.theta / (6.0 * inp.rpm)
+    s = np.nonzero(np.diff(np.sign(dp)) != 0)[0]
+    # crossing instants by linear interpolation, period from the mean spacing of the first ones
+    tc = t[s] - dp[s] * (t[s + 1] - t[s]) / (dp[s + 1] - dp[s])
+    period = 2.0 * np.mean(np.diff(tc[:40]))
+    R = R_mass(np.array([1.0, 0.0, 0.0]), g.C)      # DI: the runner holds air
+    cp = _air_cp(298.15, g.C)
+    c = np.sqrt(cp / (cp - R) * R * 298.15)
+    d = engine.intake.port_diameter_m
+    area = 0.25 * np.pi * d * d
+    v = engine.intake_pipe_volume_m3
+    omega = c * np.sqrt(area / ((v / area) * (v / n)))
+    assert period == pytest.approx(2.0 * np.pi / omega, rel=0.02)
+    first = np.abs(dp[: len(dp) // 4]).max()
+    last = np.abs(dp[3 * len(dp) // 4:]).max()
+    assert 0.0 < last < first

@@ -32,6 +32,13 @@ def case6(sim, engine):
     return inp, sim.run(inp)
 
 
+@pytest.fixture(scope="module")
+def case6_mixed(sim, engine):
+    """Case 6 with the mixed intake pipe (int_runner_cells = 0), whose port heat is booked apart."""
+    inp = case_inputs(sim, engine, 350, 406, 0.89, 1400, int_runner_cells=0)
+    return inp, sim.run(inp)
+
+
 def test_mass_balance_converged_cycle(case8):
     inp, r = case8
     assert r.converged
@@ -75,10 +82,11 @@ def test_energy_balance_with_trace_work(case8):
     res_i = (b["h_int_boundary_in_j"] + b["q_int_port_flow_j"] + b["q_int_pipe_j"] + b["h_int_valve_rev_j"]
              - b["h_int_valve_fwd_j"] - b["dh_int_stores_j"])
     assert abs(res_i) < 1e-9 * b["fuel_energy_j"]
-    assert b["q_int_port_flow_j"] > 0.0      # the 393 K port wall heats the 298 K charge
+    # the 393 K port wall heats the 298 K charge (runner: all of it q_int_pipe_j)
+    assert b["q_int_port_flow_j"] + b["q_int_pipe_j"] > 0.0
 
 
-def test_port_heat_against_the_intake_flow_trace(case6, sim, engine):
+def test_port_heat_against_the_intake_flow_trace(case6_mixed, sim, engine):
     """The port heat booked over a converged cycle against an estimate from the
     output intake-flow trace alone: each instant's forward flow heated with the
     closed-form effectiveness 1 - exp(-h A / (mdot cp)) (Colburn h, A = 4 V / D)
@@ -88,7 +96,7 @@ def test_port_heat_against_the_intake_flow_trace(case6, sim, engine):
     import dataclasses
     from residual_estimator_ros.physics.gas import cp_mass
     from residual_estimator_ros.physics.single_cylinder import _fresh_y
-    inp, r = case6
+    inp, r = case6_mixed
     b = r.balance
     assert b["m_int_valve_rev_kg"] < 0.02 * (r.m_air_kg + r.m_fuel_kg)
     inp_r = sim._resolve(inp)

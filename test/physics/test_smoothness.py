@@ -33,13 +33,17 @@ def setup(request):
     base = dict(rpm=1400.0, p_int_pa=0.90e5, p_exh_pa=1.01e5, intake_phase_deg=ip, exhaust_phase_deg=ep,
                 intake_cam="eivc", afr=14.6, ht_mult_exh_pipe=1.6)
     if request.param != "nominal":
-        # a pipe far smaller than the backflow: the overflow into the upstream store and its
-        # return must not add noise
+        # the mixed pipe far smaller than the backflow: the overflow into the upstream store and
+        # its return must not add noise (the nominal runner pushes its column into that store
+        # and draws it back every cycle at case 8)
         base["int_pipe_volume_m3"] = 0.03e-3
+        base["int_runner_cells"] = 0
     r0 = sim.run(sim.default_inputs(**base))
     assert r0.converged
     if request.param != "nominal":
         assert r0.balance["m_int_overflow_kg"] > 0.1 * r0.balance["m_int_valve_rev_kg"]
+    else:
+        assert r0.balance["m_int_upstream_store_kg"] > 0.0     # the runner's column reached the store
     return sim, base, r0
 
 
