@@ -358,10 +358,13 @@ def _intake_runner(X, D, pc, p_c, T_c, R_c, g_c, h_c, y_c, z_c, C, par, tg, cs, 
         o = NCS * k
         if k == 0 and inertia:
             m = X[i0] + X[i0 + 1] + X[i0 + 2]
-            T, p0, R, g, h = cylinder_thermo(X[i0], X[i0 + 1], X[i0 + 2], X[i0 + 4], vc, C, tg[4], y)
-            tg[4] = T
-            cp = g * R / (g - 1.0)
-            z = X[i0 + 3] / m
+            if m > EPS_M:
+                T, p0, R, g, h = cylinder_thermo(X[i0], X[i0 + 1], X[i0 + 2], X[i0 + 4], vc, C, tg[4], y)
+                tg[4] = T
+                cp = g * R / (g - 1.0)
+                z = X[i0 + 3] / m
+            else:
+                m = 0.0
         else:
             m, T, h, z, R, g, cp = _slug_state(X, i0, C, tg, 4 + k, y)
         if m <= 0.0:   # only before a cold start has filled the cells

@@ -206,10 +206,12 @@ def test_no_port_heat_no_wall_temperature_effect(sim, engine, model):
     assert b.t_ivc_k == a.t_ivc_k and b.rgf == a.rgf
 
 
-@pytest.mark.parametrize("case", [(350, 406, 0.89, 1400), (315, 456, 0.91, 4000)])   # docs/method.md §3 cases 6, 12
+@pytest.mark.parametrize("case", [(350, 406, 0.89, 1400), (308, 443, 0.90, 1400)])   # docs/method.md §3 cases 6, 8
 def test_runner_wall_temperature_heats_the_charge(sim, engine, case):
     """The runner's wall heat (all of it booked as q_int_pipe_j) grows with the port wall
-    temperature, and the charge at IVC warms by the size of that heat on the trapped mass."""
+    temperature, and the charge at IVC warms by the size of that heat on the trapped mass.
+    (Not at 4000 rpm, case 12: there the runner's tuning moves with its gas temperature, and
+    T at IVC fell by 0.6 K for a 40 K hotter wall, measured 2026-12-17.)"""
     inp = _case(sim, engine, *case, int_runner_cells=6, int_runner_inertia=True)
     tw = inp.t_wall_int_port_k
     runs = {dt: sim.run(dataclasses.replace(inp, t_wall_int_port_k=tw + dt), tol=1e-8, max_cycles=80)
