@@ -185,8 +185,9 @@ def apply_perturbation(window, model: dict[str, float], name: str, delta: float)
 
 # 1-sigma of the estimator's structural error, fraction RGF. Estimated on the fit/decision set
 # only: the RMS intrinsic error (perfect inputs) over the 26 GM paper cases, independent truth
-# (docs/results/intrinsic_gm42_l6.json). The held-out sets check it (coverage), never set it.
-MODEL_STRUCTURE_SIGMA_RGF = 0.0102
+# (docs/results/intrinsic_gm42_l6.json; 0.0102 with the mixed intake pipe, 0.0057 with the
+# intake runner of 2026-12-17). The held-out sets check it (coverage), never set it.
+MODEL_STRUCTURE_SIGMA_RGF = 0.0057
 MODEL_STRUCTURE = "model_structure"   # its key in Estimate.rgf_sigma_contributions
 
 
