@@ -1,6 +1,7 @@
 """Benchmark: time per simulated converged-state cycle of SingleCylinderSim.
 
-Prints, for GM 4.2 L cases 8, 6 and 12 at 0.5 deg (and 0.25 deg), the kernel
+Prints, for GM 4.2 L cases 8, 6 and 12 at 0.5 deg (and 0.25 deg), with the intake runner
+(default) and the mixed intake pipe before it (int_runner_cells = 0), the kernel
 time per cycle (the numba crank-angle loop alone, min over repeats; with the
 substep count and the cost per right-hand-side evaluation) and the
 wall time per cycle of a warm-started sim.run() (incl. set-up, thermocouple,
@@ -26,12 +27,17 @@ from residual_estimator_ros.physics.single_cylinder import SingleCylinderSim
 CASES = {"8": (308, 443, 0.90, 1400), "6": (350, 406, 0.89, 1400), "12": (315, 456, 0.91, 4000)}
 
 
-def bench(step: float, case: str, repeats: int = 30) -> tuple[float, float, float, int, int]:
+# intake-side models compared (SimInputs fields): the default runner and the mixed pipe before it
+MODELS = {"runner": {}, "mixed pipe": {"int_runner_cells": 0}}
+
+
+def bench(step: float, case: str, repeats: int = 30, model: dict | None = None) -> tuple[float, float, float, int, int]:
     eng = load_engine("gm42_l6")
     sim = SingleCylinderSim(eng, step_deg=step)
     ivo, evc, mapb, rpm = CASES[case]
     ip, ep = eng.phases_from_events(ivo, evc)
-    inp = sim.default_inputs(rpm=rpm, p_int_pa=mapb * 1e5, intake_phase_deg=ip, exhaust_phase_deg=ep)
+    inp = sim.default_inputs(rpm=rpm, p_int_pa=mapb * 1e5, intake_phase_deg=ip, exhaust_phase_deg=ep,
+                             **(model or {}))
     r = sim.run(inp)  # compile + converge
     # kernel alone, from the converged state
     rin = sim._resolve(inp)
@@ -51,7 +57,8 @@ def bench(step: float, case: str, repeats: int = 30) -> tuple[float, float, floa
         best = min(best, time.perf_counter() - t)
         cpu = min(cpu, time.process_time() - c)
     # whole warm-started run (perturbed inputs so it must iterate)
-    inp2 = sim.default_inputs(rpm=rpm, p_int_pa=mapb * 1e5 * 1.003, intake_phase_deg=ip, exhaust_phase_deg=ep)
+    inp2 = sim.default_inputs(rpm=rpm, p_int_pa=mapb * 1e5 * 1.003, intake_phase_deg=ip, exhaust_phase_deg=ep,
+                              **(model or {}))
     wall = np.inf
     cyc = 0
     for _ in range(max(3, repeats // 5)):
@@ -109,13 +116,13 @@ def main() -> int:
         return main_smoothness()
     print("SingleCylinderSim benchmark (gm42_l6), min over repeats; load average "
           f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores", file=sys.stderr)
-    for step in (0.5, 0.25):
-        for case in CASES:
-            k_ms, c_ms, w_ms, cyc, nsub = bench(step, case)
-            # Heun: two rhs evaluations per substep
-            print(f"step {step:4.2f} deg  case {case:>2}: kernel {k_ms:6.2f} ms/cycle wall, {c_ms:6.2f} ms CPU "
-                  f"({nsub} substeps, {c_ms * 1e6 / (2 * nsub):.0f} ns per rhs); "
-                  f"warm run {w_ms:6.2f} ms/cycle ({cyc} cycles to converge)")
+    runs = [(step, case, name, model) for step in (0.5, 0.25) for case in CASES for name, model in MODELS.items()]
+    for step, case, name, model in runs:
+        k_ms, c_ms, w_ms, cyc, nsub = bench(step, case, model=model)
+        # Heun: two rhs evaluations per substep
+        print(f"step {step:4.2f} deg  case {case:>2} {name:>10}: kernel {k_ms:6.2f} ms/cycle wall, {c_ms:6.2f} ms CPU "
+              f"({nsub} substeps, {c_ms * 1e6 / (2 * nsub):.0f} ns per rhs); "
+              f"warm run {w_ms:6.2f} ms/cycle ({cyc} cycles to converge)")
     return 0
 
 
