@@ -34,8 +34,10 @@ UNVISITED = [MapPoint(1400.0, 40.0, 50.0, 0.75e5, 1.05e5), MapPoint(1400.0, 35.0
 @pytest.fixture(scope="module")
 def doe_calibration(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("doe")
-    # half real time: the estimator (busy windows are skipped) keeps up on a loaded machine
-    assert main(["doe", "--plan", str(PLAN), "--out", str(tmp), "--bag-name", "doe", "--speedup", "0.5"]) == 0
+    # 0.15 x real time: the estimator (busy windows are skipped) keeps up on a loaded machine (0.5
+    # before the intake runner of 2026-12-17 made an estimate ~3x slower: at 0.5 the session then
+    # left too few windows for the table, RMS 20 % RGF)
+    assert main(["doe", "--plan", str(PLAN), "--out", str(tmp), "--bag-name", "doe", "--speedup", "0.15"]) == 0
     cal = tmp / "doe_cal.json"
     assert main(["rtmodel", "fit", "--from-bags", str(tmp / "doe"), "--grid", str(GRID), "--form", "auto",
                  "--validation-fraction", "0.15", "--test-fraction", "0.15", "--out", str(cal), "--json"]) == 0
