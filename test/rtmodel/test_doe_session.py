@@ -34,13 +34,17 @@ UNVISITED = [MapPoint(1400.0, 40.0, 50.0, 0.75e5, 1.05e5), MapPoint(1400.0, 35.0
 @pytest.fixture(scope="module")
 def doe_calibration(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("doe")
-    # 0.15 x real time: the estimator (busy windows are skipped) keeps up on a loaded machine (0.5
-    # before the intake runner of 2026-12-17 made an estimate ~3x slower: at 0.5 the session then
-    # left too few windows for the table, RMS 20 % RGF)
-    assert main(["doe", "--plan", str(PLAN), "--out", str(tmp), "--bag-name", "doe", "--speedup", "0.15"]) == 0
+    # half real time: the estimator (busy windows are skipped) keeps up on a loaded machine
+    assert main(["doe", "--plan", str(PLAN), "--out", str(tmp), "--bag-name", "doe", "--speedup", "0.5"]) == 0
     cal = tmp / "doe_cal.json"
+    # --max-rgf 0.5: the DOE's corner intake 50 / exhaust 60 deg at MAP 0.6 bar is near
+    # non-viable (the core: RGF 0.87-0.96, 0.1-0.3 g/s of air); since the intake runner of
+    # 2026-12-17 its windows converge (estimate 0.84), and on a 2 x 2 table with 3 coefficients
+    # that one corner pulled the unvisited points to -18..+23 % RGF (RMS 20.5 %; 0.44 % without
+    # it, measured on the same bag)
     assert main(["rtmodel", "fit", "--from-bags", str(tmp / "doe"), "--grid", str(GRID), "--form", "auto",
-                 "--validation-fraction", "0.15", "--test-fraction", "0.15", "--out", str(cal), "--json"]) == 0
+                 "--validation-fraction", "0.15", "--test-fraction", "0.15", "--max-rgf", "0.5",
+                 "--out", str(cal), "--json"]) == 0
     return tmp / "doe", RtModel.load(cal)
 
 
