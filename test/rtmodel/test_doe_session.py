@@ -61,7 +61,9 @@ def test_provenance_records_bags_windows_and_a_disjoint_split(doe_calibration):
                 or set(pts["validation"]) & set(pts["test"]))
     for w in used:  # whole operating points go to one split
         assert w["point"] in pts[w["split"]]
-    assert prov["fit"]["n_points_used"] == prov["split"]["windows"]["fit"] > 0
+    assert prov["fit"]["n_points_offered"] == prov["split"]["windows"]["fit"] > 0
+    # --max-rgf (the fixture) leaves out the fit windows of the near non-viable corner
+    assert 0 < prov["fit"]["n_points_used"] <= prov["fit"]["n_points_offered"]
     plan = DoePlan.load(PLAN)
     visited = {(p.intake_phase_deg, p.exhaust_phase_deg) for p in plan.points}
     assert {(w["intake_phase_deg"], w["exhaust_phase_deg"]) for w in used} <= visited
