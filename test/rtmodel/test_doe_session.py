@@ -37,8 +37,14 @@ def doe_calibration(tmp_path_factory):
     # half real time: the estimator (busy windows are skipped) keeps up on a loaded machine
     assert main(["doe", "--plan", str(PLAN), "--out", str(tmp), "--bag-name", "doe", "--speedup", "0.5"]) == 0
     cal = tmp / "doe_cal.json"
+    # --max-rgf 0.5: the DOE's corner intake 50 / exhaust 60 deg at MAP 0.6 bar is near
+    # non-viable (the core: RGF 0.87-0.96, 0.1-0.3 g/s of air); since the intake runner of
+    # 2026-12-17 its windows converge (estimate 0.84), and on a 2 x 2 table with 3 coefficients
+    # that one corner pulled the unvisited points to -18..+23 % RGF (RMS 20.5 %; 0.44 % without
+    # it, measured on the same bag)
     assert main(["rtmodel", "fit", "--from-bags", str(tmp / "doe"), "--grid", str(GRID), "--form", "auto",
-                 "--validation-fraction", "0.15", "--test-fraction", "0.15", "--out", str(cal), "--json"]) == 0
+                 "--validation-fraction", "0.15", "--test-fraction", "0.15", "--max-rgf", "0.5",
+                 "--out", str(cal), "--json"]) == 0
     return tmp / "doe", RtModel.load(cal)
 
 
@@ -55,7 +61,9 @@ def test_provenance_records_bags_windows_and_a_disjoint_split(doe_calibration):
                 or set(pts["validation"]) & set(pts["test"]))
     for w in used:  # whole operating points go to one split
         assert w["point"] in pts[w["split"]]
-    assert prov["fit"]["n_points_used"] == prov["split"]["windows"]["fit"] > 0
+    assert prov["fit"]["n_points_offered"] == prov["split"]["windows"]["fit"] > 0
+    # --max-rgf (the fixture) leaves out the fit windows of the near non-viable corner
+    assert 0 < prov["fit"]["n_points_used"] <= prov["fit"]["n_points_offered"]
     plan = DoePlan.load(PLAN)
     visited = {(p.intake_phase_deg, p.exhaust_phase_deg) for p in plan.points}
     assert {(w["intake_phase_deg"], w["exhaust_phase_deg"]) for w in used} <= visited
