@@ -72,6 +72,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                    help="--smooth: test JSONL file(s): only reported (provenance test_stats), never chosen on")
     p.add_argument("--tab-rpm-step", type=float, default=250.0, help="--smooth: tabulated speed step, rpm")
     p.add_argument("--tab-phase-step", type=float, default=5.0, help="--smooth: tabulated phaser step, crank deg")
+    p.add_argument("--domain", default="auto", choices=["auto", "none"],
+                   help="--smooth: domain limit from the fit points (rtmodel.domain; auto: rule chosen on "
+                        "--validation, else the default rule); none: only the fitted ranges")
     p.add_argument("--out", required=True, help="calibration JSON to write")
     p.add_argument("--json", action="store_true", help="print the fit summary as JSON")
 
@@ -270,6 +273,7 @@ def _cmd_fit_smooth(args, grid) -> int:
             "max_rgf": cut}
     model = tabulate(fit_smooth(data, fm, dataclasses.replace(SPECS[sp], ridge=rg), gear), gear, data, *axes,
                      provenance=prov)
+    model = _apply_domain(args, model, gear, data, val, axes)
     for s, (d, _f) in sets.items():
         ev = evaluate_on(model, d)
         model.provenance[f"{s}_stats"] = {"all": ev["all"], "in_range": ev["in_range"],
@@ -284,6 +288,23 @@ def _cmd_fit_smooth(args, grid) -> int:
           f"{100 * st['rms']:.3f} % RGF; test (reported only) in-range rms {100 * test_st['rms']:.3f} max "
           f"{100 * test_st['max_abs']:.2f} % RGF")
     return 0
+
+
+def _apply_domain(args, model, gear, data, val, axes):
+    """``fit --smooth``: the domain limit (rtmodel.domain), its rule chosen on validation."""
+    from .domain import DomainRule, choose_rule, domain_limit, with_limit
+
+    if args.domain == "none":
+        return model
+    if val is None:
+        return with_limit(model, domain_limit(DomainRule(), gear, data, axes, model.p_int_range_pa))
+    out, comparison = choose_rule(model, gear, data, val)
+    out.provenance["domain_comparison"] = comparison
+    res = comparison["results"][comparison["chosen"]]
+    print(f"[fit] domain {comparison['chosen']}: validation {res['validation_n_in_range']}/{res['validation_n']} in "
+          f"range, in-range rms {100 * res['validation_in_range']['rms']:.3f} % RGF, loss {100 * res['loss']:.3f}; "
+          f"{res['n_unsupported_nodes']} unsupported nodes", file=sys.stderr)
+    return out
 
 
 def _bag_digest(bag: str) -> dict[str, Any]:

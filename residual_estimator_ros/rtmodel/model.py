@@ -85,6 +85,10 @@ RT_INPUTS = ("engine_speed_rpm", "intake_cam_phase_deg", "exhaust_cam_phase_deg"
              "exhaust_pressure_pa")
 
 
+# Clamp reason where the limit is the upper P_int bound: the speed and phasers are outside the mapped domain
+OUTSIDE_MAPPED = "speed and phasers outside the mapped domain (P_int limit at its upper bound)"
+
+
 @dataclass(frozen=True)
 class Clamp:
     """One input clamped to the calibrated range: which, from what, to what and why."""
@@ -92,7 +96,7 @@ class Clamp:
     name: str          # input field name (RT_INPUTS)
     value: float       # the input, in its unit
     clamped_to: float  # the value the model used, same unit
-    reason: str        # "below range", "above range" or "below the mapped P_int limit"
+    reason: str        # "below range", "above range", "below the mapped P_int limit" or OUTSIDE_MAPPED
 
     def describe(self) -> str:
         return f"{self.name} {self.value:.6g} -> {self.clamped_to:.6g} ({self.reason})"
@@ -248,7 +252,10 @@ class RtModel:
         plo = self._p_int_min_at(used[0], used[1], used[2])
         if used[3] < plo:
             out = [c for c in out if c.name != "intake_pressure_pa"]
-            out.append(Clamp("intake_pressure_pa", x[3], plo, "below the mapped P_int limit"))
+            # a limit at the upper bound: no mapped point near these speed and phasers at all
+            why = (OUTSIDE_MAPPED if plo >= self.p_int_range_pa[1] * (1.0 - 1e-9)  # interpolation round-off
+                   else "below the mapped P_int limit")
+            out.append(Clamp("intake_pressure_pa", x[3], plo, why))
             used[3] = plo
         return out, tuple(used)
 

@@ -160,7 +160,7 @@ def tabulate(sf: SmoothFit, gear: ValveGear, data: FitData, rpm_axis: Sequence[f
     """RtModel whose tables hold the smooth function at every node of the given axes.
 
     The pressure ranges are those of the fitted data; the lower P_int limit is the lowest fitted
-    P_int at every node (the random fit points do not resolve a per-node running limit)."""
+    P_int at every node here (rtmodel.domain replaces it by a per-node limit from the fit points)."""
     rr, ii, ee = np.meshgrid(rpm_axis, ip_axis, ep_axis, indexing="ij")
     a = sf.coefficients(gear, rr.ravel(), ii.ravel(), ee.ravel()).reshape(rr.shape + (3,))
     p_lo, p_hi = float(data.p_int_pa.min()), float(data.p_int_pa.max())

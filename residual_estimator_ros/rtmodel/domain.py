@@ -1,0 +1,170 @@
+"""Domain limit of a smooth calibration: where the fit data support the model.
+
+A smooth calibration (rtmodel.smooth) is one function of physical phaser quantities fitted to
+random points; tabulated, it gives a value at every node of the speed x phaser box, including
+corners no fit point is near, where the form extrapolates. The limit is stored as the table
+model's per-node lower P_int limit (``RtModel.p_int_min_pa``), so the run-time path, the numba
+kernels, the C export and the node flag it without change:
+
+* a node is **supported** when its nearest fit point, in the rule's coordinates (``DomainSpace``,
+  each scaled by the fit points' range), is no farther than the fit points' own nearest-neighbour
+  spacing at the rule's quantile (q = 1: the largest spacing of any fit point to its neighbour).
+  An unsupported node's limit is the upper P_int bound: every input there is flagged;
+* at a supported node the limit is the lowest P_int of its ``floor_neighbours`` nearest fit points
+  (0: the fitted range's lower bound): the mapped domain is not a box (at large overlap only high
+  MAP runs), and below the fitted pressures of the neighbourhood the form extrapolates too.
+
+The rule is chosen on the validation set (``choose_rule``), never on the test set.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from enum import Enum
+from typing import Any, Sequence
+
+import numpy as np
+
+from .fit import FitData
+from .overlap import ValveGear
+
+FLAG_PENALTY_RGF = 0.015  # a flagged validation point counts as this error (issue 11's max-error goal), fraction
+
+
+class DomainSpace(Enum):
+    """Coordinates in which "near the fit data" is measured."""
+
+    PHYSICAL = "physical"  # the smooth form's inputs: speed n, overlap time-area t, volume shares vr, vp
+    CAM = "cam"            # the raw inputs: speed, intake advance, exhaust retard
+
+
+@dataclass(frozen=True)
+class DomainRule:
+    """How the domain limit is derived from the fit points (see the module docstring)."""
+
+    space: DomainSpace = DomainSpace.PHYSICAL
+    support_quantile: float = 1.0  # quantile of the fit points' nearest-neighbour distances, 0..1
+    floor_neighbours: int = 8      # fit points whose lowest P_int is a node's limit (0: range bound)
+
+    def label(self) -> str:
+        return f"{self.space.value}/q {self.support_quantile:g}/k {self.floor_neighbours}"
+
+    def to_dict(self) -> dict[str, Any]:
+        return {**asdict(self), "space": self.space.value}
+
+
+def coordinates(space: DomainSpace, gear: ValveGear, rpm, ip, ep) -> np.ndarray:
+    """(n, d) unscaled coordinates of the points in the rule's space."""
+    rpm, ip, ep = (np.atleast_1d(np.asarray(a, dtype=np.float64)) for a in (rpm, ip, ep))
+    if space is DomainSpace.CAM:
+        return np.column_stack([rpm, ip, ep])
+    from .smooth import variables
+
+    v = variables(gear, rpm, ip, ep)
+    return np.column_stack([v["n"], v["t"], v["vr"], v["vp"]])
+
+
+def _distances(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return np.sqrt(np.sum((a[:, None, :] - b[None, :, :]) ** 2, axis=-1))
+
+
+@dataclass
+class DomainLimit:
+    """The limit of one rule on one fit set: per-node lower P_int limit and what it came from."""
+
+    rule: DomainRule
+    p_int_min_pa: np.ndarray   # (n_rpm, n_ip, n_ep) lower P_int limit per node, Pa
+    support_radius: float      # in scaled coordinates (dimensionless)
+    n_nodes: int
+    n_unsupported: int
+
+    def summary(self) -> dict[str, Any]:
+        return {"rule": self.rule.to_dict(), "support_radius": self.support_radius, "n_nodes": self.n_nodes,
+                "n_unsupported_nodes": self.n_unsupported,
+                "description": "node supported when its nearest fit point (coordinates scaled by the fit "
+                               "range) is within the fit points' nearest-neighbour spacing at the quantile; "
+                               "limit = lowest P_int of the k nearest fit points (unsupported: upper bound)"}
+
+
+def domain_limit(rule: DomainRule, gear: ValveGear, fit: FitData, axes: Sequence[Sequence[float]],
+                 p_int_range_pa: tuple[float, float]) -> DomainLimit:
+    """Per-node lower P_int limit of the tabulation axes (rpm, intake, exhaust) from the fit points."""
+    if len(fit) < 2:
+        raise ValueError("domain limit: needs at least 2 fit points")
+    if not 0.0 < rule.support_quantile <= 1.0 or rule.floor_neighbours < 0:
+        raise ValueError(f"bad domain rule {rule}")
+    xf = coordinates(rule.space, gear, fit.rpm, fit.intake_phase_deg, fit.exhaust_phase_deg)
+    scale = xf.max(axis=0) - xf.min(axis=0)
+    scale[scale <= 0] = 1.0
+    xf = xf / scale
+    dff = _distances(xf, xf)
+    np.fill_diagonal(dff, np.inf)
+    radius = float(np.quantile(dff.min(axis=1), rule.support_quantile))
+    rr, ii, ee = np.meshgrid(*axes, indexing="ij")
+    xn = coordinates(rule.space, gear, rr.ravel(), ii.ravel(), ee.ravel()) / scale
+    d = _distances(xn, xf)
+    supported = d.min(axis=1) <= radius
+    lo, hi = map(float, p_int_range_pa)
+    k = min(rule.floor_neighbours, len(fit))
+    if k:
+        nearest = np.argpartition(d, k - 1, axis=1)[:, :k]
+        floor = fit.p_int_pa[nearest].min(axis=1)
+    else:
+        floor = np.full(d.shape[0], lo)
+    floor = np.clip(np.where(supported, floor, hi), lo, hi)
+    return DomainLimit(rule, floor.reshape(rr.shape), radius, int(d.shape[0]), int(np.sum(~supported)))
+
+
+def flagged_loss(err: np.ndarray, in_range: np.ndarray, penalty: float = FLAG_PENALTY_RGF) -> float:
+    """RMS over all points where a flagged point counts as ``penalty`` (RGF fraction): flagging helps
+    exactly where the model's error exceeds the penalty, so coverage and accuracy trade at the goal."""
+    err = np.asarray(err, dtype=np.float64)
+    if err.size == 0:
+        return float("nan")
+    return float(np.sqrt(np.mean(np.where(np.asarray(in_range, bool), err, penalty) ** 2)))
+
+
+CANDIDATES: tuple[DomainRule, ...] = tuple(
+    DomainRule(sp, q, k) for sp in DomainSpace for q in (0.9, 0.95, 1.0) for k in (0, 4, 8, 12, 20))
+
+
+def with_limit(model, limit: DomainLimit):
+    """Copy of a table model (rtmodel.model.RtModel) with the limit's per-node lower P_int limit and a
+    new calibration id (the id hashes the limit too)."""
+    from .model import RtModel
+
+    m = RtModel(form=model.form, rpm=model.rpm, intake_phase_deg=model.intake_phase_deg,
+                exhaust_phase_deg=model.exhaust_phase_deg, coef=model.coef, p_int_range_pa=model.p_int_range_pa,
+                p_exh_range_pa=model.p_exh_range_pa, engine=model.engine, provenance=dict(model.provenance),
+                p_int_min_pa=limit.p_int_min_pa)
+    m.calibration_id = f"{model.engine or 'engine'}-{model.form}-{m.content_hash()}"
+    m.provenance["domain"] = limit.summary()
+    return m
+
+
+def choose_rule(model, gear: ValveGear, fit: FitData, validation: FitData,
+                candidates: Sequence[DomainRule] = CANDIDATES) -> tuple[Any, dict[str, Any]]:
+    """The candidate rule with the smallest ``flagged_loss`` on the validation set (ties: more
+    validation points in range, then more fit points in range, then candidate order); returns the
+    model with that limit and the comparison of all candidates."""
+    from .fit import error_stats, evaluate_on
+
+    axes = (model.rpm.tolist(), model.intake_phase_deg.tolist(), model.exhaust_phase_deg.tolist())
+    results: dict[str, dict[str, Any]] = {}
+    best = None
+    for n, rule in enumerate(candidates):
+        lim = domain_limit(rule, gear, fit, axes, model.p_int_range_pa)
+        m = with_limit(model, lim)
+        ev, ev_fit = evaluate_on(m, validation), evaluate_on(m, fit)
+        loss = flagged_loss(ev["err"], ev["ok"])
+        n_in, n_fit_in = int(np.sum(ev["ok"])), int(np.sum(ev_fit["ok"]))
+        results[rule.label()] = {"loss": loss, "validation_in_range": error_stats(ev["err"][ev["ok"]]),
+                                 "validation_n_in_range": n_in, "validation_n": len(validation),
+                                 "fit_n_in_range": n_fit_in, "fit_n": len(fit),
+                                 "support_radius": lim.support_radius, "n_unsupported_nodes": lim.n_unsupported}
+        key = (round(loss, 12), -n_in, -n_fit_in, n)
+        if best is None or key < best[0]:
+            best = (key, m, rule)
+    comparison = {"basis": f"validation, flagged points count as {100 * FLAG_PENALTY_RGF:g} % RGF error",
+                  "results": results, "chosen": best[2].label()}
+    return best[1], comparison

@@ -1,0 +1,152 @@
+"""Domain limit of a smooth calibration (rtmodel.domain): a point the fit data support is in range,
+one beyond each bound is not, and the clamp says which input, to what and why."""
+
+import json
+
+import numpy as np
+import pytest
+
+from helpers.rt_helpers import random_model
+from residual_estimator_ros.rtmodel.domain import (CANDIDATES, DomainRule, DomainSpace, choose_rule, domain_limit,
+                                                   flagged_loss, with_limit)
+from residual_estimator_ros.rtmodel.fit import FitData
+from residual_estimator_ros.rtmodel.model import OUTSIDE_MAPPED, RtModel
+
+PE = 1.05e5  # exhaust pressure of every point, Pa
+
+
+def _cluster_fit() -> FitData:
+    """Fit points only in the low-speed, low-overlap part of the box (1000-2000 rpm, 0-20 deg), at
+    P_int 50 kPa (and one 45 kPa point), so the rest of the box is unsupported."""
+    g = np.array(np.meshgrid([1000.0, 1500.0, 2000.0], [0.0, 10.0, 20.0], [0.0, 10.0, 20.0], indexing="ij"))
+    rpm, ip, ep = (a.ravel() for a in g)
+    p_int = np.full(rpm.size, 5.0e4)
+    p_int[0] = 4.5e4
+    return FitData(rpm, ip, ep, p_int, np.full(rpm.size, PE), np.full(rpm.size, 0.1),
+                   [f"k{i}" for i in range(rpm.size)])
+
+
+@pytest.fixture(scope="module")
+def limited():
+    base = random_model("flow", seed=5, n=(5, 5, 5))        # 1000-3000 rpm, 0-40 deg, P_int 30-95 kPa
+    fit = _cluster_fit()
+    rule = DomainRule(DomainSpace.CAM, support_quantile=1.0, floor_neighbours=4)
+    axes = (base.rpm.tolist(), base.intake_phase_deg.tolist(), base.exhaust_phase_deg.tolist())
+    lim = domain_limit(rule, None, fit, axes, base.p_int_range_pa)
+    return base, fit, lim, with_limit(base, lim)
+
+
+def _check(m: RtModel, x, in_range: bool):
+    """evaluate, evaluate_many and clamps agree; returns the clamps."""
+    r, ok = m.evaluate(*x)
+    rv, okv = m.evaluate_many(*[np.array([v]) for v in x])
+    clamps, used = m.clamps(*x)
+    assert ok is in_range and bool(okv[0]) is in_range and (clamps == []) is in_range
+    assert np.isfinite(r) and r == pytest.approx(float(rv[0]), abs=1e-12)
+    assert m.evaluate(*used)[0] == pytest.approx(r, abs=1e-12)  # the value is the model at the used inputs
+    return clamps
+
+
+def test_support_radius_is_the_fit_points_largest_neighbour_spacing(limited):
+    _base, _fit, lim, _m = limited
+    # scaled cam coordinates: speed step 500 of a 1000 range, phaser steps 10 of 20 -> spacing 0.5
+    assert lim.support_radius == pytest.approx(0.5)
+    assert 0 < lim.n_unsupported < lim.n_nodes
+
+
+def test_point_inside_the_fitted_region_is_in_range(limited):
+    _base, _fit, _lim, m = limited
+    assert _check(m, (1500.0, 10.0, 10.0, 6.0e4, PE), True) == []
+
+
+def test_point_far_from_every_fit_point_is_flagged_outside_the_mapped_domain(limited):
+    base, _fit, _lim, m = limited
+    x = (3000.0, 40.0, 40.0, 9.0e4, PE)          # inside the box, far from the cluster
+    assert base.evaluate(*x)[1]                    # the box alone calls it in range
+    (c,) = _check(m, x, False)
+    assert c.name == "intake_pressure_pa" and c.reason == OUTSIDE_MAPPED
+    assert c.clamped_to == pytest.approx(m.p_int_range_pa[1]) and c.value == 9.0e4
+
+
+def test_point_below_the_neighbourhood_p_int_is_flagged_with_the_limit(limited):
+    _base, _fit, lim, m = limited
+    (c,) = _check(m, (1500.0, 10.0, 10.0, 4.0e4, PE), False)
+    assert c.name == "intake_pressure_pa" and c.reason == "below the mapped P_int limit"
+    assert c.clamped_to == pytest.approx(lim.p_int_min_pa[1, 1, 1]) and 4.5e4 <= c.clamped_to <= 5.0e4
+
+
+@pytest.mark.parametrize("i, value, reason", [
+    (0, 900.0, "below range"), (0, 3100.0, "above range"), (1, -5.0, "below range"), (1, 45.0, "above range"),
+    (2, -5.0, "below range"), (2, 45.0, "above range"), (3, 9.9e4, "above range"), (4, 0.9e5, "below range"),
+    (4, 1.2e5, "above range")])
+def test_each_box_bound_still_flags_and_names_its_input(limited, i, value, reason):
+    _base, _fit, _lim, m = limited
+    x = [1500.0, 10.0, 10.0, 6.0e4, PE]
+    x[i] = value
+    clamps = _check(m, tuple(x), False)
+    names = {c.name: c for c in clamps}
+    from residual_estimator_ros.rtmodel.model import RT_INPUTS
+
+    assert names[RT_INPUTS[i]].reason == reason and names[RT_INPUTS[i]].value == value
+
+
+def test_no_floor_neighbours_keeps_the_range_bound_at_supported_nodes(limited):
+    base, fit, _lim, _m = limited
+    axes = (base.rpm.tolist(), base.intake_phase_deg.tolist(), base.exhaust_phase_deg.tolist())
+    lim0 = domain_limit(DomainRule(DomainSpace.CAM, 1.0, 0), None, fit, axes, base.p_int_range_pa)
+    lo, hi = base.p_int_range_pa
+    assert set(np.unique(lim0.p_int_min_pa)) <= {lo, hi}
+    assert with_limit(base, lim0).evaluate(1500.0, 10.0, 10.0, 3.1e4, PE)[1]
+
+
+def test_flagged_loss_counts_a_flagged_point_as_the_penalty():
+    err = np.array([0.0, 0.05])
+    assert flagged_loss(err, [True, True]) == pytest.approx(np.sqrt(0.05**2 / 2))
+    assert flagged_loss(err, [True, False]) == pytest.approx(np.sqrt(0.015**2 / 2))  # flagging a 5 % miss helps
+    assert flagged_loss(np.array([0.01]), [False]) > flagged_loss(np.array([0.01]), [True])  # a 1 % hit does not
+
+
+def test_choose_rule_takes_the_smallest_validation_loss_and_records_every_candidate(limited):
+    base, fit, _lim, _m = limited
+    # validation: one good point inside, one point far outside where the model is (made) 10 % off
+    rgf_in = base.evaluate(1500.0, 10.0, 10.0, 6.0e4, PE)[0]
+    rgf_out = base.evaluate(3000.0, 40.0, 40.0, 9.0e4, PE)[0] + 0.10
+    val = FitData(np.array([1500.0, 3000.0]), np.array([10.0, 40.0]), np.array([10.0, 40.0]),
+                  np.array([6.0e4, 9.0e4]), np.array([PE, PE]), np.array([rgf_in, rgf_out]), ["v0", "v1"])
+    cands = [DomainRule(DomainSpace.CAM, 1.0, 0), DomainRule(DomainSpace.CAM, 0.9, 4)]
+    model, comp = choose_rule(base, None, fit, val, candidates=cands)
+    assert set(comp["results"]) == {c.label() for c in cands}
+    best = min(comp["results"], key=lambda k: comp["results"][k]["loss"])
+    assert comp["chosen"] == best
+    assert model.evaluate(1500.0, 10.0, 10.0, 6.0e4, PE)[1] and not model.evaluate(3000.0, 40.0, 40.0, 9.0e4, PE)[1]
+    assert model.calibration_id != base.calibration_id and model.provenance["domain"]["rule"]["space"] == "cam"
+
+
+def test_limit_survives_save_and_load(limited, tmp_path):
+    _base, _fit, _lim, m = limited
+    p = m.save(tmp_path / "cal.json")
+    back = RtModel.load(p)
+    assert back.calibration_id == m.calibration_id
+    np.testing.assert_array_equal(back.p_int_min_pa, m.p_int_min_pa)
+    assert json.loads(p.read_text())["provenance"]["domain"]["n_unsupported_nodes"] == _lim.n_unsupported
+
+
+def test_physical_space_runs_on_the_engine_valve_gear():
+    """The default rule's coordinates (the smooth form's inputs) from the engine file's valve gear."""
+    from residual_estimator_ros.rtmodel.overlap import ValveGear
+
+    fit = _cluster_fit()
+    base = random_model("flow", seed=5, n=(3, 3, 3))
+    axes = (base.rpm.tolist(), base.intake_phase_deg.tolist(), base.exhaust_phase_deg.tolist())
+    lim = domain_limit(DomainRule(), ValveGear("gm42_l6"), fit, axes, base.p_int_range_pa)
+    assert lim.support_radius > 0 and lim.p_int_min_pa.shape == (3, 3, 3)
+    assert with_limit(base, lim).evaluate(1500.0, 10.0, 10.0, 6.0e4, PE)[1]
+    assert len({c.space for c in CANDIDATES}) == 2
+
+
+def test_bad_rules_are_refused(limited):
+    base, fit, _lim, _m = limited
+    axes = (base.rpm.tolist(), base.intake_phase_deg.tolist(), base.exhaust_phase_deg.tolist())
+    for rule in (DomainRule(DomainSpace.CAM, 0.0, 4), DomainRule(DomainSpace.CAM, 1.0, -1)):
+        with pytest.raises(ValueError, match="bad domain rule"):
+            domain_limit(rule, None, fit, axes, base.p_int_range_pa)
