@@ -270,29 +270,58 @@ class RateMeter:
 
 
 class LatencyStats:
-    """Recent latencies (s) with percentiles."""
+    """Recent latencies (s) with percentiles.
+
+    A preallocated ring buffer (not a deque): the diagnostics timer that reads the percentiles
+    runs on the real-time node's executor, and every cycle arriving meanwhile waits behind it, so
+    the read must not copy a deque into an array and pay numpy's generic percentile set-up."""
 
     def __init__(self, keep: int = 10000):
-        self._v: deque[float] = deque(maxlen=keep)
+        self._buf = np.empty(max(int(keep), 1))
+        self._n = 0  # values added so far (the ring holds the last min(_n, keep))
 
     def add(self, seconds: float) -> None:
-        self._v.append(seconds)
+        self._buf[self._n % self._buf.size] = seconds
+        self._n += 1
 
     def __len__(self) -> int:
-        return len(self._v)
+        return min(self._n, self._buf.size)
 
     def percentile_ms(self, q: float) -> float:
-        return float(np.percentile(np.fromiter(self._v, float), q) * 1e3) if self._v else math.nan
+        return self.percentiles_ms((q,))[0]
 
     def percentiles_ms(self, qs: Sequence[float]) -> list[float]:
-        """Several percentiles from one copy of the values (a diagnostics timer on a real-time
-        executor must be short: every callback waits behind it)."""
-        if not self._v:
+        """Several percentiles (numpy's default linear method, same values) in one partition."""
+        if not self._n:
             return [math.nan] * len(qs)
-        return [float(v) * 1e3 for v in np.percentile(np.fromiter(self._v, float, len(self._v)), qs)]
+        return [v * 1e3 for v in percentiles_linear(self._buf[:len(self)], qs)]
 
     def values(self) -> np.ndarray:
-        return np.fromiter(self._v, float)
+        """The kept values, oldest first."""
+        n, k = self._n, self._buf.size
+        if n <= k:
+            return self._buf[:n].copy()
+        i = n % k
+        return np.concatenate([self._buf[i:], self._buf[:i]])
+
+
+def percentiles_linear(a: np.ndarray, qs: Sequence[float]) -> list[float]:
+    """``np.percentile(a, qs)`` (method "linear") for a 1-D array, bit for bit, by one
+    ``np.partition`` instead of numpy's general machinery (~10x less time for a few percentiles
+    of a few thousand values). Non-finite values: numpy itself."""
+    n = a.size
+    if n == 0 or not np.isfinite(a).all():
+        return [float(v) for v in np.percentile(a, qs)]
+    pos = [(n - 1) * (float(q) / 100.0) for q in qs]
+    lo = [min(int(math.floor(p)), n - 1) for p in pos]
+    hi = [min(i + 1, n - 1) for i in lo]
+    part = np.partition(a, sorted(set(lo + hi)))
+    out = []
+    for p, i, j in zip(pos, lo, hi):
+        va, vb, g = float(part[i]), float(part[j]), p - i
+        d = vb - va
+        out.append(vb - d * (1.0 - g) if g >= 0.5 else va + d * g)  # numpy's _lerp, both branches
+    return out
 
 
 class Diagnostics:
