@@ -8,8 +8,9 @@
 #
 # Sets (random points of the running-domain box config/calibration/grids/gm42_l6_domain.yaml, each
 # with its own seed; a rerun skips every point already in a file):
-#   fit          gm42_l6_tc_fit*.jsonl (seeds 1303, 1305, 1306) + the demo-region box (seed 1404)
-#   validation   gm42_l6_tc_validation.jsonl (seed 1202): every choice (term set, form, ridge, cutoff)
+#   fit          gm42_l6_tc_fit*.jsonl (seeds 1303, 1305, 1306, 1307) + the demo-region box (seed 1404)
+#   validation   gm42_l6_tc_validation.jsonl (seed 1202): every choice (term set, form, ridge, cutoff,
+#                domain rule)
 #   test         gm42_l6_tc_test.jsonl (seed 1101): only reported
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -21,10 +22,11 @@ D=config/calibration/grids/gm42_l6_demo_region.yaml
 OUT=${OUT:-config/calibration/gm42_l6_demo.json}
 if [ "${MAP:-0}" = 1 ]; then
   W="--source testcell --backend ${BACKEND:-process} --workers ${WORKERS:-1}"
-  $R map --grid $G $W --heldout "${N_VAL:-40}" --seed 1202 --out $M/gm42_l6_tc_validation.jsonl
+  $R map --grid $G $W --heldout "${N_VAL:-120}" --seed 1202 --out $M/gm42_l6_tc_validation.jsonl
   $R map --grid $G $W --heldout "${N_TEST:-40}" --seed 1101 --out $M/gm42_l6_tc_test.jsonl
   $R map --grid $D $W --heldout "${N_DEMO:-16}" --seed 1404 --out $M/gm42_l6_tc_fit_demo_region.jsonl
   $R map --grid $G $W --heldout "${N_FIT:-400}" --seed 1303 --out $M/gm42_l6_tc_fit.jsonl
+  $R map --grid $G $W --heldout "${N_FIT_D:-600}" --seed 1307 --out $M/gm42_l6_tc_fit_d.jsonl
 fi
 FIT=$(ls $M/gm42_l6_tc_fit*.jsonl)
 # shellcheck disable=SC2086
