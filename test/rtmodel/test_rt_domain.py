@@ -150,3 +150,20 @@ def test_bad_rules_are_refused(limited):
     for rule in (DomainRule(DomainSpace.CAM, 0.0, 4), DomainRule(DomainSpace.CAM, 1.0, -1)):
         with pytest.raises(ValueError, match="bad domain rule"):
             domain_limit(rule, None, fit, axes, base.p_int_range_pa)
+
+
+def test_rtmodel_eval_names_the_out_of_domain_input_and_its_limit(limited, tmp_path, capsys):
+    """`rgf rtmodel eval` says which input was clamped, to what and why (issue 11's bad-input contract)."""
+    from residual_estimator_ros.cli import main
+
+    _base, _fit, _lim, m = limited
+    cal = m.save(tmp_path / "cal.json")
+    capsys.readouterr()
+    args = ["rtmodel", "eval", "--calibration", str(cal), "--intake", "40", "--exhaust", "40", "--p-exh", str(PE)]
+    assert main(args + ["--rpm", "3000", "--p-int", "90000", "--json"]) == 0
+    ev = json.loads(capsys.readouterr().out)
+    assert not ev["in_range"] and ev["clamped"] == [
+        {"input": "intake_pressure_pa", "value": 90000.0, "clamped_to": pytest.approx(m.p_int_range_pa[1]),
+         "reason": OUTSIDE_MAPPED}]
+    assert main(args + ["--rpm", "3000", "--p-int", "90000"]) == 0
+    assert "outside the mapped domain" in capsys.readouterr().out
