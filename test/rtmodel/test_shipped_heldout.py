@@ -33,7 +33,9 @@ def test_report_on_shipped_heldout_matches_provenance(name):
     got = rep["in_range"]
     acc = json.loads(cal.read_text())["provenance"]["accuracy"]
     stored = acc["in_range"]
-    assert got["n"] == stored["n"] and got["n"] >= 15
+    # enough points for the figures to mean something: >= 15 counted, >= 10 of them in range (the
+    # demo calibration's domain limit flags 10 of its 21 test points)
+    assert got["n"] == stored["n"] and rep["all"]["n"] >= 15 and got["n"] >= 10
     assert rep["n_out_of_range"] == acc["n_out_of_range"]
     for key in ("mean", "std", "rms", "max_abs", "frac_within_2pct"):
         assert abs(got[key] - stored[key]) < 1e-9, key
