@@ -215,53 +215,6 @@ def stable_dt(W, dxc, cfl):
     return cfl / smax
 
 
-# ---------------------------------------------------------------------------
-# HLLC
-# ---------------------------------------------------------------------------
-@njit(cache=True, inline="always")
-def _hllc(rl, ul, pl, yal, yfl, gl, eol, rr, ur, pr, yar, yfr, gr, eor, F):
-    """HLLC flux for two primitive states; gamma and e_off per side."""
-    al = math.sqrt(gl * pl / rl)
-    ar = math.sqrt(gr * pr / rr)
-    El = pl / ((gl - 1.0) * rl) + eol + 0.5 * ul * ul
-    Er = pr / ((gr - 1.0) * rr) + eor + 0.5 * ur * ur
-    sl = min(ul - al, ur - ar)
-    sr = max(ul + al, ur + ar)
-    ss = (pr - pl + rl * ul * (sl - ul) - rr * ur * (sr - ur)) / (rl * (sl - ul) - rr * (sr - ur))
-    if sl >= 0.0:
-        m = rl * ul
-        F[0] = m
-        F[1] = m * ul + pl
-        F[2] = ul * (rl * El + pl)
-        F[3] = m * yal
-        F[4] = m * yfl
-    elif sr <= 0.0:
-        m = rr * ur
-        F[0] = m
-        F[1] = m * ur + pr
-        F[2] = ur * (rr * Er + pr)
-        F[3] = m * yar
-        F[4] = m * yfr
-    elif ss >= 0.0:
-        c = rl * (sl - ul) / (sl - ss)
-        Es = El + (ss - ul) * (ss + pl / (rl * (sl - ul)))
-        m = rl * ul
-        F[0] = m + sl * (c - rl)
-        F[1] = m * ul + pl + sl * (c * ss - m)
-        F[2] = ul * (rl * El + pl) + sl * (c * Es - rl * El)
-        F[3] = F[0] * yal
-        F[4] = F[0] * yfl
-    else:
-        c = rr * (sr - ur) / (sr - ss)
-        Es = Er + (ss - ur) * (ss + pr / (rr * (sr - ur)))
-        m = rr * ur
-        F[0] = m + sr * (c - rr)
-        F[1] = m * ur + pr + sr * (c * ss - m)
-        F[2] = ur * (rr * Er + pr) + sr * (c * Es - rr * Er)
-        F[3] = F[0] * yar
-        F[4] = F[0] * yfr
-
-
 @njit(cache=True, inline="always")
 def _vl(a, b):
     """van Leer limited slope."""
