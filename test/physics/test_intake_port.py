@@ -20,6 +20,8 @@ from residual_estimator_ros.physics.gas import AIR, R_mass, u_mass
 from residual_estimator_ros.physics.single_cylinder import SimInputs, SingleCylinderSim
 from residual_estimator_ros.physics.valves import orifice_mdot_closed_form
 
+from helpers.core_setup import fixed_valve_setup
+
 
 def _air_cp(T: float, C: np.ndarray) -> float:
     """Air cp from Cantera: the independent reference (a dev requirement, so never skipped
@@ -43,16 +45,10 @@ def _steady_through_flow(sim, ht_mult, t_wall, area=1.5e-4, p_int=1.0e5, p_exh=0
                                  injection="di", injection_start_deg=-300.0, injection_duration_deg=10.0,
                                  int_runner_cells=cells, int_runner_inertia=False,
                                  t_wall_int_runner_far_k=far_wall))
-    g = sim.gas(inp.fuel, inp.afr)
-    prof, inc, info = sim._setup(inp)
+    g, prof, inc, info, st = fixed_valve_setup(sim, inp, area)
     v0 = prof[K.P_V].max()
     prof[K.P_V] = v0
     prof[K.P_DV] = 0.0
-    for row in (K.P_AIF, K.P_AIR, K.P_AEF, K.P_AER):
-        prof[row] = area
-    prof[K.P_CLOSED] = 0.0
-    inc[:] = 0.0
-    st = sim._cold_state(inp, g, info)
     st.x[:] = 0.0
     y = np.array([1.0, 0.0, 0.0])
     T0 = 298.15
@@ -356,13 +352,7 @@ def test_runner_column_on_the_port_volume_rings_at_the_helmholtz_frequency(engin
                                  ht_mult_exh_pipe=0.0, ht_mult_int_pipe=0.0, injection="di",
                                  injection_start_deg=-300.0, injection_duration_deg=10.0,
                                  int_runner_cells=n, int_runner_inertia=True))
-    g = sim.gas(inp.fuel, inp.afr)
-    prof, inc, info = sim._setup(inp)
-    for row in (K.P_AIF, K.P_AIR, K.P_AEF, K.P_AER):
-        prof[row] = 0.0
-    prof[K.P_CLOSED] = 0.0
-    inc[:] = 0.0
-    st = sim._cold_state(inp, g, info)
+    g, prof, inc, info, st = fixed_valve_setup(sim, inp)
     x = st.x
     x[K.RUN:K.RUN + 5] *= 1.02           # the port cell 2 % denser at the same temperature
     X = np.zeros(K.NX)

@@ -13,6 +13,8 @@ from residual_estimator_ros.physics.engine_config import load_engine
 from residual_estimator_ros.physics.polytropic import polytropic_exponent
 from residual_estimator_ros.physics.single_cylinder import SimInputs, SingleCylinderSim
 
+from helpers.core_setup import fixed_valve_setup
+
 
 def case_inputs(sim, engine, ivo, evc, map_bar, rpm, **kw):
     ip, ep = engine.phases_from_events(ivo, evc)
@@ -125,13 +127,7 @@ def test_motored_adiabatic_closed_matches_cantera(sim):
     d ln V) and polyC the isentropic exponent over the window."""
     ct = pytest.importorskip("cantera")
     inp = sim._resolve(SimInputs(rpm=1500, ht_mult_cyl=0.0, ht_mult_exh_pipe=0.0, ht_mult_int_pipe=0.0))
-    g = sim.gas(inp.fuel, inp.afr)
-    prof, inc, info = sim._setup(inp)
-    for row in (K.P_AIF, K.P_AIR, K.P_AEF, K.P_AER):
-        prof[row] = 0.0
-    prof[K.P_CLOSED] = 0.0
-    inc[:] = 0.0
-    st = sim._cold_state(inp, g, info)
+    g, prof, inc, info, st = fixed_valve_setup(sim, inp)
     st.x[:] = 0.0
     T0, p0 = 900.0, 20e5
     V0 = prof[K.P_V, 0]
