@@ -8,9 +8,9 @@
 #
 # Sets (random points of the running-domain box config/calibration/grids/gm42_l6_domain.yaml, each
 # with its own seed; a rerun skips every point already in a file):
-#   fit          gm42_l6_tc_fit*.jsonl (seeds 1303, 1305, 1306, 1307) + the demo-region box (seed 1404)
+#   fit          gm42_l6_tc_fit*.jsonl (seeds 1303, 1305, 1306, 1307, 1308) + the demo-region box (seed 1404)
 #   validation   gm42_l6_tc_validation.jsonl (seed 1202): every choice (term set, form, ridge, cutoff,
-#                domain rule)
+#                speed bandwidth of the local fit, correction table, domain rule)
 #   test         gm42_l6_tc_test.jsonl (seed 1101): only reported
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -27,10 +27,11 @@ if [ "${MAP:-0}" = 1 ]; then
   $R map --grid $D $W --heldout "${N_DEMO:-16}" --seed 1404 --out $M/gm42_l6_tc_fit_demo_region.jsonl
   $R map --grid $G $W --heldout "${N_FIT:-400}" --seed 1303 --out $M/gm42_l6_tc_fit.jsonl
   $R map --grid $G $W --heldout "${N_FIT_D:-600}" --seed 1307 --out $M/gm42_l6_tc_fit_d.jsonl
+  $R map --grid $G $W --heldout "${N_FIT_E:-400}" --seed 1308 --out $M/gm42_l6_tc_fit_e.jsonl
 fi
 FIT=$(ls $M/gm42_l6_tc_fit*.jsonl)
 # shellcheck disable=SC2086
 $R fit --data $FIT --grid $G --smooth auto --form auto --validation $M/gm42_l6_tc_validation.jsonl \
-  --test $M/gm42_l6_tc_test.jsonl --out "$OUT"
+  --speed-bandwidth auto --correction auto --test $M/gm42_l6_tc_test.jsonl --out "$OUT"
 $R report --calibration "$OUT" --heldout $M/gm42_l6_tc_test.jsonl --store \
   --plot "${OUT%.json}_accuracy.png"

@@ -13,6 +13,7 @@ import argparse
 import dataclasses
 import hashlib
 import itertools
+import math
 import json
 import sys
 from pathlib import Path
@@ -72,6 +73,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                    help="--smooth: test JSONL file(s): only reported (provenance test_stats), never chosen on")
     p.add_argument("--tab-rpm-step", type=float, default=250.0, help="--smooth: tabulated speed step, rpm")
     p.add_argument("--tab-phase-step", type=float, default=5.0, help="--smooth: tabulated phaser step, crank deg")
+    p.add_argument("--speed-bandwidth", default="none", metavar="RPM|auto|none",
+                   help="--smooth: local-in-speed fit, one fit per tabulated speed with Gaussian kernel weights in "
+                        "speed of this width (rpm); auto: chosen on --validation among none and "
+                        + ", ".join(f"{b:g}" for b in (600.0, 250.0, 150.0)) + " rpm; none: one global fit")
+    p.add_argument("--correction", default="none", choices=["auto", "none"],
+                   help="--smooth: coarse regularised correction table on top of the smooth model "
+                        "(rtmodel.correction); auto: grid and smoothing chosen on --validation (none among them)")
     p.add_argument("--domain", default="auto", choices=["auto", "none"],
                    help="--smooth: domain limit from the fit points (rtmodel.domain; auto: rule chosen on "
                         "--validation, else the default rule); none: only the fitted ranges")
@@ -203,13 +211,35 @@ def _cmd_fit(args) -> int:
 
 RIDGES = (1e-8, 1e-5, 1e-3)  # --smooth with --validation: regularisation candidates, chosen there
 MAX_RGF_CANDIDATES = (None, 0.5)  # --smooth with --validation and no --max-rgf: fitted-RGF cutoffs, chosen there
+BANDWIDTH_CANDIDATES_RPM = (None, 600.0, 250.0, 150.0)  # --speed-bandwidth auto (None: global fit), chosen there
+
+
+def _bandwidths(arg: str, val) -> list[float | None]:
+    if arg == "none":
+        return [None]
+    if arg == "auto":
+        if val is None:
+            raise SystemExit("rgf rtmodel fit: --speed-bandwidth auto needs --validation (chosen there)")
+        return list(BANDWIDTH_CANDIDATES_RPM)
+    try:
+        bw = float(arg)
+    except ValueError:
+        raise SystemExit(f"rgf rtmodel fit: --speed-bandwidth must be auto, none or a width in rpm, not {arg!r}")
+    if not bw > 0 or not math.isfinite(bw):
+        raise SystemExit(f"rgf rtmodel fit: --speed-bandwidth must be > 0 rpm, not {arg!r}")
+    return [bw]
+
+
+def _candidate_key(sp: str, fm: str, rg: float, cut, bw) -> str:
+    return f"{sp}/{fm}/ridge {rg:g}/max_rgf {cut}" + ("" if bw is None else f"/bandwidth {bw:g} rpm")
 
 
 def _cmd_fit_smooth(args, grid) -> int:
     """``fit --smooth``: smooth physical-input coefficients, chosen on validation, reported on test."""
     from .fit import error_stats, evaluate_on
     from .overlap import ValveGear
-    from .smooth import SPECS, axis, fit_smooth, tabulate
+    from .domain import candidate_limits, choose_rule
+    from .smooth import SPECS, LocalSpeed, axis, fit_smooth, tabulate
 
     header, data_all, files = _load_data(args.data, positive_work=True)
     sets = {}
@@ -240,39 +270,63 @@ def _cmd_fit_smooth(args, grid) -> int:
     # the highest fitted RGF is a choice too: near-misfire points (RGF > 50 %, little work) can bend
     # the fit away from the rest; the validation set decides (all its points count either way)
     cutoffs = [args.max_rgf] if args.max_rgf is not None or val is None else list(MAX_RGF_CANDIDATES)
+    bandwidths = _bandwidths(args.speed_bandwidth, val)
+    # with a validation set and the domain limit, every candidate is scored by the loss it reaches with
+    # its own best domain rule (flagged points count as the goal's max error), i.e. by the final figure;
+    # the rules' limits depend only on the fit points, so they are computed once per cutoff
+    joint = val is not None and args.domain == "auto"
+    limits: dict[Any, Any] = {}
     comparison, best = {}, None
-    for sp, fm, rg, cut in itertools.product(specs, forms, ridges, cutoffs):
+    for sp, fm, rg, cut, bw in itertools.product(specs, forms, ridges, cutoffs, bandwidths):
         spec = dataclasses.replace(SPECS[sp], ridge=rg)
         data = data_all if cut is None else data_all.subset(data_all.rgf <= cut)
-        m = tabulate(fit_smooth(data, fm, spec, gear), gear, data, *axes)
+        local = None if bw is None else LocalSpeed(tuple(axes[0]), bw)
+        m = tabulate(fit_smooth(data, fm, spec, gear, local=local), gear, data, *axes)
         entry = {"in_sample": m.provenance["fit"]["stats_in_sample"]}
         if val is not None:
             ev = evaluate_on(m, val)
             entry["validation"] = {"all": ev["all"], "in_range": ev["in_range"],
                                    "n_out_of_range": ev["n_out_of_range"]}
             score = ev["all"]["rms"]
+            if joint:
+                if cut not in limits:
+                    limits[cut] = candidate_limits(m, gear, data)
+                _m, dc = choose_rule(m, gear, data, val, limits=limits[cut])
+                res = dc["results"][dc["chosen"]]
+                entry["with_domain"] = {"rule": dc["chosen"], "loss": res["loss"],
+                                        "validation_in_range": res["validation_in_range"],
+                                        "validation_n_in_range": res["validation_n_in_range"]}
+                score = res["loss"]
         else:
             score = entry["in_sample"]["rms"]
-        comparison[f"{sp}/{fm}/ridge {rg:g}/max_rgf {cut}"] = entry
-        print(f"[fit] smooth {sp:10s} {fm:10s} ridge {rg:5.0e} max_rgf {cut} in-sample rms "
-              f"{100 * entry['in_sample']['rms']:.3f}"
-              + (f", validation rms {100 * score:.3f} max {100 * entry['validation']['all']['max_abs']:.2f}"
-                 if val is not None else "") + " % RGF", file=sys.stderr)
+        key = _candidate_key(sp, fm, rg, cut, bw)
+        comparison[key] = entry
+        print(f"[fit] smooth {key:58s} in-sample rms {100 * entry['in_sample']['rms']:.3f}"
+              + (f", validation rms {100 * entry['validation']['all']['rms']:.3f} max "
+                 f"{100 * entry['validation']['all']['max_abs']:.2f}" if val is not None else "")
+              + (f", with domain {entry['with_domain']['rule']} loss {100 * score:.3f}" if joint else "")
+              + " % RGF", file=sys.stderr)
         if best is None or score < best[0]:
-            best = (score, sp, fm, rg, cut)
-    _s, sp, fm, rg, cut = best
+            best = (score, sp, fm, rg, cut, bw)
+    _s, sp, fm, rg, cut, bw = best
     data = data_all if cut is None else data_all.subset(data_all.rgf <= cut)
+    basis_ = ("validation: loss with the candidate's best domain rule (flagged points count as the "
+              "max-error goal)" if joint else "validation (all points)") if val is not None else "in_sample"
     prov = {"grid": grid.to_dict(), "data_source": header["source"], "data_files": files,
             "n_points_fit": len(data),
             "split": {"fit": {"files": files, "n": len(data)},
                       **{s: {"files": f, "n": len(d)} for s, (d, f) in sets.items()},
-                      "use": {"fit": "regression", "validation": "every choice (term set, form)",
+                      "use": {"fit": "regression", "validation": "every choice (term set, form, ridge, cutoff, "
+                                                                 "speed bandwidth, domain rule)",
                               "test": "reported only"}},
-            "smooth_comparison": {"basis": "validation (all points)" if val is not None else "in_sample",
-                                  "results": comparison, "chosen": f"{sp}/{fm}/ridge {rg:g}/max_rgf {cut}"},
-            "max_rgf": cut}
-    model = tabulate(fit_smooth(data, fm, dataclasses.replace(SPECS[sp], ridge=rg), gear), gear, data, *axes,
-                     provenance=prov)
+            "smooth_comparison": {"basis": basis_, "results": comparison,
+                                  "chosen": _candidate_key(sp, fm, rg, cut, bw)},
+            "max_rgf": cut, "speed_bandwidth_rpm": bw}
+    local = None if bw is None else LocalSpeed(tuple(axes[0]), bw)
+    model = tabulate(fit_smooth(data, fm, dataclasses.replace(SPECS[sp], ridge=rg), gear, local=local), gear, data,
+                     *axes, provenance=prov)
+    if args.correction == "auto":
+        model = _choose_correction(model, gear, data, val, limits.get(cut) if joint else None)
     model = _apply_domain(args, model, gear, data, val, axes)
     for s, (d, _f) in sets.items():
         ev = evaluate_on(model, d)
@@ -288,6 +342,44 @@ def _cmd_fit_smooth(args, grid) -> int:
           f"{100 * st['rms']:.3f} % RGF; test (reported only) in-range rms {100 * test_st['rms']:.3f} max "
           f"{100 * test_st['max_abs']:.2f} % RGF")
     return 0
+
+
+def _choose_correction(model, gear, data, val, limits):
+    """``fit --smooth --correction auto``: the coarse correction (or none) with the smallest validation
+    loss (with the domain limit: the loss with its best rule; else the rms over all points)."""
+    from .correction import CANDIDATES, fit_correction
+    from .domain import choose_rule
+    from .fit import evaluate_on
+
+    if val is None:
+        raise SystemExit("rgf rtmodel fit: --correction auto needs --validation (chosen there)")
+    results, best = {}, None
+    for n, spec in enumerate(CANDIDATES):
+        m = model if spec is None else fit_correction(model, data, spec)
+        ev = evaluate_on(m, val)
+        entry = {"validation": {"all": ev["all"], "in_range": ev["in_range"]}}
+        score = ev["all"]["rms"]
+        if limits is not None:
+            _m, dc = choose_rule(m, gear, data, val, limits=limits)
+            res = dc["results"][dc["chosen"]]
+            entry["with_domain"] = {"rule": dc["chosen"], "loss": res["loss"],
+                                    "validation_in_range": res["validation_in_range"],
+                                    "validation_n_in_range": res["validation_n_in_range"]}
+            score = res["loss"]
+        if spec is not None:
+            entry["in_sample"] = m.provenance["correction"]["in_sample_after"]
+        label = "none" if spec is None else spec.label()
+        results[label] = entry
+        print(f"[fit] correction {label:28s} validation rms {100 * ev['all']['rms']:.3f}"
+              + (f", with domain {entry['with_domain']['rule']} loss {100 * score:.3f}" if limits is not None else "")
+              + " % RGF", file=sys.stderr)
+        if best is None or (round(score, 12), n) < best[0]:
+            best = ((round(score, 12), n), m, label)
+    out = best[1]
+    out.provenance["correction_comparison"] = {
+        "basis": "validation: loss with the best domain rule" if limits is not None else "validation (all points)",
+        "results": results, "chosen": best[2]}
+    return out
 
 
 def _apply_domain(args, model, gear, data, val, axes):

@@ -142,18 +142,30 @@ def with_limit(model, limit: DomainLimit):
     return m
 
 
+def candidate_limits(model, gear: ValveGear, fit: FitData,
+                     candidates: Sequence[DomainRule] = CANDIDATES) -> list[DomainLimit]:
+    """The limit of every candidate rule on the model's tabulation axes. A limit depends only on the
+    fit points and the axes, so models fitted to the same points can share them (``choose_rule``)."""
+    axes = (model.rpm.tolist(), model.intake_phase_deg.tolist(), model.exhaust_phase_deg.tolist())
+    return [domain_limit(rule, gear, fit, axes, model.p_int_range_pa) for rule in candidates]
+
+
 def choose_rule(model, gear: ValveGear, fit: FitData, validation: FitData,
-                candidates: Sequence[DomainRule] = CANDIDATES) -> tuple[Any, dict[str, Any]]:
+                candidates: Sequence[DomainRule] = CANDIDATES,
+                limits: Sequence[DomainLimit] | None = None) -> tuple[Any, dict[str, Any]]:
     """The candidate rule with the smallest ``flagged_loss`` on the validation set (ties: more
     validation points in range, then more fit points in range, then candidate order); returns the
-    model with that limit and the comparison of all candidates."""
+    model with that limit and the comparison of all candidates. ``limits``: the candidates' limits
+    precomputed by ``candidate_limits`` on the same fit points and axes."""
     from .fit import error_stats, evaluate_on
 
-    axes = (model.rpm.tolist(), model.intake_phase_deg.tolist(), model.exhaust_phase_deg.tolist())
+    if limits is None:
+        limits = candidate_limits(model, gear, fit, candidates)
+    elif [lim.rule for lim in limits] != list(candidates):
+        raise ValueError("choose_rule: the precomputed limits are not those of the candidate rules")
     results: dict[str, dict[str, Any]] = {}
     best = None
-    for n, rule in enumerate(candidates):
-        lim = domain_limit(rule, gear, fit, axes, model.p_int_range_pa)
+    for n, (rule, lim) in enumerate(zip(candidates, limits)):
         m = with_limit(model, lim)
         ev, ev_fit = evaluate_on(m, validation), evaluate_on(m, fit)
         loss = flagged_loss(ev["err"], ev["ok"])

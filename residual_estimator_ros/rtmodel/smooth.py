@@ -100,19 +100,39 @@ SPECS: dict[str, SmoothSpec] = {
 
 @dataclass
 class SmoothFit:
-    """Fitted smooth model: C per coefficient, and what it was fitted on."""
+    """Fitted smooth model: C per coefficient, and what it was fitted on.
+
+    A local-in-speed fit (``fit_smooth(..., local=LocalSpeed(...))``) holds one C per speed node
+    (``coef_nodes``, at ``rpm_nodes``); between nodes C is interpolated linearly in speed, which is
+    what the tabulated table model does with the coefficients it holds at those speeds."""
 
     form: str
     spec: SmoothSpec
-    coef: list[np.ndarray]  # per coefficient c: C[c, :] over spec.terms[c]
+    coef: list[np.ndarray]  # per coefficient c: C[c, :] over spec.terms[c] (local fit: at the first node)
     engine: str
     stats: dict[str, Any] = field(default_factory=dict)
+    rpm_nodes: np.ndarray | None = None  # local fit: speeds of the node fits, rpm (increasing)
+    coef_nodes: list[list[np.ndarray]] | None = None  # local fit: per node, C per coefficient
+    bandwidth_rpm: float | None = None  # local fit: Gaussian kernel width in speed, rpm
+
+    def _coef_at(self, coef: list[np.ndarray], var: dict[str, np.ndarray], size: int) -> np.ndarray:
+        return np.column_stack([term_values(self.spec.terms[c], var, size) @ coef[c] for c in range(3)])
 
     def coefficients(self, gear: ValveGear, rpm, ip, ep) -> np.ndarray:
         """(n, 3) coefficients A0..A2 at the points."""
         rpm = np.atleast_1d(np.asarray(rpm, dtype=np.float64))
         var = variables(gear, rpm, np.atleast_1d(ip), np.atleast_1d(ep))
-        return np.column_stack([term_values(self.spec.terms[c], var, rpm.size) @ self.coef[c] for c in range(3)])
+        if self.coef_nodes is None:
+            return self._coef_at(self.coef, var, rpm.size)
+        nodes = np.asarray(self.rpm_nodes, dtype=np.float64)
+        a_nodes = np.stack([self._coef_at(c, var, rpm.size) for c in self.coef_nodes])  # (node, point, 3)
+        x = np.clip(rpm, nodes[0], nodes[-1])
+        j = np.clip(np.searchsorted(nodes, x, side="right") - 1, 0, max(nodes.size - 2, 0))
+        if nodes.size == 1:
+            return a_nodes[0]
+        u = ((x - nodes[j]) / (nodes[j + 1] - nodes[j]))[:, None]
+        k = np.arange(rpm.size)
+        return (1.0 - u) * a_nodes[j, k] + u * a_nodes[j + 1, k]
 
     def predict(self, gear: ValveGear, d: FitData) -> np.ndarray:
         """RGF of the smooth function itself (no tabulation) at the data points."""
@@ -124,32 +144,66 @@ class SmoothFit:
         return np.array([link_scalar(f.form_id, float(v)) for v in s])
 
 
-def fit_smooth(data: FitData, form: str, spec: SmoothSpec, gear: ValveGear) -> SmoothFit:
-    """Weighted least squares of C on all points at their exact operating points."""
-    f = get_form(form)
-    if len(data) < spec.n_unknowns():
-        raise ValueError(f"smooth fit: {len(data)} points for {spec.n_unknowns()} unknowns")
-    g = basis(f, data.p_int_pa, data.p_exh_pa)
-    var = variables(gear, data.rpm, data.intake_phase_deg, data.exhaust_phase_deg)
-    blocks = [g[:, [c]] * term_values(spec.terms[c], var, len(data)) for c in range(3)]
-    sw = np.sqrt(fit_weights(f, data.rgf))
-    m = np.hstack(blocks) * sw[:, None]
-    y = to_fit_space(f, data.rgf) * sw
+@dataclass(frozen=True)
+class LocalSpeed:
+    """Local-in-speed fitting: one fit of the term set per speed node, the points weighted by a
+    Gaussian kernel in speed, so the coefficients can follow speed-dependent wave tuning (the
+    intake and exhaust pipes' resonances move with speed) while staying smooth in the phasers."""
+
+    rpm_nodes: tuple[float, ...]  # speeds of the node fits, rpm (the tabulation's speed axis)
+    bandwidth_rpm: float  # kernel standard deviation in speed, rpm (> 0)
+
+
+def _solve(m: np.ndarray, y: np.ndarray, ridge: float, n_eff: float) -> tuple[np.ndarray, int]:
+    """Column-scaled ridge least squares of the (already weighted) system; solution and rank."""
     scale = np.sqrt(np.mean(m**2, axis=0))
     scale[scale == 0] = 1.0
     ms = m / scale
-    if spec.ridge > 0:
-        ms = np.vstack([ms, math.sqrt(spec.ridge * len(data)) * np.eye(ms.shape[1])])
+    if ridge > 0:
+        ms = np.vstack([ms, math.sqrt(ridge * n_eff) * np.eye(ms.shape[1])])
         y = np.concatenate([y, np.zeros(ms.shape[1])])
     sol, _r, rank, _sv = np.linalg.lstsq(ms, y, rcond=None)
-    if rank < ms.shape[1]:
-        raise ValueError(f"smooth fit: rank {rank} < {ms.shape[1]} unknowns (terms not independent on these data)")
-    sol = sol / scale
+    return sol / scale, int(rank)
+
+
+def _split(sol: np.ndarray, spec: SmoothSpec) -> list[np.ndarray]:
     out, k = [], 0
     for c in range(3):
         out.append(sol[k:k + len(spec.terms[c])])
         k += len(spec.terms[c])
-    sf = SmoothFit(f.name, spec, out, gear.engine)
+    return out
+
+
+def fit_smooth(data: FitData, form: str, spec: SmoothSpec, gear: ValveGear,
+               local: LocalSpeed | None = None) -> SmoothFit:
+    """Weighted least squares of C on all points at their exact operating points (``local``: one
+    such fit per speed node with the points' weights times a Gaussian kernel in speed)."""
+    f = get_form(form)
+    if len(data) < spec.n_unknowns():
+        raise ValueError(f"smooth fit: {len(data)} points for {spec.n_unknowns()} unknowns")
+    if local is not None and (not local.rpm_nodes or not local.bandwidth_rpm > 0
+                              or np.any(np.diff(local.rpm_nodes) <= 0)):
+        raise ValueError(f"smooth fit: bad local-in-speed setting {local}")
+    g = basis(f, data.p_int_pa, data.p_exh_pa)
+    var = variables(gear, data.rpm, data.intake_phase_deg, data.exhaust_phase_deg)
+    blocks = [g[:, [c]] * term_values(spec.terms[c], var, len(data)) for c in range(3)]
+    m = np.hstack(blocks)
+    y = to_fit_space(f, data.rgf)
+    w = fit_weights(f, data.rgf)
+    kernels = [np.ones(len(data))] if local is None else [
+        np.exp(-0.5 * ((data.rpm - r) / local.bandwidth_rpm) ** 2) for r in local.rpm_nodes]
+    sols = []
+    for k in kernels:
+        sw = np.sqrt(w * k)
+        sol, rank = _solve(m * sw[:, None], y * sw, spec.ridge, float(np.sum(k)))
+        if rank < m.shape[1]:
+            raise ValueError(f"smooth fit: rank {rank} < {m.shape[1]} unknowns (terms not independent on these data)")
+        sols.append(_split(sol, spec))
+    sf = SmoothFit(f.name, spec, sols[0], gear.engine)
+    if local is not None:
+        sf.rpm_nodes = np.asarray(local.rpm_nodes, dtype=np.float64)
+        sf.coef_nodes = sols
+        sf.bandwidth_rpm = float(local.bandwidth_rpm)
     sf.stats = {"in_sample_function": error_stats(sf.predict(gear, data) - data.rgf)}
     return sf
 
@@ -174,6 +228,10 @@ def tabulate(sf: SmoothFit, gear: ValveGear, data: FitData, rpm_axis: Sequence[f
                    "term_coefficients": [c.tolist() for c in sf.coef], "ridge": sf.spec.ridge,
                    "spec": sf.spec.name, "n_ref_rpm": N_REF_RPM, "oa_ref_m2deg": OA_REF_M2DEG,
                    "n_points_used": len(data), "stats_in_sample": error_stats(pred - data.rgf),
+                   **({} if sf.coef_nodes is None else {"local_speed": {
+                       "bandwidth_rpm": sf.bandwidth_rpm, "rpm_nodes": sf.rpm_nodes.tolist(),
+                       "kernel": "gaussian in speed, std bandwidth_rpm",
+                       "term_coefficients_per_node": [[c.tolist() for c in cn] for cn in sf.coef_nodes]}}),
                    **sf.stats, "code_commit": _git_commit()}
     model.provenance = prov
     model.calibration_id = f"{sf.engine or 'engine'}-{sf.form}-{model.content_hash()}"

@@ -122,6 +122,21 @@ def test_choose_rule_takes_the_smallest_validation_loss_and_records_every_candid
     assert model.calibration_id != base.calibration_id and model.provenance["domain"]["rule"]["space"] == "cam"
 
 
+def test_precomputed_limits_give_the_same_choice_and_must_match_the_candidates(limited):
+    from residual_estimator_ros.rtmodel.domain import candidate_limits
+
+    base, fit, _lim, _m = limited
+    val = FitData(np.array([1500.0, 3000.0]), np.array([10.0, 40.0]), np.array([10.0, 40.0]),
+                  np.array([6.0e4, 9.0e4]), np.array([PE, PE]), np.array([0.1, 0.3]), ["v0", "v1"])
+    cands = [DomainRule(DomainSpace.CAM, 1.0, 0), DomainRule(DomainSpace.CAM, 0.9, 4)]
+    m1, c1 = choose_rule(base, None, fit, val, candidates=cands)
+    lims = candidate_limits(base, None, fit, cands)
+    m2, c2 = choose_rule(base, None, fit, val, candidates=cands, limits=lims)
+    assert c1 == c2 and m1.calibration_id == m2.calibration_id
+    with pytest.raises(ValueError, match="precomputed limits"):
+        choose_rule(base, None, fit, val, candidates=cands, limits=lims[::-1])
+
+
 def test_limit_survives_save_and_load(limited, tmp_path):
     _base, _fit, _lim, m = limited
     p = m.save(tmp_path / "cal.json")

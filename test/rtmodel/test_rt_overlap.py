@@ -89,3 +89,53 @@ def test_smooth_fit_refuses_too_few_points_and_unknown_terms():
         fit_smooth(_synthetic(5, 3), "flow_ratio", SPECS["overlap"], gear)
     with pytest.raises(ValueError, match="unknown term variable"):
         fit_smooth(_synthetic(50, 3), "flow_ratio", SmoothSpec((("1", "zz"), ("1",), ("1",))), gear)
+
+
+def _wave_tuned(base, gear: ValveGear, d: FitData, amplitude: float = 0.25, period_rpm: float = 1000.0) -> FitData:
+    """RGF of a smooth fit (so the form can represent it exactly) times a speed oscillation, as pipe-wave
+    tuning makes: in the log link an A0 coefficient oscillating in speed, which the form's low-order
+    polynomial in n cannot follow."""
+    wave = 1.0 + amplitude * np.sin(2.0 * math.pi * (d.rpm - 1000.0) / period_rpm)
+    return FitData(d.rpm, d.intake_phase_deg, d.exhaust_phase_deg, d.p_int_pa, d.p_exh_pa,
+                   base.predict(gear, d) * wave, d.keys)
+
+
+def test_local_in_speed_fit_recovers_a_speed_dependent_coefficient_the_global_fit_cannot():
+    from residual_estimator_ros.rtmodel.smooth import LocalSpeed
+
+    gear = ValveGear("gm42_l6")
+    spec = SPECS["split_rich"]
+    f0 = _synthetic(600, 11)
+    base = fit_smooth(f0, "flow_log", spec, gear)
+    fit, val = _wave_tuned(base, gear, f0), _wave_tuned(base, gear, _synthetic(150, 12))
+    axes = (axis(1000, 3000, 125), axis(0, 80, 5), axis(0, 75, 5))
+
+    def val_rms(local):
+        m = tabulate(fit_smooth(fit, "flow_log", spec, gear, local=local), gear, fit, *axes)
+        pred, _ok = m.evaluate_many(val.rpm, val.intake_phase_deg, val.exhaust_phase_deg, val.p_int_pa, val.p_exh_pa)
+        return float(np.sqrt(np.mean((pred - val.rgf) ** 2))), m
+
+    rms_global, _m = val_rms(None)
+    rms_local, m_local = val_rms(LocalSpeed(tuple(axes[0]), 80.0))
+    # the oscillation is 25 % of RGF; the global form leaves most of it (3.8 % RGF), the local fit
+    # follows it up to the linear interpolation between the 125-rpm nodes (0.85 %)
+    assert rms_global > 0.025
+    assert rms_local < 0.3 * rms_global
+    loc = m_local.provenance["fit"]["local_speed"]
+    assert loc["bandwidth_rpm"] == 80.0 and loc["rpm_nodes"] == list(axes[0])
+    assert len(loc["term_coefficients_per_node"]) == len(axes[0])
+
+
+def test_local_fit_with_a_very_wide_kernel_is_the_global_fit_and_bad_settings_are_refused():
+    from residual_estimator_ros.rtmodel.smooth import LocalSpeed
+
+    fit = _synthetic(200, 13)
+    gear = ValveGear("gm42_l6")
+    glob = fit_smooth(fit, "flow_ratio", SPECS["split"], gear)
+    wide = fit_smooth(fit, "flow_ratio", SPECS["split"], gear, local=LocalSpeed((1000.0, 2000.0, 3000.0), 1e9))
+    a_g = glob.coefficients(gear, [1000.0, 1700.0, 3000.0], [10.0, 40.0, 70.0], [5.0, 30.0, 60.0])
+    a_w = wide.coefficients(gear, [1000.0, 1700.0, 3000.0], [10.0, 40.0, 70.0], [5.0, 30.0, 60.0])
+    assert np.allclose(a_w, a_g, rtol=1e-6, atol=1e-9)
+    for bad in (LocalSpeed((1000.0, 2000.0), 0.0), LocalSpeed((2000.0, 1000.0), 100.0), LocalSpeed((), 100.0)):
+        with pytest.raises(ValueError, match="local-in-speed"):
+            fit_smooth(fit, "flow_ratio", SPECS["split"], gear, local=bad)

@@ -1,0 +1,116 @@
+"""Regularised correction of a tabulated calibration: a coarse table of local offsets on top of it.
+
+The smooth form (rtmodel.smooth) has a few dozen coefficients for the whole domain; what it cannot
+follow stays in its residuals as regional biases (docs/rtmodel.md, "Local fitting and correction").
+The correction is one offset per node of a coarse (speed, intake, exhaust) grid, interpolated
+trilinearly, added to the fine table's A0 (the form's constant term, basis g0 = 1 for every form,
+so the offset shifts the fit space: in the log link a relative change of RGF, in the linear link
+an absolute one). It is fitted to the model's fit-space residuals at the fit points, weighted as the
+form's own fit (RGF units), with neighbour smoothing (``smooth``: differences between adjacent coarse
+nodes) and a ridge towards zero (``ridge``): where the fit points are thin the correction stays
+near zero and near its neighbours, i.e. the smooth model is kept. The run-time path, the C export
+and the node are unchanged (the correction lives in the table's A0).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .fit import FitData, error_stats
+from .forms import fit_weights, get_form, to_fit_space
+from .model import RtModel
+
+
+@dataclass(frozen=True)
+class CorrectionSpec:
+    """Coarse correction grid (nodes per axis over the table's range) and its regularisation."""
+
+    n_rpm: int = 3
+    n_intake: int = 3
+    n_exhaust: int = 3
+    smooth: float = 1.0  # weight of neighbour differences, relative to the data (dimensionless)
+    ridge: float = 1e-2  # weight of the offsets themselves (towards the uncorrected model), relative
+
+    def label(self) -> str:
+        return f"{self.n_rpm}x{self.n_intake}x{self.n_exhaust}/smooth {self.smooth:g}/ridge {self.ridge:g}"
+
+
+def _hat_weights(x: np.ndarray, nodes: np.ndarray) -> np.ndarray:
+    """(n, n_nodes) linear-interpolation weights of x on the nodes (x clipped to their range)."""
+    x = np.clip(x, nodes[0], nodes[-1])
+    j = np.clip(np.searchsorted(nodes, x, side="right") - 1, 0, nodes.size - 2)
+    u = (x - nodes[j]) / (nodes[j + 1] - nodes[j])
+    w = np.zeros((x.size, nodes.size))
+    w[np.arange(x.size), j] = 1.0 - u
+    w[np.arange(x.size), j + 1] = u
+    return w
+
+
+def _trilinear(axes: list[np.ndarray], rpm, ip, ep) -> np.ndarray:
+    """(n, n_r * n_i * n_e) trilinear weights of the points on the coarse grid (C order)."""
+    wr, wi, we = (_hat_weights(np.asarray(v, dtype=np.float64), a) for v, a in zip((rpm, ip, ep), axes))
+    return np.einsum("pa,pb,pc->pabc", wr, wi, we).reshape(wr.shape[0], -1)
+
+
+def _differences(shape: tuple[int, int, int]) -> np.ndarray:
+    """Rows (node - neighbour) along each axis of the coarse grid."""
+    idx = np.arange(int(np.prod(shape))).reshape(shape)
+    rows = []
+    for ax in range(3):
+        a = np.moveaxis(idx, ax, 0)
+        for lo, hi in zip(a[:-1].ravel(), a[1:].ravel()):
+            r = np.zeros(idx.size)
+            r[lo], r[hi] = 1.0, -1.0
+            rows.append(r)
+    return np.array(rows) if rows else np.zeros((0, idx.size))
+
+
+def fit_correction(model: RtModel, data: FitData, spec: CorrectionSpec) -> RtModel:
+    """Copy of the table model with the coarse correction (fitted to ``data``) added to its A0."""
+    if min(spec.n_rpm, spec.n_intake, spec.n_exhaust) < 2 or spec.smooth < 0 or spec.ridge <= 0:
+        raise ValueError(f"correction: needs >= 2 nodes per axis, smooth >= 0 and ridge > 0 ({spec})")
+    f = get_form(model.form)
+    axes = [np.linspace(a[0], a[-1], n) for a, n in ((model.rpm, spec.n_rpm), (model.intake_phase_deg,
+                                                                              spec.n_intake),
+                                                      (model.exhaust_phase_deg, spec.n_exhaust))]
+    pred, _ok = model.evaluate_many(data.rpm, data.intake_phase_deg, data.exhaust_phase_deg, data.p_int_pa,
+                                    data.p_exh_pa)
+    if np.any(~np.isfinite(pred)) or (f.link == "ratio" and np.any(pred >= 1.0)):
+        raise ValueError("correction: the model gives no finite fit-space value at some fit points")
+    r = to_fit_space(f, data.rgf) - to_fit_space(f, pred)
+    sw = np.sqrt(fit_weights(f, data.rgf))
+    w = _trilinear(axes, data.rpm, data.intake_phase_deg, data.exhaust_phase_deg)
+    n = len(data)
+    d = _differences(tuple(a.size for a in axes))
+    m = np.vstack([w * sw[:, None], math.sqrt(spec.smooth * n / max(d.shape[0], 1)) * d,
+                   math.sqrt(spec.ridge * n / w.shape[1]) * np.eye(w.shape[1])])
+    y = np.concatenate([r * sw, np.zeros(d.shape[0] + w.shape[1])])
+    c, *_ = np.linalg.lstsq(m, y, rcond=None)
+    rr, ii, ee = np.meshgrid(model.rpm, model.intake_phase_deg, model.exhaust_phase_deg, indexing="ij")
+    delta = (_trilinear(axes, rr.ravel(), ii.ravel(), ee.ravel()) @ c).reshape(rr.shape)
+    coef = model.coef.copy()
+    coef[..., 0] += delta
+    out = RtModel(form=model.form, rpm=model.rpm, intake_phase_deg=model.intake_phase_deg,
+                  exhaust_phase_deg=model.exhaust_phase_deg, coef=coef, p_int_range_pa=model.p_int_range_pa,
+                  p_exh_range_pa=model.p_exh_range_pa, engine=model.engine, provenance=dict(model.provenance),
+                  p_int_min_pa=model.p_int_min_pa)
+    pred2, _ok = out.evaluate_many(data.rpm, data.intake_phase_deg, data.exhaust_phase_deg, data.p_int_pa,
+                                   data.p_exh_pa)
+    out.provenance["correction"] = correction_summary(spec, axes, c, pred - data.rgf, pred2 - data.rgf)
+    out.calibration_id = f"{model.engine or 'engine'}-{model.form}-{out.content_hash()}"
+    return out
+
+
+def correction_summary(spec: CorrectionSpec, axes: list[np.ndarray], c: np.ndarray, err_before: np.ndarray,
+                       err_after: np.ndarray) -> dict[str, Any]:
+    return {"spec": spec.label(), "axes": [a.tolist() for a in axes], "offsets_fit_space": c.tolist(),
+            "added_to": "A0 of every table node (trilinear in the coarse grid)",
+            "in_sample_before": error_stats(err_before), "in_sample_after": error_stats(err_after)}
+
+
+CANDIDATES: tuple[CorrectionSpec | None, ...] = (None, *(
+    CorrectionSpec(*n, smooth=s) for n in ((3, 3, 3), (3, 5, 5), (5, 5, 5), (5, 7, 7)) for s in (0.1, 1.0, 10.0)))
