@@ -74,6 +74,16 @@ def diagnosis(fit: FitData, val: FitData, gear: ValveGear, out: Path) -> dict:
            "fit_function": error_stats(rf), "validation_function": error_stats(rv),
            "speed_bin_mean_removed": {"fit": error_stats(rf_corr), "validation": error_stats(rv_corr)},
            "speed_bins_rpm": edges.tolist(), "fit_bin_mean": mean.tolist(), "fit_bin_sem": sem.tolist()}
+    # is what is left structure (neighbours share it) or scatter at this density? residual correlation
+    # of each fit point with its nearest fit neighbour, in the box coordinates scaled by their range
+    for name, cols in (("speed_phasers", ("rpm", "intake_phase_deg", "exhaust_phase_deg")),
+                       ("all_inputs", ("rpm", "intake_phase_deg", "exhaust_phase_deg", "p_int_pa", "p_exh_pa"))):
+        x = np.column_stack([getattr(fit5, c) for c in cols])
+        x = (x - x.min(axis=0)) / np.ptp(x, axis=0)
+        dd = np.sqrt(((x[:, None, :] - x[None, :, :]) ** 2).sum(-1))
+        np.fill_diagonal(dd, np.inf)
+        nn = dd.argmin(axis=1)
+        res[f"nearest_neighbour_residual_corr_{name}"] = float(np.corrcoef(rf, rf[nn])[0, 1])
     ov_f = valve_overlap_deg(gear.engine, fit5.intake_phase_deg, fit5.exhaust_phase_deg)
     ov_v = valve_overlap_deg(gear.engine, val.intake_phase_deg, val.exhaust_phase_deg)
     for name, xf, xv, edges_x in (("overlap_deg", ov_f, ov_v, (0, 60, 100, 140, 180, 400)),
@@ -179,7 +189,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--out", default="docs/results/rtmodel_local")
     ap.add_argument("--skip-designs", action="store_true")
-    ap.add_argument("--specs", nargs="*", default=["split_rich", "split", "overlap_rich"])
+    ap.add_argument("--specs", nargs="*", default=["split_rich", "split_quad", "split", "overlap_rich"])
     ap.add_argument("--forms", nargs="*", default=["flow_log", "flow"])
     a = ap.parse_args()
     out = Path(a.out)
@@ -190,6 +200,9 @@ def main() -> int:
     val = load([MAPS / "gm42_l6_tc_validation.jsonl"])
     res = {"diagnosis": diagnosis(fit, val, gear, out)}
     d = res["diagnosis"]
+    print(f"nearest-neighbour residual correlation: speed+phasers "
+          f"{d['nearest_neighbour_residual_corr_speed_phasers']:.2f}, all inputs "
+          f"{d['nearest_neighbour_residual_corr_all_inputs']:.2f}")
     print(f"diagnosis: fit rms {100 * d['fit_function']['rms']:.3f}, validation rms "
           f"{100 * d['validation_function']['rms']:.3f}; speed-bin means removed: fit "
           f"{100 * d['speed_bin_mean_removed']['fit']['rms']:.3f}, validation "

@@ -91,6 +91,12 @@ SPECS: dict[str, SmoothSpec] = {
     "split_rich": SmoothSpec((("1", "vr", "vp", "n", "t", "vr*vr", "vp*vp", "n*n"),
                               ("1", "vr", "vp", "vr*n", "vp*n", "n", "vr*vp", "t"),
                               ("1", "t", "vp", "vr", "t*n", "n", "sqrt_t", "vr*vp")), name="split_rich"),
+    # split_rich plus the second-order terms of the volume shares and the time-area (issue 11 item 3c:
+    # the residuals' trend with overlap at the low- and high-overlap ends)
+    "split_quad": SmoothSpec((("1", "vr", "vp", "n", "t", "vr*vr", "vp*vp", "n*n", "vr*vp", "t*t"),
+                              ("1", "vr", "vp", "vr*n", "vp*n", "n", "vr*vp", "t", "vr*vr", "vp*vp"),
+                              ("1", "t", "vp", "vr", "t*n", "n", "sqrt_t", "vr*vp", "t*t", "vp*vp", "vr*vr")),
+                             name="split_quad"),
     # non-physical baseline of the same size: quadratic polynomial in the cam angles and speed
     "cam_poly": SmoothSpec((("1", "n", "ip", "ep", "ip*ep", "n*n"),
                             ("1", "ip", "ep", "ip*ep", "ip*ip", "ep*ep", "n"),
