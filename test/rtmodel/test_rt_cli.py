@@ -72,3 +72,59 @@ def test_cli_errors_are_clear(tmp_path, capsys):
     assert main(["rtmodel", "eval", "--calibration", str(tmp_path / "none.json"), "--rpm", "1", "--intake", "0",
                  "--exhaust", "0", "--p-int", "1", "--p-exh", "1"]) == 2
     assert "not found" in capsys.readouterr().err
+
+
+BOX = """\
+engine: gm42_l6
+rpm: [1000, 3000]
+intake_phase_deg: [0, 40]
+exhaust_phase_deg: [0, 40]
+p_int_bar: [0.3, 0.95]
+p_exh_bar: [1.0, 1.1]
+"""
+
+
+def test_cli_smooth_fit_chooses_bandwidth_correction_and_domain_on_validation(tmp_path, capsys):
+    """`fit --smooth` with a local-in-speed fit and the correction table: every candidate is scored on
+    validation with its own best domain rule, the comparison and the three sets are recorded, and the
+    test set is only reported."""
+    g = tmp_path / "box.yaml"
+    g.write_text(BOX)
+    files = {}
+    for name, n, seed in (("fit", 160, 31), ("val", 40, 32), ("test", 20, 33)):
+        files[name] = tmp_path / f"{name}.jsonl"
+        assert main(["rtmodel", "map", "--grid", str(g), "--source", "synthetic", "--out", str(files[name]),
+                     "--heldout", str(n), "--seed", str(seed), "--backend", "serial"]) == 0
+    cal = tmp_path / "cal.json"
+    capsys.readouterr()
+    assert main(["rtmodel", "fit", "--data", str(files["fit"]), "--grid", str(g), "--smooth", "split",
+                 "--form", "flow_log", "--validation", str(files["val"]), "--test", str(files["test"]),
+                 "--speed-bandwidth", "auto", "--correction", "auto", "--tab-phase-step", "10",
+                 "--out", str(cal), "--json"]) == 0
+    capsys.readouterr()
+    prov = json.loads(cal.read_text())["provenance"]
+    comp = prov["smooth_comparison"]
+    assert comp["basis"].startswith("validation: loss with the candidate's best domain rule")
+    assert sum("bandwidth 250 rpm" in k for k in comp["results"]) == 6  # 3 ridges x 2 cutoffs
+    scores = {k: v["with_domain"]["loss"] for k, v in comp["results"].items()}
+    assert comp["chosen"] == min(scores, key=scores.get)
+    assert prov["speed_bandwidth_rpm"] in (None, 600.0, 250.0, 150.0)
+    cc = prov["correction_comparison"]
+    assert "none" in cc["results"] and cc["chosen"] in cc["results"]
+    losses = {k: v["with_domain"]["loss"] for k, v in cc["results"].items()}
+    assert losses[cc["chosen"]] == min(losses.values())
+    assert prov["test_stats"]["all"]["n"] == 20 and "domain_comparison" in prov
+
+
+def test_cli_smooth_fit_refuses_a_bad_speed_bandwidth(tmp_path, capsys):
+    import pytest
+
+    g = tmp_path / "box.yaml"
+    g.write_text(BOX)
+    d = tmp_path / "fit.jsonl"
+    assert main(["rtmodel", "map", "--grid", str(g), "--source", "synthetic", "--out", str(d),
+                 "--heldout", "40", "--seed", "3", "--backend", "serial"]) == 0
+    for bad, msg in (("-5", "must be > 0"), ("wide", "auto, none or a width"), ("auto", "needs --validation")):
+        with pytest.raises(SystemExit, match=msg):
+            main(["rtmodel", "fit", "--data", str(d), "--grid", str(g), "--smooth", "split", "--form", "flow_log",
+                  "--speed-bandwidth", bad, "--out", str(tmp_path / "c.json")])
