@@ -237,8 +237,16 @@ def best_form(comparison: dict[str, dict[str, Any]]) -> str:
 
 
 def _git_commit() -> str:
+    """Short hash of the last commit that changed the package's code (``residual_estimator_ros/``),
+    with ``+dirty`` when it has uncommitted changes. A data or docs commit does not change it, so a
+    re-fit from the same code and maps gives the same file byte for byte."""
+    pkg = Path(__file__).resolve().parents[1]
+
+    def git(*args: str) -> str:
+        return subprocess.run(["git", *args], capture_output=True, text=True, cwd=pkg, timeout=5).stdout.strip()
+
     try:
-        return subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
-                              cwd=Path(__file__).resolve().parent, timeout=5).stdout.strip()
+        commit = git("log", "-1", "--format=%h", "--", ".")
+        return commit + ("+dirty" if commit and git("status", "--porcelain", "--", ".") else "")
     except Exception:
         return ""
