@@ -237,10 +237,11 @@ def best_form(comparison: dict[str, dict[str, Any]]) -> str:
 
 
 def _git_commit() -> str:
-    """Short hash of the last commit that changed the package's code (``residual_estimator_ros/``),
-    with ``+dirty`` when it has uncommitted changes. A data or docs commit does not change it, so a
-    re-fit from the same code and maps gives the same file byte for byte."""
-    pkg = Path(__file__).resolve().parents[1]
+    """Short hash of the last commit that changed the real-time model's code
+    (``residual_estimator_ros/rtmodel/``), with ``+dirty`` when it has uncommitted changes. A data,
+    docs or other-package commit (or a merge of one) does not change it, so a re-fit from the same
+    code and maps gives the same file byte for byte."""
+    pkg = Path(__file__).resolve().parent
 
     def git(*args: str) -> str:
         return subprocess.run(["git", *args], capture_output=True, text=True, cwd=pkg, timeout=5).stdout.strip()
