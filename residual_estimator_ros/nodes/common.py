@@ -7,6 +7,7 @@ pure layers; this module just moves data between them and ROS.
 from __future__ import annotations
 
 import argparse
+import inspect
 import math
 import os
 import re
@@ -15,6 +16,7 @@ import sys
 import threading
 import time
 from collections import deque
+from enum import Enum
 from pathlib import Path
 from typing import Any, Callable, Iterable, Sequence
 
@@ -236,12 +238,30 @@ def guarded(node, counter, fn: Callable) -> Callable:
 def with_arity_of(fn: Callable, call: Callable) -> Callable:
     """``call`` behind a callback taking the arguments ``fn`` requires: rclpy passes the message
     info only to callbacks that require two arguments."""
-    import inspect
-
     required = [p for p in inspect.signature(fn).parameters.values() if p.default is inspect.Parameter.empty]
     if len(required) >= 2:
-        return lambda msg, info: call(msg, info)
+        return MessageInfoCallback(call)
     return lambda msg: call(msg)
+
+
+class MessageInfoCallback:
+    """A (msg, info) subscription callback that works on every executor of ``ExecutorKind``.
+
+    rclpy sees two required parameters (``__signature__``) and so takes the message info. The
+    SingleThreadedExecutor and MultiThreadedExecutor then call ``f(msg, info)``; the EventsExecutor
+    of rclpy 7.1 calls ``f((msg, info))``, one tuple (a plain two-argument function raises there),
+    so one argument is unpacked."""
+
+    __signature__ = inspect.Signature([inspect.Parameter("msg", inspect.Parameter.POSITIONAL_ONLY),
+                                       inspect.Parameter("info", inspect.Parameter.POSITIONAL_ONLY)])
+
+    def __init__(self, call: Callable):
+        self.call = call
+
+    def __call__(self, *args):
+        if len(args) == 1:    # the EventsExecutor's (msg, info) tuple
+            args = args[0]
+        return self.call(*args)
 
 
 # -- diagnostics ---------------------------------------------------------------------------
@@ -412,14 +432,36 @@ def params_from_args(node_name: str, default_file: str, args: argparse.Namespace
     return params
 
 
-def spin(nodes: Sequence, context, stop: threading.Event | None = None, threads: int = 4,
-         until: Callable[[], bool] | None = None) -> None:
-    """Spin nodes until SIGINT/SIGTERM, ``stop`` or ``until()``; threads = 1 uses the
-    SingleThreadedExecutor (least overhead per callback), else a MultiThreadedExecutor."""
-    from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor, SingleThreadedExecutor
+class ExecutorKind(str, Enum):
+    """How a node process runs its callbacks (``--executor`` of every node executable)."""
 
-    ex = (SingleThreadedExecutor(context=context) if threads == 1
-          else MultiThreadedExecutor(num_threads=threads, context=context))
+    SINGLE = "single"  # rclpy SingleThreadedExecutor: one thread, rebuilds its wait set in Python per wake
+    MULTI = "multi"    # MultiThreadedExecutor (``threads``): callbacks of one node may overlap
+    EVENTS = "events"  # rclpy.experimental.EventsExecutor: one thread, C++ event queue, no wait-set rebuild
+
+
+def make_executor(kind: ExecutorKind, context, threads: int = 4):
+    """A new rclpy executor of ``kind`` on ``context``."""
+    kind = ExecutorKind(kind)
+    if kind is ExecutorKind.EVENTS:
+        from rclpy.experimental import EventsExecutor
+
+        return EventsExecutor(context=context)
+    from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
+
+    if kind is ExecutorKind.SINGLE:
+        return SingleThreadedExecutor(context=context)
+    return MultiThreadedExecutor(num_threads=threads, context=context)
+
+
+def spin(nodes: Sequence, context, stop: threading.Event | None = None, threads: int = 4,
+         until: Callable[[], bool] | None = None, executor: ExecutorKind | None = None) -> None:
+    """Spin nodes until SIGINT/SIGTERM, ``stop`` or ``until()`` on an ``executor``; without one,
+    threads = 1 is the SingleThreadedExecutor, else a MultiThreadedExecutor of ``threads``."""
+    from rclpy.executors import ExternalShutdownException
+
+    kind = executor or (ExecutorKind.SINGLE if threads == 1 else ExecutorKind.MULTI)
+    ex = make_executor(kind, context, threads if threads > 1 else 4)
     for n in nodes:
         ex.add_node(n)
     stop = stop or threading.Event()
@@ -459,8 +501,11 @@ def interrupted_status(stop: threading.Event, default: int = 0) -> int:
 
 
 def run_single_node(node_cls, default_file: str, argv: Sequence[str] | None = None,
-                    description: str = "", threads: int = 4) -> int:
-    """main() of a node executable: parse args, load parameters, spin until a signal, close."""
+                    description: str = "", threads: int = 4, executor: ExecutorKind | None = None) -> int:
+    """main() of a node executable: parse args, load parameters, spin until a signal, close.
+
+    ``executor`` is the node's default (``--executor`` overrides it); None: ``threads`` = 1 is
+    the single-threaded executor, more a multi-threaded one."""
     import rclpy
     from rclpy.signals import SignalHandlerOptions
 
@@ -470,11 +515,18 @@ def run_single_node(node_cls, default_file: str, argv: Sequence[str] | None = No
                         help="run the process under SCHED_FIFO with this priority (1-99; 0 = normal "
                              "scheduling). For latency-critical nodes on a loaded machine; needs root "
                              "or CAP_SYS_NICE")
+    default_kind = executor or (ExecutorKind.SINGLE if threads == 1 else ExecutorKind.MULTI)
+    parser.add_argument("--executor", choices=[k.value for k in ExecutorKind], default=None,
+                        help="rclpy executor: single (SingleThreadedExecutor), multi (MultiThreadedExecutor) or events "
+                             f"(rclpy.experimental.EventsExecutor); default: the params file's 'executor', "
+                             f"else {default_kind.value}")
     args, ros_args = parser.parse_known_args(sys.argv[1:] if argv is None else argv)
     name, ns = node_identity(node_cls.NODE_NAME, ros_args)   # params follow -r __node / __ns
     fqn = qualify(name, ns)
     params = params_from_args(fqn, default_file, args)
+    kind = executor_choice(args.executor and ExecutorKind(args.executor), params, default_kind, f"rgf_{default_file}")
     discovery_defaults(f"rgf_{default_file}")
+    print(f"rgf_{default_file}: executor {kind.value}", file=sys.stderr, flush=True)
     if args.sched_fifo:
         set_realtime_priority(args.sched_fifo, f"rgf_{default_file}")
     ctx = rclpy.Context()
@@ -487,7 +539,7 @@ def run_single_node(node_cls, default_file: str, argv: Sequence[str] | None = No
         if node.get_fully_qualified_name() != fqn:
             node.get_logger().warning(f"parameters were selected for {fqn}, but the node is "
                                       f"{node.get_fully_qualified_name()} (remap syntax not understood)")
-        spin([node], ctx, stop, threads=threads, until=getattr(node, "finished", None))
+        spin([node], ctx, stop, threads=threads, until=getattr(node, "finished", None), executor=kind)
         return interrupted_status(stop, int(getattr(node, "exit_code", lambda: 0)()))
     except NodeStartError as exc:
         print(f"rgf_{default_file}: {exc}", file=sys.stderr)
@@ -498,6 +550,22 @@ def run_single_node(node_cls, default_file: str, argv: Sequence[str] | None = No
             node.destroy_node()
         if ctx.ok():
             rclpy.shutdown(context=ctx)
+
+
+def executor_choice(cli: ExecutorKind | None, params: dict[str, Any], default: ExecutorKind,
+                    who: str) -> ExecutorKind:
+    """The executor of a node process: ``--executor``, else the params file's ``executor`` key
+    (read by the runner before the node exists, so it is removed from ``params``), else ``default``."""
+    value = params.pop("executor", None)
+    if cli is not None:
+        return cli
+    if value is None:
+        return default
+    try:
+        return ExecutorKind(str(value))
+    except ValueError:
+        raise SystemExit(f"{who}: parameter executor: {value!r} is not one of "
+                         f"{', '.join(k.value for k in ExecutorKind)}") from None
 
 
 DISCOVERY_ENV = "ROS_AUTOMATIC_DISCOVERY_RANGE"

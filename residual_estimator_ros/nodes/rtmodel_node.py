@@ -30,8 +30,8 @@ from ..ingest.cycle_counter import OUTLIER, CycleCounterConfig, CycleCounterTrac
 from ..ingest.records import RejectCounter
 from ..paths import config_dir
 from ..rtmodel.model import RtResult
-from .common import (AVERAGES, REALTIME, Diagnostics, LatencyStats, NodeStartError, RateMeter, RgfNodeMixin,
-                     data_qos, guarded, make_node_kwargs, reject_values, run_single_node, worst_reason)
+from .common import (AVERAGES, REALTIME, Diagnostics, ExecutorKind, LatencyStats, NodeStartError, RateMeter,
+                     RgfNodeMixin, data_qos, guarded, make_node_kwargs, reject_values, run_single_node, worst_reason)
 from .convert import from_msg, stamp_ns, to_msg
 
 RT_REQUIRED = ["engine_speed_rpm", "intake_manifold_pressure_pa", "exhaust_manifold_pressure_pa",
@@ -235,8 +235,11 @@ class _FrozenHeapRtModelNode(RtModelNode):
 
 
 def main(argv=None) -> int:
-    # one subscription and a timer: the single-threaded executor has the least latency
-    return run_single_node(_FrozenHeapRtModelNode, "rtmodel", argv, __doc__.splitlines()[0], threads=1)
+    # one subscription and two timers on one thread; the EventsExecutor (no wait-set rebuild in
+    # Python per wake) measured p50 0.15 ms lower and 35 % less process CPU than the
+    # SingleThreadedExecutor, p99 not worse (docs/results/rtmodel_latency.md); --executor single keeps the old one
+    return run_single_node(_FrozenHeapRtModelNode, "rtmodel", argv, __doc__.splitlines()[0], threads=1,
+                           executor=ExecutorKind.EVENTS)
 
 
 if __name__ == "__main__":

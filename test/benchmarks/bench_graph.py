@@ -114,6 +114,15 @@ def feeder(seconds: float, rpm: float, n_cyl: int, step_deg: float, domain: int)
     return 0
 
 
+def _cpu_seconds(pid: int) -> float:
+    """User + system CPU seconds of a running process so far (Linux /proc; NaN elsewhere)."""
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+        return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+    except (OSError, IndexError, ValueError):
+        return float("nan")
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=60.0)
@@ -126,6 +135,11 @@ def main() -> int:
     ap.add_argument("--rtmodel-inprocess", action="store_true", help="rtmodel in the main process")
     ap.add_argument("--rt-fifo", type=int, default=0, metavar="PRIO",
                     help="run the separate rtmodel process under SCHED_FIFO PRIO (rgf_rtmodel --sched-fifo)")
+    ap.add_argument("--nice-others", type=int, default=0, metavar="N",
+                    help="after starting the separate rtmodel process, raise the niceness of this process and "
+                         "the feeder by N (the load generators yield to other work; the rtmodel keeps its own)")
+    ap.add_argument("--rt-executor", choices=["single", "multi", "events"], default=None,
+                    help="executor of the separate rtmodel process (rgf_rtmodel --executor; default: the node's)")
     a = ap.parse_args()
     if a.feeder:
         return feeder(a.seconds, a.rpm, a.cylinders, a.step_deg, a.domain)
@@ -161,8 +175,6 @@ def main() -> int:
         "rgf_rtmodel": rt_params,
         "rgf_recorder": {"output_dir": str(out), "bag_name": "bench", "record_diagnostics": True},
     }
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx)
     names = ["window", "recorder"] + (["rtmodel"] if a.rtmodel_inprocess else [])
     rt_proc = None
     if not a.rtmodel_inprocess:
@@ -172,7 +184,12 @@ def main() -> int:
             return 1
         rt_proc = subprocess.Popen([sys.executable, "-m", "residual_estimator_ros.nodes.rtmodel_node",
                                     "-p", f"calibration:={cal}", "-p", "diagnostics_period_s:=0.5"]
-                                   + (["--sched-fifo", str(a.rt_fifo)] if a.rt_fifo else []))
+                                   + (["--sched-fifo", str(a.rt_fifo)] if a.rt_fifo else [])
+                                   + (["--executor", a.rt_executor] if a.rt_executor else []))
+    if a.nice_others:   # before rclpy.init: Linux nice is per thread, the DDS threads inherit it
+        os.nice(a.nice_others)
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
     g = Graph(ctx, names, params, kw)
     from diagnostic_msgs.msg import DiagnosticArray
     from residual_estimator_msgs.msg import RealTimeRgf
@@ -224,6 +241,8 @@ def main() -> int:
                   "tp99": float("nan"), "published": int(d.get("published", 0)),
                   "c50": float(d.get("compute_p50_ms", "nan")), "c99": float(d.get("compute_p99_ms", "nan")),
                   "invalid": {k: v for k, v in d.items() if k.startswith("invalid.")}}
+        rt_fig["cpu_s"] = _cpu_seconds(rt_proc.pid)   # user + system of the whole run (start-up included)
+        rt_fig["nice"] = os.getpriority(os.PRIO_PROCESS, rt_proc.pid)
         rt_proc.send_signal(2)
         rt_proc.wait(timeout=20)
     counts = rec.topic_counts()
@@ -244,7 +263,10 @@ def main() -> int:
         "window_reject_last": dict(w.counter.last_detail),
         "recorder_mb_per_s": mb / wall, "bag_mb": bag_mb,
         "rtmodel_layout": "in-process" if a.rtmodel_inprocess else
-                          ("own process" + (f", SCHED_FIFO {a.rt_fifo}" if a.rt_fifo else "")),
+                          ("own process" + (f", SCHED_FIFO {a.rt_fifo}" if a.rt_fifo else "")
+                           + f", executor {a.rt_executor or 'default'}"),
+        "rtmodel_process_cpu_s": rt_fig.get("cpu_s", float("nan")),
+        "nice_rtmodel_others": f"{rt_fig.get('nice', '-')} / {os.getpriority(os.PRIO_PROCESS, 0)}",
         "rtmodel_published": rt_fig["published"], "realtime_received": rt_seen["n"],
         "rtmodel_invalid": rt_fig["invalid"],
         "rtmodel_latency_ms_p50": float(rt_fig["p50"]),

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from residual_estimator_ros.nodes.common import AVERAGES, DIAGNOSTICS, REALTIME, data_qos
+from residual_estimator_ros.nodes.common import AVERAGES, DIAGNOSTICS, REALTIME, ExecutorKind, data_qos, make_executor
 
 from helpers.rosutil import Collector, tiny_rtmodel, wait_for
 
@@ -153,8 +153,9 @@ def test_replayed_realtime_stream_is_rejected(ros_context):
         control.destroy_node()
 
 
-def test_parameters_read_only_validated_and_sim_time(ros_context):
-    from rclpy.executors import SingleThreadedExecutor
+@pytest.mark.parametrize("kind", [ExecutorKind.SINGLE, ExecutorKind.EVENTS], ids=["single", "events"])
+def test_parameters_read_only_validated_and_sim_time(ros_context, kind):
+    """Parameter services on the executors the rtmodel executable may use (events: its default)."""
     from rclpy.node import Node
     from rclpy.parameter import Parameter
     from rclpy.parameter_client import AsyncParameterClient
@@ -163,7 +164,7 @@ def test_parameters_read_only_validated_and_sim_time(ros_context):
 
     rt = RtModelNode(context=ros_context, params={}, model=tiny_rtmodel())
     other = Node("someone", context=ros_context)
-    ex = SingleThreadedExecutor(context=ros_context)
+    ex = make_executor(kind, ros_context)
     ex.add_node(rt)
     ex.add_node(other)
     client = AsyncParameterClient(other, "rgf_rtmodel")

@@ -7,7 +7,7 @@ import time
 import numpy as np
 import pytest
 
-from residual_estimator_ros.nodes.common import AVERAGES, REALTIME, data_qos
+from residual_estimator_ros.nodes.common import AVERAGES, REALTIME, ExecutorKind, data_qos, make_executor
 from residual_estimator_ros.nodes.convert import to_msg
 
 from helpers.rosutil import Collector, tiny_rtmodel, wait_for
@@ -16,8 +16,8 @@ from helpers.synth import averages
 pytestmark = pytest.mark.ros
 
 
-def test_realtime_message_names_the_clamped_inputs(ros_context):
-    from rclpy.executors import SingleThreadedExecutor
+@pytest.mark.parametrize("kind", list(ExecutorKind), ids=[k.value for k in ExecutorKind])
+def test_realtime_message_names_the_clamped_inputs(ros_context, kind):
     from rclpy.node import Node
     from residual_estimator_msgs.msg import CycleAverages, RealTimeRgf
 
@@ -29,7 +29,7 @@ def test_realtime_message_names_the_clamped_inputs(ros_context):
     feeder = Node("clamp_feeder", context=ros_context)
     pub = feeder.create_publisher(CycleAverages, AVERAGES, data_qos(50))
     rts = Collector(feeder, RealTimeRgf, REALTIME)
-    ex = SingleThreadedExecutor(context=ros_context)
+    ex = make_executor(kind, ros_context)
     ex.add_node(node)
     ex.add_node(feeder)
     spin = lambda: ex.spin_once(timeout_sec=0.05)  # noqa: E731
