@@ -1,4 +1,5 @@
-"""rgf launch (processes and single-process) stops cleanly on SIGINT with the bag closed;
+"""rgf launch (processes and single-process; the rtmodel process on its default EventsExecutor) stops
+cleanly on SIGINT with the bag closed;
 a SIGKILLed recorder process loses at most its open chunk."""
 
 import os
@@ -55,7 +56,8 @@ def _has_mcap(bag_dir) -> bool:
 def test_launch_sigint_closes_bag(tmp_path, mode):
     make_bag(tmp_path / "src", n=20)
     cfg = {
-        "launch": {"nodes": ["player", "window", "recorder"], "mode": mode},
+        # rtmodel: its own executor (events) in a process of its own, the shared one in "single"
+        "launch": {"nodes": ["player", "window", "rtmodel", "recorder"], "mode": mode},
         "rgf_player": {"ros__parameters": {"bag": str(tmp_path / "src"), "rate": 2.0, "loop": True,
                                            "exclude_topics": ["/diagnostics"]}},
         "rgf_window": {"ros__parameters": {"ingest": {"n_cylinders": 1}}},
@@ -76,6 +78,8 @@ def test_launch_sigint_closes_bag(tmp_path, mode):
             proc.kill()
     assert proc.returncode == 130, out   # an interrupted run exits 128 + SIGINT, as shells report it
     assert "stopped" in out and "Traceback" not in out
+    if mode == "processes":   # the rtmodel executable's default executor
+        assert "rgf_rtmodel: executor events" in out, out
     r = BagReader(tmp_path / "rec")
     assert r.truncated_files == []  # closed: summary and footer written
     info = yaml.safe_load((tmp_path / "rec" / "metadata.yaml").read_text())["rosbag2_bagfile_information"]

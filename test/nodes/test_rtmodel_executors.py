@@ -146,5 +146,6 @@ def test_rtmodel_executable_serves_and_stops_on_sigint(ros_context, kind):
     text = "".join(out)
     assert rc == 130, text
     assert "Traceback" not in text and "KeyboardInterrupt" not in text, text
+    assert f"rgf_rtmodel: executor {kind.value}" in text
     assert [r.cycle for r in rts.msgs] == [1, 2, 3]
     assert all(r.valid and r.publisher_id.startswith("rgf_rtmodel/") for r in rts.msgs)
