@@ -236,7 +236,7 @@ class _FrozenHeapRtModelNode(RtModelNode):
 
 def main(argv=None) -> int:
     # one subscription and two timers on one thread; the EventsExecutor (no wait-set rebuild in
-    # Python per wake) measured p50 0.15 ms lower and 35 % less process CPU than the
+    # Python per wake) measured p50 0.15 ms lower and a third less process CPU than the
     # SingleThreadedExecutor, p99 not worse (docs/results/rtmodel_latency.md); --executor single keeps the old one
     return run_single_node(_FrozenHeapRtModelNode, "rtmodel", argv, __doc__.splitlines()[0], threads=1,
                            executor=ExecutorKind.EVENTS)
