@@ -353,11 +353,12 @@ def _illinois_in(a, b, fa, fb, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv):
 
 @njit(cache=True, inline="always")
 def _warm_bracket(pf_hist, a, b):
-    """A narrow bracket inside [a, b] around this end's face pressure extrapolated from its
-    last two steps, half-width the last step's change (at least 1e-7 relative); (0, 0)
-    without a history or outside [a, b]. The root finder started from it skips the sweeps
-    that narrow [a, b] (~7 residual evaluations from [a, b]); where it does not hold a sign
-    change the full bracket is used, so the root is the same one to the finder's tolerance."""
+    """A narrow bracket around this end's face pressure extrapolated from its last two steps,
+    half-width the last step's change (at least 1e-7 relative), cut to [a, b]; (0, 0) without
+    a history, or when it misses [a, b] or covers all of it (then [a, b] itself is the start).
+    The root finder started from it skips the sweeps that narrow [a, b] (~7 residual
+    evaluations from [a, b]); where it does not hold the sign change, the part of [a, b] on the
+    root's side of it is searched, so the root is the same one to the finder's tolerance."""
     p1 = pf_hist[0]
     p2 = pf_hist[1]
     if p1 <= 0.0 or p2 <= 0.0:
@@ -368,9 +369,79 @@ def _warm_bracket(pf_hist, a, b):
         h = 1e-7 * p1
     lo = pp - h
     hi = pp + h
-    if lo <= a or hi >= b:
+    if hi <= a or lo >= b or (lo <= a and hi >= b):
         return 0.0, 0.0
-    return lo, hi
+    return max(lo, a), min(hi, b)
+
+
+@njit(cache=True, _nrt=False, error_model="numpy")
+def _root_out(pf_hist, plo, pw, rk, uk, pk, ak, g, r, cp, Ap, aout, pv):
+    """Face pressure of an outflowing end: the root of _g_out in [plo, pw] (the residual falls
+    with p), plo where the orifice cannot take what the pipe delivers even at plo (choked),
+    pw where it takes more than the pipe delivers at pw. Started from the warm bracket: a sign
+    change inside it is the root; otherwise the root lies in the part of [plo, pw] beyond the
+    bracket end whose residual has the root's sign, which bounds the search with that end's
+    residual already known."""
+    if plo >= pw:
+        return pw
+    lo, hi = _warm_bracket(pf_hist, plo, pw)
+    if lo > 0.0:
+        flo = _g_out(lo, rk, uk, pk, ak, g, r, cp, Ap, aout, pv)
+        if flo > 0.0:
+            fhi = _g_out(hi, rk, uk, pk, ak, g, r, cp, Ap, aout, pv)
+            if fhi < 0.0:
+                return _illinois_out(lo, hi, flo, fhi, rk, uk, pk, ak, g, r, cp, Ap, aout, pv)
+            if hi >= pw:                 # the residual is >= 0 at pw itself
+                return pw
+            ghi = _g_out(pw, rk, uk, pk, ak, g, r, cp, Ap, aout, pv)
+            if ghi >= 0.0:
+                return pw
+            return _illinois_out(hi, pw, fhi, ghi, rk, uk, pk, ak, g, r, cp, Ap, aout, pv)
+        if lo <= plo:                    # the residual is <= 0 at plo itself
+            return plo
+        glo = _g_out(plo, rk, uk, pk, ak, g, r, cp, Ap, aout, pv)
+        if glo <= 0.0:
+            return plo
+        return _illinois_out(plo, lo, glo, flo, rk, uk, pk, ak, g, r, cp, Ap, aout, pv)
+    glo = _g_out(plo, rk, uk, pk, ak, g, r, cp, Ap, aout, pv)
+    if glo <= 0.0:
+        return plo
+    ghi = _g_out(pw, rk, uk, pk, ak, g, r, cp, Ap, aout, pv)
+    if ghi >= 0.0:
+        return pw
+    return _illinois_out(plo, pw, glo, ghi, rk, uk, pk, ak, g, r, cp, Ap, aout, pv)
+
+
+@njit(cache=True, _nrt=False, error_model="numpy")
+def _root_in(pf_hist, pw, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv):
+    """Face pressure of an inflowing end: the root of _g_in in [pw, pv] (the residual rises
+    with p), pw or pv where the residual does not change sign; warm-started as _root_out."""
+    lo, hi = _warm_bracket(pf_hist, pw, pv)
+    if lo > 0.0:
+        flo = _g_in(lo, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv)
+        if flo < 0.0:
+            fhi = _g_in(hi, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv)
+            if fhi > 0.0:
+                return _illinois_in(lo, hi, flo, fhi, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv)
+            if hi >= pv:
+                return pv
+            ghi = _g_in(pv, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv)
+            if ghi <= 0.0:
+                return pv
+            return _illinois_in(hi, pv, fhi, ghi, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv)
+        if lo <= pw:
+            return pw
+        glo = _g_in(pw, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv)
+        if glo >= 0.0:
+            return pw
+        return _illinois_in(pw, lo, glo, flo, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv)
+    glo = _g_in(pw, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv)
+    if glo >= 0.0:
+        return pw
+    ghi = _g_in(pv, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv)
+    if ghi <= 0.0:
+        return pv
+    return _illinois_in(pw, pv, glo, ghi, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv)
 
 
 @njit(cache=True, _nrt=False, error_model="numpy")
@@ -420,25 +491,7 @@ def end_flux(Wi, dirn, Ap, aout, ain, pv, Tv, rv, gv, cpv, yav, yfv, hv, par, R,
         as_ = 2.0 / (g + 1.0) * (ak + 0.5 * (g - 1.0) * uk)
         ps = pk * (as_ / ak) ** (2.0 * g / (g - 1.0))
         plo = max(pv, ps)
-        pf = -1.0
-        lo, hi = _warm_bracket(pf_hist, plo, pw)
-        if lo > 0.0:
-            # the residual falls with p: a sign change in [lo, hi] is the root of [plo, pw]
-            flo = _g_out(lo, rk, uk, pk, ak, g, r, cp, Ap, aout, pv)
-            if flo > 0.0:
-                fhi = _g_out(hi, rk, uk, pk, ak, g, r, cp, Ap, aout, pv)
-                if fhi < 0.0:
-                    pf = _illinois_out(lo, hi, flo, fhi, rk, uk, pk, ak, g, r, cp, Ap, aout, pv)
-        if pf < 0.0:
-            glo = _g_out(plo, rk, uk, pk, ak, g, r, cp, Ap, aout, pv)
-            if glo <= 0.0 or plo >= pw:
-                pf = plo if plo < pw else pw
-            else:
-                ghi = _g_out(pw, rk, uk, pk, ak, g, r, cp, Ap, aout, pv)
-                if ghi >= 0.0:
-                    pf = pw
-                else:
-                    pf = _illinois_out(plo, pw, glo, ghi, rk, uk, pk, ak, g, r, cp, Ap, aout, pv)
+        pf = _root_out(pf_hist, plo, pw, rk, uk, pk, ak, g, r, cp, Ap, aout, pv)
         pf_hist[1] = pf_hist[0]
         pf_hist[0] = pf
         rf = _rho_behind(pf, rk, pk, g)
@@ -456,24 +509,7 @@ def end_flux(Wi, dirn, Ap, aout, ain, pv, Tv, rv, gv, cpv, yav, yfv, hv, par, R,
         F[4] = dirn * m * yf
         return m * Ap
     if pw < pv and ain > 0.0:
-        pf = -1.0
-        lo, hi = _warm_bracket(pf_hist, pw, pv)
-        if lo > 0.0:
-            # the residual rises with p: a sign change in [lo, hi] is the root of [pw, pv]
-            flo = _g_in(lo, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv)
-            if flo < 0.0:
-                fhi = _g_in(hi, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv)
-                if fhi > 0.0:
-                    pf = _illinois_in(lo, hi, flo, fhi, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv)
-        if pf < 0.0:
-            glo = _g_in(pw, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv)
-            ghi = _g_in(pv, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv)
-            if glo >= 0.0:
-                pf = pw
-            elif ghi <= 0.0:
-                pf = pv
-            else:
-                pf = _illinois_in(pw, pv, glo, ghi, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv)
+        pf = _root_in(pf_hist, pw, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv)
         pf_hist[1] = pf_hist[0]
         pf_hist[0] = pf
         w = _fwave(pf, rk, pk, ak, g) - uk

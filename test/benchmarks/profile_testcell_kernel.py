@@ -116,6 +116,97 @@ def _loop_evals(a, b, fa, fb, outflow, args_out, args_in):
 
 
 @njit
+def _go(c, ao):
+    rk, uk, pk, ak, g, r, cp, Ap, aout, pv = ao
+    return P._g_out(c, rk, uk, pk, ak, g, r, cp, Ap, aout, pv)
+
+
+@njit
+def _gi(c, ai):
+    rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv = ai
+    return P._g_in(c, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv)
+
+
+@njit
+def _evals_out(hist, plo, pw, ao, ai):
+    """Residual evaluations of pipe1d._root_out (same logic) and whether its warm bracket was
+    available / held the root."""
+    if plo >= pw:
+        return 0, False, False
+    lo, hi = P._warm_bracket(hist, plo, pw)
+    if lo > 0.0:
+        flo = _go(lo, ao)
+        if flo > 0.0:
+            fhi = _go(hi, ao)
+            if fhi < 0.0:
+                return 2 + _loop_evals(lo, hi, flo, fhi, True, ao, ai), True, True
+            if hi >= pw:
+                return 2, True, False
+            ghi = _go(pw, ao)
+            if ghi >= 0.0:
+                return 3, True, False
+            return 3 + _loop_evals(hi, pw, fhi, ghi, True, ao, ai), True, False
+        if lo <= plo:
+            return 1, True, False
+        glo = _go(plo, ao)
+        if glo <= 0.0:
+            return 2, True, False
+        return 2 + _loop_evals(plo, lo, glo, flo, True, ao, ai), True, False
+    return _cold_out(plo, pw, ao, ai), False, False
+
+
+@njit
+def _cold_out(plo, pw, ao, ai):
+    """Residual evaluations of the outflow root from the full bracket [plo, pw]."""
+    if plo >= pw:
+        return 0
+    glo = _go(plo, ao)
+    if glo <= 0.0:
+        return 1
+    ghi = _go(pw, ao)
+    if ghi >= 0.0:
+        return 2
+    return 2 + _loop_evals(plo, pw, glo, ghi, True, ao, ai)
+
+
+@njit
+def _evals_in(hist, pw, pv, ao, ai):
+    """Residual evaluations of pipe1d._root_in (same logic), warm bracket available / held."""
+    lo, hi = P._warm_bracket(hist, pw, pv)
+    if lo > 0.0:
+        flo = _gi(lo, ai)
+        if flo < 0.0:
+            fhi = _gi(hi, ai)
+            if fhi > 0.0:
+                return 2 + _loop_evals(lo, hi, flo, fhi, False, ao, ai), True, True
+            if hi >= pv:
+                return 2, True, False
+            ghi = _gi(pv, ai)
+            if ghi <= 0.0:
+                return 3, True, False
+            return 3 + _loop_evals(hi, pv, fhi, ghi, False, ao, ai), True, False
+        if lo <= pw:
+            return 1, True, False
+        glo = _gi(pw, ai)
+        if glo >= 0.0:
+            return 2, True, False
+        return 2 + _loop_evals(pw, lo, glo, flo, False, ao, ai), True, False
+    return _cold_in(pw, pv, ao, ai), False, False
+
+
+@njit
+def _cold_in(pw, pv, ao, ai):
+    """Residual evaluations of the inflow root from the full bracket [pw, pv]."""
+    glo = _gi(pw, ai)
+    if glo >= 0.0:
+        return 1
+    ghi = _gi(pv, ai)
+    if ghi <= 0.0:
+        return 2
+    return 2 + _loop_evals(pw, pv, glo, ghi, False, ao, ai)
+
+
+@njit
 def _count_ends(pg, ps, vol, cnt):
     """Branch counts of pipe1d.end_flux: cnt = [wall (shut), supersonic, outflow, inflow,
     no flow, warm bracket available, warm bracket holds the root]; cnt[10] / cnt[11]: residual
@@ -141,58 +232,25 @@ def _count_ends(pg, ps, vol, cnt):
             pv, Tv, rv, gv, cpv = vol_st[v, 0], vol_st[v, 1], vol_st[v, 2], vol_st[v, 3], vol_st[v, 4]
             r, cp = Wi[8], Wi[9]
             pw = P._p_wall(rk, uk, pk, ak, g)
+            ao = (rk, uk, pk, ak, g, r, cp, Ap, aout, pv)
+            ai = (rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv)
             if pw > pv and aout > 0.0:
                 cnt[2] += 1
                 as_ = 2.0 / (g + 1.0) * (ak + 0.5 * (g - 1.0) * uk)
                 plo = max(pv, pk * (as_ / ak) ** (2.0 * g / (g - 1.0)))
-                ao = (rk, uk, pk, ak, g, r, cp, Ap, aout, pv)
-                ai = (rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv)
-                n_cold = 1
-                glo = P._g_out(plo, rk, uk, pk, ak, g, r, cp, Ap, aout, pv)
-                if not (glo <= 0.0 or plo >= pw):
-                    n_cold += 1
-                    ghi = P._g_out(pw, rk, uk, pk, ak, g, r, cp, Ap, aout, pv)
-                    if ghi < 0.0:
-                        n_cold += _loop_evals(plo, pw, glo, ghi, True, ao, ai)
-                n_run = n_cold
-                lo, hi = P._warm_bracket(ps.end_pf[e], plo, pw)
-                if lo > 0.0:
-                    cnt[5] += 1
-                    flo = P._g_out(lo, rk, uk, pk, ak, g, r, cp, Ap, aout, pv)
-                    n_run = 1 + n_cold
-                    if flo > 0.0:
-                        fhi = P._g_out(hi, rk, uk, pk, ak, g, r, cp, Ap, aout, pv)
-                        n_run = 2 + n_cold
-                        if fhi < 0.0:
-                            cnt[6] += 1
-                            n_run = 2 + _loop_evals(lo, hi, flo, fhi, True, ao, ai)
-                cnt[10] += n_cold
-                cnt[11] += n_run
+                n_cold = _cold_out(plo, pw, ao, ai)
+                n_run, avail, held = _evals_out(ps.end_pf[e], plo, pw, ao, ai)
             elif pw < pv and ain > 0.0:
                 cnt[3] += 1
-                ao = (rk, uk, pk, ak, g, r, cp, Ap, aout, pv)
-                ai = (rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv)
-                glo = P._g_in(pw, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv)
-                ghi = P._g_in(pv, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv)
-                n_cold = 2
-                if glo < 0.0 and ghi > 0.0:
-                    n_cold += _loop_evals(pw, pv, glo, ghi, False, ao, ai)
-                n_run = n_cold
-                lo, hi = P._warm_bracket(ps.end_pf[e], pw, pv)
-                if lo > 0.0:
-                    cnt[5] += 1
-                    flo = P._g_in(lo, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv)
-                    n_run = 1 + n_cold
-                    if flo < 0.0:
-                        fhi = P._g_in(hi, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv)
-                        n_run = 2 + n_cold
-                        if fhi > 0.0:
-                            cnt[6] += 1
-                            n_run = 2 + _loop_evals(lo, hi, flo, fhi, False, ao, ai)
-                cnt[10] += n_cold
-                cnt[11] += n_run
+                n_cold = _cold_in(pw, pv, ao, ai)
+                n_run, avail, held = _evals_in(ps.end_pf[e], pw, pv, ao, ai)
             else:
                 cnt[4] += 1
+                continue
+            cnt[5] += avail
+            cnt[6] += held
+            cnt[10] += n_cold
+            cnt[11] += n_run
 
 
 @njit

@@ -286,8 +286,9 @@ def test_primitives_of_a_nan_cell_are_nan():
                                                  (0.9e5, 150.0, 0.5e5), (2.0e5, -50.0, 1.9e5)])
 def test_end_solver_warm_start_finds_the_cold_start_root(p_cell, u_cell, p_vol):
     """The pipe-end solver's face pressure does not depend on its warm start: from a history
-    near the root, one off by 10 % and none, the fluxes agree to the root finder's tolerance
-    (outflow and inflow, subsonic and choked orifices)."""
+    near the root, brackets just below and just above it, a wide one cut to the search interval,
+    one off by 10 % and none, the fluxes agree to the root finder's tolerance (outflow and
+    inflow, subsonic and choked orifices)."""
     par, R, cvt, et = gasmix.tables_from_physics(14.5).pack()
     T = 500.0
     rho = p_cell / (287.0 * T)
@@ -302,8 +303,13 @@ def test_end_solver_warm_start_finds_the_cold_start_root(p_cell, u_cell, p_vol):
     m0 = pipe1d.end_flux(*args, F0, h0)
     pf = h0[0]
     # extrapolated brackets [pf (1 - 3e-5), pf (1 + 1e-5)] and [pf (1 - 1e-6), pf (1 + 1.5e-6)] hold
-    # the root; the last one does not (the full bracket is used)
-    for hist in ([pf * (1 + 1e-5), pf * (1 + 3e-5)], [pf * (1 + 2.5e-7), pf * (1 + 7.5e-7)], [1.1 * pf, 1.05 * pf]):
+    # the root; [pf (1 - 4e-3), pf (1 - 2e-3)] lies below it and [pf (1 + 2e-3), pf (1 + 4e-3)]
+    # above it (the search goes on beyond the bracket end on the root's side); [0.63 pf, 1.01 pf]
+    # is wide (where it reaches beyond the search interval, it is cut to it); the last one misses
+    hists = ([pf * (1 + 1e-5), pf * (1 + 3e-5)], [pf * (1 + 2.5e-7), pf * (1 + 7.5e-7)],
+             [pf * (1 - 2e-3), pf * (1 - 1e-3)], [pf * (1 + 2e-3), pf * (1 + 1e-3)], [pf * 1.01, pf * 1.2],
+             [1.1 * pf, 1.05 * pf])
+    for hist in hists:
         F = np.empty(5)
         h = np.array(hist)
         m = pipe1d.end_flux(*args, F, h)
