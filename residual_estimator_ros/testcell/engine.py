@@ -33,7 +33,7 @@ from .config import NmepControl, TestCellConfig
 from .controllers import (Actuators, BackPressureController, BoostController, CycleObservation, FuelController,
                           LoadByMapController, MapRamp, MapSetpoint, ThrottleController, air_orifice_flux)
 from .gasmix import GasTables, mix_e_cv, tables_from_physics
-from .pipe1d import NW_BUF, PipeNetwork, PipeSpec, conserved_from, sweep_scratch
+from .pipe1d import NPF, NW_BUF, PipeNetwork, PipeSpec, conserved_from, sweep_scratch
 
 TESTCELL_DIR = config_dir() / "testcell"   # see paths.config_dir(); looked up again at call time
 TABLE_STEP_DEG = 0.1   # crank resolution of valve-area and volume tables
@@ -250,7 +250,7 @@ class MultiCylinderEngine:
         self.src = np.zeros((nc, 5))
         self.end_aout = np.zeros(2 * len(pipes))
         self.end_ain = np.zeros(2 * len(pipes))
-        self.end_pf = np.zeros((2 * len(pipes), 2))   # end solver's warm start (pipe1d.end_flux)
+        self.end_pf = np.zeros((2 * len(pipes), NPF))   # end solver's warm start (pipe1d.end_flux)
         nv = len(vols)
         self.vm = np.zeros((nv, 3))
         self.vU = np.zeros(nv)

@@ -114,8 +114,9 @@ class PipeState(NamedTuple):
     """Pipe state and per-step work arrays: q (NC, NQ) conserved, Tc (NC) temperature guess,
     W (pipe1d.NW_BUF, NC) primitives (a row per quantity), scr (pipe1d.NSCR, NC) the pipe
     sweeps' scratch, endF (2*npipe, NQ) end fluxes, src (NC, NQ) sources, end_aout/end_ain
-    (2*npipe) orifice areas per pipe end, end_pf (2*npipe, 2) each end's face pressure of the
-    last two steps (the end solver's warm start)."""
+    (2*npipe) orifice areas per pipe end, end_pf (2*npipe, pipe1d.NPF) each end's face pressure
+    of the last two steps and the residual's slope at the last root (the end solver's warm
+    start)."""
 
     q: np.ndarray
     Tc: np.ndarray

@@ -52,6 +52,7 @@ llvm.set_option("", f"-vectorize-memory-check-threshold={VECTORISER_MEMORY_CHECK
 NQ = 5      # conserved variables per cell
 NW = 13     # primitive record (rows of W, NW x NC): rho, u, p, ya, yf, a, gamma, e_off, R, cp, T, de/dya, de/dyf
 NW_BUF = NW + 2   # rows of the W buffer compute_primitives fills: the record, then two rows of its scratch
+NPF = 3     # warm-start record of a pipe end: face pressure of the last two steps (Pa), residual slope
 PR_GAS = 0.71  # Prandtl number used for wall heat transfer
 PR_COLBURN = PR_GAS ** (-2.0 / 3.0)  # Colburn factor Pr^(-2/3)
 # Reynolds number where the laminar 16/Re and Blasius 0.0791 Re^-0.25 friction factors cross
@@ -374,6 +375,139 @@ def _warm_bracket(pf_hist, a, b):
     return max(lo, a), min(hi, b)
 
 
+SECANT_ITERATIONS = 6   # secant steps from the warm start before the bracketed search takes over
+
+
+@njit(cache=True, _nrt=False, error_model="numpy")
+def _secant_out(hist, a, b, rk, uk, pk, ak, g, r, cp, Ap, aout, pv):
+    """Root of _g_out from this end's extrapolated face pressure and its last residual slope
+    hist[2]: one slope step, then secant steps, every iterate inside (a, b), stopped as the
+    Illinois loop stops (the iterate moves by < 1e-12 relative); two iterates whose residuals
+    differ in sign hand over to the Illinois loop with them as its bracket. Returns (root,
+    slope of the residual there), or (-1, 0) without a history or slope, or when an iterate
+    leaves (a, b) or the iteration stalls (then the bracketed search runs)."""
+    p1 = hist[0]
+    p2 = hist[1]
+    s = hist[2]
+    if p1 <= 0.0 or p2 <= 0.0 or not s < 0.0:    # the outflow residual falls with p
+        return -1.0, 0.0
+    x0 = 2.0 * p1 - p2
+    if not (a < x0 < b):
+        return -1.0, 0.0
+    f0 = _g_out(x0, rk, uk, pk, ak, g, r, cp, Ap, aout, pv)
+    x1 = x0 - f0 / s
+    for _ in range(SECANT_ITERATIONS):
+        if not (a < x1 < b):
+            return -1.0, 0.0
+        if abs(x1 - x0) < 1e-12 * x1:
+            return x1, s
+        f1 = _g_out(x1, rk, uk, pk, ak, g, r, cp, Ap, aout, pv)
+        if f1 == f0:
+            return -1.0, 0.0
+        s = (f1 - f0) / (x1 - x0)
+        if f0 * f1 < 0.0:                        # a bracket: the Illinois loop from it
+            lo, hi, flo, fhi = (x0, x1, f0, f1) if x0 < x1 else (x1, x0, f1, f0)
+            return _illinois_out(lo, hi, flo, fhi, rk, uk, pk, ak, g, r, cp, Ap, aout, pv), s
+        x0, f0 = x1, f1
+        x1 = x1 - f1 / s
+    return -1.0, 0.0
+
+
+@njit(cache=True, _nrt=False, error_model="numpy")
+def _secant_in(hist, a, b, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv):
+    """_secant_out for _g_in (the inflow residual rises with p)."""
+    p1 = hist[0]
+    p2 = hist[1]
+    s = hist[2]
+    if p1 <= 0.0 or p2 <= 0.0 or not s > 0.0:
+        return -1.0, 0.0
+    x0 = 2.0 * p1 - p2
+    if not (a < x0 < b):
+        return -1.0, 0.0
+    f0 = _g_in(x0, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv)
+    x1 = x0 - f0 / s
+    for _ in range(SECANT_ITERATIONS):
+        if not (a < x1 < b):
+            return -1.0, 0.0
+        if abs(x1 - x0) < 1e-12 * x1:
+            return x1, s
+        f1 = _g_in(x1, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv)
+        if f1 == f0:
+            return -1.0, 0.0
+        s = (f1 - f0) / (x1 - x0)
+        if f0 * f1 < 0.0:
+            lo, hi, flo, fhi = (x0, x1, f0, f1) if x0 < x1 else (x1, x0, f1, f0)
+            return _illinois_in(lo, hi, flo, fhi, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv), s
+        x0, f0 = x1, f1
+        x1 = x1 - f1 / s
+    return -1.0, 0.0
+
+
+@njit(cache=True, _nrt=False, error_model="numpy")
+def _secant_out(hist, a, b, rk, uk, pk, ak, g, r, cp, Ap, aout, pv):
+    """Root of _g_out from this end's extrapolated face pressure and its last residual slope
+    hist[2]: one slope step, then secant steps, every iterate inside (a, b), stopped as the
+    Illinois loop stops (the iterate moves by < 1e-12 relative); two iterates whose residuals
+    differ in sign hand over to the Illinois loop with them as its bracket. Returns (root,
+    slope of the residual there), or (-1, 0) without a history or slope, or when an iterate
+    leaves (a, b) or the iteration stalls (then the bracketed search runs)."""
+    p1 = hist[0]
+    p2 = hist[1]
+    s = hist[2]
+    if p1 <= 0.0 or p2 <= 0.0 or not s < 0.0:    # the outflow residual falls with p
+        return -1.0, 0.0
+    x0 = 2.0 * p1 - p2
+    if not (a < x0 < b):
+        return -1.0, 0.0
+    f0 = _g_out(x0, rk, uk, pk, ak, g, r, cp, Ap, aout, pv)
+    x1 = x0 - f0 / s
+    for _ in range(SECANT_ITERATIONS):
+        if not (a < x1 < b):
+            return -1.0, 0.0
+        if abs(x1 - x0) < 1e-12 * x1:
+            return x1, s
+        f1 = _g_out(x1, rk, uk, pk, ak, g, r, cp, Ap, aout, pv)
+        if f1 == f0:
+            return -1.0, 0.0
+        s = (f1 - f0) / (x1 - x0)
+        if f0 * f1 < 0.0:                        # a bracket: the Illinois loop from it
+            lo, hi, flo, fhi = (x0, x1, f0, f1) if x0 < x1 else (x1, x0, f1, f0)
+            return _illinois_out(lo, hi, flo, fhi, rk, uk, pk, ak, g, r, cp, Ap, aout, pv), s
+        x0, f0 = x1, f1
+        x1 = x1 - f1 / s
+    return -1.0, 0.0
+
+
+@njit(cache=True, _nrt=False, error_model="numpy")
+def _secant_in(hist, a, b, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv):
+    """_secant_out for _g_in (the inflow residual rises with p)."""
+    p1 = hist[0]
+    p2 = hist[1]
+    s = hist[2]
+    if p1 <= 0.0 or p2 <= 0.0 or not s > 0.0:
+        return -1.0, 0.0
+    x0 = 2.0 * p1 - p2
+    if not (a < x0 < b):
+        return -1.0, 0.0
+    f0 = _g_in(x0, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv)
+    x1 = x0 - f0 / s
+    for _ in range(SECANT_ITERATIONS):
+        if not (a < x1 < b):
+            return -1.0, 0.0
+        if abs(x1 - x0) < 1e-12 * x1:
+            return x1, s
+        f1 = _g_in(x1, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv)
+        if f1 == f0:
+            return -1.0, 0.0
+        s = (f1 - f0) / (x1 - x0)
+        if f0 * f1 < 0.0:
+            lo, hi, flo, fhi = (x0, x1, f0, f1) if x0 < x1 else (x1, x0, f1, f0)
+            return _illinois_in(lo, hi, flo, fhi, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv), s
+        x0, f0 = x1, f1
+        x1 = x1 - f1 / s
+    return -1.0, 0.0
+
+
 @njit(cache=True, _nrt=False, error_model="numpy")
 def _root_out(pf_hist, plo, pw, rk, uk, pk, ak, g, r, cp, Ap, aout, pv):
     """Face pressure of an outflowing end: the root of _g_out in [plo, pw] (the residual falls
@@ -445,6 +579,87 @@ def _root_in(pf_hist, pw, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv):
 
 
 @njit(cache=True, _nrt=False, error_model="numpy")
+def _root_out(pf_hist, plo, pw, rk, uk, pk, ak, g, r, cp, Ap, aout, pv):
+    """Face pressure of an outflowing end and the residual's slope there (0: not known): the
+    root of _g_out in [plo, pw] (the residual falls with p), plo where the orifice cannot take
+    what the pipe delivers even at plo (choked), pw where it takes more than the pipe delivers
+    at pw. First the secant from the end's history (_secant_out); else from the warm bracket:
+    a sign change inside it is the root, otherwise the root lies in the part of [plo, pw]
+    beyond the bracket end whose residual has the root's sign, which bounds the search with
+    that end's residual already known; else from [plo, pw]."""
+    if plo >= pw:
+        return pw, 0.0
+    pf, sl = _secant_out(pf_hist, plo, pw, rk, uk, pk, ak, g, r, cp, Ap, aout, pv)
+    if pf > 0.0:
+        return pf, sl
+    lo, hi = _warm_bracket(pf_hist, plo, pw)
+    if lo > 0.0:
+        flo = _g_out(lo, rk, uk, pk, ak, g, r, cp, Ap, aout, pv)
+        if flo > 0.0:
+            fhi = _g_out(hi, rk, uk, pk, ak, g, r, cp, Ap, aout, pv)
+            sl = (fhi - flo) / (hi - lo)
+            if fhi < 0.0:
+                return _illinois_out(lo, hi, flo, fhi, rk, uk, pk, ak, g, r, cp, Ap, aout, pv), sl
+            if hi >= pw:                 # the residual is >= 0 at pw itself
+                return pw, 0.0
+            ghi = _g_out(pw, rk, uk, pk, ak, g, r, cp, Ap, aout, pv)
+            if ghi >= 0.0:
+                return pw, 0.0
+            return _illinois_out(hi, pw, fhi, ghi, rk, uk, pk, ak, g, r, cp, Ap, aout, pv), (ghi - fhi) / (pw - hi)
+        if lo <= plo:                    # the residual is <= 0 at plo itself
+            return plo, 0.0
+        glo = _g_out(plo, rk, uk, pk, ak, g, r, cp, Ap, aout, pv)
+        if glo <= 0.0:
+            return plo, 0.0
+        return _illinois_out(plo, lo, glo, flo, rk, uk, pk, ak, g, r, cp, Ap, aout, pv), (flo - glo) / (lo - plo)
+    glo = _g_out(plo, rk, uk, pk, ak, g, r, cp, Ap, aout, pv)
+    if glo <= 0.0:
+        return plo, 0.0
+    ghi = _g_out(pw, rk, uk, pk, ak, g, r, cp, Ap, aout, pv)
+    if ghi >= 0.0:
+        return pw, 0.0
+    return _illinois_out(plo, pw, glo, ghi, rk, uk, pk, ak, g, r, cp, Ap, aout, pv), (ghi - glo) / (pw - plo)
+
+
+@njit(cache=True, _nrt=False, error_model="numpy")
+def _root_in(pf_hist, pw, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv):
+    """Face pressure of an inflowing end and the residual's slope there (0: not known): the
+    root of _g_in in [pw, pv] (the residual rises with p), pw or pv where the residual does
+    not change sign; started as _root_out."""
+    pf, sl = _secant_in(pf_hist, pw, pv, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv)
+    if pf > 0.0:
+        return pf, sl
+    lo, hi = _warm_bracket(pf_hist, pw, pv)
+    if lo > 0.0:
+        flo = _g_in(lo, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv)
+        if flo < 0.0:
+            fhi = _g_in(hi, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv)
+            sl = (fhi - flo) / (hi - lo)
+            if fhi > 0.0:
+                return _illinois_in(lo, hi, flo, fhi, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv), sl
+            if hi >= pv:
+                return pv, 0.0
+            ghi = _g_in(pv, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv)
+            if ghi <= 0.0:
+                return pv, 0.0
+            sl = (ghi - fhi) / (pv - hi)
+            return _illinois_in(hi, pv, fhi, ghi, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv), sl
+        if lo <= pw:
+            return pw, 0.0
+        glo = _g_in(pw, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv)
+        if glo >= 0.0:
+            return pw, 0.0
+        return _illinois_in(pw, lo, glo, flo, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv), (flo - glo) / (lo - pw)
+    glo = _g_in(pw, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv)
+    if glo >= 0.0:
+        return pw, 0.0
+    ghi = _g_in(pv, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv)
+    if ghi <= 0.0:
+        return pv, 0.0
+    return _illinois_in(pw, pv, glo, ghi, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv), (ghi - glo) / (pv - pw)
+
+
+@njit(cache=True, _nrt=False, error_model="numpy")
 def end_flux(Wi, dirn, Ap, aout, ain, pv, Tv, rv, gv, cpv, yav, yfv, hv, par, R, cvt, et, F, pf_hist):
     """Flux (x-direction, per unit pipe area) at a pipe end coupled to a 0-D volume.
 
@@ -452,8 +667,9 @@ def end_flux(Wi, dirn, Ap, aout, ain, pv, Tv, rv, gv, cpv, yav, yfv, hv, par, R,
     Ap: pipe face area (m^2); aout/ain: effective orifice areas (m^2) for flow out of
     the pipe into the volume / from the volume into the pipe; volume state p, T, R,
     gamma, cp, composition and specific enthalpy hv (J/kg). F gets the 5 fluxes.
-    pf_hist (2): this end's face pressure (Pa) of the last two steps (0: none), the warm start
-    of the root finder (see _warm_bracket); updated here.
+    pf_hist (NPF): this end's face pressure (Pa) of the last two steps (0: none) and the
+    residual's slope at the last root (0: not known), the warm start of the root finder
+    (_secant_out, _warm_bracket); updated here.
     Returns the mass flow into the volume (kg/s).
     """
     rk = Wi[0]
@@ -467,7 +683,7 @@ def end_flux(Wi, dirn, Ap, aout, ain, pv, Tv, rv, gv, cpv, yav, yfv, hv, par, R,
     yf = Wi[4]
     if aout <= 0.0 and ain <= 0.0:
         pw = _p_wall(rk, uk, pk, ak, g)
-        pf_hist[0] = pf_hist[1] = 0.0
+        pf_hist[0] = pf_hist[1] = pf_hist[2] = 0.0
         F[0] = 0.0
         F[1] = pw
         F[2] = 0.0
@@ -475,7 +691,7 @@ def end_flux(Wi, dirn, Ap, aout, ain, pv, Tv, rv, gv, cpv, yav, yfv, hv, par, R,
         F[4] = 0.0
         return 0.0
     if uk >= ak:  # supersonic outflow: the end state leaves unchanged
-        pf_hist[0] = pf_hist[1] = 0.0
+        pf_hist[0] = pf_hist[1] = pf_hist[2] = 0.0
         m = rk * uk
         e, cv = mix_e_cv(Wi[10], ya, yf, par, cvt, et)
         h0 = e + r * Wi[10] + 0.5 * uk * uk
@@ -491,9 +707,10 @@ def end_flux(Wi, dirn, Ap, aout, ain, pv, Tv, rv, gv, cpv, yav, yfv, hv, par, R,
         as_ = 2.0 / (g + 1.0) * (ak + 0.5 * (g - 1.0) * uk)
         ps = pk * (as_ / ak) ** (2.0 * g / (g - 1.0))
         plo = max(pv, ps)
-        pf = _root_out(pf_hist, plo, pw, rk, uk, pk, ak, g, r, cp, Ap, aout, pv)
+        pf, sl = _root_out(pf_hist, plo, pw, rk, uk, pk, ak, g, r, cp, Ap, aout, pv)
         pf_hist[1] = pf_hist[0]
         pf_hist[0] = pf
+        pf_hist[2] = sl
         rf = _rho_behind(pf, rk, pk, g)
         uf = uk - _fwave(pf, rk, pk, ak, g)
         if uf < 0.0:
@@ -509,9 +726,10 @@ def end_flux(Wi, dirn, Ap, aout, ain, pv, Tv, rv, gv, cpv, yav, yfv, hv, par, R,
         F[4] = dirn * m * yf
         return m * Ap
     if pw < pv and ain > 0.0:
-        pf = _root_in(pf_hist, pw, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv)
+        pf, sl = _root_in(pf_hist, pw, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv)
         pf_hist[1] = pf_hist[0]
         pf_hist[0] = pf
+        pf_hist[2] = sl
         w = _fwave(pf, rk, pk, ak, g) - uk
         if w < 0.0:
             w = 0.0
@@ -527,7 +745,7 @@ def end_flux(Wi, dirn, Ap, aout, ain, pv, Tv, rv, gv, cpv, yav, yfv, hv, par, R,
         F[4] = -dirn * m * yfv
         return -m * Ap
     # no flow possible in the favoured direction (that orifice is shut): wall
-    pf_hist[0] = pf_hist[1] = 0.0
+    pf_hist[0] = pf_hist[1] = pf_hist[2] = 0.0
     F[0] = 0.0
     F[1] = pw
     F[2] = 0.0

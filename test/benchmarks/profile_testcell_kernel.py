@@ -128,31 +128,74 @@ def _gi(c, ai):
 
 
 @njit
+def _secant_evals(hist, a, b, outflow, ao, ai):
+    """Residual evaluations of pipe1d._secant_out / _secant_in (same logic) and whether it
+    found the root (True) or handed over to the bracketed search (False)."""
+    p1, p2, s = hist[0], hist[1], hist[2]
+    ok_sign = s < 0.0 if outflow else s > 0.0
+    if p1 <= 0.0 or p2 <= 0.0 or not ok_sign:
+        return 0, False
+    x0 = 2.0 * p1 - p2
+    if not (a < x0 < b):
+        return 0, False
+    f0 = _go(x0, ao) if outflow else _gi(x0, ai)
+    n = 1
+    x1 = x0 - f0 / s
+    for _ in range(P.SECANT_ITERATIONS):
+        if not (a < x1 < b):
+            return n, False
+        if abs(x1 - x0) < 1e-12 * x1:
+            return n, True
+        f1 = _go(x1, ao) if outflow else _gi(x1, ai)
+        n += 1
+        if f1 == f0:
+            return n, False
+        s = (f1 - f0) / (x1 - x0)
+        if f0 * f1 < 0.0:
+            lo, hi, flo, fhi = (x0, x1, f0, f1) if x0 < x1 else (x1, x0, f1, f0)
+            return n + _loop_evals(lo, hi, flo, fhi, outflow, ao, ai), True
+        x0, f0 = x1, f1
+        x1 = x1 - f1 / s
+    return n, False
+
+
+@njit
 def _evals_out(hist, plo, pw, ao, ai):
     """Residual evaluations of pipe1d._root_out (same logic) and whether its warm bracket was
     available / held the root."""
     if plo >= pw:
         return 0, False, False
+    ns, found = _secant_evals(hist, plo, pw, True, ao, ai)
+    if found:
+        return ns, True, True
+    n0, held = _bracket_evals_out(hist, plo, pw, ao, ai)
+    return ns + n0, ns > 0 or held, held
+
+
+@njit
+def _bracket_evals_out(hist, plo, pw, ao, ai):
+    """Residual evaluations of pipe1d._root_out's bracketed search, and whether its warm
+    bracket held the root."""
     lo, hi = P._warm_bracket(hist, plo, pw)
     if lo > 0.0:
         flo = _go(lo, ao)
         if flo > 0.0:
             fhi = _go(hi, ao)
             if fhi < 0.0:
-                return 2 + _loop_evals(lo, hi, flo, fhi, True, ao, ai), True, True
+                return 2 + _loop_evals(lo, hi, flo, fhi, True, ao, ai), True
             if hi >= pw:
-                return 2, True, False
+                return 2, False
             ghi = _go(pw, ao)
             if ghi >= 0.0:
-                return 3, True, False
-            return 3 + _loop_evals(hi, pw, fhi, ghi, True, ao, ai), True, False
+                return 3, False
+            return 3 + _loop_evals(hi, pw, fhi, ghi, True, ao, ai), False
         if lo <= plo:
-            return 1, True, False
+            return 1, False
         glo = _go(plo, ao)
         if glo <= 0.0:
-            return 2, True, False
-        return 2 + _loop_evals(plo, lo, glo, flo, True, ao, ai), True, False
-    return _cold_out(plo, pw, ao, ai), False, False
+            return 2, False
+        return 2 + _loop_evals(plo, lo, glo, flo, True, ao, ai), False
+    return _cold_out(plo, pw, ao, ai), False
 
 
 @njit
@@ -171,27 +214,37 @@ def _cold_out(plo, pw, ao, ai):
 
 @njit
 def _evals_in(hist, pw, pv, ao, ai):
-    """Residual evaluations of pipe1d._root_in (same logic), warm bracket available / held."""
+    """Residual evaluations of pipe1d._root_in (same logic), warm start used / held."""
+    ns, found = _secant_evals(hist, pw, pv, False, ao, ai)
+    if found:
+        return ns, True, True
+    n0, held = _bracket_evals_in(hist, pw, pv, ao, ai)
+    return ns + n0, ns > 0 or held, held
+
+
+@njit
+def _bracket_evals_in(hist, pw, pv, ao, ai):
+    """Residual evaluations of pipe1d._root_in's bracketed search, warm bracket held."""
     lo, hi = P._warm_bracket(hist, pw, pv)
     if lo > 0.0:
         flo = _gi(lo, ai)
         if flo < 0.0:
             fhi = _gi(hi, ai)
             if fhi > 0.0:
-                return 2 + _loop_evals(lo, hi, flo, fhi, False, ao, ai), True, True
+                return 2 + _loop_evals(lo, hi, flo, fhi, False, ao, ai), True
             if hi >= pv:
-                return 2, True, False
+                return 2, False
             ghi = _gi(pv, ai)
             if ghi <= 0.0:
-                return 3, True, False
-            return 3 + _loop_evals(hi, pv, fhi, ghi, False, ao, ai), True, False
+                return 3, False
+            return 3 + _loop_evals(hi, pv, fhi, ghi, False, ao, ai), False
         if lo <= pw:
-            return 1, True, False
+            return 1, False
         glo = _gi(pw, ai)
         if glo >= 0.0:
-            return 2, True, False
-        return 2 + _loop_evals(pw, lo, glo, flo, False, ao, ai), True, False
-    return _cold_in(pw, pv, ao, ai), False, False
+            return 2, False
+        return 2 + _loop_evals(pw, lo, glo, flo, False, ao, ai), False
+    return _cold_in(pw, pv, ao, ai), False
 
 
 @njit
@@ -487,8 +540,8 @@ def main(argv: list[str]) -> int:
     print(f"| (of pipes_step) cells: MUSCL-Hancock, HLLC, sources | {pc / steps:.0f} | {pc / tot:.1%} | "
           f"{pc / steps / ghz / 1e3:.2f} |")
     print(f"| total | {tot / steps:.0f} | 100% | {tot / steps / ghz / 1e3:.2f} |")
-    names = ["wall (valve shut)", "supersonic", "outflow", "inflow", "no flow", "warm bracket available",
-             "warm bracket holds the root"]
+    names = ["wall (valve shut)", "supersonic", "outflow", "inflow", "no flow", "warm start used (secant or bracket)",
+             "warm start found the root"]
     print("end_flux per step: " + ", ".join(f"{n} {c / steps:.2f}" for n, c in zip(names, cnt[:7])))
     nflow = cnt[2] + cnt[3]
     print(f"residual evaluations per flowing end: {cnt[10] / nflow:.2f} from the full bracket, "

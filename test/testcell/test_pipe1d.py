@@ -211,7 +211,7 @@ def _orifice_pipe_flow(p_a, p_b, frac, t_end=0.08):
         vol[i, :8] = [p, 300.0, 287.0, 1.4, 1.4 * 287 / 0.4, 1.0, 0.0, e + 287 * 300.0]
     aout = np.array([ap, frac * ap])
     ain = aout.copy()
-    end_pf = np.zeros((2, 2))
+    end_pf = np.zeros((2, pipe1d.NPF))
     t = 0.0
     while t < t_end:
         pipe1d.compute_primitives(q, Tc, W, par, R, cvt, et)
@@ -287,8 +287,9 @@ def test_primitives_of_a_nan_cell_are_nan():
 def test_end_solver_warm_start_finds_the_cold_start_root(p_cell, u_cell, p_vol):
     """The pipe-end solver's face pressure does not depend on its warm start: from a history
     near the root, brackets just below and just above it, a wide one cut to the search interval,
-    one off by 10 % and none, the fluxes agree to the root finder's tolerance (outflow and
-    inflow, subsonic and choked orifices)."""
+    one off by 10 % and none, each with good, poor, wrong-sign and no residual slopes (the
+    secant start), the fluxes agree to the root finder's tolerance (outflow and inflow,
+    subsonic and choked orifices)."""
     par, R, cvt, et = gasmix.tables_from_physics(14.5).pack()
     T = 500.0
     rho = p_cell / (287.0 * T)
@@ -299,7 +300,7 @@ def test_end_solver_warm_start_finds_the_cold_start_root(p_cell, u_cell, p_vol):
     r, g = 287.0, (cv + 287.0) / cv
     args = (W[:, 0], 1.0, 1e-3, 4e-4, 3e-4, p_vol, 600.0, r, g, cv + r, 1.0, 0.0, e + r * 600.0, par, R, cvt, et)
     F0 = np.empty(5)
-    h0 = np.zeros(2)
+    h0 = np.zeros(pipe1d.NPF)
     m0 = pipe1d.end_flux(*args, F0, h0)
     pf = h0[0]
     # extrapolated brackets [pf (1 - 3e-5), pf (1 + 1e-5)] and [pf (1 - 1e-6), pf (1 + 1.5e-6)] hold
@@ -309,13 +310,17 @@ def test_end_solver_warm_start_finds_the_cold_start_root(p_cell, u_cell, p_vol):
     hists = ([pf * (1 + 1e-5), pf * (1 + 3e-5)], [pf * (1 + 2.5e-7), pf * (1 + 7.5e-7)],
              [pf * (1 - 2e-3), pf * (1 - 1e-3)], [pf * (1 + 2e-3), pf * (1 + 1e-3)], [pf * 1.01, pf * 1.2],
              [1.1 * pf, 1.05 * pf])
+    # each with the residual slope of the cold start (the secant's first step), 10x and 0.1x
+    # that, the wrong sign, and none
+    s0 = h0[2]
     for hist in hists:
-        F = np.empty(5)
-        h = np.array(hist)
-        m = pipe1d.end_flux(*args, F, h)
-        assert m == pytest.approx(m0, rel=1e-9, abs=1e-12)
-        assert np.allclose(F, F0, rtol=1e-9, atol=1e-9 * np.max(np.abs(F0)))
-        assert h[1] == hist[0] and h[0] == pytest.approx(pf, rel=1e-10)
+        for slope in (s0, 10.0 * s0, 0.1 * s0, -s0, 0.0):
+            F = np.empty(5)
+            h = np.array(hist + [slope])
+            m = pipe1d.end_flux(*args, F, h)
+            assert m == pytest.approx(m0, rel=1e-9, abs=1e-12)
+            assert np.allclose(F, F0, rtol=1e-9, atol=1e-9 * np.max(np.abs(F0)))
+            assert h[1] == hist[0] and h[0] == pytest.approx(pf, rel=1e-10)
 
 
 def test_primitives_refuse_a_record_without_the_scratch_rows():
