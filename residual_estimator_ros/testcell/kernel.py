@@ -32,11 +32,12 @@ it calls allocate nothing and are compiled without reference counting (_nrt=Fals
 small table / gas-property helpers are inline="always". The pipe data are structure-of-arrays
 (W and the sweep scratch one row per quantity), and pipe1d's cell sweeps are loops without
 calls or branches that LLVM vectorises. A step (GM case 8: 334 cells, 32 pipe ends, ~2960
-steps per cycle, ~33 us) is ~43 % the pipe-end / valve boundary solver (pipe1d.end_flux:
-exact wave curve and nozzle, Illinois root finding warm-started from the end's last two
-face pressures; scalar), ~24 % pipe-cell updates (pipe1d.pipes_step: MUSCL-Hancock, HLLC,
-friction and wall heat), ~19 % primitives (pipe1d.compute_primitives: closed-form T(e)),
-~14 % volumes, cylinders, recorder (test/benchmarks/profile_testcell_kernel.py measures it).
+steps per cycle) is ~40 % the pipe-end / valve boundary solver (pipe1d.end_flux: exact
+wave curve and nozzle, secant steps from the end's extrapolated face pressure and last
+residual slope, Illinois on a bracket where they fail; scalar, 3.3 residual evaluations per
+flowing end), ~25 % pipe-cell updates (pipe1d.pipes_step: MUSCL-Hancock, HLLC, friction and
+wall heat), ~21 % primitives (pipe1d.compute_primitives: closed-form T(e)), ~14 % volumes,
+cylinders, recorder (test/benchmarks/profile_testcell_kernel.py measures it).
 """
 
 from __future__ import annotations
