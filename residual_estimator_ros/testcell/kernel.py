@@ -32,11 +32,12 @@ it calls allocate nothing and are compiled without reference counting (_nrt=Fals
 small table / gas-property helpers are inline="always". The pipe data are structure-of-arrays
 (W and the sweep scratch one row per quantity), and pipe1d's cell sweeps are loops without
 calls or branches that LLVM vectorises. A step (GM case 8: 334 cells, 32 pipe ends, ~2960
-steps per cycle, ~33 us) is ~43 % the pipe-end / valve boundary solver (pipe1d.end_flux:
-exact wave curve and nozzle, Illinois root finding warm-started from the end's last two
-face pressures; scalar), ~24 % pipe-cell updates (pipe1d.pipes_step: MUSCL-Hancock, HLLC,
-friction and wall heat), ~19 % primitives (pipe1d.compute_primitives: closed-form T(e)),
-~14 % volumes, cylinders, recorder (test/benchmarks/profile_testcell_kernel.py measures it).
+steps per cycle) is ~40 % the pipe-end / valve boundary solver (pipe1d.end_flux: exact
+wave curve and nozzle, secant steps from the end's extrapolated face pressure and last
+residual slope, Illinois on a bracket where they fail; scalar, 3.3 residual evaluations per
+flowing end), ~25 % pipe-cell updates (pipe1d.pipes_step: MUSCL-Hancock, HLLC, friction and
+wall heat), ~21 % primitives (pipe1d.compute_primitives: closed-form T(e)), ~14 % volumes,
+cylinders, recorder (test/benchmarks/profile_testcell_kernel.py measures it).
 """
 
 from __future__ import annotations
@@ -114,8 +115,9 @@ class PipeState(NamedTuple):
     """Pipe state and per-step work arrays: q (NC, NQ) conserved, Tc (NC) temperature guess,
     W (pipe1d.NW_BUF, NC) primitives (a row per quantity), scr (pipe1d.NSCR, NC) the pipe
     sweeps' scratch, endF (2*npipe, NQ) end fluxes, src (NC, NQ) sources, end_aout/end_ain
-    (2*npipe) orifice areas per pipe end, end_pf (2*npipe, 2) each end's face pressure of the
-    last two steps (the end solver's warm start)."""
+    (2*npipe) orifice areas per pipe end, end_pf (2*npipe, pipe1d.NPF) each end's face pressure
+    of the last two steps and the residual's slope at the last root (the end solver's warm
+    start)."""
 
     q: np.ndarray
     Tc: np.ndarray
