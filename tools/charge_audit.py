@@ -5,7 +5,7 @@ Measurements behind docs/findings/intrinsic_error.md (section of 2026-12-17). Tw
     .venv/bin/python tools/charge_audit.py fit RECORD.npz [--boundary constant|int-trace|both-traces]
                                                  [--no-ht-fit] [--method port-pressure]
     .venv/bin/python tools/charge_audit.py forward --engine gm42_l6 --case 10 --truth shared
-                                                 [--dynamic-head-d-m 0.0373]
+                                                 [--dynamic-head-d-m 0.0373] [--cases-file FILE]
 
 ``fit``: the estimator on a perfect-sensor test-cell record (as ``rgf intrinsic --record-dir``
 writes them); prints one JSON line: error, trapped masses (core at its solution / truth), piston
@@ -34,7 +34,8 @@ from residual_estimator_ros.estimate.estimator import EstimatorConfig, ResidualE
 from residual_estimator_ros.estimate.testcell_bridge import load_record, window_from_record
 from residual_estimator_ros.physics import gas
 from residual_estimator_ros.physics.engine_config import load_engine
-from residual_estimator_ros.physics.heat_transfer import WOSCHNI_C1_GAS_EXCHANGE, cylinder_wall_heat, woschni_h
+from residual_estimator_ros.physics.heat_transfer import (WOSCHNI_C1_CLOSED, WOSCHNI_C1_GAS_EXCHANGE,
+                                                          cylinder_wall_heat, woschni_h)
 
 
 def _work(theta: np.ndarray, p: np.ndarray, v: np.ndarray, a: float, b: float) -> float:
@@ -125,7 +126,7 @@ def forward(args: argparse.Namespace) -> dict:
     from residual_estimator_ros.testcell.sensors import SensorConfig
 
     cell = MultiCylinderEngine.from_config(args.engine, truth=args.truth)
-    op = load_cases(args.engine)[args.case]
+    op = load_cases(args.engine, args.cases_file)[args.case]
     run = cell.run_to_convergence(op, progress=True)
     rec = cell.record(op, n_cycles=1, sensors=SensorConfig.perfect(), run=run)
     w, t = window_from_record(rec, cylinder=0)
@@ -164,7 +165,62 @@ def forward(args: argparse.Namespace) -> dict:
             "airflow_core_over_measured": r.airflow_kg_s / w.airflow_cyl_kg_s,
             "ivc": {"p_kpa": [tr["p_pa"][j_tc] / 1e3, r.p_pa[oc][j_c] / 1e3], "t_k": [tr["t_k"][j_tc], r.t_k[oc][j_c]],
                     "m_mg": [1e6 * tr["m_kg"][j_tc], 1e6 * r.m_kg[oc][j_c]], "order": "test cell, core"},
-            "induction_audit": {"from_deg": a_deg, "test_cell": audit_tc, "core": audit_c}}
+            "induction_audit": {"from_deg": a_deg, "test_cell": audit_tc, "core": audit_c},
+            "states": _states(ev, ivc, th_tc, tr, th_c[oc], {k: getattr(r, k)[oc] for k in ("p_pa", "t_k", "m_kg")}),
+            "nvo_recompression": _recompression_audit(eng, inp, ev, th_tc, tr, th_c[oc],
+                                                      {k: getattr(r, k)[oc] for k in ("p_pa", "t_k", "m_kg")},
+                                                      w.rpm, est.adapter.sim.gas(inp.fuel, inp.afr).C)}
+
+
+def _recompression_audit(eng, inp, ev, th_tc, tr, th_c, tc, rpm, c_gas) -> dict | None:
+    """Closed-valve NVO recompression (EVC + 2 .. IVO - 2 deg, both valves shut): the wall heat
+    each trace implies, Q = -(m du + W) with burned gas (the mass lost to blowby leaves at the
+    gas's own state), against Woschni (closed-period C1, no combustion term) on the same trace."""
+    a, b = ev["evc"] + 2.0, ev["ivo"] - 2.0
+    if b <= a:
+        return None     # positive overlap: no closed recompression
+    def frame(x: float) -> float:
+        return (x + 360.0) % 720.0 - 360.0
+
+    geo = eng.geometry
+    burned = np.array([0.0, 0.0, 1.0])
+    out = {"from_deg": frame(a), "to_deg": frame(b)}
+    for name, th, d in (("test_cell", th_tc, tr), ("core", th_c, tc)):
+        ang = (th % 720.0)
+        s = (ang >= a) & (ang <= b)
+        s_idx = np.nonzero(s)[0]
+        s_idx = s_idx[np.argsort(ang[s_idx])]
+        th_s = ang[s_idx]
+        p, t_k, m = d["p_pa"][s_idx], d["t_k"][s_idx], d["m_kg"][s_idx]
+        v, _, al = geo.arrays(th_s)
+        dt = float(np.median(np.diff(th_s))) / (6.0 * rpm)
+        sp = 2.0 * geo.stroke_m * rpm / 60.0
+        a_head, a_piston = geo.fixed_wall_area_m2
+        q = [cylinder_wall_heat(woschni_h(geo.bore_m, pp, tt, WOSCHNI_C1_CLOSED * sp), tt, aa, inp.t_wall_cyl_k,
+                                a_head, inp.t_wall_head_k, a_piston, inp.t_wall_piston_k)
+             for pp, tt, aa in zip(p, t_k, al)]
+        u = [gas.u_mass(tt, burned, c_gas) for tt in t_k]
+        du = m[-1] * u[-1] - m[0] * u[0] - float(np.trapezoid(u, m))   # = integral of m du
+        work = float(np.trapezoid(p, v))
+        out[name] = {"t_k": [float(t_k[0]), float(t_k[-1])], "m_mg": [1e6 * m[0], 1e6 * m[-1]],
+                     "work_j": work, "q_implied_j": -(du + work), "q_woschni_closed_j": float(np.trapezoid(q, dx=dt))}
+    return out
+
+
+def _states(ev: dict, ivc: float, th_tc: np.ndarray, tr: dict, th_c: np.ndarray, tc: dict) -> dict:
+    """p, T, m of the test cell and the core at the gas-exchange events and TDC (the NVO
+    recompression: EVC, gas-exchange TDC, IVO), angles in the trace frame [-360, 360)."""
+    def frame(x: float) -> float:
+        return (x + 360.0) % 720.0 - 360.0
+
+    out = {}
+    for name, a in (("evc+2", frame(ev["evc"] + 2.0)), ("tdc_gx", -360.0 + 0.5), ("ivo-2", frame(ev["ivo"] - 2.0)),
+                    ("ivc", ivc)):
+        j_tc, j_c = int(np.argmin(abs(th_tc - a))), int(np.argmin(abs(th_c - a)))
+        out[name] = {"deg": a, "p_kpa": [tr["p_pa"][j_tc] / 1e3, tc["p_pa"][j_c] / 1e3],
+                     "t_k": [tr["t_k"][j_tc], tc["t_k"][j_c]], "m_mg": [1e6 * tr["m_kg"][j_tc], 1e6 * tc["m_kg"][j_c]]}
+    out["order"] = "test cell, core"
+    return out
 
 
 def main(argv: list[str]) -> int:
@@ -178,6 +234,7 @@ def main(argv: list[str]) -> int:
     g = sub.add_parser("forward")
     g.add_argument("--engine", default="gm42_l6")
     g.add_argument("--case", required=True)
+    g.add_argument("--cases-file", default=None, help="other case file (YAML), e.g. a development set")
     g.add_argument("--truth", choices=("independent", "shared"), default="shared")
     g.add_argument("--dynamic-head-d-m", type=float, default=0.0)
     args = ap.parse_args(argv)

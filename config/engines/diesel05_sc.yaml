@@ -75,6 +75,9 @@ blowby:
                                # the estimator's nominal, its sensitivity +/-0.02 around it
 input_uncertainty:             # 1-sigma input uncertainties of the published rgf_sigma, own units
   compression_ratio: 0.1       # EC: production tolerance of a known compression ratio
+structural_uncertainty:        # the estimator's structural 1-sigma on this engine (published rgf_sigma)
+  rgf_sigma: 0.0162            # fraction RGF: RMS intrinsic error, perfect inputs, independent truth
+  source: "development set config/devsets/diesel05_sc.yaml (DD1-DD8, 7/8 converged, DD1 not), estimator of branch s6-estacc, 2026-12-18; D1-D8 never set it"
 thermocouple:                  # EC
   bead_diameter_m: 1.5e-3
   bead_density_kg_m3: 8700.0

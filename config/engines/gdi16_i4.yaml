@@ -62,7 +62,13 @@ thermal:
   t_wall_int_port_k: 373.15    # EC
   t_wall_exh_port_k: 673.15    # EC
 imaginary_pipes:
-  intake_volume_m3: 0.12e-3    # EC: port + 100 mm of runner, 39 mm dia
+  intake_volume_m3: 0.34e-3    # EC: the intake runner, plenum to valve (0.30 m, 40 -> 36 mm), the
+                               # volume the core's runner model lives in (as the GM and diesel files
+                               # state theirs). Was 0.12 L, "port + 100 mm of runner", a choice made
+                               # for the mixed imaginary pipe; on the development set
+                               # (config/devsets/gdi16_i4.yaml, 2026-12-18) the bias went +1.17 ->
+                               # +0.56 % RGF (independent truth), +1.39 -> +0.75 % (shared):
+                               # docs/findings/intrinsic_error.md, section "Development sets"
   exhaust_volume_m3: 0.07e-3   # EC: port + 75 mm of runner, 34 mm dia
   h_min_w_m2k: 20.0            # EC
 blowby:
@@ -71,6 +77,9 @@ blowby:
                                # the estimator's nominal, its sensitivity +/-0.02 around it
 input_uncertainty:             # 1-sigma input uncertainties of the published rgf_sigma, own units
   compression_ratio: 0.1       # EC: production tolerance of a known compression ratio
+structural_uncertainty:        # the estimator's structural 1-sigma on this engine (published rgf_sigma)
+  rgf_sigma: 0.0061            # fraction RGF: RMS intrinsic error, perfect inputs, independent truth
+  source: "development set config/devsets/gdi16_i4.yaml (G01-G10, 10/10 converged), estimator of branch s6-estacc, 2026-12-18; the held-out points never set it"
 thermocouple:                  # EC
   bead_diameter_m: 1.5e-3
   bead_density_kg_m3: 8700.0

@@ -103,6 +103,9 @@ blowby:
                                # the estimator's nominal, its sensitivity +/-0.02 around it
 input_uncertainty:             # 1-sigma input uncertainties of the published rgf_sigma, own units
   compression_ratio: 0.1       # EC: production tolerance of a known compression ratio
+structural_uncertainty:        # the estimator's structural 1-sigma on this engine (published rgf_sigma)
+  rgf_sigma: 0.0057            # fraction RGF: RMS intrinsic error, perfect inputs, independent truth
+  source: "decision set config/cases/gm42_l6.yaml (26/26 converged), intake runner of main 6d1f0fb, 2026-12-18; h01-h24 never set it"
 thermocouple:                  # exhaust thermocouple (EC: 1.5 mm exposed junction type K)
   bead_diameter_m: 1.5e-3
   bead_density_kg_m3: 8700.0

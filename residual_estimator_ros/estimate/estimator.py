@@ -161,8 +161,9 @@ class EstimatorConfig:
     compute_sigma: bool = True
     sigmas: dict[str, float] | None = None   # 1-sigma input uncertainties; None = docs/method.md §3 defaults
     # 1-sigma of the method's structural error, fraction RGF, added in quadrature to the input
-    # part (uncertainty.MODEL_STRUCTURE_SIGMA_RGF: from the decision set's intrinsic error)
-    model_structure_sigma_rgf: float = MODEL_STRUCTURE_SIGMA_RGF
+    # part. None = the engine file's own (structural_uncertainty.rgf_sigma, from that engine's
+    # development set), else uncertainty.MODEL_STRUCTURE_SIGMA_RGF (the GM decision set's)
+    model_structure_sigma_rgf: float | None = None
     # an input whose linearised 1-sigma contribution exceeds this (fraction RGF) is re-solved
     # at +/- its 1-sigma (two warm estimates) and the re-solved sensitivity used; inf = never
     sigma_verify_rgf: float = 0.01
@@ -181,7 +182,8 @@ class EstimatorConfig:
         self.resid_mode = parse_option(ResidMode, self.resid_mode, "resid_mode")
         self.pegging = parse_option(Pegging, self.pegging, "pegging")
         plaus.PlausibilityConfig.from_dict(self.plausibility)
-        if not 0.0 <= self.model_structure_sigma_rgf < 1.0:   # also refuses NaN
+        ms = self.model_structure_sigma_rgf
+        if ms is not None and not 0.0 <= ms < 1.0:   # also refuses NaN
             raise ValueError(f"model_structure_sigma_rgf: a 1-sigma fraction RGF in [0, 1), "
                              f"got {self.model_structure_sigma_rgf!r}")
 
@@ -807,11 +809,19 @@ class ResidualEstimator:
                 sens = self._verified_sensitivities(est, sol, sens, sig)
             est.solver_state.sens = sens
             est.rgf_sigma_inputs, est.rgf_sigma_contributions = combine_sigma(sens, sig)
-            ms = self.config.model_structure_sigma_rgf
+            ms = self.model_structure_sigma_rgf()
             est.rgf_sigma_contributions[MODEL_STRUCTURE] = ms
             est.rgf_sigma = total_sigma(est.rgf_sigma_inputs, ms)
         except (_Failure, ValueError) as exc:
             est.status = f"{est.status}; uncertainty not available: {exc}"
+
+    def model_structure_sigma_rgf(self) -> float:
+        """The structural 1-sigma used (fraction RGF): the config's, else the engine file's, else
+        the GM decision set's (uncertainty.MODEL_STRUCTURE_SIGMA_RGF)."""
+        for v in (self.config.model_structure_sigma_rgf, getattr(self.engine, "model_structure_sigma_rgf", None)):
+            if v is not None:
+                return float(v)
+        return MODEL_STRUCTURE_SIGMA_RGF
 
     def _verified_sensitivities(self, est: Estimate, sol: _Solution, sens: dict[str, float],
                                 sig: dict[str, float]) -> dict[str, float]:

@@ -60,6 +60,10 @@ class EngineConfig:
     # 1-sigma input uncertainties stated for this engine (parameter name -> own unit); inputs
     # not named here take estimate.uncertainty's defaults
     input_sigmas: dict[str, float] = field(default_factory=dict)
+    # 1-sigma of the estimator's structural error on this engine, fraction RGF (the RMS
+    # intrinsic error of the engine's own development set; section structural_uncertainty of
+    # the engine file); None = not stated (the estimator then uses the GM decision set's figure)
+    model_structure_sigma_rgf: float | None = None
     raw: dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
 
     # ------------------------------------------------ valve events / phasers
@@ -128,6 +132,22 @@ def _valveset(d: dict[str, Any], side: str, threshold: float, reference: str = "
                     phase_max_deg=float(d.get("phase_max_deg", 0.0)))
 
 
+def _structural_sigma(sec: Any, path: Path) -> float | None:
+    """``structural_uncertainty.rgf_sigma`` of an engine file (fraction RGF), checked; None if absent."""
+    if sec is None:
+        return None
+    if not isinstance(sec, dict) or "rgf_sigma" not in sec:
+        raise ValueError(f"engine file {path}: structural_uncertainty needs rgf_sigma (fraction RGF)")
+    try:
+        v = float(sec["rgf_sigma"])
+    except (TypeError, ValueError):
+        v = float("nan")
+    if not 0.0 <= v < 1.0:   # also refuses NaN
+        raise ValueError(f"engine file {path}: structural_uncertainty.rgf_sigma must be a fraction RGF "
+                         f"in [0, 1), got {sec['rgf_sigma']!r}")
+    return v
+
+
 def load_engine(name_or_path: str | Path) -> EngineConfig:
     """Load an engine by name (config/engines/<name>.yaml) or by file path."""
     p = Path(name_or_path)
@@ -165,6 +185,7 @@ def load_engine(name_or_path: str | Path) -> EngineConfig:
             crankcase_pressure_pa=float(d.get("blowby", {}).get("crankcase_pressure_pa", 1e5)),
             blowby_fraction=float(d.get("blowby", {}).get("nominal_fraction", 0.0)),
             input_sigmas={str(k): float(v) for k, v in (d.get("input_uncertainty") or {}).items()},
+            model_structure_sigma_rgf=_structural_sigma(d.get("structural_uncertainty"), p),
             thermocouple=tc,
             polyc_start_deg=float(d.get("polyc_window", {}).get("start_deg", -90.0)),
             polyc_length_deg=float(d.get("polyc_window", {}).get("length_deg", 30.0)),

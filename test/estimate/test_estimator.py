@@ -78,7 +78,8 @@ def test_uncertainty_shrinks_with_input_uncertainty(engine, windows):
     assert full.converged and 0.0 < full.rgf_sigma < 0.05
     # the published 1-sigma is the inputs' part and the structural part in quadrature
     ms = full.rgf_sigma_contributions["model_structure"]
-    assert ms == EstimatorConfig().model_structure_sigma_rgf > 0.0
+    # the engine file's own structural 1-sigma (structural_uncertainty.rgf_sigma) when stated
+    assert ms == engine.model_structure_sigma_rgf > 0.0
     assert full.rgf_sigma == pytest.approx(math.hypot(full.rgf_sigma_inputs, ms), rel=1e-12)
     inputs = [v for k, v in full.rgf_sigma_contributions.items() if k != "model_structure"]
     assert full.rgf_sigma_inputs == pytest.approx(math.sqrt(sum(v * v for v in inputs)), rel=1e-12)

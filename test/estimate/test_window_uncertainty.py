@@ -80,7 +80,41 @@ def test_total_sigma_and_its_config():
 
     assert total_sigma(0.003, 0.004) == pytest.approx(0.005, rel=1e-12)
     assert total_sigma(0.003, 0.0) == 0.003
-    assert EstimatorConfig().model_structure_sigma_rgf == MODEL_STRUCTURE_SIGMA_RGF
+    assert EstimatorConfig().model_structure_sigma_rgf is None   # None: the engine file's own
     for bad in (-0.01, float("nan"), 1.5):
         with pytest.raises(ValueError, match="model_structure_sigma_rgf"):
             EstimatorConfig(model_structure_sigma_rgf=bad)
+
+
+def test_structural_sigma_per_engine(tmp_path):
+    """Each engine file states its own structural 1-sigma (from its development set); the
+    config overrides it, and an engine without one falls back to the GM decision set's."""
+    import dataclasses
+
+    import yaml
+
+    from residual_estimator_ros.estimate.estimator import EstimatorConfig, ResidualEstimator
+    from residual_estimator_ros.estimate.uncertainty import MODEL_STRUCTURE_SIGMA_RGF
+    from residual_estimator_ros.paths import config_dir
+    from residual_estimator_ros.physics.engine_config import load_engine
+
+    sig = {}
+    for name in ("gm42_l6", "diesel05_sc", "gdi16_i4"):
+        eng = load_engine(name)
+        raw = eng.raw["structural_uncertainty"]
+        assert eng.model_structure_sigma_rgf == raw["rgf_sigma"] and 0.0 < eng.model_structure_sigma_rgf < 0.05
+        assert raw["source"]   # the file names the set and the run it was measured on
+        assert ResidualEstimator(eng).model_structure_sigma_rgf() == eng.model_structure_sigma_rgf
+        sig[name] = eng.model_structure_sigma_rgf
+    assert sig["gm42_l6"] == MODEL_STRUCTURE_SIGMA_RGF   # the GM figure is also the fallback
+    eng = load_engine("gdi16_i4")
+    assert ResidualEstimator(eng, EstimatorConfig(model_structure_sigma_rgf=0.02)).model_structure_sigma_rgf() == 0.02
+    assert ResidualEstimator(dataclasses.replace(eng, model_structure_sigma_rgf=None)).model_structure_sigma_rgf() \
+        == MODEL_STRUCTURE_SIGMA_RGF
+    d = yaml.safe_load((config_dir() / "engines" / "gdi16_i4.yaml").read_text())
+    for bad in ({"rgf_sigma": -0.01}, {"rgf_sigma": "x"}, {"source": "no value"}, 0.01):
+        d["structural_uncertainty"] = bad
+        p = tmp_path / "bad.yaml"
+        p.write_text(yaml.safe_dump(d))
+        with pytest.raises(ValueError, match="structural_uncertainty"):
+            load_engine(p)
