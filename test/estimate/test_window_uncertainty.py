@@ -76,7 +76,7 @@ def test_random_input_errors_follow_their_sigmas():
 
 def test_total_sigma_and_its_config():
     from residual_estimator_ros.estimate.estimator import EstimatorConfig
-    from residual_estimator_ros.estimate.uncertainty import MODEL_STRUCTURE_SIGMA_RGF, total_sigma
+    from residual_estimator_ros.estimate.uncertainty import total_sigma
 
     assert total_sigma(0.003, 0.004) == pytest.approx(0.005, rel=1e-12)
     assert total_sigma(0.003, 0.0) == 0.003
