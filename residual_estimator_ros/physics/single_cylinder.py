@@ -79,7 +79,7 @@ import numpy as np
 from . import cylinder_kernel as K
 from .combustion import Wiebe
 from .engine_config import EngineConfig, load_engine
-from .heat_transfer import pipe_h, woschni_bore_factor
+from .heat_transfer import WOSCHNI_C1_CLOSED, WOSCHNI_C1_GAS_EXCHANGE, pipe_h, woschni_bore_factor
 from .gas import AIR, BURNED, FUEL, GasModel, R_mass, T_from_h, cp_mass, h_mass, stream_h
 from .polytropic import polytropic_exponent
 from .thermocouple import thermocouple_reading
@@ -88,6 +88,13 @@ from .thermocouple import thermocouple_reading
 # inertia (chosen on the 26 GM cases, both truths: docs/findings/intrinsic_error.md, 2026-12-17 runner)
 INT_RUNNER_CELLS = 6
 INT_RUNNER_INERTIA = True
+# default of SimInputs.woschni_c1_by_period: False = Woschni's C1 by the valves' state (2.28
+# whenever both valves are shut, so also in a closed NVO recompression). True = by the cycle's
+# period as Woschni defined it (gas exchange EVO -> IVC: 6.18) and as the test cell does it:
+# measured 2026-12-18 (docs/findings/intrinsic_error.md, "Development sets"), it helps the
+# diesel's NVO points by +0.3..+0.4 % RGF but moves the GM NVO cases 23-26 positive (26: -0.06
+# -> +1.72 %), so the GM decision set's RMS 0.57 -> 0.67 %: not adopted
+WOSCHNI_C1_BY_PERIOD = False
 RESID_MODES = ("none", "a_intake_backflow", "a_nvo", "a_late_evc", "b", "c", "bc")
 
 
@@ -158,6 +165,10 @@ class SimInputs:
     # column's mass flow, a state); needs int_runner_cells >= 2; None = INT_RUNNER_INERTIA
     # where there are >= 2 cells, else off
     int_runner_inertia: bool | None = None
+    # Woschni C1 by the cycle's period (True: gas exchange EVO -> IVC, valves open or not) or
+    # by the valves' state (False: 2.28 whenever both valves are shut, so also in an NVO
+    # recompression); None = WOSCHNI_C1_BY_PERIOD
+    woschni_c1_by_period: bool | None = None
 
 
 @dataclass
@@ -310,7 +321,6 @@ class SingleCylinderSim:
                 prof[row] = pb
                 prof[drow] = np.gradient(pb, th)
         open_any = (aif > 0) | (aef > 0)
-        prof[K.P_C1] = np.where(open_any, 6.18, 2.28)
         prof[K.P_CLOSED] = (~open_any).astype(float)
         # IVC: the intake valve's closing (lift -> 0) on the compression side
         closing = np.nonzero((aif[:-1] > 0) & (aif[1:] == 0))[0] + 1
@@ -320,6 +330,10 @@ class SingleCylinderSim:
         idx_ivc = int(closing[-1])
         ex_open = np.nonzero((aef[:-1] == 0) & (aef[1:] > 0) & (th[1:] > 0.0))[0] + 1
         idx_evo = int(ex_open[0]) if ex_open.size else self.n
+        by_period = WOSCHNI_C1_BY_PERIOD if inp.woschni_c1_by_period is None else inp.woschni_c1_by_period
+        high_pressure = (np.arange(self.n + 1) >= idx_ivc) & (np.arange(self.n + 1) < idx_evo)
+        prof[K.P_C1] = np.where(high_pressure if by_period else ~open_any,
+                                WOSCHNI_C1_CLOSED, WOSCHNI_C1_GAS_EXCHANGE)
         # Wiebe
         if inp.ca10_deg is not None:
             wb = Wiebe.from_ca10_50_90(inp.ca10_deg, inp.ca50_deg, inp.ca10_deg + inp.burn_10_90_deg)

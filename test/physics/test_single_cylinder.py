@@ -373,3 +373,45 @@ def test_thermocouple_gas_cools_to_the_wall_between_pulses():
     # no heat transfer or no empty store: unchanged
     np.testing.assert_array_equal(_tc_gas_between_pulses(t_gas, empty, rho, cp, tw, 0.0, d, dt), t_gas)
     np.testing.assert_array_equal(_tc_gas_between_pulses(t_gas, np.zeros(n, bool), rho, cp, tw, h, d, dt), t_gas)
+
+
+def test_woschni_c1_by_period_in_nvo_recompression():
+    """woschni_c1_by_period: C1 by the cycle's period (gas exchange EVO -> IVC: 6.18, high
+    pressure IVC -> EVO: 2.28) gives a closed NVO recompression the gas-exchange value; the
+    default valve-state rule gives it 2.28. With positive overlap both are the same profile."""
+    import dataclasses
+
+    from residual_estimator_ros.physics.heat_transfer import WOSCHNI_C1_CLOSED, WOSCHNI_C1_GAS_EXCHANGE
+
+    e = load_engine("diesel05_sc")
+    s = SingleCylinderSim(e, 0.5)
+    inp = s.default_inputs(rpm=1500, p_int_pa=1.1e5, p_exh_pa=1.2e5, exhaust_phase_deg=-64.0, afr=40.0,
+                           ca50_deg=8.0, burn_10_90_deg=25.0)
+    assert inp.woschni_c1_by_period is None   # default: the valve-state rule (not adopted, see the module)
+    old = dataclasses.replace(inp, woschni_c1_by_period=False)
+    inp = dataclasses.replace(inp, woschni_c1_by_period=True)
+    prof, _, _ = s._setup(s._resolve(inp))
+    prof_old, _, _ = s._setup(s._resolve(old))
+    th = s.theta
+    shut = prof[K.P_CLOSED] > 0
+    nvo = shut & (th > 180.0)              # both valves shut before gas-exchange TDC: the NVO recompression
+    main = shut & (th > -180.0) & (th < 90.0)   # compression and combustion
+    assert nvo.sum() > 20 and main.sum() > 100
+    assert np.all(prof[K.P_C1][nvo] == WOSCHNI_C1_GAS_EXCHANGE)
+    assert np.all(prof_old[K.P_C1][nvo] == WOSCHNI_C1_CLOSED)
+    assert np.all(prof[K.P_C1][main] == WOSCHNI_C1_CLOSED) and np.all(prof_old[K.P_C1][main] == WOSCHNI_C1_CLOSED)
+    # the recompression loses more heat: a cooler retained charge, and the first law still closes
+    new_r, old_r = s.run(inp, tol=1e-8, max_cycles=80), s.run(old, tol=1e-8, max_cycles=80)
+    j = np.argmin(abs(new_r.theta_deg - 355.0))
+    assert new_r.t_k[j] < old_r.t_k[j] - 5.0
+    b = new_r.balance
+    res = b["du_cyl_j"] - (b["h_cyl_in_j"] - b["h_cyl_out_j"] - float(np.trapezoid(new_r.p_pa, new_r.v_m3))
+                           - b["q_wall_cyl_j"])
+    assert abs(res) < 1e-3 * b["fuel_energy_j"]
+    # positive overlap (GM case 8): the valves are open exactly from EVO to IVC, one profile
+    g = load_engine("gm42_l6")
+    sg = SingleCylinderSim(g, 0.5)
+    i8 = case_inputs(sg, g, 308, 443, 0.90, 1400)
+    p8, _, _ = sg._setup(sg._resolve(i8))
+    p8_old, _, _ = sg._setup(sg._resolve(dataclasses.replace(i8, woschni_c1_by_period=False)))
+    assert np.array_equal(p8[K.P_C1], p8_old[K.P_C1])
