@@ -21,7 +21,9 @@ chamber volume), not the study's +/-1.0. The engine file overrides any of them i
 ``input_uncertainty:`` section (parameter name -> 1-sigma in the parameter's unit).
 
 The published 1-sigma adds, in quadrature, the method's own structural error: what the
-estimator misses with perfect inputs (``MODEL_STRUCTURE_SIGMA_RGF``). Without it the 1-sigma
+estimator misses with perfect inputs, per engine (the engine file's
+``structural_uncertainty.rgf_sigma``, measured on that engine's decision or development set;
+``MODEL_STRUCTURE_SIGMA_RGF``, the GM figure, for an engine file without one). Without it the 1-sigma
 only says how far the inputs can move the estimate, and far fewer than 68 % of the errors
 fell inside it on the held-out points.
 """
@@ -183,10 +185,12 @@ def apply_perturbation(window, model: dict[str, float], name: str, delta: float)
     return window, m
 
 
-# 1-sigma of the estimator's structural error, fraction RGF. Estimated on the fit/decision set
-# only: the RMS intrinsic error (perfect inputs) over the 26 GM paper cases, independent truth
+# 1-sigma of the estimator's structural error, fraction RGF, for an engine file that states no
+# structural_uncertainty of its own. Estimated on the GM fit/decision set only: the RMS
+# intrinsic error (perfect inputs) over the 26 GM paper cases, independent truth
 # (docs/results/intrinsic_gm42_l6.json; 0.0102 with the mixed intake pipe, 0.0057 with the
-# intake runner of 2026-12-17). The held-out sets check it (coverage), never set it.
+# intake runner of 2026-12-17; config/engines/gm42_l6.yaml states the same). The held-out sets
+# check it (coverage), never set it.
 MODEL_STRUCTURE_SIGMA_RGF = 0.0057
 MODEL_STRUCTURE = "model_structure"   # its key in Estimate.rgf_sigma_contributions
 
