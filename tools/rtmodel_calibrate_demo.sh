@@ -11,7 +11,7 @@
 #   fit          gm42_l6_tc_fit*.jsonl (seeds 1303, 1305, 1306, 1307, 1308) + the demo-region box (seed 1404)
 #   validation   gm42_l6_tc_validation.jsonl (seed 1202): every choice (term set, form, ridge, cutoff,
 #                speed bandwidth of the local fit, correction table, domain rule)
-#   test         gm42_l6_tc_test.jsonl (seed 1101): only reported
+#   test         gm42_l6_tc_test.jsonl (seed 1101), gm42_l6_tc_test_b.jsonl (seed 1109): only reported
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PY=${PY:-.venv/bin/python}
@@ -24,6 +24,7 @@ if [ "${MAP:-0}" = 1 ]; then
   W="--source testcell --backend ${BACKEND:-process} --workers ${WORKERS:-1}"
   $R map --grid $G $W --heldout "${N_VAL:-120}" --seed 1202 --out $M/gm42_l6_tc_validation.jsonl
   $R map --grid $G $W --heldout "${N_TEST:-40}" --seed 1101 --out $M/gm42_l6_tc_test.jsonl
+  $R map --grid $G $W --heldout "${N_TEST_B:-120}" --seed 1109 --out $M/gm42_l6_tc_test_b.jsonl
   $R map --grid $D $W --heldout "${N_DEMO:-16}" --seed 1404 --out $M/gm42_l6_tc_fit_demo_region.jsonl
   $R map --grid $G $W --heldout "${N_FIT:-400}" --seed 1303 --out $M/gm42_l6_tc_fit.jsonl
   $R map --grid $G $W --heldout "${N_FIT_D:-600}" --seed 1307 --out $M/gm42_l6_tc_fit_d.jsonl
