@@ -17,6 +17,18 @@ def wait_for(pred: Callable[[], bool], spin_once: Callable[[], None], timeout_s:
         spin_once()
 
 
+def spin_nodes(executor, *nodes) -> Callable[[], None]:
+    """Add nodes to an executor; return its short spin_once for wait_for."""
+    for n in nodes:
+        executor.add_node(n)
+    return lambda: executor.spin_once(timeout_sec=0.05)
+
+
+def wait_discovered(spin_once: Callable[[], None], *publishers) -> None:
+    """Wait until every publisher has at least one subscription (DDS discovery done)."""
+    wait_for(lambda: all(p.get_subscription_count() >= 1 for p in publishers), spin_once, what="discovery")
+
+
 class Collector:
     """Subscribes a topic and keeps every message."""
 

@@ -8,7 +8,7 @@ from residual_estimator_ros.nodes.common import DIAGNOSTICS, ESTIMATE, WINDOW, d
 from residual_estimator_ros.nodes.convert import to_msg
 from residual_estimator_ros.window.builder import EnsembleWindow
 
-from helpers.rosutil import Collector, diag_values, wait_for
+from helpers.rosutil import Collector, diag_values, spin_nodes, wait_discovered, wait_for
 
 pytestmark = pytest.mark.ros
 
@@ -32,12 +32,9 @@ def test_estimator_node(ros_context):
     est = Collector(feeder, ResidualEstimate, ESTIMATE)
     diags = Collector(feeder, DiagnosticArray, DIAGNOSTICS)
     ex = MultiThreadedExecutor(4, context=ros_context)
-    ex.add_node(node)
-    ex.add_node(feeder)
-    spin = lambda: ex.spin_once(timeout_sec=0.05)  # noqa: E731
+    spin = spin_nodes(ex, node, feeder)
     try:
-        wait_for(lambda: pub.get_subscription_count() >= 1 and node.pub.get_subscription_count() >= 1, spin,
-                 what="discovery")
+        wait_discovered(spin, pub, node.pub)
         rejected = EnsembleWindow(first_cycle=11, last_cycle=20, n_cycles=10, ok=False,
                                   status="operating_point_change: cycles 11..20: intake cam phase moved 4.00 deg")
         pub.publish(to_msg(rejected, frame_id="cell", stamp_ns=0))

@@ -10,7 +10,7 @@ import pytest
 from residual_estimator_ros.nodes.common import AVERAGES, REALTIME, ExecutorKind, data_qos, make_executor
 from residual_estimator_ros.nodes.convert import to_msg
 
-from helpers.rosutil import Collector, tiny_rtmodel, wait_for
+from helpers.rosutil import Collector, spin_nodes, tiny_rtmodel, wait_discovered, wait_for
 from helpers.synth import averages
 
 pytestmark = pytest.mark.ros
@@ -30,12 +30,9 @@ def test_realtime_message_names_the_clamped_inputs(ros_context, kind):
     pub = feeder.create_publisher(CycleAverages, AVERAGES, data_qos(50))
     rts = Collector(feeder, RealTimeRgf, REALTIME)
     ex = make_executor(kind, ros_context)
-    ex.add_node(node)
-    ex.add_node(feeder)
-    spin = lambda: ex.spin_once(timeout_sec=0.05)  # noqa: E731
+    spin = spin_nodes(ex, node, feeder)
     try:
-        wait_for(lambda: pub.get_subscription_count() >= 1 and node.pub.get_subscription_count() >= 1, spin,
-                 what="discovery")
+        wait_discovered(spin, pub, node.pub)
         cases = {1: averages(1),                                     # in range
                  2: averages(2, rpm=2500.0),                         # speed above the calibrated range
                  3: averages(3, map_pa=1.5e4, intake_phase=-5.0),    # MAP and intake phase below

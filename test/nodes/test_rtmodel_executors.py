@@ -17,7 +17,7 @@ from residual_estimator_ros.nodes.common import (AVERAGES, DIAGNOSTICS, REALTIME
                                                  data_qos, make_executor)
 from residual_estimator_ros.nodes.convert import to_msg
 
-from helpers.rosutil import Collector, tiny_rtmodel, wait_for
+from helpers.rosutil import Collector, spin_nodes, tiny_rtmodel, wait_discovered, wait_for
 from helpers.synth import averages
 
 KINDS = list(ExecutorKind)
@@ -71,12 +71,9 @@ def test_each_executor_delivers_realtime_for_averages(ros_context, kind):
     rts = Collector(feeder, RealTimeRgf, REALTIME)
     diags = Collector(feeder, DiagnosticArray, DIAGNOSTICS)
     ex = make_executor(kind, ros_context)
-    ex.add_node(node)
-    ex.add_node(feeder)
-    spin = lambda: ex.spin_once(timeout_sec=0.05)  # noqa: E731
+    spin = spin_nodes(ex, node, feeder)
     try:
-        wait_for(lambda: pub.get_subscription_count() >= 1 and node.pub.get_subscription_count() >= 1, spin,
-                 what="discovery")
+        wait_discovered(spin, pub, node.pub)
         for c in range(1, 6):
             pub.publish(to_msg(averages(c), frame_id="cell", stamp_ns=time.time_ns()))
             wait_for(lambda c=c: any(r.cycle == c for r in rts.msgs), spin, what=f"realtime cycle {c}")
