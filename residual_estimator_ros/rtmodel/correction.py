@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from .fit import FitData, error_stats
-from .forms import fit_weights, get_form, to_fit_space
+from .forms import basis, fit_weights, get_form, to_fit_space
 from .model import RtModel
 
 
@@ -34,9 +34,13 @@ class CorrectionSpec:
     n_exhaust: int = 3
     smooth: float = 1.0  # weight of neighbour differences, relative to the data (dimensionless)
     ridge: float = 1e-2  # weight of the offsets themselves (towards the uncorrected model), relative
+    # which coefficients get a coarse offset table: (0,) the constant term; (0, 1) also the trapped-gas
+    # term A1 (basis g1 = Pe/Pi in the flow forms), i.e. a local correction that changes with the pressures
+    coefficients: tuple[int, ...] = (0,)
 
     def label(self) -> str:
-        return f"{self.n_rpm}x{self.n_intake}x{self.n_exhaust}/smooth {self.smooth:g}/ridge {self.ridge:g}"
+        base = f"{self.n_rpm}x{self.n_intake}x{self.n_exhaust}/smooth {self.smooth:g}/ridge {self.ridge:g}"
+        return base if self.coefficients == (0,) else base + "/on " + "+".join(f"A{c}" for c in self.coefficients)
 
 
 def _hat_weights(x: np.ndarray, nodes: np.ndarray) -> np.ndarray:
@@ -73,6 +77,9 @@ def fit_correction(model: RtModel, data: FitData, spec: CorrectionSpec) -> RtMod
     """Copy of the table model with the coarse correction (fitted to ``data``) added to its A0."""
     if min(spec.n_rpm, spec.n_intake, spec.n_exhaust) < 2 or spec.smooth < 0 or spec.ridge <= 0:
         raise ValueError(f"correction: needs >= 2 nodes per axis, smooth >= 0 and ridge > 0 ({spec})")
+    coefs = spec.coefficients
+    if not coefs or len(set(coefs)) != len(coefs) or not set(coefs) <= {0, 1, 2}:
+        raise ValueError(f"correction: coefficients must be distinct indices of A0..A2, not {coefs}")
     f = get_form(model.form)
     axes = [np.linspace(a[0], a[-1], n) for a, n in ((model.rpm, spec.n_rpm), (model.intake_phase_deg,
                                                                               spec.n_intake),
@@ -84,31 +91,44 @@ def fit_correction(model: RtModel, data: FitData, spec: CorrectionSpec) -> RtMod
     r = to_fit_space(f, data.rgf) - to_fit_space(f, pred)
     sw = np.sqrt(fit_weights(f, data.rgf))
     w = _trilinear(axes, data.rpm, data.intake_phase_deg, data.exhaust_phase_deg)
-    n = len(data)
-    d = _differences(tuple(a.size for a in axes))
-    m = np.vstack([w * sw[:, None], math.sqrt(spec.smooth * n / max(d.shape[0], 1)) * d,
-                   math.sqrt(spec.ridge * n / w.shape[1]) * np.eye(w.shape[1])])
-    y = np.concatenate([r * sw, np.zeros(d.shape[0] + w.shape[1])])
-    c, *_ = np.linalg.lstsq(m, y, rcond=None)
+    g = basis(f, data.p_int_pa, data.p_exh_pa)
+    # an offset table per corrected coefficient c, seen at a point through the form's basis g_c; each
+    # block scaled by its basis' rms so that one smoothing and ridge weight fit every block
+    gs = [float(np.sqrt(np.mean(g[:, c] ** 2))) or 1.0 for c in coefs]
+    wc = np.hstack([w * (g[:, [c]] / s_c) for c, s_c in zip(coefs, gs)])
+    n, nb = len(data), len(coefs)
+    d1 = _differences(tuple(a.size for a in axes))
+    d = np.kron(np.eye(nb), d1)
+    m = np.vstack([wc * sw[:, None], math.sqrt(spec.smooth * n / max(d1.shape[0], 1)) * d,
+                   math.sqrt(spec.ridge * n / w.shape[1]) * np.eye(wc.shape[1])])
+    y = np.concatenate([r * sw, np.zeros(d.shape[0] + wc.shape[1])])
+    sol, *_ = np.linalg.lstsq(m, y, rcond=None)
+    cs = [sol[k * w.shape[1]:(k + 1) * w.shape[1]] / s_c for k, s_c in enumerate(gs)]
     rr, ii, ee = np.meshgrid(model.rpm, model.intake_phase_deg, model.exhaust_phase_deg, indexing="ij")
-    delta = (_trilinear(axes, rr.ravel(), ii.ravel(), ee.ravel()) @ c).reshape(rr.shape)
+    wn = _trilinear(axes, rr.ravel(), ii.ravel(), ee.ravel())
     coef = model.coef.copy()
-    coef[..., 0] += delta
+    for c, off in zip(coefs, cs):
+        coef[..., c] += (wn @ off).reshape(rr.shape)
     out = RtModel(form=model.form, rpm=model.rpm, intake_phase_deg=model.intake_phase_deg,
                   exhaust_phase_deg=model.exhaust_phase_deg, coef=coef, p_int_range_pa=model.p_int_range_pa,
                   p_exh_range_pa=model.p_exh_range_pa, engine=model.engine, provenance=dict(model.provenance),
                   p_int_min_pa=model.p_int_min_pa)
     pred2, _ok = out.evaluate_many(data.rpm, data.intake_phase_deg, data.exhaust_phase_deg, data.p_int_pa,
                                    data.p_exh_pa)
-    out.provenance["correction"] = correction_summary(spec, axes, c, pred - data.rgf, pred2 - data.rgf)
+    out.provenance["correction"] = correction_summary(spec, axes, cs, pred - data.rgf, pred2 - data.rgf)
     out.calibration_id = f"{model.engine or 'engine'}-{model.form}-{out.content_hash()}"
     return out
 
 
-def correction_summary(spec: CorrectionSpec, axes: list[np.ndarray], c: np.ndarray, err_before: np.ndarray,
+def correction_summary(spec: CorrectionSpec, axes: list[np.ndarray], cs: list[np.ndarray], err_before: np.ndarray,
                        err_after: np.ndarray) -> dict[str, Any]:
-    return {"spec": spec.label(), "axes": [a.tolist() for a in axes], "offsets_fit_space": c.tolist(),
-            "added_to": "A0 of every table node (trilinear in the coarse grid)",
+    if spec.coefficients == (0,):  # the layout of the calibrations made before offsets on A1/A2 existed
+        offsets, added = cs[0].tolist(), "A0 of every table node (trilinear in the coarse grid)"
+    else:
+        offsets = {f"A{c}": o.tolist() for c, o in zip(spec.coefficients, cs)}
+        added = ", ".join(f"A{c}" for c in spec.coefficients) + " of every table node (trilinear in the coarse grid)"
+    return {"spec": spec.label(), "axes": [a.tolist() for a in axes], "offsets_fit_space": offsets,
+            "added_to": added,
             "in_sample_before": error_stats(err_before), "in_sample_after": error_stats(err_after)}
 
 

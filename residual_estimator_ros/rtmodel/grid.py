@@ -46,6 +46,9 @@ class MapGrid:
     p_exh_pa: list[float]
     engine: str = "gm42_l6"
     extra: dict[str, Any] = field(default_factory=dict)  # source options (e.g. NMEP, AFR), passed through
+    # random points only: keep a draw when its threshold valve overlap (IVO before + EVC after TDC, crank
+    # deg, rtmodel.report.valve_overlap_deg) is in [lo, hi], a sub-region of the box that is not a box
+    overlap_deg: list[float] | None = None
 
     def __post_init__(self) -> None:
         for name in ("rpm", "intake_phase_deg", "exhaust_phase_deg", "p_int_pa", "p_exh_pa"):
@@ -57,6 +60,11 @@ class MapGrid:
             setattr(self, name, vals)
         if min(self.p_int_pa) <= 0 or min(self.p_exh_pa) <= 0 or min(self.rpm) <= 0:
             raise ValueError("mapping grid: speeds and pressures must be positive")
+        if self.overlap_deg is not None:
+            ov = [float(v) for v in self.overlap_deg]
+            if len(ov) != 2 or not ov[0] < ov[1] or not all(np.isfinite(ov)):
+                raise ValueError(f"mapping grid: overlap_deg must be [lo, hi] with lo < hi, got {self.overlap_deg}")
+            self.overlap_deg = ov
 
     def points(self) -> list[MapPoint]:
         """All grid points, speed outermost."""
@@ -72,12 +80,23 @@ class MapGrid:
 
         Speed is uniform between the grid's extreme speeds (or one of the grid
         speeds when ``on_speeds``); phases and P_int uniform in their ranges;
-        P_exh uniform in its range (a single value if the grid has one).
+        P_exh uniform in its range (a single value if the grid has one). With
+        ``overlap_deg`` a draw outside that valve-overlap range is discarded (the
+        next draw is taken), so the points are uniform in the rest of the box.
         """
         rng = np.random.default_rng(seed)
         pts: list[MapPoint] = []
         node_keys = {p.key() for p in self.points()}
+        draws = 0
+        gear = None
+        if self.overlap_deg is not None:
+            from .overlap import ValveGear
+
+            gear = ValveGear(self.engine)
         while len(pts) < n:
+            draws += 1
+            if self.overlap_deg is not None and draws > 1000 * (n + 1):
+                raise ValueError(f"mapping grid: no draws inside overlap_deg {self.overlap_deg} (after {draws})")
             rpm = (float(rng.choice(self.rpm)) if on_speeds
                    else float(rng.uniform(self.rpm[0], self.rpm[-1])))
             p = MapPoint(
@@ -87,12 +106,21 @@ class MapGrid:
                 float(rng.uniform(self.p_int_pa[0], self.p_int_pa[-1])),
                 float(rng.uniform(self.p_exh_pa[0], self.p_exh_pa[-1])),
             )
-            if p.key() not in node_keys:
+            if p.key() not in node_keys and (gear is None or self._overlap_ok(gear, p)):
                 pts.append(p)
         return pts
 
+    def _overlap_ok(self, gear, p: MapPoint) -> bool:
+        """Threshold valve overlap of the point inside ``overlap_deg`` (as rtmodel.report.valve_overlap_deg)."""
+        ph = gear.at(p.intake_phase_deg, p.exhaust_phase_deg)
+        lo, hi = self.overlap_deg or (-np.inf, np.inf)
+        return lo <= ph.ivo_btdc_deg + ph.evc_atdc_deg <= hi
+
     def to_dict(self) -> dict[str, Any]:
-        return asdict(self)
+        d = asdict(self)
+        if self.overlap_deg is None:  # grids without it keep their earlier provenance layout
+            d.pop("overlap_deg")
+        return d
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> "MapGrid":
@@ -103,7 +131,8 @@ class MapGrid:
                 if f"{name}_pa" in d:
                     raise ValueError(f"give {name}_pa or {name}_bar, not both")
                 d[f"{name}_pa"] = [float(v) * 1e5 for v in d.pop(f"{name}_bar")]
-        known = {"rpm", "intake_phase_deg", "exhaust_phase_deg", "p_int_pa", "p_exh_pa", "engine", "extra"}
+        known = {"rpm", "intake_phase_deg", "exhaust_phase_deg", "p_int_pa", "p_exh_pa", "engine", "extra",
+                 "overlap_deg"}
         unknown = set(d) - known
         if unknown:
             raise ValueError(f"mapping grid: unknown keys {sorted(unknown)}")

@@ -56,8 +56,32 @@ def test_correction_of_a_model_without_bias_changes_nothing_and_is_pulled_to_zer
     assert d0 > 0.07 and d_far < 0.1 * d0
 
 
+def test_correction_on_a1_follows_a_bias_that_scales_with_the_pressure_ratio():
+    """A regional error that grows with Pe/Pi (a trapped-gas term the tables lack): an offset table on
+    A0 alone can only shift it by its mean, one on A0 and A1 (basis Pe/Pi) removes it at all pressures."""
+    base = random_model("flow", seed=7, n=(5, 9, 9))
+
+    def with_bias(d: FitData) -> FitData:
+        extra = 0.015 * (d.intake_phase_deg / 40.0) * (d.p_exh_pa / d.p_int_pa - 1.0)
+        return FitData(d.rpm, d.intake_phase_deg, d.exhaust_phase_deg, d.p_int_pa, d.p_exh_pa, d.rgf + extra, d.keys)
+
+    fit, val = with_bias(_points(base, 500, 11)), with_bias(_points(base, 300, 12))
+    a0 = fit_correction(base, fit, CorrectionSpec(3, 3, 3, smooth=0.01, ridge=1e-4))
+    a01 = fit_correction(base, fit, CorrectionSpec(3, 3, 3, smooth=0.01, ridge=1e-4, coefficients=(0, 1)))
+    before, r0, r01 = _rms(base, val), _rms(a0, val), _rms(a01, val)
+    assert before > 0.005 and r0 > 0.25 * before and r01 < 0.1 * before
+    assert np.array_equal(a01.coef[..., 2], base.coef[..., 2])
+    assert not np.array_equal(a01.coef[..., 1], base.coef[..., 1])
+    c = a01.provenance["correction"]
+    assert set(c["offsets_fit_space"]) == {"A0", "A1"} and c["spec"].endswith("/on A0+A1")
+    # the A0-only spec keeps the layout (and so the ids) of the calibrations made before the option
+    assert isinstance(a0.provenance["correction"]["offsets_fit_space"], list)
+
+
 @pytest.mark.parametrize("spec", [CorrectionSpec(1, 3, 3), CorrectionSpec(3, 3, 3, smooth=-1.0),
-                                  CorrectionSpec(3, 3, 3, ridge=0.0)])
+                                  CorrectionSpec(3, 3, 3, ridge=0.0), CorrectionSpec(3, 3, 3, coefficients=()),
+                                  CorrectionSpec(3, 3, 3, coefficients=(0, 0)),
+                                  CorrectionSpec(3, 3, 3, coefficients=(0, 3))])
 def test_bad_correction_settings_are_refused(spec):
     base = random_model("flow", seed=5)
     with pytest.raises(ValueError, match="correction"):

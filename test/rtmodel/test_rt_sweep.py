@@ -2,6 +2,7 @@
 
 import sys
 
+import numpy as np
 import pytest
 
 from residual_estimator_ros.rtmodel.grid import MapGrid, MapPoint, paper_grid
@@ -109,3 +110,29 @@ def test_grid_files_heldout_and_paper_grid(tmp_path):
         MapGrid(rpm=[2000, 1000], intake_phase_deg=[0], exhaust_phase_deg=[0], p_int_pa=[5e4], p_exh_pa=[1e5])
     with pytest.raises(ValueError, match="unknown keys"):
         MapGrid.from_dict({**g.to_dict(), "lambda": 1})
+
+
+def test_grid_overlap_range_keeps_only_draws_inside_it_and_the_rest_of_the_draw_unchanged():
+    """`overlap_deg: [lo, hi]` (a dense design at large or small valve overlap): every kept random point
+    has its threshold overlap (independently computed by rtmodel.report) inside the range, the points are
+    the box's own draws with those outside discarded, and a bad range is refused."""
+    from residual_estimator_ros.rtmodel.report import valve_overlap_deg
+
+    box = {"rpm": [1000, 3000], "intake_phase_deg": [0, 90], "exhaust_phase_deg": [0, 100],
+           "p_int_bar": [0.45, 0.99], "p_exh_bar": [1.0, 1.1], "engine": "gm42_l6"}
+    full = MapGrid.from_dict(box).heldout_points(300, seed=5)
+    ov_full = valve_overlap_deg("gm42_l6", np.array([q.intake_phase_deg for q in full]),
+                                np.array([q.exhaust_phase_deg for q in full]))
+    g = MapGrid.from_dict({**box, "overlap_deg": [115, 220]})
+    ho = g.heldout_points(40, seed=5)
+    ov = valve_overlap_deg("gm42_l6", np.array([q.intake_phase_deg for q in ho]),
+                           np.array([q.exhaust_phase_deg for q in ho]))
+    assert len(ho) == 40 and np.all((ov >= 115) & (ov <= 220))
+    assert ho == [q for q, o in zip(full, ov_full) if 115 <= o <= 220][:40]
+    assert 0.3 < np.mean(ov_full >= 115) < 0.8  # the filter really discards part of the box
+    assert g.to_dict()["overlap_deg"] == [115.0, 220.0] and "overlap_deg" not in MapGrid.from_dict(box).to_dict()
+    for bad in ([120, 110], [100], [0, float("nan")]):
+        with pytest.raises(ValueError, match="overlap_deg"):
+            MapGrid.from_dict({**box, "overlap_deg": bad})
+    with pytest.raises(ValueError, match="no draws inside overlap_deg"):
+        MapGrid.from_dict({**box, "overlap_deg": [500, 600]}).heldout_points(2, seed=1)
