@@ -8,10 +8,14 @@
 #
 # Sets (random points of the running-domain box config/calibration/grids/gm42_l6_domain.yaml, each
 # with its own seed; a rerun skips every point already in a file):
-#   fit          gm42_l6_tc_fit*.jsonl (seeds 1303, 1305, 1306, 1307, 1308) + the demo-region box (seed 1404)
-#   validation   gm42_l6_tc_validation.jsonl (seed 1202): every choice (term set, form, ridge, cutoff,
-#                speed bandwidth of the local fit, correction table, domain rule)
+#   fit          gm42_l6_tc_fit*.jsonl: random in the box (seeds 1303, 1305, 1306, 1307, 1308, 1310), the
+#                demo-region box (seed 1404) and the dense large-overlap design (seed 1502,
+#                grids/gm42_l6_high_overlap.yaml)
+#   validation   gm42_l6_tc_validation_b.jsonl (seed 1501): every choice (term set, ridge, cutoff, speed
+#                bandwidth of the local fit, correction table, domain rule); gm42_l6_tc_validation.jsonl
+#                (seed 1202, the earlier validation set): a second validation figure, reported
 #   test         gm42_l6_tc_test.jsonl (seed 1101), gm42_l6_tc_test_b.jsonl (seed 1109): only reported
+# The form is `flow`: flow_log and flow_ratio lost on validation in every comparison (docs/rtmodel.md).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PY=${PY:-.venv/bin/python}
@@ -19,9 +23,11 @@ R="$PY -m residual_estimator_ros.cli rtmodel"
 M=config/calibration/maps
 G=config/calibration/grids/gm42_l6_domain.yaml
 D=config/calibration/grids/gm42_l6_demo_region.yaml
+H=config/calibration/grids/gm42_l6_high_overlap.yaml
 OUT=${OUT:-config/calibration/gm42_l6_demo.json}
 if [ "${MAP:-0}" = 1 ]; then
   W="--source testcell --backend ${BACKEND:-process} --workers ${WORKERS:-1}"
+  $R map --grid $G $W --heldout "${N_VAL_B:-250}" --seed 1501 --out $M/gm42_l6_tc_validation_b.jsonl
   $R map --grid $G $W --heldout "${N_VAL:-120}" --seed 1202 --out $M/gm42_l6_tc_validation.jsonl
   $R map --grid $G $W --heldout "${N_TEST:-40}" --seed 1101 --out $M/gm42_l6_tc_test.jsonl
   $R map --grid $G $W --heldout "${N_TEST_B:-120}" --seed 1109 --out $M/gm42_l6_tc_test_b.jsonl
@@ -29,10 +35,14 @@ if [ "${MAP:-0}" = 1 ]; then
   $R map --grid $G $W --heldout "${N_FIT:-400}" --seed 1303 --out $M/gm42_l6_tc_fit.jsonl
   $R map --grid $G $W --heldout "${N_FIT_D:-600}" --seed 1307 --out $M/gm42_l6_tc_fit_d.jsonl
   $R map --grid $G $W --heldout "${N_FIT_E:-400}" --seed 1308 --out $M/gm42_l6_tc_fit_e.jsonl
+  $R map --grid $G $W --heldout "${N_FIT_F:-1000}" --seed 1310 --out $M/gm42_l6_tc_fit_f.jsonl
+  $R map --grid $H $W --heldout "${N_FIT_G:-300}" --seed 1502 --out $M/gm42_l6_tc_fit_g_high_overlap.jsonl
 fi
 FIT=$(ls $M/gm42_l6_tc_fit*.jsonl)
 # shellcheck disable=SC2086
-$R fit --data $FIT --grid $G --smooth auto --form auto --validation $M/gm42_l6_tc_validation.jsonl \
-  --speed-bandwidth auto --correction auto --test $M/gm42_l6_tc_test.jsonl --out "$OUT"
-$R report --calibration "$OUT" --heldout $M/gm42_l6_tc_test.jsonl --store \
-  --plot "${OUT%.json}_accuracy.png"
+TEST="$M/gm42_l6_tc_test.jsonl $M/gm42_l6_tc_test_b.jsonl"
+# shellcheck disable=SC2086
+$R fit --data $FIT --grid $G --smooth auto --form flow --validation $M/gm42_l6_tc_validation_b.jsonl \
+  --speed-bandwidth auto --correction auto --test $TEST --out "$OUT"
+# shellcheck disable=SC2086
+$R report --calibration "$OUT" --heldout $TEST --store --plot "${OUT%.json}_accuracy.png"

@@ -210,7 +210,7 @@ def _cmd_fit(args) -> int:
 
 
 RIDGES = (1e-8, 1e-5, 1e-3)  # --smooth with --validation: regularisation candidates, chosen there
-MAX_RGF_CANDIDATES = (None, 0.5)  # --smooth with --validation and no --max-rgf: fitted-RGF cutoffs, chosen there
+MAX_RGF_CANDIDATES = (None, 0.5, 0.6)  # --smooth with --validation and no --max-rgf: fitted-RGF cutoffs, chosen there
 BANDWIDTH_CANDIDATES_RPM = (None, 600.0, 250.0, 150.0)  # --speed-bandwidth auto (None: global fit), chosen there
 
 

@@ -132,5 +132,9 @@ def correction_summary(spec: CorrectionSpec, axes: list[np.ndarray], cs: list[np
             "in_sample_before": error_stats(err_before), "in_sample_after": error_stats(err_after)}
 
 
+# `rgf rtmodel fit --correction auto` chooses among these on validation: offsets on A0 alone, and (issue
+# 11, session 7) finer grids with offsets on A0 and A1, a local correction that changes with Pe/Pi
 CANDIDATES: tuple[CorrectionSpec | None, ...] = (None, *(
-    CorrectionSpec(*n, smooth=s) for n in ((3, 3, 3), (3, 5, 5), (5, 5, 5), (5, 7, 7)) for s in (0.1, 1.0, 10.0)))
+    CorrectionSpec(*n, smooth=s) for n in ((3, 3, 3), (3, 5, 5), (5, 5, 5), (5, 7, 7)) for s in (0.1, 1.0, 10.0)), *(
+    CorrectionSpec(*n, smooth=s, coefficients=(0, 1)) for n in ((5, 7, 7), (7, 10, 11), (9, 13, 15))
+    for s in (1.0, 3.0, 10.0)))

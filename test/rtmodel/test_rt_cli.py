@@ -105,12 +105,13 @@ def test_cli_smooth_fit_chooses_bandwidth_correction_and_domain_on_validation(tm
     prov = json.loads(cal.read_text())["provenance"]
     comp = prov["smooth_comparison"]
     assert comp["basis"].startswith("validation: loss with the candidate's best domain rule")
-    assert sum("bandwidth 250 rpm" in k for k in comp["results"]) == 6  # 3 ridges x 2 cutoffs
+    assert sum("bandwidth 250 rpm" in k for k in comp["results"]) == 9  # 3 ridges x 3 cutoffs
     scores = {k: v["with_domain"]["loss"] for k, v in comp["results"].items()}
     assert comp["chosen"] == min(scores, key=scores.get)
     assert prov["speed_bandwidth_rpm"] in (None, 600.0, 250.0, 150.0)
     cc = prov["correction_comparison"]
     assert "none" in cc["results"] and cc["chosen"] in cc["results"]
+    assert sum(k.endswith("/on A0+A1") for k in cc["results"]) == 9  # the finer grids with offsets on A1 too
     losses = {k: v["with_domain"]["loss"] for k, v in cc["results"].items()}
     assert losses[cc["chosen"]] == min(losses.values())
     assert prov["test_stats"]["all"]["n"] == 20 and "domain_comparison" in prov
