@@ -1,9 +1,9 @@
 """The shipped calibrations reproduce their stored held-out accuracy from the shipped held-out points.
 
 Guards the calibration files and the evaluation code together: a change to either that moves the
-model's answers shows up here. gm42_l6_demo (current test cell): its test split
-(config/calibration/maps/gm42_l6_tc_test.jsonl, never used for a choice); gm42_l6_demo_oldcell
-(the previous calibration, mapped on the older test cell): its own held-out files
+model's answers shows up here. gm42_l6_demo (current test cell): its two test sets
+(config/calibration/maps/gm42_l6_tc_test.jsonl and gm42_l6_tc_test_b.jsonl, never used for a choice);
+gm42_l6_demo_oldcell (the previous calibration, mapped on the older test cell): its own held-out files
 (config/calibration/heldout/), see docs/rtmodel.md.
 """
 
@@ -16,7 +16,8 @@ import pytest
 from residual_estimator_ros.paths import config_dir
 
 CASES = {
-    "gm42_l6_demo": sorted((config_dir() / "calibration" / "maps").glob("gm42_l6_tc_test.jsonl")),
+    "gm42_l6_demo": [config_dir() / "calibration" / "maps" / f for f in ("gm42_l6_tc_test.jsonl",
+                                                                      "gm42_l6_tc_test_b.jsonl")],
     "gm42_l6_demo_oldcell": sorted((config_dir() / "calibration" / "heldout").glob("*.jsonl")),
 }
 
