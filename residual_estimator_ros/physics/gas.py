@@ -283,45 +283,6 @@ def h_cp_mass(T, y, C):
     return y[0] * h0 + y[1] * h1 + y[2] * h2, y[0] * c0 + y[1] * c1 + y[2] * c2
 
 
-@njit(cache=True)
-def T_from_u(u, y, C, T_guess):
-    """Temperature (K) with u_mass(T, y, C) = u, by Newton from T_guess."""
-    T = T_guess
-    if not (T > 100.0 and T < 6000.0):
-        T = 1000.0
-    R = R_mass(y, C)
-    for _ in range(30):
-        h, cp = h_cp_mass(T, y, C)
-        dT = (h - R * T - u) / (cp - R)
-        T -= dT
-        if T < 50.0:
-            T = 50.0
-        # quadratic convergence: after a step of dT the error left is about
-        # dT^2 (dcp/dT)/(2 cp) < 1e-7 K for dT < 0.02 K
-        if abs(dT) < 0.02:
-            break
-    return T
-
-
-@njit(cache=True)
-def T_from_h(h, y, C, T_guess):
-    """Temperature (K) with h_mass(T, y, C) = h, by Newton from T_guess."""
-    T = T_guess
-    if not (T > 100.0 and T < 6000.0):
-        T = 1000.0
-    for _ in range(30):
-        hh, cp = h_cp_mass(T, y, C)
-        dT = (hh - h) / cp
-        T -= dT
-        if T < 50.0:
-            T = 50.0
-        # quadratic convergence: after a step of dT the error left is about
-        # dT^2 (dcp/dT)/(2 cp) < 1e-7 K for dT < 0.02 K
-        if abs(dT) < 0.02:
-            break
-    return T
-
-
 @njit(cache=True, inline="always")
 def T_cp_from_u(u, y, C, T_guess):
     """(T K, cp J/kg/K) with u_mass(T) = u; cp is that of the last Newton
@@ -337,6 +298,8 @@ def T_cp_from_u(u, y, C, T_guess):
         T -= dT
         if T < 50.0:
             T = 50.0
+        # quadratic convergence: after a step of dT the error left is about
+        # dT^2 (dcp/dT)/(2 cp) < 1e-7 K for dT < 0.02 K
         if abs(dT) < 0.02:
             break
     return T, cp
@@ -358,6 +321,18 @@ def T_cp_from_h(h, y, C, T_guess):
         if abs(dT) < 0.02:
             break
     return T, cp
+
+
+@njit(cache=True)
+def T_from_u(u, y, C, T_guess):
+    """Temperature (K) with u_mass(T, y, C) = u, by Newton from T_guess (``T_cp_from_u``)."""
+    return T_cp_from_u(u, y, C, T_guess)[0]
+
+
+@njit(cache=True)
+def T_from_h(h, y, C, T_guess):
+    """Temperature (K) with h_mass(T, y, C) = h, by Newton from T_guess (``T_cp_from_h``)."""
+    return T_cp_from_h(h, y, C, T_guess)[0]
 
 
 # ------------------------------------------------------------ Python layer
