@@ -6,6 +6,7 @@ it too)."""
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import subprocess
@@ -19,6 +20,32 @@ import yaml
 from residual_estimator_ros.paths import repo_root
 
 pytestmark = pytest.mark.ros
+
+
+@contextlib.contextmanager
+def _launched(cfg, marker: str):
+    """``rgf launch CFG`` in its own process group; yields (proc, stderr lines so far, an Event set
+    when a stderr line contains ``marker``). The group is killed on the way out if still running."""
+    proc = subprocess.Popen([sys.executable, "-m", "residual_estimator_ros.cli", "launch", str(cfg)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    err: list[str] = []
+    seen = threading.Event()
+
+    def read() -> None:
+        for line in proc.stderr:
+            err.append(line)
+            if marker in line:
+                seen.set()
+
+    t = threading.Thread(target=read, daemon=True)
+    t.start()
+    try:
+        yield proc, err, seen
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+        t.join(timeout=10)
 
 
 def test_ctrl_c_stops_the_graph_cleanly(tmp_path):
@@ -38,20 +65,7 @@ def test_ctrl_c_stops_the_graph_cleanly(tmp_path):
     }
     cfg = tmp_path / "launch.yaml"
     cfg.write_text(yaml.safe_dump(launch))
-    proc = subprocess.Popen([sys.executable, "-m", "residual_estimator_ros.cli", "launch", str(cfg)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
-    err: list[str] = []
-    running = threading.Event()
-
-    def read() -> None:
-        for line in proc.stderr:
-            err.append(line)
-            if "rgf launch: running" in line:
-                running.set()
-
-    t = threading.Thread(target=read, daemon=True)
-    t.start()
-    try:
+    with _launched(cfg, "rgf launch: running") as (proc, err, running):
         t_end = time.monotonic() + 600  # hang guard only: a first run compiles the estimator's kernels
         bag = tmp_path / "session"
         while not (running.is_set() and any(f.stat().st_size > 100_000 for f in bag.glob("*.mcap"))):
@@ -60,11 +74,6 @@ def test_ctrl_c_stops_the_graph_cleanly(tmp_path):
             time.sleep(0.2)
         os.killpg(proc.pid, signal.SIGINT)
         rc = proc.wait(timeout=180)
-    finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait()
-    t.join(timeout=10)
     text = "".join(err)
     assert rc == 130, text
     assert "Traceback" not in text and "KeyboardInterrupt" not in text, text
@@ -85,29 +94,11 @@ def test_ctrl_c_during_the_estimator_warm_up_stops_at_once(tmp_path):
     }
     cfg = tmp_path / "launch.yaml"
     cfg.write_text(yaml.safe_dump(launch))
-    proc = subprocess.Popen([sys.executable, "-m", "residual_estimator_ros.cli", "launch", str(cfg)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
-    err: list[str] = []
-    warming = threading.Event()
-
-    def read() -> None:
-        for line in proc.stderr:
-            err.append(line)
-            if "warm-up 1/2" in line:
-                warming.set()
-
-    t = threading.Thread(target=read, daemon=True)
-    t.start()
-    try:
+    with _launched(cfg, "warm-up 1/2") as (proc, err, warming):
         assert warming.wait(timeout=300), "".join(err)
         os.killpg(proc.pid, signal.SIGINT)
         early = not any("warm-up done" in line for line in err)
         rc = proc.wait(timeout=120)   # hang guard; without the fix it waits for the whole warm-up
-    finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait()
-    t.join(timeout=10)
     text = "".join(err)
     assert rc == 130, text
     assert "Traceback" not in text and "KeyboardInterrupt" not in text, text
