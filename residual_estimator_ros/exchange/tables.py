@@ -10,6 +10,9 @@ from __future__ import annotations
 import csv
 import math
 import re
+import shutil
+import tempfile
+import weakref
 from dataclasses import dataclass
 from enum import Enum
 from pathlib import Path
@@ -89,9 +92,15 @@ class MdfTable(Table):
             raise ExchangeError(self.path, f"asammdf is not installed ({exc})")
         if not Path(path).is_file():
             raise ExchangeError(self.path, "file not found")
+        # asammdf copies an unfinalised MDF4 (a recording that was cut off) whole into its temporary
+        # folder to finalise it, and leaves the copy behind when the file then fails to read: a
+        # folder of our own, removed on failure and when the table goes, keeps that off /tmp
+        self._tmp_dir = tempfile.mkdtemp(prefix="rgf_mdf_")
+        self._remove_tmp = weakref.finalize(self, shutil.rmtree, self._tmp_dir, True)
         try:
-            self.mdf = MDF(str(path))
+            self.mdf = MDF(str(path), temporary_folder=self._tmp_dir)
         except Exception as exc:  # asammdf raises many kinds for a broken file
+            self._remove_tmp()
             raise ExchangeError(self.path, f"not a readable MDF file ({type(exc).__name__}: {exc})")
 
     def names(self) -> list[str]:

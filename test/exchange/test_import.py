@@ -6,6 +6,9 @@ values. Pure layer: no ROS here (the bag side is test_roundtrip.py)."""
 
 from __future__ import annotations
 
+import gc
+import tempfile
+
 import numpy as np
 import pytest
 
@@ -125,17 +128,25 @@ def test_a_missing_cylinder_channel_is_named(rec, kibox_map, tmp_path):
 # asammdf's MDF4.__del__ trips over the half-built object of a file it refused; that is its
 # clean-up, not ours, and the refusal itself is what is tested
 @pytest.mark.filterwarnings("ignore::pytest.PytestUnraisableExceptionWarning")
-def test_malformed_files(rec, kibox_map, tmp_path):
+def test_malformed_files(rec, kibox_map, tmp_path, monkeypatch):
+    system_tmp = tmp_path / "system_tmp"   # what asammdf and tempfile take for /tmp in this test
+    system_tmp.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(system_tmp))
     bad = tmp_path / "broken.mf4"
     bad.write_bytes(b"MDF     4.10    " + bytes(range(256)) * 4)
     with pytest.raises(ExchangeError, match="not a readable MDF file") as e:
         read_indicating([bad], kibox_map)
     assert e.value.path == str(bad)
+    # the header's flags say "unfinalised": asammdf copied the file to finalise it; nothing is left
+    assert list(system_tmp.iterdir()) == []
     good = write_kibox_mdf4(rec, tmp_path / "cell.mf4")
     cut = tmp_path / "cut.mf4"
     cut.write_bytes(good.read_bytes()[: good.stat().st_size // 3])
     with pytest.raises(ExchangeError, match=str(cut)):
         read_indicating([cut], kibox_map)
+    read_indicating([good], kibox_map)
+    gc.collect()                           # the tables are gone: so are their temporary folders
+    assert list(system_tmp.iterdir()) == []
     write_csv_pair(rec, tmp_path / "angle.csv", tmp_path / "cycle.csv")
     text = (tmp_path / "cycle.csv").read_text().splitlines()
     text[2] = text[2].replace(text[2].split(",")[3], "n/a", 1)
@@ -144,8 +155,6 @@ def test_malformed_files(rec, kibox_map, tmp_path):
     with pytest.raises(ExchangeError, match="line 3: 'n/a' is not a number") as e:
         read_indicating([tmp_path / "angle.csv", tmp_path / "cycle.csv"], cmap)
     assert e.value.channel == "P_EXH [mbar]"
-    import gc
-
     gc.collect()   # asammdf's refused objects are cleaned up here, under this test's warning filter
 
 
