@@ -23,6 +23,8 @@ GAMMA_AIR = 1.4
 A_THROTTLE_MIN_M2 = 1e-7   # the throttle's closed stop (leakage area)
 A_THROTTLE_SHUT_M2 = 1.01e-7   # at or below this the throttle counts as shut
 OVERDRIVE = 0.5            # throttle loop: fraction of the intake's excess gas removed per cycle
+SECANT_MIN_DLN = 1e-3      # secant on the engine's flow: MAP steps below 0.1 % are noise
+N_ENG_MIN, N_ENG_MAX = 0.5, 3.0   # accepted range of the secant exponent (5: overshoots, period 2)
 RAMP_CUT = 0.25            # throttled-MAP ramp: jump to the target once this fraction of the span is left
 
 
@@ -104,8 +106,11 @@ class ThrottleController:
     the next cycle. The area stays between the closed stop and a_max_m2."""
 
     def __init__(self, act: Actuators, sp: MapSetpoint, a_max_m2: float, v_intake_m3: float, t_int_k: float,
-                 port_injection: bool, map_tol_pa: float) -> None:
+                 port_injection: bool, map_tol_pa: float, secant: bool = False) -> None:
         self.act, self.sp = act, sp
+        self.secant = secant
+        self.n_eng = 1.0                    # engine flow ~ MAP ** n_eng (1: speed-density)
+        self.prev_ln: tuple[float, float] | None = None   # last (ln MAP, ln engine flow)
         self.a_max_m2, self.v_intake_m3, self.t_int_k = a_max_m2, v_intake_m3, t_int_k
         self.port_injection, self.map_tol_pa = port_injection, map_tol_pa
         self.e_prev: float | None = None    # last relative MAP error
@@ -130,19 +135,31 @@ class ThrottleController:
         p_hi = 0.999 * p_src
         r_meas, r_tgt = min(obs.map_pa, p_hi), min(map_t, p_hi)
         if m_thr > 0.0 and m_eng > 0.0:
-            ratio = (m_eng / m_thr) * (map_t / obs.map_pa) * self._psi(p_src, r_meas) \
+            self._update_exponent(obs.map_pa, m_eng)
+            # engine flow at the target: speed-density, or the secant power law
+            pr = (map_t / obs.map_pa) ** self.n_eng if self.secant else map_t / obs.map_pa
+            ratio = (m_eng / m_thr) * pr * self._psi(p_src, r_meas) \
                 / max(self._psi(p_src, r_tgt), 1e-9)
             e_now = (map_t - obs.map_pa) / map_t
             if self.e_prev is not None and e_now * self.e_prev < 0.0 and abs(e_now) > 0.5 * abs(self.e_prev):
                 self.step = max(0.25, 0.5 * self.step)
             self.e_prev = e_now
             ratio = float(np.clip(ratio, 0.5, 2.0)) ** self.step
-            m_tgt = m_eng * map_t / obs.map_pa
+            m_tgt = m_eng * pr if self.secant else m_eng * map_t / obs.map_pa
             t_plen = max(obs.t_plenum_integral_k_s / t, 200.0)
             dm = self.v_intake_m3 * (obs.map_pa - map_t) / (R_AIR_J_KGK * t_plen)
             od = float(np.clip(1.0 - OVERDRIVE * self.step * dm / (m_tgt * t), 0.2, 3.0))
             self.act.a_throttle_m2 = float(np.clip(self.act.a_throttle_m2 * ratio * od, A_THROTTLE_MIN_M2,
                                                    self.a_max_m2))
+
+    def _update_exponent(self, map_pa: float, m_eng: float) -> None:
+        """Secant estimate of n in engine flow ~ MAP^n from the last two cycles (secant mode)."""
+        ln = (math.log(map_pa), math.log(m_eng))
+        if self.secant and self.prev_ln is not None and abs(ln[0] - self.prev_ln[0]) > SECANT_MIN_DLN:
+            n = (ln[1] - self.prev_ln[1]) / (ln[0] - self.prev_ln[0])
+            if N_ENG_MIN <= n <= N_ENG_MAX:
+                self.n_eng = n
+        self.prev_ln = ln
 
     def at_stop(self, e_map_pa: float) -> bool:
         """The throttle sits at a stop that keeps MAP from the set-point: shut with MAP above it

@@ -83,6 +83,31 @@ def test_throttle_step_response_reaches_the_plants_steady_state():
     assert not thr.at_stop(maps[-1] - 0.5e5) and thr.stop_reason() == ""
 
 
+@pytest.mark.parametrize("secant", [False, True])
+def test_throttle_secant_finds_the_engine_flow_exponent_of_a_rebreathing_plant(secant):
+    # engine flow k (MAP - p_floor): locally ~ MAP^n with n = p / (p - p_floor) = 2.5 at the
+    # 0.5 bar target, not the speed-density n = 1 the default step assumes. The secant mode
+    # (the test cell's opt-in throttle_secant) estimates n from successive cycles and closes
+    # the step in fewer cycles; both reach the plant's exact steady area.
+    plant = PlenumPlant(k_kg_s_pa=8e-7, p_floor_pa=0.3e5)
+    a_max = 2.0 * plant.steady_area_m2(0.9e5)
+    act, sp, thr = _throttle(0.5e5, a_max, a_max, plant)
+    thr.secant = secant
+    maps = []
+    for _ in range(30):
+        obs = plant.cycle(act.a_throttle_m2)
+        maps.append(obs.map_pa)
+        thr.update(obs)
+    first_in = next(i for i, m in enumerate(maps) if abs(m - 0.5e5) <= 500.0)
+    assert all(abs(m - 0.5e5) <= 500.0 for m in maps[first_in:]), maps
+    assert act.a_throttle_m2 == pytest.approx(plant.steady_area_m2(0.5e5), rel=1e-4)
+    if secant:
+        assert thr.n_eng == pytest.approx(0.5e5 / (0.5e5 - 0.3e5), rel=0.1)
+        assert first_in <= 4, maps
+    else:
+        assert thr.n_eng == 1.0 and first_in >= 6, maps   # speed-density: the slower approach
+
+
 def test_throttle_saturates_wide_open_below_an_unreachable_map_and_says_so():
     plant = PlenumPlant(k_kg_s_pa=5e-7)
     a_max = plant.steady_area_m2(0.8e5)          # wide open gives 0.8 bar

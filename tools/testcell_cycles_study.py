@@ -1,0 +1,213 @@
+"""Where the test cell's cycles go, and how far its stop is from the fixed point (issue 11 item 4).
+
+Run (resumable: finished cases are kept in the JSON and skipped):
+  .venv/bin/python tools/testcell_cycles_study.py fixed [case ...]      # the reference fixed point
+  .venv/bin/python tools/testcell_cycles_study.py run VARIANT [case ...]  # a loop variant, with its history
+  .venv/bin/python tools/testcell_cycles_study.py table VARIANT [VARIANT ...]   # distances to the fixed point
+  .venv/bin/python tools/testcell_cycles_study.py plot VARIANT CASE [CASE ...] --out PNG
+
+The fixed point: the case run with the throttle law of the variant "base" (acceleration off)
+for FIXED_CYCLES cycles with every convergence tolerance at 1e-12 (it never stops early); its
+last cycle-to-cycle changes are kept as the reference's own residual. Default cases: all 26 GM
+cases. Results: docs/results/testcell_cycles/<variant>.json.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from residual_estimator_ros.testcell import layout as L
+from residual_estimator_ros.testcell.cases import load_cases
+from residual_estimator_ros.testcell.engine import MultiCylinderEngine
+
+OUT = Path(__file__).resolve().parents[1] / "docs" / "results" / "testcell_cycles"
+FIXED_CYCLES = 45
+QUANTITIES = ("rgf", "nmep_pa", "airflow_kg_s", "map_pa")
+
+
+VARIANTS = {
+    "base": "the loop as it is (no extrapolation, speed-density throttle step)",
+    "rre": "full-state reduced rank extrapolation of the cycle map (testcell.acceleration), engine.accelerate",
+    "secant": "throttle step with the secant exponent of the engine's flow against MAP, engine.throttle_secant",
+    "held": "diagnostic: throttle held from the first cycle at the fixed point's area (no throttle loop)",
+}
+
+
+def _hold_at_fixed_area(eng: MultiCylinderEngine, name: str) -> None:
+    """Diagnostic variant "held": no throttle loop, the area of the fixed point from the start."""
+    a_fix = _load("fixed")[name]["history"][-1]["a_throttle_m2"]
+    fresh = eng._fresh_start
+
+    def _fresh_start(*a):
+        fresh(*a)
+        eng.act.a_throttle_m2 = a_fix
+
+    eng._fresh_start = _fresh_start
+    start = eng._start_run
+
+    def _start_run(*a):
+        run = start(*a)
+        run.throttle.update = lambda obs: None
+        return run
+
+    eng._start_run = _start_run
+
+
+def _engine(variant: str, fixed: bool, name: str) -> MultiCylinderEngine:
+    if variant not in VARIANTS:
+        raise SystemExit(f"variant must be one of {list(VARIANTS)}")
+    eng = MultiCylinderEngine.from_config("gm42_l6")
+    conv = eng.cell.convergence
+    if fixed:
+        conv = dataclasses.replace(conv, max_cycles=FIXED_CYCLES, rgf_tol=1e-12, mass_tol_rel=1e-12,
+                                   balance_tol_rel=1e-12)
+    eng.cell = dataclasses.replace(eng.cell, convergence=conv)
+    eng.accelerate = variant == "rre"
+    eng.throttle_secant = variant == "secant"
+    if variant == "held":
+        _hold_at_fixed_area(eng, name)
+    return eng
+
+
+def run_case(name: str, variant: str, fixed: bool = False) -> dict:
+    """One fresh run of a GM case: its result, CPU time and per-cycle history (plenum T added)."""
+    op = load_cases("gm42_l6")[name]
+    eng = _engine(variant, fixed, name)
+    t_plen: list[float] = []
+    observe = eng._observe
+
+    def _observe(run, res):   # the cycle-mean plenum temperature, next to what the history holds
+        t_plen.append(float(eng.eacc[L.E_TPLEN] / eng.eacc[L.E_TIME]))
+        return observe(run, res)
+
+    eng._observe = _observe
+    tc = time.process_time()
+    r = eng.run_to_convergence(op)
+    cpu = time.process_time() - tc
+    hist = [{**h, "t_plenum_k": t} for h, t in zip(r.history, t_plen)]
+    last = r.history[-1]
+    return {"case": name, "converged": r.converged, "cycles": r.cycles, "cpu_s": cpu, "rgf": r.rgf_true,
+            "nmep_pa": float(np.mean(r.last.nmep_pa)), "airflow_kg_s": r.last.airflow_kg_s, "map_pa": r.last.map_pa,
+            "last_d_rgf": last.get("d_rgf", float("nan")), "history": hist}
+
+
+def _load(variant: str) -> dict:
+    p = OUT / f"{variant}.json"
+    return json.loads(p.read_text()) if p.is_file() else {}
+
+
+def _save(variant: str, d: dict) -> None:
+    OUT.mkdir(parents=True, exist_ok=True)
+    (OUT / f"{variant}.json").write_text(json.dumps(d, indent=1))
+
+
+def collect(variant: str, names: list[str], fixed: bool) -> None:
+    """Run the cases not yet in the variant's JSON (saved after each: resumable)."""
+    key = "fixed" if fixed else variant
+    d = _load(key)
+    for i, n in enumerate(names):
+        if n in d:
+            continue
+        t = time.perf_counter()
+        d[n] = run_case(n, "base" if fixed else variant, fixed)
+        _save(key, d)
+        print(f"[study] {key} case {n} ({i + 1}/{len(names)}): {d[n]['cycles']} cycles, RGF {d[n]['rgf']:.6f}, "
+              f"{d[n]['cpu_s']:.1f} s CPU, {time.perf_counter() - t:.0f} s wall", file=sys.stderr, flush=True)
+
+
+def table(variants: list[str]) -> None:
+    """Per case: cycles, and |value - fixed point| per quantity for every variant; then the worst."""
+    fx = _load("fixed")
+    ds = {v: _load(v) for v in variants}
+    names = [n for n in fx if all(n in d for d in ds.values())]
+    hdr = "| case | fixed-point last d_rgf | " + " | ".join(
+        f"{v} cycles | {v} dRGF | {v} dNMEP rel | {v} dair rel | {v} dMAP Pa" for v in variants) + " |"
+    print(hdr)
+    print("|---" * (2 + 5 * len(variants)) + "|")
+    worst = {v: np.zeros(4) for v in variants}
+    cyc = {v: [] for v in variants}
+    cpu = {v: [] for v in variants}
+    for n in names:
+        f = fx[n]
+        row = [n, f"{f['last_d_rgf']:.1e}"]
+        for v in variants:
+            r = ds[v][n]
+            dist = np.array([abs(r["rgf"] - f["rgf"]), abs(r["nmep_pa"] / f["nmep_pa"] - 1.0),
+                             abs(r["airflow_kg_s"] / f["airflow_kg_s"] - 1.0), abs(r["map_pa"] - f["map_pa"])])
+            worst[v] = np.maximum(worst[v], dist)
+            cyc[v].append(r["cycles"])
+            cpu[v].append(r["cpu_s"])
+            row += [f"{r['cycles']}{'' if r['converged'] else ' (not conv.)'}", f"{dist[0]:.1e}",
+                    f"{dist[1]:.1e}", f"{dist[2]:.1e}", f"{dist[3]:.0f}"]
+        print("| " + " | ".join(row) + " |")
+    readme = [i for i, n in enumerate(names) if n in ("2", "6", "8", "14", "16", "23", "25")]
+    for v in variants:
+        c = np.array(cyc[v], float)
+        print(f"{v}: {len(names)} cases, cycles per point {c.mean():.2f} (README 7: {c[readme].mean():.2f}), "
+              f"CPU s per point {np.mean(cpu[v]):.2f}; worst distance to the fixed point: RGF {worst[v][0]:.1e}, "
+              f"NMEP {worst[v][1]:.1e} rel, airflow {worst[v][2]:.1e} rel, MAP {worst[v][3]:.0f} Pa")
+
+
+def plot(variant: str, names: list[str], out: str) -> None:
+    """Per cycle: MAP error, throttle area, plenum temperature and RGF change, one column per case."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    d, fx = _load(variant), _load("fixed")
+    fig, axs = plt.subplots(4, len(names), figsize=(4 * len(names), 10), squeeze=False, sharex="col")
+    for j, n in enumerate(names):
+        h = d[n]["history"]
+        c = [x["cycle"] for x in h]
+        hf = fx.get(n, {}).get("history", [])
+        axs[0, j].plot(c, [x["e_map_pa"] / 1e3 for x in h], "o-")
+        axs[0, j].axhspan(-0.5, 0.5, color="0.9")
+        axs[0, j].set_title(f"case {n} ({variant}, {d[n]['cycles']} cycles)")
+        axs[0, j].set_ylabel("MAP - target (kPa)")
+        axs[1, j].plot(c, [x["a_throttle_m2"] * 1e6 for x in h], "o-", label=variant)
+        if hf:
+            axs[1, j].axhline(hf[-1]["a_throttle_m2"] * 1e6, color="k", ls=":", label="fixed point")
+            axs[2, j].axhline(hf[-1]["t_plenum_k"], color="k", ls=":")
+        axs[1, j].set_ylabel("throttle area (mm^2)")
+        axs[1, j].legend(fontsize=7)
+        axs[2, j].plot(c, [x["t_plenum_k"] for x in h], "o-")
+        axs[2, j].set_ylabel("plenum T (K)")
+        dr = [x.get("d_rgf", np.nan) for x in h]
+        db = [x.get("d_balance_rel", np.nan) for x in h]
+        axs[3, j].semilogy(c, dr, "o-", label="d_rgf (tol 2e-4)")
+        axs[3, j].semilogy(c, db, "s-", label="mass balance (tol 5e-4)")
+        if n in fx:
+            axs[3, j].semilogy(c, [abs(x["rgf"] - fx[n]["rgf"]) for x in h], "^-", label="|RGF - fixed point|")
+        axs[3, j].axhline(2e-4, color="k", ls=":")
+        axs[3, j].set_xlabel("cycle")
+        axs[3, j].legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(out, dpi=100)
+    print(f"plot: {out}")
+
+
+def main(argv: list[str]) -> int:
+    cases = list(load_cases("gm42_l6"))
+    cmd, rest = argv[0], argv[1:]
+    if cmd == "fixed":
+        collect("base", rest or cases, fixed=True)
+    elif cmd == "run":
+        collect(rest[0], rest[1:] or cases, fixed=False)
+    elif cmd == "table":
+        table(rest)
+    elif cmd == "plot":
+        i = rest.index("--out")
+        plot(rest[0], rest[1:i], rest[i + 1])
+    else:
+        raise SystemExit(__doc__)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
