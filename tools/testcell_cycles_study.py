@@ -104,7 +104,7 @@ def _load(variant: str) -> dict:
 
 def _save(variant: str, d: dict) -> None:
     OUT.mkdir(parents=True, exist_ok=True)
-    (OUT / f"{variant}.json").write_text(json.dumps(d, indent=1))
+    (OUT / f"{variant}.json").write_text(json.dumps(d, separators=(",", ":")))
 
 
 def collect(variant: str, names: list[str], fixed: bool) -> None:
@@ -147,11 +147,35 @@ def table(variants: list[str]) -> None:
                     f"{dist[1]:.1e}", f"{dist[2]:.1e}", f"{dist[3]:.0f}"]
         print("| " + " | ".join(row) + " |")
     readme = [i for i, n in enumerate(names) if n in ("2", "6", "8", "14", "16", "23", "25")]
+    base = _load("base")
     for v in variants:
         c = np.array(cyc[v], float)
         print(f"{v}: {len(names)} cases, cycles per point {c.mean():.2f} (README 7: {c[readme].mean():.2f}), "
               f"CPU s per point {np.mean(cpu[v]):.2f}; worst distance to the fixed point: RGF {worst[v][0]:.1e}, "
               f"NMEP {worst[v][1]:.1e} rel, airflow {worst[v][2]:.1e} rel, MAP {worst[v][3]:.0f} Pa")
+        if v != "base" and all(n in base for n in names):
+            print("  " + _against_base(ds[v], base, fx, names))
+
+
+def _distance(r: dict, f: dict) -> np.ndarray:
+    return np.array([abs(r["rgf"] - f["rgf"]), abs(r["nmep_pa"] / f["nmep_pa"] - 1.0),
+                     abs(r["airflow_kg_s"] / f["airflow_kg_s"] - 1.0), abs(r["map_pa"] - f["map_pa"])])
+
+
+def _against_base(d: dict, base: dict, fx: dict, names: list[str]) -> str:
+    """Largest change against today's answer, and the cases further from the fixed point than
+    today's (RGF beyond the reference's own last change; the others strictly)."""
+    change = np.max([_distance(d[n], base[n]) for n in names], axis=0)
+    further = {q: [] for q in ("RGF", "NMEP", "airflow", "MAP")}
+    for n in names:
+        dv, db = _distance(d[n], fx[n]), _distance(base[n], fx[n])
+        slack = np.array([fx[n]["last_d_rgf"], 0.0, 0.0, 0.0])
+        for q, worse in zip(further, dv > db + slack):
+            if worse:
+                further[q].append(n)
+    return (f"max change against base: RGF {change[0]:.1e}, NMEP {change[1]:.1e} rel, airflow {change[2]:.1e} rel, "
+            f"MAP {change[3]:.0f} Pa; further from the fixed point than base: "
+            + "; ".join(f"{q} at {len(c)} cases {c}" for q, c in further.items()))
 
 
 def plot(variant: str, names: list[str], out: str) -> None:
