@@ -1,25 +1,22 @@
 """Extrapolation of the test cell's approach to its periodic steady state (issue 11 item 4).
 
-After the MAP ramp the test cell approaches its cyclic steady state slowly: the cycle-to-
-cycle changes of the RGF, the trapped mass and the mass balance fall by ~0.7 per cycle,
-and the state that carries this slow mode is spread over the whole engine (the intake
-runners' gas mass and burned content, the plenum, the exhaust collectors' temperature, the
-tailpipe's mass, the throttle area that holds MAP; measured in
-docs/results/testcell_kernel_speed.md). Moving one part of it (e.g. the plenum alone to
-its extrapolated temperature) does not help: the rest pulls it back.
+Opt-in (MultiCylinderEngine.accelerate, False by default): measured on the 26 GM cases and
+not adopted (docs/results/testcell_kernel_speed.md, session 7). The cycle-to-cycle changes of
+the RGF, trapped mass and mass balance fall by ~0.7 per cycle after the MAP ramp, and the
+state that carries this slow mode is spread over the whole engine (runners' gas mass and
+burned content, plenum, collectors' temperature, tailpipe mass, throttle area): moving one
+part (the plenum alone to its extrapolated temperature) changed nothing.
 
-The cycle map x_k -> x_{k+1} (the whole state at the cycle boundary, controllers included)
-is therefore extrapolated as a vector: reduced rank extrapolation (RRE) over N_SNAP
-successive states, the classic acceleration of a slowly converging fixed-point iteration
-whose error is dominated by a few geometric modes. With u_j = x_{j+1} - x_j the limit is
-taken as sum_j g_j x_{j+1}, g minimising |sum_j g_j u_j| (weighted norm) with sum g = 1.
-What is extrapolated: the pipes' conserved variables, the masses and energies of the
-plenum, collectors and merge volume, and the throttle area. The cylinders are left as
-they are (they are refilled every cycle and keep no slow memory). The jump is refused (and
-the oldest sample dropped) when it would move any density, volume mass or the throttle by
-more than MAX_REL_JUMP, or the coefficients are not those of a contracting sequence
-(|g| large). After a jump the samples start again, so the next cycles show whether it
-landed: the convergence test judges the cycles that follow, never the jump itself.
+The cycle map x_k -> x_{k+1} (the state at the cycle boundary) is therefore extrapolated as a
+vector: reduced rank extrapolation (RRE) over N_SNAP successive states. With
+u_j = x_{j+1} - x_j the limit is sum_j g_j x_{j+1}, g minimising |sum_j g_j u_j| (each block
+of like quantities weighted to unit size) with sum g = 1: exact for a sequence with at most
+N_SNAP - 2 geometric modes. Extrapolated: the pipes' conserved variables, the masses and
+energies of every non-reservoir volume (cylinders, plenum, collectors, merge), the throttle
+area, the fuel per cycle and the cycle-mean MAP. A proposal is refused (the oldest sample
+dropped) when successive differences are not parallel (cosine < COS_MIN), |g| is large, or
+a density, volume mass or the throttle would move by more than MAX_REL_JUMP. After a jump
+the samples start again; the convergence test judges only the cycles that follow.
 """
 
 from __future__ import annotations
@@ -36,8 +33,8 @@ MAX_COEF = 30.0      # largest |g_j|: beyond it the sequence is not a clean geom
 
 @dataclass
 class CycleState:
-    """The state extrapolated: pipe conserved variables (cells, 5), volume masses (nv, 3) and
-    energies (nv) of the non-reservoir, non-cylinder volumes, and the throttle area (m^2)."""
+    """The state extrapolated: pipe conserved variables (cells, 5), masses (nv, 3) and energies
+    (nv) of the non-reservoir volumes, throttle area (m^2), fuel per cylinder and cycle (kg)."""
 
     q: np.ndarray
     vm: np.ndarray
