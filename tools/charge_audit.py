@@ -6,6 +6,7 @@ Measurements behind docs/findings/intrinsic_error.md (section of 2026-12-17). Tw
                                                  [--no-ht-fit] [--method port-pressure]
     .venv/bin/python tools/charge_audit.py forward --engine gm42_l6 --case 10 --truth shared
                                                  [--dynamic-head-d-m 0.0373] [--cases-file FILE]
+                                                 [--woschni-c1-by-period default|off|on|both]
 
 ``fit``: the estimator on a perfect-sensor test-cell record (as ``rgf intrinsic --record-dir``
 writes them); prints one JSON line: error, trapped masses (core at its solution / truth), piston
@@ -144,7 +145,21 @@ def forward(args: argparse.Namespace) -> dict:
         area = 0.25 * np.pi * args.dynamic_head_d_m ** 2
         md = np.clip(tr["mdot_int_kg_s"], 0.0, None)
         p_int += md * md / (2.0 * p_int / (287.0 * w.t_int_k) * area * area)
-    inp = dataclasses.replace(inp, trace_theta_deg=th_tc, p_int_trace_pa=p_int, p_exh_trace_pa=p_exh)
+    rules = {"default": [None], "off": [False], "on": [True], "both": [False, True]}[args.woschni_c1_by_period]
+    runs = {}
+    for by_period in rules:
+        inp_r = dataclasses.replace(inp, trace_theta_deg=th_tc, p_int_trace_pa=p_int, p_exh_trace_pa=p_exh,
+                                    woschni_c1_by_period=by_period)
+        runs[{None: "default", False: "off", True: "on"}[by_period]] = _core_vs_cell(eng, est, w, rec, inp_r, th_tc, tr)
+    head = {"engine": args.engine, "case": args.case, "truth": args.truth, "dynamic_head_d_m": args.dynamic_head_d_m,
+            "rgf_true_cyl1": float(rec.arrays["rgf_true_per_cyl"][0, 0])}
+    if len(runs) == 1:
+        return {**head, **next(iter(runs.values()))}
+    return {**head, "woschni_c1_by_period": runs}
+
+
+def _core_vs_cell(eng, est, w, rec, inp, th_tc: np.ndarray, tr: dict) -> dict:
+    """The core run on the inputs (the test cell's port traces as boundaries) against the test cell."""
     r = est.adapter.sim.run(inp)
     th_c = (r.theta_deg + 360.0) % 720.0 - 360.0
     oc = np.argsort(th_c, kind="stable")
@@ -159,17 +174,15 @@ def forward(args: argparse.Namespace) -> dict:
                                 float(rec.arrays["m_resid_kg"].mean()), a_deg, ivc, w.rpm, c_gas)
     audit_c = _induction_audit(eng, inp, th_c[oc], r.p_pa[oc], r.t_k[oc], r.m_kg[oc], r.m_burned_ivc_kg,
                                a_deg, ivc, w.rpm, c_gas)
-    return {"engine": args.engine, "case": args.case, "truth": args.truth, "dynamic_head_d_m": args.dynamic_head_d_m,
-            "rgf_core": r.m_burned_ivc_kg / r.m_trap_ivc_kg,
-            "rgf_true_cyl1": float(rec.arrays["rgf_true_per_cyl"][0, 0]),
+    tc = {k: getattr(r, k)[oc] for k in ("p_pa", "t_k", "m_kg")}
+    return {"rgf_core": r.m_burned_ivc_kg / r.m_trap_ivc_kg,
             "airflow_core_over_measured": r.airflow_kg_s / w.airflow_cyl_kg_s,
             "ivc": {"p_kpa": [tr["p_pa"][j_tc] / 1e3, r.p_pa[oc][j_c] / 1e3], "t_k": [tr["t_k"][j_tc], r.t_k[oc][j_c]],
                     "m_mg": [1e6 * tr["m_kg"][j_tc], 1e6 * r.m_kg[oc][j_c]], "order": "test cell, core"},
             "induction_audit": {"from_deg": a_deg, "test_cell": audit_tc, "core": audit_c},
-            "states": _states(ev, ivc, th_tc, tr, th_c[oc], {k: getattr(r, k)[oc] for k in ("p_pa", "t_k", "m_kg")}),
-            "nvo_recompression": _recompression_audit(eng, inp, ev, th_tc, tr, th_c[oc],
-                                                      {k: getattr(r, k)[oc] for k in ("p_pa", "t_k", "m_kg")},
-                                                      w.rpm, est.adapter.sim.gas(inp.fuel, inp.afr).C)}
+            "states": _states(ev, ivc, th_tc, tr, th_c[oc], tc),
+            "intake_backflow": _intake_backflow(ev, th_tc, tr, th_c[oc], r.mdot_int_kg_s[oc], r.t_k[oc], w.rpm),
+            "nvo_recompression": _recompression_audit(eng, inp, ev, th_tc, tr, th_c[oc], tc, w.rpm, c_gas)}
 
 
 def _recompression_audit(eng, inp, ev, th_tc, tr, th_c, tc, rpm, c_gas) -> dict | None:
@@ -207,6 +220,22 @@ def _recompression_audit(eng, inp, ev, th_tc, tr, th_c, tc, rpm, c_gas) -> dict 
     return out
 
 
+def _intake_backflow(ev: dict, th_tc: np.ndarray, tr: dict, th_c: np.ndarray, md_c: np.ndarray, t_c: np.ndarray,
+                     rpm: float) -> dict:
+    """Cylinder gas pushed back into the intake (valve flow < 0) from IVO to IVO + 60 deg and
+    over the whole cycle, and its mass-weighted cylinder temperature as it leaves."""
+    ivo = (ev["ivo"] + 360.0) % 720.0 - 360.0
+    out: dict = {"ivo_deg": ivo}
+    for name, th, md, tk in (("test_cell", th_tc, tr["mdot_int_kg_s"], tr["t_k"]), ("core", th_c, md_c, t_c)):
+        dt = np.gradient(th) / (6.0 * rpm)
+        back = np.clip(-np.asarray(md), 0.0, None) * dt
+        early = (th >= ivo) & (th <= ivo + 60.0)
+        out[name] = {"early_mg": 1e6 * float(back[early].sum()), "cycle_mg": 1e6 * float(back.sum()),
+                     "early_t_k": float((back[early] * tk[early]).sum() / max(back[early].sum(), 1e-30)),
+                     "inflow_mg": 1e6 * float((np.clip(md, 0.0, None) * dt).sum())}
+    return out
+
+
 def _states(ev: dict, ivc: float, th_tc: np.ndarray, tr: dict, th_c: np.ndarray, tc: dict) -> dict:
     """p, T, m of the test cell and the core at the gas-exchange events and TDC (the NVO
     recompression: EVC, gas-exchange TDC, IVO), angles in the trace frame [-360, 360)."""
@@ -215,7 +244,7 @@ def _states(ev: dict, ivc: float, th_tc: np.ndarray, tr: dict, th_c: np.ndarray,
 
     out = {}
     for name, a in (("evc+2", frame(ev["evc"] + 2.0)), ("tdc_gx", -360.0 + 0.5), ("ivo-2", frame(ev["ivo"] - 2.0)),
-                    ("ivc", ivc)):
+                    ("ivo+30", frame(ev["ivo"] + 30.0)), ("ivo+60", frame(ev["ivo"] + 60.0)), ("ivc", ivc)):
         j_tc, j_c = int(np.argmin(abs(th_tc - a))), int(np.argmin(abs(th_c - a)))
         out[name] = {"deg": a, "p_kpa": [tr["p_pa"][j_tc] / 1e3, tc["p_pa"][j_c] / 1e3],
                      "t_k": [tr["t_k"][j_tc], tc["t_k"][j_c]], "m_mg": [1e6 * tr["m_kg"][j_tc], 1e6 * tc["m_kg"][j_c]]}
@@ -237,6 +266,9 @@ def main(argv: list[str]) -> int:
     g.add_argument("--cases-file", default=None, help="other case file (YAML), e.g. a development set")
     g.add_argument("--truth", choices=("independent", "shared"), default="shared")
     g.add_argument("--dynamic-head-d-m", type=float, default=0.0)
+    g.add_argument("--woschni-c1-by-period", choices=("default", "off", "on", "both"), default="default",
+                   help="the core's Woschni C1 rule: on = by the period (as the test cell), off = by the "
+                        "valves' state, both = the core run with each on the same test-cell run")
     args = ap.parse_args(argv)
     print(json.dumps(fit(args) if args.cmd == "fit" else forward(args), default=float))
     return 0

@@ -22,6 +22,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--truth", choices=("independent", "shared"), default="independent",
                         help="test-cell truth: its own cylinder sub-models (independent, default) or "
                              "the estimator's (shared: a lower bound of the error)")
+    parser.add_argument("--truth-shared", default=None, metavar="LIST",
+                        help="independent truth with these of its sub-models switched back to the shared "
+                             "ones, comma-separated: heat_transfer, wall_temperatures, crevice, blowby, "
+                             "flow_bench_cd, manifold_temperature (a study that splits its error)")
     parser.add_argument("--cases-file", default=None,
                         help="other case file (YAML), e.g. config/heldout/gm42_l6_heldout.yaml")
     parser.add_argument("--input-errors", type=int, default=None, metavar="SEED",
@@ -39,10 +43,16 @@ def run(args: argparse.Namespace) -> int:
     else:
         from residual_estimator_ros.testcell.cases import load_cases
         cases = list(load_cases(args.engine, args.cases_file).keys())
+    shared = None
+    if args.truth_shared is not None:
+        if args.truth != "independent":
+            raise SystemExit("--truth-shared applies to --truth independent only")
+        shared = tuple(s.strip() for s in args.truth_shared.split(",") if s.strip())
     kw = config_kwargs(args)
     kw["compute_sigma"] = True
     rows = run_intrinsic(args.engine, cases, kw, args.cylinder, args.workers or None, args.record_dir,
-                         truth=args.truth, cases_file=args.cases_file, input_errors_seed=args.input_errors)
+                         truth=args.truth, cases_file=args.cases_file, input_errors_seed=args.input_errors,
+                         shared_sub_models=shared)
     if args.plot:
         what = "port-pressure method" if args.method == "port-pressure" else f"mode {args.mode}, pegging {args.pegging}"
         plot_intrinsic(rows, args.plot, f"{args.engine}: intrinsic error, {what}, {args.truth} truth")
@@ -51,7 +61,8 @@ def run(args: argparse.Namespace) -> int:
     else:
         inputs = ("perfect" if args.input_errors is None
                   else f"random errors from their 1-sigma, seed {args.input_errors}")
-        print(f"truth: {args.truth} (test-cell cylinder sub-models); inputs: {inputs}")
+        sub = "" if shared is None else f", sub-models switched to the shared: {', '.join(shared) or 'none'}"
+        print(f"truth: {args.truth} (test-cell cylinder sub-models{sub}); inputs: {inputs}")
         print(f"{'case':>5} {'true %':>8} {'est %':>8} {'err %':>7} {'Fox %':>7}  status")
         for r in rows:
             print(f"{r['case']:>5} {100 * r['rgf_true']:8.2f} {100 * r['rgf_est']:8.2f} "

@@ -63,7 +63,7 @@ def _perturbed(w: Window, model: dict[str, float], errors: dict[str, float]) -> 
 
 
 def _intrinsic_case(args: tuple) -> dict:
-    engine_name, case, cfg_kw, cylinder, record_dir, truth_model, cases_file, seed = args
+    engine_name, case, cfg_kw, cylinder, record_dir, truth_model, cases_file, seed, shared = args
     from residual_estimator_ros.physics.engine_config import load_engine
 
     t0 = time.perf_counter()
@@ -75,13 +75,14 @@ def _intrinsic_case(args: tuple) -> dict:
 
         # keyed by the model: an edited engine/test-cell/case file or physics never reuses a record
         tag = "" if cases_file is None else f"_{os.path.splitext(os.path.basename(cases_file))[0]}"
-        path = os.path.join(record_dir, f"{engine_name}{tag}_case{case}_{truth_model}_{model_fingerprint()}.npz")
+        truth_tag = truth_model if shared is None else f"{truth_model}-shared-{'+'.join(sorted(shared)) or 'none'}"
+        path = os.path.join(record_dir, f"{engine_name}{tag}_case{case}_{truth_tag}_{model_fingerprint()}.npz")
     if path and os.path.isfile(path):
         from residual_estimator_ros.estimate.testcell_bridge import load_record
         rec = load_record(path)          # cached perfect-sensor record of an earlier run
     if rec is None:
         rec = record_case(engine_name, case, n_cycles=3, perfect=True, truth=truth_model,
-                          cases_file=cases_file)
+                          cases_file=cases_file, shared_sub_models=shared)
         if path:
             os.makedirs(record_dir, exist_ok=True)
             rec.save(path)
@@ -99,7 +100,8 @@ def _intrinsic_case(args: tuple) -> dict:
         "case": case, "mode": (truth.extra or {}).get("mode", ""),
         # the truth is burned species at IVC, as the published rgf: compare like with like;
         # the "not fresh this cycle" RGF also counts carried-over unburned mixture
-        "truth_model": truth_model, "rgf_true": truth.rgf, "rgf_est": est.rgf, "error": est.rgf - truth.rgf,
+        "truth_model": truth_model, "truth_shared_sub_models": list(shared or ()),
+        "rgf_true": truth.rgf, "rgf_est": est.rgf, "error": est.rgf - truth.rgf,
         "rgf_est_not_fresh": est.rgf_not_fresh, "error_not_fresh": est.rgf_not_fresh - truth.rgf,
         "converged": est.converged, "status": est.status, "rgf_sigma": est.rgf_sigma,
         "rgf_sigma_inputs": est.rgf_sigma_inputs, "input_errors": errors,
@@ -129,18 +131,23 @@ def _breathing(rec: Any, eng: Any) -> dict:
 def run_intrinsic(engine_name: str, cases: list[str], cfg_kw: dict, cylinder: int = 0,
                   workers: int | None = None, record_dir: str | None = None,
                   truth: str = "independent", cases_file: str | None = None,
-                  input_errors_seed: int | None = None) -> list[dict]:
+                  input_errors_seed: int | None = None,
+                  shared_sub_models: tuple[str, ...] | None = None) -> list[dict]:
     """Intrinsic-error study over the given cases with a process pool; rows in case order.
 
     ``input_errors_seed``: give every input a random error drawn from its 1-sigma (seeded per
     case) before estimating, so the error is what a user meets and the published 1-sigma
     (inputs and structure) can be checked for calibration; None = perfect inputs.
 
+    ``shared_sub_models``: independent truth only, its sub-models switched back to the shared
+    ones (testcell.config.TruthSubModel values; None = the test-cell file's choice).
+
     ``record_dir``: cache of the test-cell records (written on the first run, read after by
     runs of the same model: the file name carries testcell.fingerprint.model_fingerprint())."""
     workers = workers or os.cpu_count() or 1
     rows: list[dict] = []
-    jobs = [(engine_name, c, cfg_kw, cylinder, record_dir, truth, cases_file, input_errors_seed) for c in cases]
+    jobs = [(engine_name, c, cfg_kw, cylinder, record_dir, truth, cases_file, input_errors_seed, shared_sub_models)
+            for c in cases]
     inputs = "perfect inputs" if input_errors_seed is None else f"random input errors, seed {input_errors_seed}"
     progress(f"intrinsic study: {len(jobs)} cases on {workers} processes, {truth} truth, {inputs}")
     if workers == 1:

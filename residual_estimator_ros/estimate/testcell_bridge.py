@@ -124,16 +124,18 @@ def window_from_record(rec: Any, cylinder: int = 0, first: int | None = None, la
 
 
 def record_case(engine_name: str, case: str, n_cycles: int = 3, perfect: bool = True,
-                truth: str | None = None, cases_file: str | None = None) -> Any:
+                truth: str | None = None, cases_file: str | None = None,
+                shared_sub_models: tuple[str, ...] | None = None) -> Any:
     """Run the simulated test cell to convergence at a case and record n_cycles.
 
     truth: "independent" (the test cell's own cylinder sub-models) or "shared" (the
-    estimator's); None = the test-cell file's ``truth``."""
+    estimator's); None = the test-cell file's ``truth``. shared_sub_models: the independent
+    truth's sub-models that run the shared version (testcell.config.TruthSubModel values)."""
     from residual_estimator_ros.testcell.cases import load_cases
     from residual_estimator_ros.testcell.engine import MultiCylinderEngine
     from residual_estimator_ros.testcell.sensors import SensorConfig
 
-    cell = MultiCylinderEngine.from_config(engine_name, truth=truth)
+    cell = MultiCylinderEngine.from_config(engine_name, truth=truth, shared_sub_models=shared_sub_models)
     op = load_cases(engine_name, cases_file)[str(case)]
     sensors = SensorConfig.perfect() if perfect else SensorConfig()
     return cell.record(op, n_cycles=n_cycles, sensors=sensors)

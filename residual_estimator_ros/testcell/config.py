@@ -156,6 +156,18 @@ class TruthModel(enum.Enum):
     INDEPENDENT = "independent"    # the test cell's own: section independent_truth
 
 
+class TruthSubModel(enum.Enum):
+    """One sub-model of the independent truth; listed in ``shared_sub_models`` it runs the
+    shared (estimator's) version instead, to split the independent truth's error."""
+
+    HEAT_TRANSFER = "heat_transfer"                # Hohenberg and its multiplier -> Woschni, 1
+    WALL_TEMPERATURES = "wall_temperatures"        # own liner / head / piston -> engine file's
+    CREVICE = "crevice"                            # crevice volume -> none
+    BLOWBY = "blowby"                              # ring-pack orifice -> fixed fraction of the charge
+    FLOW_BENCH_CD = "flow_bench_cd"                # own flow-bench Cd -> engine file's table
+    MANIFOLD_TEMPERATURE = "manifold_temperature"  # T_int in the manifold -> at the air box
+
+
 @dataclass(frozen=True)
 class FlowBenchCd:
     """The engine's own flow-bench Cd over the engine file's table, as factors at L/D points."""
@@ -178,6 +190,9 @@ class IndependentTruthConfig:
     flow_bench_cd: FlowBenchCd
     heat_transfer: str = "hohenberg"        # in-cylinder correlation (only Hohenberg so far)
     ht_multiplier: float = 1.0
+    # sub-models switched back to the shared ones (a study of which one moves the error);
+    # () = every sub-model the test cell's own, the published independent truth
+    shared_sub_models: tuple[TruthSubModel, ...] = ()
 
 
 @dataclass(frozen=True)

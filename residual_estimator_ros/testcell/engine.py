@@ -29,7 +29,7 @@ from ..physics.engine_config import EngineConfig, load_engine
 from . import kernel as K
 from . import layout as L
 from .cases import OperatingPoint
-from .config import NmepControl, TestCellConfig
+from .config import NmepControl, TestCellConfig, TruthSubModel
 from .acceleration import CycleExtrapolator, CycleState
 from .controllers import (Actuators, BackPressureController, BoostController, CycleObservation,
                           FuelController, LoadByMapController, MapRamp, MapSetpoint, ThrottleController,
@@ -154,9 +154,12 @@ class MultiCylinderEngine:
     """The simulated engine on the test bed. Build with :meth:`from_config`."""
 
     def __init__(self, eng: EngineConfig, cell: TestCellConfig | dict[str, Any], dx_m: float | None = None,
-                 rec_step_deg: float = 0.1, verbose: bool = False, truth: str | None = None) -> None:
+                 rec_step_deg: float = 0.1, verbose: bool = False, truth: str | None = None,
+                 shared_sub_models: tuple[str, ...] | None = None) -> None:
         """cell: the test-cell configuration (a parsed YAML mapping is checked and converted);
-        truth: "independent" or "shared" (None: the test-cell file's ``truth``)."""
+        truth: "independent" or "shared" (None: the test-cell file's ``truth``);
+        shared_sub_models: independent truth only, the sub-models (TruthSubModel values) that
+        run the shared version (None: the file's ``independent_truth.shared_sub_models``)."""
         self.eng = eng
         self.cell = cell if isinstance(cell, TestCellConfig) else TestCellConfig.from_dict(cell)
         cell = self.cell
@@ -164,7 +167,9 @@ class MultiCylinderEngine:
         # IndependentTruth) or "shared" (the estimator's: Woschni, fixed-fraction blowby,
         # the engine file's Cd and wall temperatures, intake temperature at the air box)
         self.truth = IndependentTruth.resolve(truth or cell.truth.value)
-        self.indep = IndependentTruth.from_cell(cell) if self.truth == "independent" else None
+        if shared_sub_models is not None and self.truth != "independent":
+            raise ValueError("shared_sub_models applies to the independent truth only")
+        self.indep = IndependentTruth.from_cell(cell, shared_sub_models) if self.truth == "independent" else None
         self.ncyl = eng.n_cylinders
         self.dx_m = float(dx_m if dx_m is not None else cell.grid.dx_m)
         self.cfl = cell.grid.cfl
@@ -426,7 +431,7 @@ class MultiCylinderEngine:
         le, self.aef, self.aer = self.eng.exhaust.effective_areas(th, ep, op.exhaust_cam)
         if self.indep is not None:
             # the test cell's own flow-bench Cd: the engine file's table times its correction
-            fi = self.indep.cd_factor("intake", li / self.eng.intake.diameter_m)
+            fi = self.indep.cd_factor("intake", li / self.eng.intake.diameter_m)   # 1 if shared
             fe = self.indep.cd_factor("exhaust", le / self.eng.exhaust.diameter_m)
             self.aif, self.air_, self.aef, self.aer = self.aif * fi, self.air_ * fi, self.aef * fe, self.aer * fe
         ivo, ivc = self.eng.intake_events(ip, op.intake_cam)
@@ -515,7 +520,8 @@ class MultiCylinderEngine:
             map_pa=self.eacc[L.E_PPLEN] / t, pexh_pa=self.eacc[L.E_PCOLL] / t,
             # intake air temperature where the cell measures it: the manifold (independent
             # truth) or the air-box inlet (shared truth, the estimator's own assumption)
-            t_int_k=self.eacc[L.E_TPLEN] / t if self.indep is not None else self.t_int,
+            t_int_k=self.eacc[L.E_TPLEN] / t if self.indep is not None and self.indep.own(
+                TruthSubModel.MANIFOLD_TEMPERATURE) else self.t_int,
             mass_in_kg=self.eacc[L.E_SRC_M] + self.eacc[L.E_FUEL],
             mass_out_kg=self.eacc[L.E_SNK_M] + self.eacc[L.E_BB],
             storage_change_kg=self.storage_mass() - m0,
@@ -651,7 +657,7 @@ class MultiCylinderEngine:
         g = self.eng.geometry
         self.cpar[:, L.C_SP] = 2.0 * g.stroke_m * self.rpm / 60.0
         self.cpar[:, L.C_BB] = comb.blowby_fraction
-        if self.indep is not None:
+        if self.indep is not None and self.indep.own(TruthSubModel.BLOWBY):
             self.cpar[:, L.C_BB] = 0.0     # blowby through the ring-pack orifice instead
         self.cpar[:, L.C_ETA] = self.eng.combustion_efficiency
         self.controls_ip, self.controls_ep = self._valve_tables(op)
@@ -866,6 +872,7 @@ class IndependentTruth:
     cd_l_over_d: tuple[float, ...]
     cd_factor_intake: tuple[float, ...]
     cd_factor_exhaust: tuple[float, ...]
+    shared: frozenset[TruthSubModel] = frozenset()   # sub-models running the shared version
 
     CHOICES = ("shared", "independent")
 
@@ -877,16 +884,24 @@ class IndependentTruth:
         return name
 
     @classmethod
-    def from_cell(cls, cell: TestCellConfig) -> "IndependentTruth":
+    def from_cell(cls, cell: TestCellConfig, shared_sub_models: tuple[str, ...] | None = None) -> "IndependentTruth":
+        """The test-cell file's section, checked; shared_sub_models (TruthSubModel values)
+        overrides its ``shared_sub_models``."""
         d = cell.independent_truth
         if d is None:
             raise ValueError("truth 'independent' needs an independent_truth section in the test-cell file")
         if d.heat_transfer != "hohenberg":
             raise ValueError(f"independent_truth.heat_transfer: only 'hohenberg', got {d.heat_transfer!r}")
         cd = d.flow_bench_cd
+        shared = d.shared_sub_models if shared_sub_models is None else tuple(shared_sub_models)
+        try:
+            shared_set = frozenset(TruthSubModel(s) for s in shared)
+        except ValueError:
+            raise ValueError(f"independent_truth.shared_sub_models: {list(shared)} not all of "
+                             f"{[m.value for m in TruthSubModel]}") from None
         out = cls(d.t_wall_liner_k, d.t_wall_head_k, d.t_wall_piston_k, d.ht_multiplier,
                   d.crevice_fraction_of_clearance, d.blowby_area_m2, cd.l_over_d, cd.intake_factor,
-                  cd.exhaust_factor)
+                  cd.exhaust_factor, shared_set)
         n = len(out.cd_l_over_d)
         if n < 1 or len(out.cd_factor_intake) != n or len(out.cd_factor_exhaust) != n:
             raise ValueError("independent_truth.flow_bench_cd: l_over_d and the factors need equal lengths")
@@ -896,18 +911,29 @@ class IndependentTruth:
             raise ValueError("independent_truth: crevice fraction must be in [0, 0.2), blowby area >= 0")
         return out
 
+    def own(self, m: TruthSubModel) -> bool:
+        """True if sub-model m runs the test cell's own version (not switched to the shared)."""
+        return m not in self.shared
+
     def set_cylinder(self, row: np.ndarray, g) -> None:
-        """Fill one cylinder's parameter row."""
-        row[L.C_TLINER] = self.t_wall_liner_k
-        row[L.C_THEAD] = self.t_wall_head_k
-        row[L.C_TPIST] = self.t_wall_piston_k
-        row[L.C_HTM] = self.ht_multiplier
-        row[L.C_HT_MODEL] = L.CylHeatTransfer.HOHENBERG
-        row[L.C_BB_MODEL] = L.CylBlowby.ORIFICE
-        row[L.C_BB_AREA] = self.blowby_area_m2
-        row[L.C_V_CREV] = self.crevice_fraction_of_clearance * g.clearance_m3
+        """Fill one cylinder's parameter row (over the shared defaults already in it)."""
+        if self.own(TruthSubModel.WALL_TEMPERATURES):
+            row[L.C_TLINER] = self.t_wall_liner_k
+            row[L.C_THEAD] = self.t_wall_head_k
+            row[L.C_TPIST] = self.t_wall_piston_k
+        if self.own(TruthSubModel.HEAT_TRANSFER):
+            row[L.C_HTM] = self.ht_multiplier
+            row[L.C_HT_MODEL] = L.CylHeatTransfer.HOHENBERG
+        if self.own(TruthSubModel.BLOWBY):
+            row[L.C_BB_MODEL] = L.CylBlowby.ORIFICE
+            row[L.C_BB_AREA] = self.blowby_area_m2
+        if self.own(TruthSubModel.CREVICE):
+            row[L.C_V_CREV] = self.crevice_fraction_of_clearance * g.clearance_m3
 
     def cd_factor(self, side: str, l_over_d: np.ndarray) -> np.ndarray:
-        """Flow-bench Cd correction at each L/D (held constant outside the table)."""
+        """Flow-bench Cd correction at each L/D (held constant outside the table; 1 where the
+        flow-bench Cd is switched to the shared one)."""
+        if not self.own(TruthSubModel.FLOW_BENCH_CD):
+            return np.ones_like(np.asarray(l_over_d, float))
         f = self.cd_factor_intake if side == "intake" else self.cd_factor_exhaust
         return np.interp(np.asarray(l_over_d, float), self.cd_l_over_d, f)
