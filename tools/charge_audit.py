@@ -91,7 +91,10 @@ def fit(args: argparse.Namespace) -> dict:
             "p_int_minus_map_kpa": (c.p_int_pa - w.map_pa) / 1e3,
             "p_exh_minus_measured_kpa": (c.p_exh_pa - w.pexh_pa) / 1e3,
             "pegging_offset_kpa": e.pegging_offset_pa / 1e3, "ht_mult_exh": c.ht_mult_exh_pipe,
-            "backflow_area_scale": c.area_scale}
+            "backflow_area_scale": c.area_scale, "t_int_k": w.t_int_k,
+            # the core's intake overflow beyond its runner into the upstream store (one cycle)
+            "m_int_overflow_core_mg": 1e6 * res.balance.get("m_int_overflow_kg", float("nan")),
+            "airflow_core_mg": 1e6 * res.airflow_kg_s * 120.0 / w.rpm}
 
 
 def _induction_audit(eng, inp, theta, p, t_k, m, m_burned_ivc, a_deg, ivc_deg, rpm, c_gas) -> dict:

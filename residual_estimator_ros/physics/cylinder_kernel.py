@@ -71,15 +71,17 @@ NINC = 3
  Q_HMIN, Q_KBB, Q_PCC, Q_AFR, Q_ETA, Q_MFUEL_REF, Q_MINJ, Q_HFUEL, Q_SRCMODE, Q_SRCKG, Q_YE0, Q_YE1,
  Q_YE2, Q_ZE, Q_TE, Q_IDX_IVC, Q_IDX_TDC, Q_DI, Q_STEP, Q_NSTEP, Q_HFRESH, Q_RFRESH, Q_GFRESH,
  Q_HE, Q_CPFRESH, Q_APORT_I, Q_RE, Q_GE, Q_CPE, Q_KPORT, Q_CBORE, Q_NCELL, Q_TW_FAR, Q_HMIN_RUN,
- Q_KCOL) = range(59)
-NPAR = 59
+ Q_KCOL, Q_UPS_AT_TINT) = range(60)
+NPAR = 60
 # Q_CPFRESH: cp of the fresh charge at t_int (J/kg/K); Q_APORT_I: wall area of the intake pipe,
 # 4 V / D (m^2); Q_RE/Q_GE/Q_CPE: R, gamma, cp of the exhaust far-field gas (constant over a
 # cycle); Q_KPORT: pipe correlation for the fresh charge, h = Q_KPORT mdot^0.8 (W/m^2/K, mdot kg/s);
 # Q_CBORE: Woschni bore factor 3.26 B^-0.2; Q_NCELL: intake runner cells (0: the mixed intake pipe);
 # Q_TW_FAR: runner wall temperature at its far (boundary) end, K (Q_TWI at the valve, linear between);
 # Q_HMIN_RUN: floor of the runner cells' wall HT coefficient, W/m^2/K; Q_KCOL: A/L of the
-# runner column (m; A^2 / V_int), 0 = no column inertia
+# runner column (m; A^2 / V_int), 0 = no column inertia; Q_UPS_AT_TINT > 0: gas the runner draws
+# back from the upstream store enters at the manifold temperature Q_TINT (mixed into the manifold
+# whose temperature is measured; the enthalpy difference is booked as A_QP), else at its own
 
 SRC_NONE, SRC_INT_BACKFLOW, SRC_NVO, SRC_LATE_EVC = 0, 1, 2, 3
 EPS_M = 1e-13  # kg: a slug lighter than this is empty
@@ -451,8 +453,15 @@ def _intake_runner(X, D, pc, p_c, T_c, R_c, g_c, h_c, y_c, z_c, C, par, tg, cs, 
             sh = _store_share(ms_u, g_f, dt_step)
             gq = g_f
             if sh > 0.0:
-                gq = vf / (sh * R_su * T_su / p + (1.0 - sh) * v_f)
-                add_stream_flux(D, UPS, i0, sh * gq, y_u, z_su, h_su)
+                T_r, h_r = T_su, h_su
+                if par[Q_UPS_AT_TINT] > 0.0:
+                    T_r = par[Q_TINT]
+                    h_r = (y_u[0] * stream_h(T_r, C, 0) + y_u[1] * stream_h(T_r, C, 1)
+                           + y_u[2] * stream_h(T_r, C, 2))
+                gq = vf / (sh * R_su * T_r / p + (1.0 - sh) * v_f)
+                add_stream_flux(D, UPS, -1, sh * gq, y_u, z_su, h_su)
+                add_stream_flux(D, -1, i0, sh * gq, y_u, z_su, h_r)
+                D[A_QP] += sh * gq * (h_r - h_su)
             if sh < 1.0:
                 add_stream_flux(D, -1, i0, (1.0 - sh) * gq, yb_i, 1.0, par[Q_HFRESH])
                 add_stream_flux(D, -1, A_IB, (1.0 - sh) * gq, yb_i, 1.0, par[Q_HFRESH])

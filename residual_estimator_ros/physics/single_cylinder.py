@@ -95,6 +95,11 @@ INT_RUNNER_INERTIA = True
 # diesel's NVO points by +0.3..+0.4 % RGF but moves the GM NVO cases 23-26 positive (26: -0.06
 # -> +1.72 %), so the GM decision set's RMS 0.57 -> 0.67 %: not adopted
 WOSCHNI_C1_BY_PERIOD = False
+# default of SimInputs.int_store_at_manifold_temperature (runner model): False = the gas pushed
+# beyond the runner into the upstream store returns at its own temperature (an adiabatic store);
+# True = it returns at the measured manifold temperature t_int_k, as gas that mixed into the
+# manifold whose thermocouple the estimator reads (its burned mass is kept either way)
+INT_STORE_AT_MANIFOLD_T = False
 RESID_MODES = ("none", "a_intake_backflow", "a_nvo", "a_late_evc", "b", "c", "bc")
 
 
@@ -169,6 +174,9 @@ class SimInputs:
     # by the valves' state (False: 2.28 whenever both valves are shut, so also in an NVO
     # recompression); None = WOSCHNI_C1_BY_PERIOD
     woschni_c1_by_period: bool | None = None
+    # runner model: gas drawn back from the upstream store (pushed beyond the runner) enters at
+    # the manifold temperature t_int_k (True) or its own (False); None = INT_STORE_AT_MANIFOLD_T
+    int_store_at_manifold_temperature: bool | None = None
 
 
 @dataclass
@@ -446,6 +454,9 @@ class SingleCylinderSim:
         # column A/L = A^2 / V of a runner of the port diameter and the intake-pipe volume
         a_port = 0.25 * np.pi * par[K.Q_DI_PORT] ** 2
         par[K.Q_KCOL] = a_port ** 2 / par[K.Q_VINT] if inp.int_runner_inertia and inp.int_runner_cells else 0.0
+        at_tint = (INT_STORE_AT_MANIFOLD_T if inp.int_store_at_manifold_temperature is None
+                   else inp.int_store_at_manifold_temperature)
+        par[K.Q_UPS_AT_TINT] = 1.0 if at_tint else 0.0
         return par
 
     def _cold_state(self, inp: SimInputs, g: GasModel, info: dict) -> SimState:

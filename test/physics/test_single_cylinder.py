@@ -415,3 +415,33 @@ def test_woschni_c1_by_period_in_nvo_recompression():
     p8, _, _ = sg._setup(sg._resolve(i8))
     p8_old, _, _ = sg._setup(sg._resolve(dataclasses.replace(i8, woschni_c1_by_period=False)))
     assert np.array_equal(p8[K.P_C1], p8_old[K.P_C1])
+
+
+def test_int_store_at_manifold_temperature():
+    """int_store_at_manifold_temperature: gas pushed beyond the runner (here the diesel's NVO
+    backflow at 64 deg exhaust advance) returns from the upstream store at the manifold
+    temperature t_int_k instead of its own; its burned mass is kept, the enthalpy difference is
+    booked as q_int_port_flow_j, so the intake side's first law still closes, and the charge
+    at IVC is cooler than with the adiabatic store (whose gas is far hotter than the manifold)."""
+    import dataclasses
+
+    e = load_engine("diesel05_sc")
+    s = SingleCylinderSim(e, 0.5)
+    inp = s.default_inputs(rpm=1500, p_int_pa=1.1e5, p_exh_pa=1.5e5, exhaust_phase_deg=-64.0, afr=40.0,
+                           ca50_deg=8.0, burn_10_90_deg=25.0, t_int_k=330.0)
+    assert inp.int_store_at_manifold_temperature is None   # default: the adiabatic store
+    off = s.run(dataclasses.replace(inp, int_store_at_manifold_temperature=False), tol=1e-8, max_cycles=80)
+    on = s.run(dataclasses.replace(inp, int_store_at_manifold_temperature=True), tol=1e-8, max_cycles=80)
+    assert off.converged and on.converged
+    # the runner overflows at this point: gas sits in the upstream store at the cycle's end
+    assert on.balance["m_int_upstream_store_kg"] > 0.1 * on.m_trap_kg
+    assert off.balance["q_int_port_flow_j"] == 0.0                   # runner model: nothing booked there
+    assert on.balance["q_int_port_flow_j"] < 0.0                     # the store gas gives heat to the manifold
+    for r in (off, on):
+        b = r.balance
+        res_i = (b["h_int_boundary_in_j"] + b["q_int_port_flow_j"] + b["q_int_pipe_j"] + b["h_int_valve_rev_j"]
+                 - b["h_int_valve_fwd_j"] - b["dh_int_stores_j"])
+        assert abs(res_i) < 1e-6 * b["fuel_energy_j"]
+        assert abs(b["mass_residual_rel"]) < 1e-12
+        assert abs(b["burned_change_kg"]) < 1e-6 * r.m_trap_kg      # cyclically converged, burned gas kept
+    assert on.t_ivc_k < off.t_ivc_k - 5.0
