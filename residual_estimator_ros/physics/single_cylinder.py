@@ -98,7 +98,9 @@ WOSCHNI_C1_BY_PERIOD = False
 # default of SimInputs.int_store_at_manifold_temperature (runner model): False = the gas pushed
 # beyond the runner into the upstream store returns at its own temperature (an adiabatic store);
 # True = it returns at the measured manifold temperature t_int_k, as gas that mixed into the
-# manifold whose thermocouple the estimator reads (its burned mass is kept either way)
+# manifold whose thermocouple the estimator reads (its burned mass is kept either way).
+# Measured 2026-12-18 (docs/findings/intrinsic_error.md, "Independent truth split"): diesel DD
+# RMS 1.62 -> 0.73 % RGF, but GM shared 0.49 -> 0.54 and GDI G 0.61 -> 0.73 %: not adopted
 INT_STORE_AT_MANIFOLD_T = False
 RESID_MODES = ("none", "a_intake_backflow", "a_nvo", "a_late_evc", "b", "c", "bc")
 
