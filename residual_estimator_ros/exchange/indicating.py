@@ -179,7 +179,18 @@ def read_indicating(paths: list[str | Path], cmap: ChannelMap) -> IndicatingReco
     """Read one MDF4 file (both domains) or CSV files (angle and cycle domain) through a channel map."""
     if not paths:
         raise ExchangeError("<no file>", "no input file given")
-    tables = [open_table(p) for p in paths]
+    tables: list[Table] = []
+    try:
+        for p in paths:
+            tables.append(open_table(p))
+        return _read_tables(tables, paths, cmap)
+    finally:
+        for t in tables:
+            t.close()
+
+
+def _read_tables(tables: list[Table], paths: list[str | Path], cmap: ChannelMap) -> IndicatingRecord:
+    """read_indicating on open tables (it closes them)."""
     cycles, av_si, av_path = _averages(tables, cmap)
     traces: dict[int, dict[int, np.ndarray]] = {}
     dropped: list[str] = []

@@ -8,6 +8,7 @@ part optional), then numbers; its master is whatever column the channel map name
 from __future__ import annotations
 
 import csv
+import gc
 import math
 import re
 import shutil
@@ -61,6 +62,9 @@ class Table:
     def names(self) -> list[str]:  # pragma: no cover - interface
         raise NotImplementedError
 
+    def close(self) -> None:
+        """Release the file (a CSV table holds nothing open)."""
+
     def find_in_group(self, name: str, group: object) -> Column:
         """A channel of the same group as another (CSV: the one table)."""
         return self.find(name)
@@ -73,12 +77,21 @@ class Table:
 
 def _numeric(path: str, name: str, values) -> np.ndarray:
     try:
-        arr = np.asarray(values, dtype=np.float64)
+        arr = np.array(values, dtype=np.float64)  # a copy: asammdf may hand out views of its file's memory map
     except (TypeError, ValueError):
         raise ExchangeError(path, "samples are not numbers", name)
     if arr.ndim != 1:
         raise ExchangeError(path, f"samples are not one value per record (shape {arr.shape})", name)
     return arr
+
+
+def _close_mdf(mdf, tmp_dir: str) -> None:
+    """Close an asammdf file (it deletes its temporary files), then remove its temporary folder."""
+    try:
+        mdf.close()
+    except Exception:  # a close that fails must not hide the data already read
+        pass
+    shutil.rmtree(tmp_dir, ignore_errors=True)
 
 
 class MdfTable(Table):
@@ -94,14 +107,23 @@ class MdfTable(Table):
             raise ExchangeError(self.path, "file not found")
         # asammdf copies an unfinalised MDF4 (a recording that was cut off) whole into its temporary
         # folder to finalise it, and leaves the copy behind when the file then fails to read: a
-        # folder of our own, removed on failure and when the table goes, keeps that off /tmp
+        # folder of our own, removed by close() (and on failure), keeps that off /tmp
         self._tmp_dir = tempfile.mkdtemp(prefix="rgf_mdf_")
-        self._remove_tmp = weakref.finalize(self, shutil.rmtree, self._tmp_dir, True)
+        failed = ""
         try:
             self.mdf = MDF(str(path), temporary_folder=self._tmp_dir)
         except Exception as exc:  # asammdf raises many kinds for a broken file
-            self._remove_tmp()
-            raise ExchangeError(self.path, f"not a readable MDF file ({type(exc).__name__}: {exc})")
+            failed = f"not a readable MDF file ({type(exc).__name__}: {exc})"
+        if failed:
+            gc.collect()  # the half-read file (held by the traceback until here) closes its temporary files
+            shutil.rmtree(self._tmp_dir, ignore_errors=True)
+            raise ExchangeError(self.path, failed)
+        # a table nobody closed: its file and folder go with it
+        self._finalizer = weakref.finalize(self, _close_mdf, self.mdf, self._tmp_dir)
+
+    def close(self) -> None:
+        """Close the file and remove the temporary folder (the columns read stay valid)."""
+        self._finalizer()
 
     def names(self) -> list[str]:
         return sorted(n for n in self.mdf.channels_db)
@@ -127,7 +149,7 @@ class MdfTable(Table):
         except Exception as exc:
             raise ExchangeError(self.path, f"cannot read ({type(exc).__name__}: {exc})", name)
         col = Column(name=name, unit=str(sig.unit or ""), values=_numeric(self.path, name, sig.samples),
-                     path=self.path, master_values=np.asarray(sig.timestamps, dtype=np.float64), group=g)
+                     path=self.path, master_values=np.array(sig.timestamps, dtype=np.float64), group=g)
         m_idx = self.mdf.masters_db.get(g)
         if m_idx is not None:
             ch = self.mdf.groups[g].channels[m_idx]

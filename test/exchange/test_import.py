@@ -144,8 +144,7 @@ def test_malformed_files(rec, kibox_map, tmp_path, monkeypatch):
     cut.write_bytes(good.read_bytes()[: good.stat().st_size // 3])
     with pytest.raises(ExchangeError, match=str(cut)):
         read_indicating([cut], kibox_map)
-    read_indicating([good], kibox_map)
-    gc.collect()                           # the tables are gone: so are their temporary folders
+    read_indicating([good], kibox_map)     # closes its tables: their temporary folders are gone
     assert list(system_tmp.iterdir()) == []
     write_csv_pair(rec, tmp_path / "angle.csv", tmp_path / "cycle.csv")
     text = (tmp_path / "cycle.csv").read_text().splitlines()
