@@ -28,6 +28,15 @@ class ThermocoupleSpec:
     wire_diameter_m: float = 0.5e-3
     wire_conductivity_w_mk: float = 25.0
     immersion_length_m: float = 0.025
+    # where the bead sits, measured along the exhaust pipe from the valve; None (the shipped
+    # files) = the bead sees the exhaust imaginary pipe's mixed gas. Set: it sees the gas at that
+    # distance in flow order, the column moving as a plug (thermocouple.plug_flow_probe_gas;
+    # measured and not adopted, docs/findings/intrinsic_error.md "Thermocouple gap")
+    from_valve_m: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.from_valve_m is not None and not self.from_valve_m > 0.0:
+            raise ValueError(f"thermocouple.from_valve_m must be > 0 (m from the valve), got {self.from_valve_m}")
 
 
 @dataclass(frozen=True)

@@ -45,11 +45,19 @@ mixing-cup temperature of what left it in the last cycle; at convergence that is
 the manifold's burned gas (plus any blown-through charge), so nothing is lost or
 invented there either.
 
-Exhaust thermocouple: the bead model (physics/thermocouple.py) sees the exhaust pipe gas;
-between pulses, when the pipe's store is empty, that is runner gas at rest, which cools to
+Exhaust thermocouple: the bead model (physics/thermocouple.py). By default (the shipped
+engine files) it sees the mixed exhaust pipe gas; between pulses, when the pipe's store is
+empty, that is runner gas at rest, which cools to
 the port wall at the pipe's h_min (x ht_mult_exh_pipe) from its state when the flow stopped,
 not the far field's uncooled mixing-cup state (test cell, GM case 8: the runner gas at the
 thermocouple cools from ~1020 to ~900 K between pulses; without this the core read +43 K).
+Option: with the engine file's thermocouple.from_valve_m it sees the gas at that distance in
+flow order: the valve flow pushes cylinder gas into the pipe as a plug and draws it back,
+each parcel cooling to the port wall at the pipe's h all cycle (plug_flow_probe_gas), so after
+EVO the bead first sees the gas that sat in front of it (GM case 20: the mixed pipe shows it
+the 1250 K blowdown at once, the test cell's bead sees 880-960 K for the first 30 deg; the
+exhaust HT multiplier fitted to the reading falls 3.3 -> 1.5). Not adopted: it moves the GM
+shared-truth RMS 0.49 -> 0.51 % (docs/findings/intrinsic_error.md, "Thermocouple gap").
 
 Cylinder: slider-crank volume, compressible valve flow both ways, Woschni,
 Wiebe, blowby, streams air / fuel vapour / burned gas, PFI (fuel vapour with
@@ -82,7 +90,7 @@ from .engine_config import EngineConfig, load_engine
 from .heat_transfer import WOSCHNI_C1_CLOSED, WOSCHNI_C1_GAS_EXCHANGE, pipe_h, woschni_bore_factor
 from .gas import AIR, BURNED, FUEL, GasModel, R_mass, T_from_h, cp_mass, h_mass, stream_h
 from .polytropic import polytropic_exponent
-from .thermocouple import thermocouple_reading
+from .thermocouple import plug_flow_probe_gas, thermocouple_reading
 
 # defaults of SimInputs.int_runner_cells / int_runner_inertia: the runner of 6 cells with column
 # inertia (chosen on the 26 GM cases, both truths: docs/findings/intrinsic_error.md, 2026-12-17 runner)
@@ -605,10 +613,14 @@ class SingleCylinderSim:
         dt = self.step_deg / (6.0 * inp.rpm)
         # between pulses (pipe store empty) the gas at the bead is runner gas at rest, not the
         # far field's mixing-cup state: it cools to the wall as the stored pipe gas would
-        t_tc_gas = _tc_gas_between_pulses(tr[K.T_TEP], tr[K.T_MSE] <= 0.0, tr[K.T_RHOEP], tr[K.T_CPEP],
-                                          inp.t_wall_exh_port_k, inp.ht_mult_exh_pipe * par[K.Q_HMIN],
-                                          par[K.Q_DE_PORT], dt)
-        t_tc = thermocouple_reading(dt, t_tc_gas, u, tr[K.T_RHOEP], tr[K.T_CPEP], inp.t_wall_exh_port_k,
+        if e.thermocouple.from_valve_m is not None:
+            t_tc_gas, u_tc, rho_tc = self._tc_probe_gas(inp, tr, par, dt, a_port)
+        else:
+            t_tc_gas = _tc_gas_between_pulses(tr[K.T_TEP], tr[K.T_MSE] <= 0.0, tr[K.T_RHOEP], tr[K.T_CPEP],
+                                              inp.t_wall_exh_port_k, inp.ht_mult_exh_pipe * par[K.Q_HMIN],
+                                              par[K.Q_DE_PORT], dt)
+            u_tc, rho_tc = u, tr[K.T_RHOEP]
+        t_tc = thermocouple_reading(dt, t_tc_gas, u_tc, rho_tc, tr[K.T_CPEP], inp.t_wall_exh_port_k,
                                     e.thermocouple)
         polyc = polytropic_exponent(th, p, V, e.polyc_start_deg, e.polyc_length_deg)
         rho_ref = inp.p_int_pa / (R_mass(yf, C) * inp.t_int_k)
@@ -672,6 +684,23 @@ class SingleCylinderSim:
             imep_gross_pa=imep_g, imep_net_pa=imep_n, volumetric_efficiency=ve, converged=converged,
             cycles=cycles, cyc_residual=resid, tolerance=tol, state=st, balance=balance, wall_time_s=wall,
             diagnostics=diag, m_burned_ivc_kg=float(ivc[2]), m_trap_ivc_kg=float(m_trap_ivc))
+
+
+    def _tc_probe_gas(self, inp, tr, par, dt: float, a_port: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Gas temperature, velocity and density at the thermocouple, the engine file's distance
+        downstream of the valve: cylinder gas pushed into the exhaust pipe as a plug, cooling to
+        the port wall at the pipe's h (x ht_mult_exh_pipe) all cycle (the mixed imaginary pipe
+        would show the bead the blowdown gas at once, before the gas that sat in front of it)."""
+        d = float(par[K.Q_DE_PORT])
+        md = tr[K.T_MDE]
+        p_over_r = tr[K.T_RHOEP] * tr[K.T_TEP]
+        cp = tr[K.T_CPEP]
+        h = np.array([inp.ht_mult_exh_pipe * pipe_h(abs(m), d, t, c, par[K.Q_HMIN])
+                      for m, t, c in zip(md, tr[K.T_TEP], cp)])
+        t_gas = plug_flow_probe_gas(md, tr[K.T_T], p_over_r, cp, h, inp.t_wall_exh_port_k, float(par[K.Q_TE]), d,
+                                    float(self.engine.thermocouple.from_valve_m), dt)
+        rho = p_over_r / t_gas
+        return t_gas, np.abs(md) / (rho * a_port), rho
 
 
 def _intake_model(inp: SimInputs) -> tuple[int, bool]:

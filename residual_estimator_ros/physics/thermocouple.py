@@ -98,3 +98,114 @@ def thermocouple_reading(dt_s: float, t_gas_k: np.ndarray, u_gas_m_s: np.ndarray
             break
         x0, x1, f0 = x1, x1 - f1 * (x1 - x0) / (f1 - f0), f1
     return float(tc_cycle(x1, dt_s, tg, c1, c0, *args)[1])
+
+
+@njit(cache=True)
+def _merge_oldest(pm, pt, n):
+    """Merge the two oldest parcels (mass-weighted temperature) to free a slot."""
+    m = pm[0] + pm[1]
+    pt[1] = (pm[0] * pt[0] + pm[1] * pt[1]) / m
+    pm[1] = m
+    for j in range(n - 1):
+        pm[j] = pm[j + 1]
+        pt[j] = pt[j + 1]
+    return n - 1
+
+
+@njit(cache=True)
+def _plug_cycle(pm, pt, n, md, t_in, p_over_r, cp, h_wall, t_wall, t_far, d, v_probe, dt, out_t):
+    """One cycle of the column of parcels (pm, pt: mass, K; index 0 the farthest from the
+    valve, n-1 at the valve) at constant pressure: outflow (md < 0) pushes a parcel of
+    cylinder gas at t_in in at the valve, backflow draws parcels back from the valve end (the
+    far field's t_far once the column is drawn empty), every parcel cools to the wall at
+    h_wall; out_t[i] is the gas at volume v_probe from the valve. Returns n."""
+    nmax = pm.shape[0]
+    nt = md.shape[0]
+    for i in range(nt):
+        dm = md[i] * dt
+        if dm > 0.0:
+            while dm > 0.0 and n > 0:
+                if pm[n - 1] > dm:
+                    pm[n - 1] -= dm
+                    dm = 0.0
+                else:
+                    dm -= pm[n - 1]
+                    n -= 1
+        # wall heat at constant pressure: rho cp dT/dt = 4 h / d (T_w - T)
+        for j in range(n):
+            k = 4.0 * h_wall[i] * pt[j] / (p_over_r[i] * cp[i] * d)
+            pt[j] = t_wall + (pt[j] - t_wall) * np.exp(-k * dt)
+        if dm < 0.0:
+            # the new parcel entered over the step: on average half a step of wall heat
+            if n == nmax:
+                n = _merge_oldest(pm, pt, n)
+            k = 4.0 * h_wall[i] * t_in[i] / (p_over_r[i] * cp[i] * d)
+            pm[n] = -dm
+            pt[n] = t_wall + (t_in[i] - t_wall) * np.exp(-0.5 * k * dt)
+            n += 1
+        # the gas at the probe: walk from the valve end by volume m T / (p / R), linear between
+        # the parcels' centres (the far field's gas beyond the column)
+        vol = 0.0
+        c_prev = 0.0
+        t_prev = pt[n - 1] if n > 0 else t_far
+        t_probe = t_far
+        for j in range(n - 1, -1, -1):
+            v_j = pm[j] * pt[j] / p_over_r[i]
+            c_j = vol + 0.5 * v_j
+            if c_j >= v_probe:
+                w = (v_probe - c_prev) / (c_j - c_prev) if c_j > c_prev else 1.0
+                t_probe = t_prev + w * (pt[j] - t_prev)
+                break
+            vol += v_j
+            c_prev, t_prev = c_j, pt[j]
+        out_t[i] = t_probe
+        # parcels far beyond the probe are the manifold's: keep a column of a few probe volumes
+        while n > 2:
+            v_far = 0.0
+            for j in range(n):
+                v_far += pm[j] * pt[j] / p_over_r[i]
+            if v_far - pm[0] * pt[0] / p_over_r[i] < 4.0 * v_probe:
+                break
+            for j in range(n - 1):
+                pm[j] = pm[j + 1]
+                pt[j] = pt[j + 1]
+            n -= 1
+    return n
+
+
+def plug_flow_probe_gas(mdot_valve_kg_s: np.ndarray, t_cyl_k: np.ndarray, p_over_r_kg_k_m3: np.ndarray,
+                        cp_j_kgk: np.ndarray, h_wall_w_m2k: np.ndarray, t_wall_k: float, t_far_k: float,
+                        pipe_diameter_m: float, probe_from_valve_m: float, dt_s: float,
+                        n_cycles: int = 3) -> np.ndarray:
+    """Gas temperature (K) over one periodic cycle at a probe probe_from_valve_m downstream of
+    the exhaust valve, the gas moving as a plug along a pipe of pipe_diameter_m.
+
+    The valve flow (mdot_valve_kg_s, + into the cylinder) pushes cylinder gas (t_cyl_k) into
+    the pipe and draws it back; each parcel keeps its place in the column and cools to the wall
+    (h_wall_w_m2k per sample) all cycle. So after the exhaust valve opens the probe first sees
+    the gas that sat between the valve and the probe, then the blowdown; and late-EVC backflow
+    draws the column back past it. p_over_r_kg_k_m3 = p / R of the pipe gas (rho T) per sample.
+    Run n_cycles from a column at the cycle-start gas state; returns the last cycle."""
+    md = np.ascontiguousarray(mdot_valve_kg_s, dtype=np.float64)
+    tin = np.ascontiguousarray(t_cyl_k, dtype=np.float64)
+    pr = np.ascontiguousarray(p_over_r_kg_k_m3, dtype=np.float64)
+    cp = np.ascontiguousarray(cp_j_kgk, dtype=np.float64)
+    hw = np.ascontiguousarray(h_wall_w_m2k, dtype=np.float64)
+    if not (md.shape == tin.shape == pr.shape == cp.shape == hw.shape):
+        raise ValueError("probe gas traces must have one shape")
+    if not (probe_from_valve_m > 0.0 and pipe_diameter_m > 0.0 and np.all(pr > 0.0) and np.all(tin > 0.0)):
+        raise ValueError("probe distance, pipe diameter, p/R and gas temperature must be positive")
+    v_probe = 0.25 * np.pi * pipe_diameter_m ** 2 * probe_from_valve_m
+    nmax = 2048
+    pm = np.zeros(nmax)
+    pt = np.zeros(nmax)
+    # start: a column of 4 probe volumes at the far field's state, in 16 parcels
+    m_col = 4.0 * v_probe * pr[0] / t_far_k
+    pm[:16] = m_col / 16.0
+    pt[:16] = t_far_k
+    n = 16
+    out = np.empty(md.shape[0])
+    for _ in range(max(1, n_cycles)):
+        n = _plug_cycle(pm, pt, n, md, tin, pr, cp, hw, float(t_wall_k), float(t_far_k), float(pipe_diameter_m),
+                        v_probe, float(dt_s), out)
+    return out

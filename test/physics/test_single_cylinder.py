@@ -415,3 +415,39 @@ def test_woschni_c1_by_period_in_nvo_recompression():
     p8, _, _ = sg._setup(sg._resolve(i8))
     p8_old, _, _ = sg._setup(sg._resolve(dataclasses.replace(i8, woschni_c1_by_period=False)))
     assert np.array_equal(p8[K.P_C1], p8_old[K.P_C1])
+
+
+def test_thermocouple_downstream_of_the_valve_sees_the_gas_in_front_of_the_blowdown(engine, case8):
+    """The engine file's thermocouple.from_valve_m (an option): the bead sees the gas at that place in flow
+    order, so the first gas past it after EVO is the cooled gas that sat in front of it, not
+    the blowdown at the mixed pipe's state; the reading is therefore lower than at the valve and
+    the cycle itself (masses, RGF) is the same (the probe only reads the exhaust)."""
+    import dataclasses
+
+    from residual_estimator_ros.physics import single_cylinder as scm
+
+    assert engine.thermocouple.from_valve_m is None          # the shipped file: the mixed pipe (not adopted)
+    inp, r = case8
+    at_valve = engine
+    engine = dataclasses.replace(engine, thermocouple=dataclasses.replace(engine.thermocouple, from_valve_m=0.10))
+    seen: list = []
+    orig = scm.thermocouple_reading
+
+    def capture(dt, tg, *a):
+        seen.append(np.array(tg))
+        return orig(dt, tg, *a)
+
+    scm.thermocouple_reading = capture
+    try:
+        r_probe = SingleCylinderSim(engine, step_deg=0.5).run(inp, tol=1e-8, max_cycles=80)
+        r_valve = SingleCylinderSim(at_valve, step_deg=0.5).run(inp, tol=1e-8, max_cycles=80)
+    finally:
+        scm.thermocouple_reading = orig
+    assert r_probe.rgf == pytest.approx(r_valve.rgf, abs=1e-12)
+    assert len(seen) == 2                                             # one reading per run
+    th = (r_probe.theta_deg + 360.0) % 720.0 - 360.0
+    evo = np.argmax((r_probe.mdot_exh_kg_s < 0.0) & (th > 90.0))     # the blowdown starts
+    first = slice(evo + 2, evo + 12)                                  # 5 deg into it
+    assert np.all(seen[0][first] < r_probe.t_k[first] - 100.0)      # the probe: older, cooled gas
+    assert np.mean(seen[1][first]) > np.mean(seen[0][first]) + 100.0   # at the valve: the blowdown
+    assert 700.0 < r_probe.t_exh_tc_k < r_valve.t_exh_tc_k
