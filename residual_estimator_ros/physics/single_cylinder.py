@@ -611,11 +611,11 @@ class SingleCylinderSim:
         a_port = 0.25 * np.pi * e.exhaust.port_diameter_m ** 2
         u = np.abs(tr[K.T_MDE]) / (tr[K.T_RHOEP] * a_port)
         dt = self.step_deg / (6.0 * inp.rpm)
-        # between pulses (pipe store empty) the gas at the bead is runner gas at rest, not the
-        # far field's mixing-cup state: it cools to the wall as the stored pipe gas would
-        if e.thermocouple.from_valve_m is not None:
+        if e.thermocouple.from_valve_m is not None:     # the bead downstream, in flow order
             t_tc_gas, u_tc, rho_tc = self._tc_probe_gas(inp, tr, par, dt, a_port)
         else:
+            # between pulses (pipe store empty) the gas at the bead is runner gas at rest, not the
+            # far field's mixing-cup state: it cools to the wall as the stored pipe gas would
             t_tc_gas = _tc_gas_between_pulses(tr[K.T_TEP], tr[K.T_MSE] <= 0.0, tr[K.T_RHOEP], tr[K.T_CPEP],
                                               inp.t_wall_exh_port_k, inp.ht_mult_exh_pipe * par[K.Q_HMIN],
                                               par[K.Q_DE_PORT], dt)
@@ -684,7 +684,6 @@ class SingleCylinderSim:
             imep_gross_pa=imep_g, imep_net_pa=imep_n, volumetric_efficiency=ve, converged=converged,
             cycles=cycles, cyc_residual=resid, tolerance=tol, state=st, balance=balance, wall_time_s=wall,
             diagnostics=diag, m_burned_ivc_kg=float(ivc[2]), m_trap_ivc_kg=float(m_trap_ivc))
-
 
     def _tc_probe_gas(self, inp, tr, par, dt: float, a_port: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Gas temperature, velocity and density at the thermocouple, the engine file's distance
