@@ -35,6 +35,9 @@ VARIANTS = {
     "base": "the loop as it is (no extrapolation, speed-density throttle step)",
     "rre": "full-state reduced rank extrapolation of the cycle map (testcell.acceleration), engine.accelerate",
     "secant": "throttle step with the secant exponent of the engine's flow against MAP, engine.throttle_secant",
+    "core_n": "throttle step with the physics core's steady flow exponent (clipped to [1, 3]), engine.throttle_core_n",
+    "core_na": "core_n, first throttle area from the core's airflow (orifice equation), engine.throttle_core_area",
+    "core_sec": "core_n as the secant's first exponent (engine.throttle_core_n and throttle_secant)",
     "held": "diagnostic: throttle held from the first cycle at the fixed point's area (no throttle loop)",
 }
 
@@ -69,7 +72,9 @@ def _engine(variant: str, fixed: bool, name: str) -> MultiCylinderEngine:
                                    balance_tol_rel=1e-12)
     eng.cell = dataclasses.replace(eng.cell, convergence=conv)
     eng.accelerate = variant == "rre"
-    eng.throttle_secant = variant == "secant"
+    eng.throttle_secant = variant in ("secant", "core_sec")
+    eng.throttle_core_n = variant in ("core_n", "core_na", "core_sec")
+    eng.throttle_core_area = variant == "core_na"
     if variant == "held":
         _hold_at_fixed_area(eng, name)
     return eng
@@ -94,7 +99,7 @@ def run_case(name: str, variant: str, fixed: bool = False) -> dict:
     last = r.history[-1]
     return {"case": name, "converged": r.converged, "cycles": r.cycles, "cpu_s": cpu, "rgf": r.rgf_true,
             "nmep_pa": float(np.mean(r.last.nmep_pa)), "airflow_kg_s": r.last.airflow_kg_s, "map_pa": r.last.map_pa,
-            "last_d_rgf": last.get("d_rgf", float("nan")), "history": hist}
+            "last_d_rgf": last.get("d_rgf", float("nan")), "core_n": eng.last_core_n, "history": hist}
 
 
 def _load(variant: str) -> dict:

@@ -106,10 +106,14 @@ class ThrottleController:
     the next cycle. The area stays between the closed stop and a_max_m2."""
 
     def __init__(self, act: Actuators, sp: MapSetpoint, a_max_m2: float, v_intake_m3: float, t_int_k: float,
-                 port_injection: bool, map_tol_pa: float, secant: bool = False) -> None:
+                 port_injection: bool, map_tol_pa: float, secant: bool = False,
+                 n_eng: float | None = None) -> None:
         self.act, self.sp = act, sp
         self.secant = secant
-        self.n_eng = 1.0                    # engine flow ~ MAP ** n_eng (1: speed-density)
+        # engine flow ~ MAP ** n_eng: given (a steady estimate, clipped to [1, N_ENG_MAX]),
+        # or from the secant, or 1 (speed-density)
+        self.n_given = n_eng is not None
+        self.n_eng = 1.0 if n_eng is None else float(np.clip(n_eng, 1.0, N_ENG_MAX))
         self.prev_ln: tuple[float, float] | None = None   # last (ln MAP, ln engine flow)
         self.a_max_m2, self.v_intake_m3, self.t_int_k = a_max_m2, v_intake_m3, t_int_k
         self.port_injection, self.map_tol_pa = port_injection, map_tol_pa
@@ -137,7 +141,7 @@ class ThrottleController:
         if m_thr > 0.0 and m_eng > 0.0:
             self._update_exponent(obs.map_pa, m_eng)
             # engine flow at the target: speed-density, or the secant power law
-            pr = (map_t / obs.map_pa) ** self.n_eng if self.secant else map_t / obs.map_pa
+            pr = (map_t / obs.map_pa) ** self.n_eng if self.secant or self.n_given else map_t / obs.map_pa
             ratio = (m_eng / m_thr) * pr * self._psi(p_src, r_meas) \
                 / max(self._psi(p_src, r_tgt), 1e-9)
             e_now = (map_t - obs.map_pa) / map_t
@@ -145,7 +149,7 @@ class ThrottleController:
                 self.step = max(0.25, 0.5 * self.step)
             self.e_prev = e_now
             ratio = float(np.clip(ratio, 0.5, 2.0)) ** self.step
-            m_tgt = m_eng * pr if self.secant else m_eng * map_t / obs.map_pa
+            m_tgt = m_eng * pr if self.secant or self.n_given else m_eng * map_t / obs.map_pa
             t_plen = max(obs.t_plenum_integral_k_s / t, 200.0)
             dm = self.v_intake_m3 * (obs.map_pa - map_t) / (R_AIR_J_KGK * t_plen)
             od = float(np.clip(1.0 - OVERDRIVE * self.step * dm / (m_tgt * t), 0.2, 3.0))

@@ -31,9 +31,10 @@ from . import layout as L
 from .cases import OperatingPoint
 from .config import NmepControl, TestCellConfig, TruthSubModel
 from .acceleration import CycleExtrapolator, CycleState
+from .flow_sensitivity import core_flow_exponent
 from .controllers import (Actuators, BackPressureController, BoostController, CycleObservation,
                           FuelController, LoadByMapController, MapRamp, MapSetpoint, ThrottleController,
-                          air_orifice_flux)
+                          A_THROTTLE_MIN_M2, air_orifice_flux)
 from .gasmix import GasTables, mix_e_cv, tables_from_physics
 from .pipe1d import NPF, NW_BUF, PipeNetwork, PipeSpec, conserved_from, sweep_scratch
 
@@ -181,6 +182,9 @@ class MultiCylinderEngine:
         self.verbose = verbose
         self.accelerate = False   # extrapolate the cycle state (testcell.acceleration)
         self.throttle_secant = False   # throttle step with the secant exponent of the engine's flow
+        self.throttle_core_n = False   # throttle step with the core's steady flow exponent (flow_sensitivity)
+        self.throttle_core_area = False   # with throttle_core_n: first area from the core's airflow
+        self.last_core_n: float | None = None   # the exponent the last run's throttle loop used
         self.p_amb = cell.ambient.p_pa
         self.t_amb = cell.ambient.t_k
         if sorted(eng.firing_order) != list(range(1, self.ncyl + 1)):
@@ -605,12 +609,28 @@ class MultiCylinderEngine:
             progress=progress, sp=sp, map_final=map_final, load_t=load_t, load_by_throttle=load_by_throttle,
             ramp=ramp, throttle=ThrottleController(act, sp, self.a_throttle_max, self.v_intake, self.t_int,
                                                    self.eng.injection == "pfi", ctl.map_tol_pa,
-                                                   self.throttle_secant),
+                                                   self.throttle_secant, self._core_n(op, sp, afr, fresh)),
             boost=BoostController(act, sp, ctl.relax),
             load=LoadByMapController(act, sp, load_t, self.p_amb, self.a_throttle_max) if load_by_throttle else None,
             fuel=FuelController(act, afr, load_t if nmep_fuel else None, ctl.relax, ctl.afr_band),
             back_pressure=None if op.pexh_pa is None else BackPressureController(
                 act, op.pexh_pa, self.p_amb, self.a_restr_max, ctl.relax))
+
+    def _core_n(self, op: OperatingPoint, sp: MapSetpoint, afr: float, fresh: bool) -> float | None:
+        """The physics core's steady flow exponent at the throttled MAP target (throttle_core_n,
+        fresh starts only; with throttle_core_area also the first throttle area from the core's
+        airflow), None otherwise or when the core gives none."""
+        self.last_core_n = None
+        if not (self.throttle_core_n and fresh and sp.map_pa is not None and not sp.boosted and op.map_pa is not None):
+            return None
+        cf = core_flow_exponent(self.eng, op, op.map_pa, op.pexh_pa or 1.02 * self.p_amb, afr, self.t_amb)
+        if cf is None:
+            return None
+        if self.throttle_core_area:
+            a0 = self.ncyl * cf.airflow_kg_s / max(self._psi(self.act.p_source_pa, op.map_pa), 1e-9)
+            self.act.a_throttle_m2 = float(np.clip(a0, A_THROTTLE_MIN_M2, self.a_throttle_max))
+        self.last_core_n = cf.n_eng
+        return cf.n_eng
 
     def _extrapolate_slow_mode(self, run: "_Run", obs: CycleObservation, measure: dict[str, float]) -> None:
         """Once the set-point is final and MAP within its tolerance: hold the throttle and

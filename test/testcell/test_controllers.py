@@ -16,7 +16,7 @@ import pytest
 from residual_estimator_ros.physics.valves import orifice_mdot
 from residual_estimator_ros.testcell.controllers import (
     A_THROTTLE_MIN_M2, RAMP_CUT, Actuators, BackPressureController, BoostController, CycleObservation,
-    FuelController, LoadByMapController, MapRamp, MapSetpoint, ThrottleController, air_orifice_flux)
+    N_ENG_MAX, FuelController, LoadByMapController, MapRamp, MapSetpoint, ThrottleController, air_orifice_flux)
 
 P_AMB = 1.0e5
 T_INT = 298.15
@@ -106,6 +106,35 @@ def test_throttle_secant_finds_the_engine_flow_exponent_of_a_rebreathing_plant(s
         assert first_in <= 4, maps
     else:
         assert thr.n_eng == 1.0 and first_in >= 6, maps   # speed-density: the slower approach
+
+
+@pytest.mark.parametrize("n_given", [None, 1.0, 2.5, 7.0])
+def test_throttle_with_a_given_steady_exponent_closes_the_step_fast_only_when_it_is_right(n_given):
+    # the opt-in throttle_core_n path: the exponent of the engine's flow against MAP is given
+    # before the first cycle (in the test cell from the physics core's steady runs), clipped to
+    # [1, N_ENG_MAX]. On the re-breathing plant (exact n = 2.5 at the 0.5 bar target) the right
+    # exponent closes the 0.95 -> 0.5 bar step within 4 cycles; forcing n = 1 (speed-density,
+    # the default) takes 6 or more; 7 is clipped to 3 (overshoots, then lands). All reach the
+    # exact area.
+    plant = PlenumPlant(k_kg_s_pa=8e-7, p_floor_pa=0.3e5)
+    a_max = 2.0 * plant.steady_area_m2(0.9e5)
+    act = Actuators(a_throttle_m2=a_max, p_source_pa=P_AMB, a_restriction_m2=1e-3, m_fuel_kg=2e-5)
+    sp = MapSetpoint(0.5e5, boosted=False)
+    thr = ThrottleController(act, sp, a_max, plant.v, T_INT, port_injection=False, map_tol_pa=500.0,
+                             n_eng=n_given)
+    assert thr.n_eng == (1.0 if n_given is None else min(n_given, N_ENG_MAX))
+    maps = []
+    for _ in range(30):
+        obs = plant.cycle(act.a_throttle_m2)
+        maps.append(obs.map_pa)
+        thr.update(obs)
+    first_in = next(i for i, m in enumerate(maps) if abs(m - 0.5e5) <= 500.0)
+    assert all(abs(m - 0.5e5) <= 500.0 for m in maps[first_in:]), maps
+    assert act.a_throttle_m2 == pytest.approx(plant.steady_area_m2(0.5e5), rel=1e-4)
+    if n_given == 2.5:
+        assert first_in <= 4, maps
+    else:
+        assert first_in >= 5, maps
 
 
 def test_throttle_saturates_wide_open_below_an_unreachable_map_and_says_so():
