@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from residual_estimator_ros.physics.flow_sensitivity import core_flow_exponent
 from residual_estimator_ros.testcell import layout as L
 from residual_estimator_ros.testcell.cases import load_cases
 from residual_estimator_ros.testcell.engine import MultiCylinderEngine
@@ -35,9 +36,10 @@ VARIANTS = {
     "base": "the loop as it is (no extrapolation, speed-density throttle step)",
     "rre": "full-state reduced rank extrapolation of the cycle map (testcell.acceleration), engine.accelerate",
     "secant": "throttle step with the secant exponent of the engine's flow against MAP, engine.throttle_secant",
-    "core_n": "throttle step with the physics core's steady flow exponent (clipped to [1, 3]), engine.throttle_core_n",
+    "core_n": ("throttle step with the physics core's steady flow exponent (clipped to [1, 3]), "
+               "engine.throttle_flow_model"),
     "core_na": "core_n, first throttle area from the core's airflow (orifice equation), engine.throttle_core_area",
-    "core_sec": "core_n as the secant's first exponent (engine.throttle_core_n and throttle_secant)",
+    "core_sec": "core_n as the secant's first exponent (engine.throttle_flow_model and throttle_secant)",
     "held": "diagnostic: throttle held from the first cycle at the fixed point's area (no throttle loop)",
 }
 
@@ -73,7 +75,8 @@ def _engine(variant: str, fixed: bool, name: str) -> MultiCylinderEngine:
     eng.cell = dataclasses.replace(eng.cell, convergence=conv)
     eng.accelerate = variant == "rre"
     eng.throttle_secant = variant in ("secant", "core_sec")
-    eng.throttle_core_n = variant in ("core_n", "core_na", "core_sec")
+    if variant in ("core_n", "core_na", "core_sec"):
+        eng.throttle_flow_model = core_flow_exponent
     eng.throttle_core_area = variant == "core_na"
     if variant == "held":
         _hold_at_fixed_area(eng, name)

@@ -19,7 +19,7 @@ import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 
@@ -31,7 +31,6 @@ from . import layout as L
 from .cases import OperatingPoint
 from .config import NmepControl, TestCellConfig, TruthSubModel
 from .acceleration import CycleExtrapolator, CycleState
-from .flow_sensitivity import core_flow_exponent
 from .controllers import (Actuators, BackPressureController, BoostController, CycleObservation,
                           FuelController, LoadByMapController, MapRamp, MapSetpoint, ThrottleController,
                           A_THROTTLE_MIN_M2, air_orifice_flux)
@@ -182,8 +181,11 @@ class MultiCylinderEngine:
         self.verbose = verbose
         self.accelerate = False   # extrapolate the cycle state (testcell.acceleration)
         self.throttle_secant = False   # throttle step with the secant exponent of the engine's flow
-        self.throttle_core_n = False   # throttle step with the core's steady flow exponent (flow_sensitivity)
-        self.throttle_core_area = False   # with throttle_core_n: first area from the core's airflow
+        # throttle step with a steady flow exponent: a callable (engine config, op, MAP, P_exh, AFR,
+        # intake T) -> object with n_eng and airflow_kg_s (one cylinder) or None, e.g.
+        # physics.flow_sensitivity.core_flow_exponent (handed in: the test cell does not import the core)
+        self.throttle_flow_model: Callable[..., Any] | None = None
+        self.throttle_core_area = False   # with throttle_flow_model: first area from its airflow
         self.last_core_n: float | None = None   # the exponent the last run's throttle loop used
         self.p_amb = cell.ambient.p_pa
         self.t_amb = cell.ambient.t_k
@@ -617,13 +619,14 @@ class MultiCylinderEngine:
                 act, op.pexh_pa, self.p_amb, self.a_restr_max, ctl.relax))
 
     def _core_n(self, op: OperatingPoint, sp: MapSetpoint, afr: float, fresh: bool) -> float | None:
-        """The physics core's steady flow exponent at the throttled MAP target (throttle_core_n,
-        fresh starts only; with throttle_core_area also the first throttle area from the core's
-        airflow), None otherwise or when the core gives none."""
+        """The steady flow exponent at the throttled MAP target from throttle_flow_model (fresh
+        starts only; with throttle_core_area also the first throttle area from its airflow),
+        None otherwise or when the model gives none."""
         self.last_core_n = None
-        if not (self.throttle_core_n and fresh and sp.map_pa is not None and not sp.boosted and op.map_pa is not None):
+        throttled = sp.map_pa is not None and not sp.boosted and op.map_pa is not None
+        if not (self.throttle_flow_model is not None and fresh and throttled):
             return None
-        cf = core_flow_exponent(self.eng, op, op.map_pa, op.pexh_pa or 1.02 * self.p_amb, afr, self.t_amb)
+        cf = self.throttle_flow_model(self.eng, op, op.map_pa, op.pexh_pa or 1.02 * self.p_amb, afr, self.t_amb)
         if cf is None:
             return None
         if self.throttle_core_area:

@@ -110,7 +110,7 @@ def test_throttle_secant_finds_the_engine_flow_exponent_of_a_rebreathing_plant(s
 
 @pytest.mark.parametrize("n_given", [None, 1.0, 2.5, 7.0])
 def test_throttle_with_a_given_steady_exponent_closes_the_step_fast_only_when_it_is_right(n_given):
-    # the opt-in throttle_core_n path: the exponent of the engine's flow against MAP is given
+    # the opt-in throttle_flow_model path: the exponent of the engine's flow against MAP is given
     # before the first cycle (in the test cell from the physics core's steady runs), clipped to
     # [1, N_ENG_MAX]. On the re-breathing plant (exact n = 2.5 at the 0.5 bar target) the right
     # exponent closes the 0.95 -> 0.5 bar step within 4 cycles; forcing n = 1 (speed-density,

@@ -1,4 +1,5 @@
-"""The physics core's steady flow exponent for the test cell's throttle loop (opt-in throttle_core_n).
+"""The physics core's steady flow exponent for the test cell's throttle loop (opt-in,
+MultiCylinderEngine.throttle_flow_model).
 
 Independent check of the physics: at low valve overlap the engine breathes as speed-density
 (fresh-air flow ~ MAP, n near 1); at high overlap more MAP also means less exhaust
@@ -12,7 +13,7 @@ from __future__ import annotations
 import pytest
 
 from residual_estimator_ros.physics.engine_config import load_engine
-from residual_estimator_ros.testcell import flow_sensitivity as fs
+from residual_estimator_ros.physics import flow_sensitivity as fs
 from residual_estimator_ros.testcell.cases import load_cases
 from residual_estimator_ros.testcell.engine import MultiCylinderEngine
 
@@ -38,7 +39,7 @@ def test_cell_with_the_core_exponent_converges_faster_to_the_same_point():
     op = load_cases("gm42_l6")["2"]                 # throttled (89 kPa), large overlap
     ref = MultiCylinderEngine.from_config("gm42_l6").run_to_convergence(op)
     eng = MultiCylinderEngine.from_config("gm42_l6")
-    eng.throttle_core_n = True
+    eng.throttle_flow_model = fs.core_flow_exponent
     r = eng.run_to_convergence(op)
     assert ref.converged and r.converged
     assert eng.last_core_n is not None and eng.last_core_n > 3.0     # clipped to 3 in the step

@@ -6,7 +6,10 @@ is right at low overlap; at high overlap more MAP also means less exhaust re-bre
 fresh-air flow moves several times as fast as MAP. The single-cylinder core (physics.
 single_cylinder, constant boundary pressures, no waves) gives that exponent from steady
 runs at MAP x (1 -/+ DLN_MAP) with the case's cams, speed, back pressure and AFR, before the
-test cell's first cycle. The core is used as it is (read-only)."""
+test cell's first cycle. The core is used as it is (read-only).
+
+Not imported by the test cell (its model fingerprint, testcell.fingerprint, must not hold the
+core): a caller hands `core_flow_exponent` to `MultiCylinderEngine.throttle_flow_model`."""
 
 from __future__ import annotations
 
@@ -14,9 +17,13 @@ import dataclasses
 import math
 from dataclasses import dataclass
 
-from ..physics.engine_config import EngineConfig
-from ..physics.single_cylinder import SingleCylinderSim
-from .cases import OperatingPoint
+from typing import TYPE_CHECKING
+
+from .engine_config import EngineConfig
+from .single_cylinder import SingleCylinderSim
+
+if TYPE_CHECKING:      # the operating point's type only (no import of the test cell at run time)
+    from ..testcell.cases import OperatingPoint
 
 DLN_MAP = 0.02          # relative MAP step either side of the target
 CORE_MAX_CYCLES = 80
@@ -30,7 +37,7 @@ class CoreFlow:
     airflow_kg_s: float         # one cylinder's fresh-air flow at the target (geometric mean of the two runs)
 
 
-def core_flow_exponent(eng: EngineConfig, op: OperatingPoint, map_pa: float, pexh_pa: float,
+def core_flow_exponent(eng: EngineConfig, op: "OperatingPoint", map_pa: float, pexh_pa: float,
                        afr: float, t_int_k: float) -> CoreFlow | None:
     """The physics core's flow exponent at `map_pa` (central difference over MAP x (1 -/+
     DLN_MAP), back pressure held) and its airflow there; None if a run does not converge or
