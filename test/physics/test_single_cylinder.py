@@ -415,3 +415,69 @@ def test_woschni_c1_by_period_in_nvo_recompression():
     p8, _, _ = sg._setup(sg._resolve(i8))
     p8_old, _, _ = sg._setup(sg._resolve(dataclasses.replace(i8, woschni_c1_by_period=False)))
     assert np.array_equal(p8[K.P_C1], p8_old[K.P_C1])
+
+
+def test_int_store_at_manifold_temperature():
+    """int_store_at_manifold_temperature: gas pushed beyond the runner (here the diesel's NVO
+    backflow at 64 deg exhaust advance) returns from the upstream store at the manifold
+    temperature t_int_k instead of its own; its burned mass is kept, the enthalpy difference is
+    booked as q_int_port_flow_j, so the intake side's first law still closes, and the charge
+    at IVC is cooler than with the adiabatic store (whose gas is far hotter than the manifold)."""
+    import dataclasses
+
+    e = load_engine("diesel05_sc")
+    s = SingleCylinderSim(e, 0.5)
+    inp = s.default_inputs(rpm=1500, p_int_pa=1.1e5, p_exh_pa=1.5e5, exhaust_phase_deg=-64.0, afr=40.0,
+                           ca50_deg=8.0, burn_10_90_deg=25.0, t_int_k=330.0)
+    assert inp.int_store_at_manifold_temperature is None   # default: the adiabatic store
+    off = s.run(dataclasses.replace(inp, int_store_at_manifold_temperature=False), tol=1e-8, max_cycles=80)
+    on = s.run(dataclasses.replace(inp, int_store_at_manifold_temperature=True), tol=1e-8, max_cycles=80)
+    assert off.converged and on.converged
+    # the runner overflows at this point: gas sits in the upstream store at the cycle's end
+    assert on.balance["m_int_upstream_store_kg"] > 0.1 * on.m_trap_kg
+    assert off.balance["q_int_port_flow_j"] == 0.0                   # runner model: nothing booked there
+    assert on.balance["q_int_port_flow_j"] < 0.0                     # the store gas gives heat to the manifold
+    for r in (off, on):
+        b = r.balance
+        res_i = (b["h_int_boundary_in_j"] + b["q_int_port_flow_j"] + b["q_int_pipe_j"] + b["h_int_valve_rev_j"]
+                 - b["h_int_valve_fwd_j"] - b["dh_int_stores_j"])
+        assert abs(res_i) < 1e-6 * b["fuel_energy_j"]
+        assert abs(b["mass_residual_rel"]) < 1e-12
+        assert abs(b["burned_change_kg"]) < 1e-6 * r.m_trap_kg      # cyclically converged, burned gas kept
+    assert on.t_ivc_k < off.t_ivc_k - 5.0
+
+
+def test_thermocouple_downstream_of_the_valve_sees_the_gas_in_front_of_the_blowdown(engine, case8):
+    """The engine file's thermocouple.from_valve_m (an option): the bead sees the gas at that place in flow
+    order, so the first gas past it after EVO is the cooled gas that sat in front of it, not
+    the blowdown at the mixed pipe's state; the reading is therefore lower than at the valve and
+    the cycle itself (masses, RGF) is the same (the probe only reads the exhaust)."""
+    import dataclasses
+
+    from residual_estimator_ros.physics import single_cylinder as scm
+
+    assert engine.thermocouple.from_valve_m is None          # the shipped file: the mixed pipe (not adopted)
+    inp, r = case8
+    at_valve = engine
+    engine = dataclasses.replace(engine, thermocouple=dataclasses.replace(engine.thermocouple, from_valve_m=0.10))
+    seen: list = []
+    orig = scm.thermocouple_reading
+
+    def capture(dt, tg, *a):
+        seen.append(np.array(tg))
+        return orig(dt, tg, *a)
+
+    scm.thermocouple_reading = capture
+    try:
+        r_probe = SingleCylinderSim(engine, step_deg=0.5).run(inp, tol=1e-8, max_cycles=80)
+        r_valve = SingleCylinderSim(at_valve, step_deg=0.5).run(inp, tol=1e-8, max_cycles=80)
+    finally:
+        scm.thermocouple_reading = orig
+    assert r_probe.rgf == pytest.approx(r_valve.rgf, abs=1e-12)
+    assert len(seen) == 2                                             # one reading per run
+    th = (r_probe.theta_deg + 360.0) % 720.0 - 360.0
+    evo = np.argmax((r_probe.mdot_exh_kg_s < 0.0) & (th > 90.0))     # the blowdown starts
+    first = slice(evo + 2, evo + 12)                                  # 5 deg into it
+    assert np.all(seen[0][first] < r_probe.t_k[first] - 100.0)      # the probe: older, cooled gas
+    assert np.mean(seen[1][first]) > np.mean(seen[0][first]) + 100.0   # at the valve: the blowdown
+    assert 700.0 < r_probe.t_exh_tc_k < r_valve.t_exh_tc_k
