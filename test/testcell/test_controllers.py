@@ -58,26 +58,35 @@ class PlenumPlant:
                     t_plenum_integral_k_s=T_INT * t_s)
 
 
-def _throttle(map_t: float, a0: float, a_max: float, plant: PlenumPlant):
+def _throttle(map_t: float, a0: float, a_max: float, plant: PlenumPlant, **controller_kw):
     act = Actuators(a_throttle_m2=a0, p_source_pa=P_AMB, a_restriction_m2=1e-3, m_fuel_kg=2e-5)
     sp = MapSetpoint(map_t, boosted=False)
     v_intake = plant.v
-    return act, sp, ThrottleController(act, sp, a_max, v_intake, T_INT, port_injection=False, map_tol_pa=500.0)
+    return act, sp, ThrottleController(act, sp, a_max, v_intake, T_INT, port_injection=False, map_tol_pa=500.0,
+                                       **controller_kw)
+
+
+def _step_response(plant: PlenumPlant, act: Actuators, thr: ThrottleController, map_t: float,
+                   cycles: int = 30) -> tuple[int, list[float]]:
+    """Run the loop on the plant; (first cycle within 500 Pa of map_t, the MAPs), after checking that
+    it stays within 500 Pa from that cycle on."""
+    maps = []
+    for _ in range(cycles):
+        obs = plant.cycle(act.a_throttle_m2)
+        maps.append(obs.map_pa)
+        thr.update(obs)
+    first_in = next(i for i, m in enumerate(maps) if abs(m - map_t) <= 500.0)
+    assert all(abs(m - map_t) <= 500.0 for m in maps[first_in:]), maps
+    return first_in, maps
 
 
 def test_throttle_step_response_reaches_the_plants_steady_state():
     plant = PlenumPlant(k_kg_s_pa=5e-7)
     a_max = 2.0 * plant.steady_area_m2(0.9e5)
     act, sp, thr = _throttle(0.5e5, a_max, a_max, plant)
-    maps = []
-    for _ in range(30):
-        obs = plant.cycle(act.a_throttle_m2)
-        maps.append(obs.map_pa)
-        thr.update(obs)
     # the step 0.95 -> 0.5 bar is closed within a handful of cycles and stays closed
-    first_in = next(i for i, m in enumerate(maps) if abs(m - 0.5e5) <= 500.0)
+    first_in, maps = _step_response(plant, act, thr, 0.5e5)
     assert first_in <= 8, maps
-    assert all(abs(m - 0.5e5) <= 500.0 for m in maps[first_in:]), maps
     # the area is the plant's exact steady-state area for the target
     assert act.a_throttle_m2 == pytest.approx(plant.steady_area_m2(0.5e5), rel=2e-3)
     assert not thr.at_stop(maps[-1] - 0.5e5) and thr.stop_reason() == ""
@@ -93,13 +102,7 @@ def test_throttle_secant_finds_the_engine_flow_exponent_of_a_rebreathing_plant(s
     a_max = 2.0 * plant.steady_area_m2(0.9e5)
     act, sp, thr = _throttle(0.5e5, a_max, a_max, plant)
     thr.secant = secant
-    maps = []
-    for _ in range(30):
-        obs = plant.cycle(act.a_throttle_m2)
-        maps.append(obs.map_pa)
-        thr.update(obs)
-    first_in = next(i for i, m in enumerate(maps) if abs(m - 0.5e5) <= 500.0)
-    assert all(abs(m - 0.5e5) <= 500.0 for m in maps[first_in:]), maps
+    first_in, maps = _step_response(plant, act, thr, 0.5e5)
     assert act.a_throttle_m2 == pytest.approx(plant.steady_area_m2(0.5e5), rel=1e-4)
     if secant:
         assert thr.n_eng == pytest.approx(0.5e5 / (0.5e5 - 0.3e5), rel=0.1)
@@ -118,18 +121,9 @@ def test_throttle_with_a_given_steady_exponent_closes_the_step_fast_only_when_it
     # exact area.
     plant = PlenumPlant(k_kg_s_pa=8e-7, p_floor_pa=0.3e5)
     a_max = 2.0 * plant.steady_area_m2(0.9e5)
-    act = Actuators(a_throttle_m2=a_max, p_source_pa=P_AMB, a_restriction_m2=1e-3, m_fuel_kg=2e-5)
-    sp = MapSetpoint(0.5e5, boosted=False)
-    thr = ThrottleController(act, sp, a_max, plant.v, T_INT, port_injection=False, map_tol_pa=500.0,
-                             n_eng=n_given)
+    act, sp, thr = _throttle(0.5e5, a_max, a_max, plant, n_eng=n_given)
     assert thr.n_eng == (1.0 if n_given is None else min(n_given, N_ENG_MAX))
-    maps = []
-    for _ in range(30):
-        obs = plant.cycle(act.a_throttle_m2)
-        maps.append(obs.map_pa)
-        thr.update(obs)
-    first_in = next(i for i, m in enumerate(maps) if abs(m - 0.5e5) <= 500.0)
-    assert all(abs(m - 0.5e5) <= 500.0 for m in maps[first_in:]), maps
+    first_in, maps = _step_response(plant, act, thr, 0.5e5)
     assert act.a_throttle_m2 == pytest.approx(plant.steady_area_m2(0.5e5), rel=1e-4)
     if n_given == 2.5:
         assert first_in <= 4, maps
