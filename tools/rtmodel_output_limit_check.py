@@ -19,29 +19,25 @@ from pathlib import Path
 
 import numpy as np
 
+from residual_estimator_ros.rtmodel.fit import FitData, evaluate_on
 from residual_estimator_ros.rtmodel.model import RtModel
+from residual_estimator_ros.rtmodel.sweep import read_records
 
 FLAGGED_RGF_PCT = 1.5  # a flagged point's cost in the loss, % RGF (as the fit's ranking)
 
 
-def counted_points(path: Path) -> np.ndarray:
-    """(n, 6): rpm, intake, exhaust, achieved P_int, achieved P_exh, true RGF of points that ran with work."""
-    rows = []
-    for line in path.read_text().splitlines():
-        r = json.loads(line)
-        if r.get("type") != "point" or not r.get("ok") or not r.get("nmep_pa", 1.0) > 0:
-            continue
-        p = r["point"]
-        rows.append((p["rpm"], p["intake_phase_deg"], p["exhaust_phase_deg"], r["p_int_pa"], r["p_exh_pa"], r["rgf"]))
-    return np.array(rows, dtype=np.float64).reshape(-1, 6)
+def counted_points(path: Path) -> FitData:
+    """The points of a map file that count, read as ``rgf rtmodel report`` reads them: converged
+    records (the last of a key wins) whose source made positive NMEP."""
+    _header, recs = read_records(path)
+    return FitData.from_records([r for r in recs if not (r.get("ok") and r.get("meta", {}).get("nmep_pa", 1.0) <= 0)])
 
 
-def score(model: RtModel, pts: np.ndarray, rgf_limit: float | None) -> tuple[np.ndarray, np.ndarray]:
+def score(model: RtModel, pts: FitData, rgf_limit: float | None) -> tuple[np.ndarray, np.ndarray]:
     """Error (model - true, % RGF) and in-range flags, the output limit applied when given."""
-    pred, ok = model.evaluate_many(*pts[:, :5].T)
-    if rgf_limit is not None:
-        ok = ok & (pred <= rgf_limit)
-    return 100.0 * (pred - pts[:, 5]), ok
+    err = evaluate_on(model, pts)
+    ok = err["ok"] if rgf_limit is None else err["ok"] & (err["pred"] <= rgf_limit)
+    return 100.0 * err["err"], ok
 
 
 def figures(err: np.ndarray, ok: np.ndarray) -> dict[str, float]:
