@@ -14,11 +14,12 @@ and the node are unchanged (the correction lives in the table's A0).
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from scipy import sparse
+from scipy.sparse import linalg as sparse_linalg
 
 from .fit import FitData, error_stats
 from .forms import basis, fit_weights, get_form, to_fit_space
@@ -60,17 +61,28 @@ def _trilinear(axes: list[np.ndarray], rpm, ip, ep) -> np.ndarray:
     return np.einsum("pa,pb,pc->pabc", wr, wi, we).reshape(wr.shape[0], -1)
 
 
-def _differences(shape: tuple[int, int, int]) -> np.ndarray:
-    """Rows (node - neighbour) along each axis of the coarse grid."""
+def _differences(shape: tuple[int, int, int]) -> sparse.csr_matrix:
+    """Rows (node - neighbour) along each axis of the coarse grid (sparse: two entries a row)."""
     idx = np.arange(int(np.prod(shape))).reshape(shape)
-    rows = []
-    for ax in range(3):
-        a = np.moveaxis(idx, ax, 0)
-        for lo, hi in zip(a[:-1].ravel(), a[1:].ravel()):
-            r = np.zeros(idx.size)
-            r[lo], r[hi] = 1.0, -1.0
-            rows.append(r)
-    return np.array(rows) if rows else np.zeros((0, idx.size))
+    lo = np.concatenate([np.moveaxis(idx, ax, 0)[:-1].ravel() for ax in range(3)])
+    hi = np.concatenate([np.moveaxis(idx, ax, 0)[1:].ravel() for ax in range(3)])
+    rows = np.repeat(np.arange(lo.size), 2)
+    vals = np.tile([1.0, -1.0], lo.size)
+    return sparse.csr_matrix((vals, (rows, np.column_stack([lo, hi]).ravel())), shape=(lo.size, idx.size))
+
+
+def _solve_regularised(a: np.ndarray, y: np.ndarray, d: sparse.csr_matrix, smooth_w: float,
+                       ridge_w: float) -> np.ndarray:
+    """x minimising |a x - y|^2 + smooth_w |d x|^2 + ridge_w |x|^2.
+
+    Solved by its normal equations, sparse: each row of ``a`` touches the 8 coarse nodes around a
+    point per block, so the normal matrix is banded, and with ridge_w > 0 it is positive definite. A
+    dense least-squares solve of the stacked system cost seconds per candidate at the finer grids
+    (thousands of unknowns); this costs milliseconds and agrees with it to round-off (test_rt_correction).
+    """
+    a_s = sparse.csr_matrix(a)
+    normal = a_s.T @ a_s + smooth_w * (d.T @ d) + ridge_w * sparse.identity(a.shape[1], format="csr")
+    return np.asarray(sparse_linalg.spsolve(normal.tocsc(), a_s.T @ y))
 
 
 def fit_correction(model: RtModel, data: FitData, spec: CorrectionSpec) -> RtModel:
@@ -98,11 +110,9 @@ def fit_correction(model: RtModel, data: FitData, spec: CorrectionSpec) -> RtMod
     wc = np.hstack([w * (g[:, [c]] / s_c) for c, s_c in zip(coefs, gs)])
     n, nb = len(data), len(coefs)
     d1 = _differences(tuple(a.size for a in axes))
-    d = np.kron(np.eye(nb), d1)
-    m = np.vstack([wc * sw[:, None], math.sqrt(spec.smooth * n / max(d1.shape[0], 1)) * d,
-                   math.sqrt(spec.ridge * n / w.shape[1]) * np.eye(wc.shape[1])])
-    y = np.concatenate([r * sw, np.zeros(d.shape[0] + wc.shape[1])])
-    sol, *_ = np.linalg.lstsq(m, y, rcond=None)
+    d = sparse.kron(sparse.identity(nb), d1, format="csr")
+    sol = _solve_regularised(wc * sw[:, None], r * sw, d, spec.smooth * n / max(d1.shape[0], 1),
+                             spec.ridge * n / w.shape[1])
     cs = [sol[k * w.shape[1]:(k + 1) * w.shape[1]] / s_c for k, s_c in enumerate(gs)]
     rr, ii, ee = np.meshgrid(model.rpm, model.intake_phase_deg, model.exhaust_phase_deg, indexing="ij")
     wn = _trilinear(axes, rr.ravel(), ii.ravel(), ee.ravel())

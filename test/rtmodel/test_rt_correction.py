@@ -86,3 +86,29 @@ def test_bad_correction_settings_are_refused(spec):
     base = random_model("flow", seed=5)
     with pytest.raises(ValueError, match="correction"):
         fit_correction(base, _points(base, 50, 6), spec)
+
+
+def test_sparse_normal_equations_agree_with_the_dense_least_squares_of_the_stacked_system():
+    """The correction's solver (normal equations, sparse) against numpy's dense least squares of the
+    same stacked system [a; sqrt(smooth) d; sqrt(ridge) I] x = [y; 0; 0] on a random problem of the
+    shape the fit builds: trilinear rows of a coarse grid, two coefficient blocks."""
+    import math
+
+    from scipy import sparse
+
+    from residual_estimator_ros.rtmodel.correction import _differences, _solve_regularised, _trilinear
+
+    rng = np.random.default_rng(7)
+    axes = [np.linspace(0.0, 1.0, n) for n in (4, 5, 6)]
+    pts = rng.uniform(0.0, 1.0, (300, 3))
+    w = _trilinear(axes, pts[:, 0], pts[:, 1], pts[:, 2])
+    a = np.hstack([w, w * rng.uniform(0.5, 2.0, (300, 1))])
+    y = rng.standard_normal(300)
+    d1 = _differences((4, 5, 6))
+    assert d1.shape == (3 * 5 * 6 + 4 * 4 * 6 + 4 * 5 * 5, 120) and np.all(abs(d1).sum(axis=1) == 2)
+    d = sparse.kron(sparse.identity(2), d1, format="csr")
+    smooth_w, ridge_w = 0.3, 1e-3
+    x = _solve_regularised(a, y, d, smooth_w, ridge_w)
+    m = np.vstack([a, math.sqrt(smooth_w) * d.toarray(), math.sqrt(ridge_w) * np.eye(a.shape[1])])
+    ref, *_ = np.linalg.lstsq(m, np.concatenate([y, np.zeros(m.shape[0] - y.size)]), rcond=None)
+    np.testing.assert_allclose(x, ref, rtol=0, atol=1e-10 * np.max(np.abs(ref)))
