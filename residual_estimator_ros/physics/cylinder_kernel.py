@@ -71,8 +71,8 @@ NINC = 3
  Q_HMIN, Q_KBB, Q_PCC, Q_AFR, Q_ETA, Q_MFUEL_REF, Q_MINJ, Q_HFUEL, Q_SRCMODE, Q_SRCKG, Q_YE0, Q_YE1,
  Q_YE2, Q_ZE, Q_TE, Q_IDX_IVC, Q_IDX_TDC, Q_DI, Q_STEP, Q_NSTEP, Q_HFRESH, Q_RFRESH, Q_GFRESH,
  Q_HE, Q_CPFRESH, Q_APORT_I, Q_RE, Q_GE, Q_CPE, Q_KPORT, Q_CBORE, Q_NCELL, Q_TW_FAR, Q_HMIN_RUN,
- Q_KCOL, Q_UPS_AT_TINT) = range(60)
-NPAR = 60
+ Q_KCOL, Q_UPS_AT_TINT, Q_UPS_MIX_KG) = range(61)
+NPAR = 61
 # Q_CPFRESH: cp of the fresh charge at t_int (J/kg/K); Q_APORT_I: wall area of the intake pipe,
 # 4 V / D (m^2); Q_RE/Q_GE/Q_CPE: R, gamma, cp of the exhaust far-field gas (constant over a
 # cycle); Q_KPORT: pipe correlation for the fresh charge, h = Q_KPORT mdot^0.8 (W/m^2/K, mdot kg/s);
@@ -81,7 +81,10 @@ NPAR = 60
 # Q_HMIN_RUN: floor of the runner cells' wall HT coefficient, W/m^2/K; Q_KCOL: A/L of the
 # runner column (m; A^2 / V_int), 0 = no column inertia; Q_UPS_AT_TINT > 0: gas the runner draws
 # back from the upstream store enters at the manifold temperature Q_TINT (mixed into the manifold
-# whose temperature is measured; the enthalpy difference is booked as A_QP), else at its own
+# whose temperature is measured; the enthalpy difference is booked as A_QP), else at its own;
+# Q_UPS_MIX_KG > 0 (and Q_UPS_AT_TINT = 0): the mixing plenum, gas drawn back from the store
+# enters at the temperature of its mix with Q_UPS_MIX_KG of manifold gas at Q_TINT (the
+# heat it leaves with that gas booked as A_QP); 0 = the adiabatic store, -> infinity = Q_UPS_AT_TINT
 
 SRC_NONE, SRC_INT_BACKFLOW, SRC_NVO, SRC_LATE_EVC = 0, 1, 2, 3
 EPS_M = 1e-13  # kg: a slug lighter than this is empty
@@ -327,6 +330,20 @@ def _column_friction(W, rho, T, par):
     return 2.0 * cf * W * aw / (rho * area * d)
 
 
+@njit(cache=True, inline="always")
+def _plenum_return_t(m_u, T_u, cp_u, par):
+    """Temperature (K) at which gas drawn back from the upstream store (m_u kg at T_u K, cp_u
+    J/kg/K) re-enters the runner: the manifold temperature with Q_UPS_AT_TINT; else the
+    mixing-cup temperature of the store's gas with the mixing plenum's Q_UPS_MIX_KG of manifold
+    gas at Q_TINT (fresh charge, cp Q_CPFRESH): T_u for a plenum of no mass, Q_TINT for an
+    infinite one."""
+    if par[Q_UPS_AT_TINT] > 0.0:
+        return par[Q_TINT]
+    c_u = m_u * cp_u
+    c_p = par[Q_UPS_MIX_KG] * par[Q_CPFRESH]
+    return (c_u * T_u + c_p * par[Q_TINT]) / (c_u + c_p)
+
+
 @njit(cache=True, _nrt=False)   # no allocation (see _rhs)
 def _intake_runner(X, D, pc, p_c, T_c, R_c, g_c, h_c, y_c, z_c, C, par, tg, cs, y, yb_i, y_u, aux):
     """Intake side as a runner of Q_NCELL plug-flow cells of the intake-pipe volume (cell 0 at
@@ -454,8 +471,8 @@ def _intake_runner(X, D, pc, p_c, T_c, R_c, g_c, h_c, y_c, z_c, C, par, tg, cs, 
             gq = g_f
             if sh > 0.0:
                 T_r, h_r = T_su, h_su
-                if par[Q_UPS_AT_TINT] > 0.0:
-                    T_r = par[Q_TINT]
+                if par[Q_UPS_AT_TINT] > 0.0 or par[Q_UPS_MIX_KG] > 0.0:
+                    T_r = _plenum_return_t(ms_u, T_su, cp_su, par)
                     h_r = (y_u[0] * stream_h(T_r, C, 0) + y_u[1] * stream_h(T_r, C, 1)
                            + y_u[2] * stream_h(T_r, C, 2))
                 gq = vf / (sh * R_su * T_r / p + (1.0 - sh) * v_f)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -66,6 +67,9 @@ class EngineConfig:
     injection_start_deg: float = -10.0   # DI only, deg after firing TDC
     injection_duration_deg: float = 10.0
     blowby_fraction: float = 0.0         # nominal blowby, fraction of trapped mass per cycle
+    # the mixing plenum behind the core's intake runner (m^3; 0 = none: the adiabatic upstream
+    # store), SimInputs.int_plenum_mix_volume_m3's default
+    intake_plenum_mix_volume_m3: float = 0.0
     # 1-sigma input uncertainties stated for this engine (parameter name -> own unit); inputs
     # not named here take estimate.uncertainty's defaults
     input_sigmas: dict[str, float] = field(default_factory=dict)
@@ -157,6 +161,17 @@ def _structural_sigma(sec: Any, path: Path) -> float | None:
     return v
 
 
+def _non_negative(v: Any, key: str, path: Path) -> float:
+    """A finite value >= 0 of an engine file's key, checked (the key named in the error)."""
+    try:
+        x = float(v)
+    except (TypeError, ValueError):
+        x = float("nan")
+    if not (math.isfinite(x) and x >= 0.0):
+        raise ValueError(f"engine file {path}: {key} must be a finite number >= 0, got {v!r}")
+    return x
+
+
 def load_engine(name_or_path: str | Path) -> EngineConfig:
     """Load an engine by name (config/engines/<name>.yaml) or by file path."""
     p = Path(name_or_path)
@@ -191,6 +206,8 @@ def load_engine(name_or_path: str | Path) -> EngineConfig:
             intake_pipe_volume_m3=float(pipes["intake_volume_m3"]),
             exhaust_pipe_volume_m3=float(pipes["exhaust_volume_m3"]),
             pipe_h_min_w_m2k=float(pipes.get("h_min_w_m2k", 20.0)),
+            intake_plenum_mix_volume_m3=_non_negative(pipes.get("intake_plenum_mix_volume_m3", 0.0),
+                                                      "imaginary_pipes.intake_plenum_mix_volume_m3", p),
             crankcase_pressure_pa=float(d.get("blowby", {}).get("crankcase_pressure_pa", 1e5)),
             blowby_fraction=float(d.get("blowby", {}).get("nominal_fraction", 0.0)),
             input_sigmas={str(k): float(v) for k, v in (d.get("input_uncertainty") or {}).items()},

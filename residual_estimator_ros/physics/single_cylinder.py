@@ -25,7 +25,15 @@ adiabatic upstream store (mass, streams, fresh tag, enthalpy, at P_int) that
 returns first, before any boundary gas: nothing leaves the system at the intake
 boundary, so the boundary draw (airflow_kg_s) is the fresh-air flux a meter reads
 and every kg of it is trapped or blown through. All runner wall heat is booked
-as balance["q_int_pipe_j"]. Measured on the 26 GM cases (docs/findings/
+as balance["q_int_pipe_j"]. Options for the gas drawn back from that store (its
+burned mass kept, returned first, either way): int_store_at_manifold_temperature
+returns it at t_int_k; int_plenum_mix_volume_m3 (the engine file's
+imaginary_pipes.intake_plenum_mix_volume_m3, default 0) is a mixing plenum behind the
+runner: the store's gas returns at the mixing-cup temperature of itself and that
+volume of manifold gas at P_int and t_int_k (volume 0: the adiabatic store; infinite:
+t_int_k); the heat it leaves with the plenum's gas, which the manifold's throughflow
+carries away (and the measured t_int_k already holds), is booked as
+balance["q_int_port_flow_j"]. Measured on the 26 GM cases (docs/findings/
 intrinsic_error.md, section "Intake runner"): the estimator's bias +0.9 -> +0.3 %.
 
 Intake side, int_runner_cells = 0 (the model before 2026-12-17): a well-mixed
@@ -187,6 +195,12 @@ class SimInputs:
     # runner model: gas drawn back from the upstream store (pushed beyond the runner) enters at
     # the manifold temperature t_int_k (True) or its own (False); None = INT_STORE_AT_MANIFOLD_T
     int_store_at_manifold_temperature: bool | None = None
+    # runner model: volume (m^3, at P_int and t_int_k) of the mixing plenum behind the runner
+    # that gas pushed beyond the runner mixes into before it is drawn back (it returns at the
+    # mixing-cup temperature of itself and this much manifold gas); 0 = the adiabatic store,
+    # ignored with int_store_at_manifold_temperature; None = the engine file's
+    # imaginary_pipes.intake_plenum_mix_volume_m3 (absent: 0)
+    int_plenum_mix_volume_m3: float | None = None
 
 
 @dataclass
@@ -467,6 +481,8 @@ class SingleCylinderSim:
         at_tint = (INT_STORE_AT_MANIFOLD_T if inp.int_store_at_manifold_temperature is None
                    else inp.int_store_at_manifold_temperature)
         par[K.Q_UPS_AT_TINT] = 1.0 if at_tint else 0.0
+        v_mix = e.intake_plenum_mix_volume_m3 if inp.int_plenum_mix_volume_m3 is None else inp.int_plenum_mix_volume_m3
+        par[K.Q_UPS_MIX_KG] = inp.p_int_pa * v_mix / (par[K.Q_RFRESH] * inp.t_int_k)
         return par
 
     def _cold_state(self, inp: SimInputs, g: GasModel, info: dict) -> SimState:
@@ -803,6 +819,9 @@ def _validate(inp: SimInputs) -> None:
         v = getattr(inp, nm)
         if v is not None and not (np.isfinite(v) and v > 0):
             raise ValueError(f"{nm} must be > 0 when given, got {v!r}")
+    v = inp.int_plenum_mix_volume_m3
+    if v is not None and not (np.isfinite(v) and v >= 0):
+        raise ValueError(f"int_plenum_mix_volume_m3 must be >= 0 (m^3) when given, got {v!r}")
     nc = inp.int_runner_cells
     if not (isinstance(nc, (int, np.integer)) and 0 <= nc <= K.NCELL_MAX):
         raise ValueError(f"int_runner_cells must be an integer 0..{K.NCELL_MAX}, got {nc!r}")

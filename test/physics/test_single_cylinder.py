@@ -417,21 +417,34 @@ def test_woschni_c1_by_period_in_nvo_recompression():
     assert np.array_equal(p8[K.P_C1], p8_old[K.P_C1])
 
 
-def test_int_store_at_manifold_temperature():
+@pytest.fixture(scope="module")
+def nvo_store():
+    """The diesel's NVO backflow point at 64 deg exhaust advance, where the runner overflows into
+    the upstream store: (sim, inputs, run with the adiabatic store, run at the manifold temperature)."""
+    import dataclasses
+
+    s = SingleCylinderSim(load_engine("diesel05_sc"), 0.5)
+    inp = s.default_inputs(rpm=1500, p_int_pa=1.1e5, p_exh_pa=1.5e5, exhaust_phase_deg=-64.0, afr=40.0,
+                           ca50_deg=8.0, burn_10_90_deg=25.0, t_int_k=330.0)
+    off = s.run(dataclasses.replace(inp, int_store_at_manifold_temperature=False), tol=1e-8, max_cycles=80)
+    on = s.run(dataclasses.replace(inp, int_store_at_manifold_temperature=True), tol=1e-8, max_cycles=80)
+    return s, inp, off, on
+
+
+def _intake_first_law_residual(r):
+    b = r.balance
+    return (b["h_int_boundary_in_j"] + b["q_int_port_flow_j"] + b["q_int_pipe_j"] + b["h_int_valve_rev_j"]
+            - b["h_int_valve_fwd_j"] - b["dh_int_stores_j"])
+
+
+def test_int_store_at_manifold_temperature(nvo_store):
     """int_store_at_manifold_temperature: gas pushed beyond the runner (here the diesel's NVO
     backflow at 64 deg exhaust advance) returns from the upstream store at the manifold
     temperature t_int_k instead of its own; its burned mass is kept, the enthalpy difference is
     booked as q_int_port_flow_j, so the intake side's first law still closes, and the charge
     at IVC is cooler than with the adiabatic store (whose gas is far hotter than the manifold)."""
-    import dataclasses
-
-    e = load_engine("diesel05_sc")
-    s = SingleCylinderSim(e, 0.5)
-    inp = s.default_inputs(rpm=1500, p_int_pa=1.1e5, p_exh_pa=1.5e5, exhaust_phase_deg=-64.0, afr=40.0,
-                           ca50_deg=8.0, burn_10_90_deg=25.0, t_int_k=330.0)
+    _, inp, off, on = nvo_store
     assert inp.int_store_at_manifold_temperature is None   # default: the adiabatic store
-    off = s.run(dataclasses.replace(inp, int_store_at_manifold_temperature=False), tol=1e-8, max_cycles=80)
-    on = s.run(dataclasses.replace(inp, int_store_at_manifold_temperature=True), tol=1e-8, max_cycles=80)
     assert off.converged and on.converged
     # the runner overflows at this point: gas sits in the upstream store at the cycle's end
     assert on.balance["m_int_upstream_store_kg"] > 0.1 * on.m_trap_kg
@@ -439,12 +452,48 @@ def test_int_store_at_manifold_temperature():
     assert on.balance["q_int_port_flow_j"] < 0.0                     # the store gas gives heat to the manifold
     for r in (off, on):
         b = r.balance
-        res_i = (b["h_int_boundary_in_j"] + b["q_int_port_flow_j"] + b["q_int_pipe_j"] + b["h_int_valve_rev_j"]
-                 - b["h_int_valve_fwd_j"] - b["dh_int_stores_j"])
-        assert abs(res_i) < 1e-6 * b["fuel_energy_j"]
+        assert abs(_intake_first_law_residual(r)) < 1e-6 * b["fuel_energy_j"]
         assert abs(b["mass_residual_rel"]) < 1e-12
         assert abs(b["burned_change_kg"]) < 1e-6 * r.m_trap_kg      # cyclically converged, burned gas kept
     assert on.t_ivc_k < off.t_ivc_k - 5.0
+
+
+def test_mixing_plenum_between_the_adiabatic_store_and_the_manifold_temperature(nvo_store):
+    """int_plenum_mix_volume_m3: gas pushed beyond the runner mixes with the plenum's manifold gas
+    (this volume at P_int, t_int_k) and returns at the mixing-cup temperature. Its limits are the
+    two store models (volume 0: the adiabatic store, bit for bit; an infinite plenum: the store at
+    the manifold temperature); between them the charge at IVC lies between theirs; mass, burned gas
+    and the intake side's first law close (the heat the gas leaves with the plenum's gas booked as
+    q_int_port_flow_j, as the manifold's heat exchange)."""
+    import dataclasses
+
+    s, inp, off, on = nvo_store
+    assert s.engine.intake_plenum_mix_volume_m3 == 0.0      # the shipped files: no mixing plenum
+    kw = dict(int_store_at_manifold_temperature=False)
+    pars = []
+    for v in (0.0, None):
+        r = s._resolve(dataclasses.replace(inp, int_plenum_mix_volume_m3=v, **kw))
+        g = s.gas(r.fuel, r.afr)
+        info = s._setup(r)[2]
+        pars.append(s._params(r, g, info, s._cold_state(r, g, info)))
+    assert pars[0][K.Q_UPS_MIX_KG] == 0.0 and np.array_equal(pars[0], pars[1])   # volume 0: the adiabatic store
+    big = s.run(dataclasses.replace(inp, int_plenum_mix_volume_m3=1.0e6, **kw), tol=1e-8, max_cycles=80)
+    mid = s.run(dataclasses.replace(inp, int_plenum_mix_volume_m3=0.3e-3, **kw), tol=1e-8, max_cycles=80)
+    assert big.converged and mid.converged
+    # an infinite plenum: the store at the manifold temperature (the same gas, to the tolerance)
+    assert abs(big.m_trap_kg / on.m_trap_kg - 1.0) < 1e-6
+    assert abs(big.rgf - on.rgf) < 1e-6 and abs(big.t_ivc_k - on.t_ivc_k) < 1e-3
+    assert big.balance["q_int_port_flow_j"] == pytest.approx(on.balance["q_int_port_flow_j"], rel=1e-4)
+    # a plenum of the runner's size: between the two, and it does mix (not at either limit)
+    assert on.t_ivc_k + 1.0 < mid.t_ivc_k < off.t_ivc_k - 1.0
+    assert on.balance["q_int_port_flow_j"] < mid.balance["q_int_port_flow_j"] < 0.0
+    for r in (big, mid):
+        b = r.balance
+        assert abs(_intake_first_law_residual(r)) < 1e-6 * b["fuel_energy_j"]
+        assert abs(b["mass_residual_rel"]) < 1e-12
+        assert abs(b["burned_change_kg"]) < 1e-6 * r.m_trap_kg      # burned gas kept, cyclically converged
+    with pytest.raises(ValueError, match="int_plenum_mix_volume_m3"):
+        s.run(dataclasses.replace(inp, int_plenum_mix_volume_m3=-1e-3))
 
 
 def test_thermocouple_downstream_of_the_valve_sees_the_gas_in_front_of_the_blowdown(engine, case8):
