@@ -7,6 +7,7 @@ Measurements behind docs/findings/intrinsic_error.md (section of 2026-12-17). Tw
     .venv/bin/python tools/charge_audit.py forward --engine gm42_l6 --case 10 --truth shared
                                                  [--dynamic-head-d-m 0.0373] [--cases-file FILE]
                                                  [--woschni-c1-by-period default|off|on|both]
+                                                 [--core NAME=VALUE ...]
 
 ``fit``: the estimator on a perfect-sensor test-cell record (as ``rgf intrinsic --record-dir``
 writes them); prints one JSON line: error, trapped masses (core at its solution / truth), piston
@@ -19,7 +20,10 @@ means with cylinder 1's own port-pressure traces as boundaries (``--dynamic-head
 mdot^2 / (2 rho A^2) of the inflow at a port of that diameter, the stagnation pressure the
 valve sees); prints RGF, airflow and the state at IVC of both, and the energy audit of the main
 induction (exhaust valve closed .. IVC) with one formula on both traces:
-U_b - U_a = h_in (m_b - m_a) - W - Q_wall (Woschni on the trace, the engine file's walls).
+U_b - U_a = h_in (m_b - m_a) - W - Q_wall (Woschni on the trace, the engine file's walls);
+the states at the gas-exchange events, the intake backflow (mass and temperature both sides; the
+core's burned fraction and re-inducted burned gas) and the core's upstream store at the cycle's
+end. ``--core`` overrides a SimInputs field of the core (a variant under audit).
 """
 from __future__ import annotations
 
@@ -143,6 +147,9 @@ def forward(args: argparse.Namespace) -> dict:
     prob = _Problem(est, w, {})
     c = sa.Controls(p_int_pa=w.map_pa, p_exh_pa=w.pexh_pa, resid_mode="none", ht_mult_exh_pipe=1.0, peg_pa=0.0)
     inp = est.adapter.inputs(w, {}, c, prob.afr, prob.burn_in, prob.cr)
+    for kv in args.core:     # the core's SimInputs overridden (NAME=number), e.g. a variant under audit
+        name, val = kv.split("=", 1)
+        inp = dataclasses.replace(inp, **{name: float(val)})
     p_int, p_exh = tr["p_int_port_pa"].copy(), tr["p_exh_port_pa"].copy()
     if args.dynamic_head_d_m:
         area = 0.25 * np.pi * args.dynamic_head_d_m ** 2
@@ -180,11 +187,14 @@ def _core_vs_cell(eng, est, w, rec, inp, th_tc: np.ndarray, tr: dict) -> dict:
     tc = {k: getattr(r, k)[oc] for k in ("p_pa", "t_k", "m_kg")}
     return {"rgf_core": r.m_burned_ivc_kg / r.m_trap_ivc_kg,
             "airflow_core_over_measured": r.airflow_kg_s / w.airflow_cyl_kg_s,
+            "core_runner_overflow_mg": 1e6 * r.balance["m_int_overflow_kg"],
+            "core_upstream_store_mg": 1e6 * r.balance["m_int_upstream_store_kg"],
             "ivc": {"p_kpa": [tr["p_pa"][j_tc] / 1e3, r.p_pa[oc][j_c] / 1e3], "t_k": [tr["t_k"][j_tc], r.t_k[oc][j_c]],
                     "m_mg": [1e6 * tr["m_kg"][j_tc], 1e6 * r.m_kg[oc][j_c]], "order": "test cell, core"},
             "induction_audit": {"from_deg": a_deg, "test_cell": audit_tc, "core": audit_c},
             "states": _states(ev, ivc, th_tc, tr, th_c[oc], tc),
-            "intake_backflow": _intake_backflow(ev, th_tc, tr, th_c[oc], r.mdot_int_kg_s[oc], r.t_k[oc], w.rpm),
+            "intake_backflow": _intake_backflow(ev, ivc, th_tc, tr, th_c[oc], r.mdot_int_kg_s[oc], r.t_k[oc],
+                                                r.burned_fraction[oc], r.m_kg[oc], w.rpm),
             "nvo_recompression": _recompression_audit(eng, inp, ev, th_tc, tr, th_c[oc], tc, w.rpm, c_gas)}
 
 
@@ -223,19 +233,38 @@ def _recompression_audit(eng, inp, ev, th_tc, tr, th_c, tc, rpm, c_gas) -> dict 
     return out
 
 
-def _intake_backflow(ev: dict, th_tc: np.ndarray, tr: dict, th_c: np.ndarray, md_c: np.ndarray, t_c: np.ndarray,
-                     rpm: float) -> dict:
+def _intake_backflow(ev: dict, ivc: float, th_tc: np.ndarray, tr: dict, th_c: np.ndarray, md_c: np.ndarray,
+                     t_c: np.ndarray, xb_c: np.ndarray, m_c: np.ndarray, rpm: float) -> dict:
     """Cylinder gas pushed back into the intake (valve flow < 0) from IVO to IVO + 60 deg and
-    over the whole cycle, and its mass-weighted cylinder temperature as it leaves."""
+    over the whole cycle: its mass and mass-weighted temperature as it leaves (both sides);
+    for the core also its burned-gas fraction and the burned gas the intake valve brings (back)
+    in from EVC + 2 deg to IVC, from the cylinder's burned-mass balance there (exhaust valve
+    shut, no combustion; blowby neglected): d(m x_b) + burned mass pushed back. (The test
+    cell's cylinder traces carry the Wiebe fraction burned, not the composition, so its
+    burned-gas share is not measured here; its truth is the record's m_resid_kg.) Angles in
+    the trace frame; the re-induction window needs EVC + 2 after IVO in that frame (negative
+    or small overlap)."""
     ivo = (ev["ivo"] + 360.0) % 720.0 - 360.0
-    out: dict = {"ivo_deg": ivo}
+    a = (ev["evc"] + 2.0 + 360.0) % 720.0 - 360.0
+    out: dict = {"ivo_deg": ivo, "reinduction_from_deg": a if ivo <= a < ivc else None}
     for name, th, md, tk in (("test_cell", th_tc, tr["mdot_int_kg_s"], tr["t_k"]), ("core", th_c, md_c, t_c)):
         dt = np.gradient(th) / (6.0 * rpm)
         back = np.clip(-np.asarray(md), 0.0, None) * dt
         early = (th >= ivo) & (th <= ivo + 60.0)
         out[name] = {"early_mg": 1e6 * float(back[early].sum()), "cycle_mg": 1e6 * float(back.sum()),
                      "early_t_k": float((back[early] * tk[early]).sum() / max(back[early].sum(), 1e-30)),
+                     "cycle_t_k": float((back * tk).sum() / max(back.sum(), 1e-30)),
                      "inflow_mg": 1e6 * float((np.clip(md, 0.0, None) * dt).sum())}
+        if name == "core":
+            back_b = back * xb_c
+            out[name]["cycle_xb"] = float(back_b.sum() / max(back.sum(), 1e-30))
+            if out["reinduction_from_deg"] is not None:
+                ind = (th >= a) & (th <= ivc)
+                ja, jb = int(np.argmin(abs(th - a))), int(np.argmin(abs(th - ivc)))
+                out[name]["induction_back_mg"] = 1e6 * float(back[ind].sum())
+                out[name]["induction_back_burned_mg"] = 1e6 * float(back_b[ind].sum())
+                out[name]["induction_burned_in_mg"] = 1e6 * float(m_c[jb] * xb_c[jb] - m_c[ja] * xb_c[ja]
+                                                                  + back_b[ind].sum())
     return out
 
 
@@ -272,6 +301,8 @@ def main(argv: list[str]) -> int:
     g.add_argument("--woschni-c1-by-period", choices=("default", "off", "on", "both"), default="default",
                    help="the core's Woschni C1 rule: on = by the period (as the test cell), off = by the "
                         "valves' state, both = the core run with each on the same test-cell run")
+    g.add_argument("--core", action="append", default=[], metavar="NAME=VALUE",
+                   help="override a SimInputs field of the core (number), e.g. t_wall_int_runner_far_k=320")
     args = ap.parse_args(argv)
     print(json.dumps(fit(args) if args.cmd == "fit" else forward(args), default=float))
     return 0

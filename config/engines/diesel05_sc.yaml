@@ -64,6 +64,10 @@ thermal:
   t_wall_piston_k: 553.15      # EC
   t_wall_int_port_k: 353.15    # EC
   t_wall_exh_port_k: 573.15    # EC
+  t_wall_int_runner_far_k: 320.0  # EC: intake runner wall at its plenum end (manifold surface
+                               # ~47 C, warmer than the air it carries); the core's runner wall runs
+                               # linearly from t_wall_int_port_k at the valve to it (was: the
+                               # manifold air, t_int). docs/findings/intrinsic_error.md "Intake side"
 imaginary_pipes:
   intake_volume_m3: 0.30e-3    # EC: port + runner to the surge tank (~260 mm x 38 mm); RGF
                                # at large exhaust advance is sensitive to it (NVO gas blows back)
@@ -76,8 +80,8 @@ blowby:
 input_uncertainty:             # 1-sigma input uncertainties of the published rgf_sigma, own units
   compression_ratio: 0.1       # EC: production tolerance of a known compression ratio
 structural_uncertainty:        # the estimator's structural 1-sigma on this engine (published rgf_sigma)
-  rgf_sigma: 0.0162            # fraction RGF: RMS intrinsic error, perfect inputs, independent truth
-  source: "development set config/devsets/diesel05_sc.yaml (DD1-DD8, 7/8 converged, DD1 not), estimator of branch s6-estacc, 2026-12-18; D1-D8 never set it"
+  rgf_sigma: 0.0073            # fraction RGF: RMS intrinsic error, perfect inputs, independent truth
+  source: "development set config/devsets/diesel05_sc.yaml (DD1-DD8, 8/8 converged), intake runner wall 320 K at the plenum + store at the manifold temperature, branch s8-estacc, 2026-12-18; D1-D8 never set it"
 thermocouple:                  # EC
   bead_diameter_m: 1.5e-3
   bead_density_kg_m3: 8700.0

@@ -61,6 +61,10 @@ thermal:
   t_wall_piston_k: 523.15      # EC
   t_wall_int_port_k: 373.15    # EC
   t_wall_exh_port_k: 673.15    # EC
+  t_wall_int_runner_far_k: 320.0  # EC: intake runner wall at its plenum end (manifold surface
+                               # ~47 C, warmer than the air it carries); the core's runner wall runs
+                               # linearly from t_wall_int_port_k at the valve to it (was: the
+                               # manifold air, t_int). docs/findings/intrinsic_error.md "Intake side"
 imaginary_pipes:
   intake_volume_m3: 0.34e-3    # EC: the intake runner, plenum to valve (0.30 m, 40 -> 36 mm), the
                                # volume the core's runner model lives in (as the GM and diesel files
@@ -78,8 +82,8 @@ blowby:
 input_uncertainty:             # 1-sigma input uncertainties of the published rgf_sigma, own units
   compression_ratio: 0.1       # EC: production tolerance of a known compression ratio
 structural_uncertainty:        # the estimator's structural 1-sigma on this engine (published rgf_sigma)
-  rgf_sigma: 0.0061            # fraction RGF: RMS intrinsic error, perfect inputs, independent truth
-  source: "development set config/devsets/gdi16_i4.yaml (G01-G10, 10/10 converged), estimator of branch s6-estacc, 2026-12-18; the held-out points never set it"
+  rgf_sigma: 0.0060            # fraction RGF: RMS intrinsic error, perfect inputs, independent truth
+  source: "development set config/devsets/gdi16_i4.yaml (G01-G10, 10/10 converged), intake runner wall 320 K at the plenum + store at the manifold temperature, branch s8-estacc, 2026-12-18; the 23 test-cell points never set it"
 thermocouple:                  # EC
   bead_diameter_m: 1.5e-3
   bead_density_kg_m3: 8700.0

@@ -86,6 +86,10 @@ thermal:                       # defaults of the SimInputs thermal fields
   t_wall_piston_k: 523.15      # EC
   t_wall_int_port_k: 393.15    # source: intake port surface 120 C nominal
   t_wall_exh_port_k: 673.15    # EC
+  t_wall_int_runner_far_k: 320.0  # EC: intake runner wall at its plenum end (manifold surface
+                               # ~47 C, warmer than the air it carries); the core's runner wall runs
+                               # linearly from t_wall_int_port_k at the valve to it (was: the
+                               # manifold air, t_int). docs/findings/intrinsic_error.md "Intake side"
 imaginary_pipes:
   intake_volume_m3: 0.67e-3    # EC: the intake runner, plenum to valve (0.42 m, 48 -> 42 mm, as the
                                # test cell's): the cylinder-pressure method's boundary is where MAP
@@ -104,8 +108,8 @@ blowby:
 input_uncertainty:             # 1-sigma input uncertainties of the published rgf_sigma, own units
   compression_ratio: 0.1       # EC: production tolerance of a known compression ratio
 structural_uncertainty:        # the estimator's structural 1-sigma on this engine (published rgf_sigma)
-  rgf_sigma: 0.0057            # fraction RGF: RMS intrinsic error, perfect inputs, independent truth
-  source: "decision set config/cases/gm42_l6.yaml (26/26 converged), intake runner of main 6d1f0fb, 2026-12-18; h01-h24 never set it"
+  rgf_sigma: 0.0054            # fraction RGF: RMS intrinsic error, perfect inputs, independent truth
+  source: "decision set config/cases/gm42_l6.yaml (26/26 converged), intake runner wall 320 K at the plenum + store at the manifold temperature, branch s8-estacc, 2026-12-18; h01-h24 never set it"
 thermocouple:                  # exhaust thermocouple (EC: 1.5 mm exposed junction type K)
   bead_diameter_m: 1.5e-3
   bead_density_kg_m3: 8700.0

@@ -15,19 +15,22 @@ over a cell (numerical diffusion of the donor cells). Every cell exchanges wall
 heat with the runner wall the whole cycle, h = pipe correlation at the flow
 through the cell (>= h_min) x ht_mult_int_pipe over its share 4 V / (D N) of the
 wall, at a wall temperature linear from t_wall_int_port_k at the valve to
-t_wall_int_runner_far_k (default t_int_k, the manifold) at the far end; cells get
+t_wall_int_runner_far_k (the engine file's thermal.t_wall_int_runner_far_k, the
+shipped files 320 K since 2026-12-18; absent: t_int_k) at the far end; cells get
 V dp for a boundary-pressure change (dH = dQ + V dp). With int_runner_inertia
 (default on) cell 0 is the port, a fixed volume V/N at its own pressure p_0,
 fed by the runner column's mass flow W, a state: dW/dt = (A/L)(P_int - p_0) -
 wall friction, A the port area, L = V/A (a Helmholtz resonator of the column on
 the port volume); the valve sees p_0. Gas pushed out at the far end goes into an
-adiabatic upstream store (mass, streams, fresh tag, enthalpy, at P_int) that
-returns first, before any boundary gas: nothing leaves the system at the intake
+upstream store (mass, streams, fresh tag, enthalpy, at P_int) that returns first,
+before any boundary gas, by default at the manifold temperature t_int_k (since
+2026-12-18: the gas mixed into the manifold, whose measured temperature holds its
+heat; int_store_at_manifold_temperature False: at its own, an adiabatic store): nothing leaves the system at the intake
 boundary, so the boundary draw (airflow_kg_s) is the fresh-air flux a meter reads
 and every kg of it is trapped or blown through. All runner wall heat is booked
 as balance["q_int_pipe_j"]. Options for the gas drawn back from that store (its
-burned mass kept, returned first, either way): int_store_at_manifold_temperature
-returns it at t_int_k; int_plenum_mix_volume_m3 (the engine file's
+burned mass kept, returned first, either way): with int_store_at_manifold_temperature
+off, int_plenum_mix_volume_m3 (the engine file's
 imaginary_pipes.intake_plenum_mix_volume_m3, default 0) is a mixing plenum behind the
 runner: the store's gas returns at the mixing-cup temperature of itself and that
 volume of manifold gas at P_int and t_int_k (volume 0: the adiabatic store; infinite:
@@ -114,10 +117,14 @@ WOSCHNI_C1_BY_PERIOD = False
 # default of SimInputs.int_store_at_manifold_temperature (runner model): False = the gas pushed
 # beyond the runner into the upstream store returns at its own temperature (an adiabatic store);
 # True = it returns at the measured manifold temperature t_int_k, as gas that mixed into the
-# manifold whose thermocouple the estimator reads (its burned mass is kept either way).
-# Measured 2026-12-18 (docs/findings/intrinsic_error.md, "Independent truth split"): diesel DD
-# RMS 1.62 -> 0.73 % RGF, but GM shared 0.49 -> 0.54 and GDI G 0.61 -> 0.73 %: not adopted
-INT_STORE_AT_MANIFOLD_T = False
+# manifold whose thermocouple the estimator reads (its burned mass is kept either way), so its
+# heat, already in t_int_k, is not counted twice. Alone (2026-12-18, "Independent truth split")
+# diesel DD RMS 1.62 -> 0.73 % RGF but GM shared 0.49 -> 0.54, GDI 0.61 -> 0.73 %; adopted
+# 2026-12-18 together with the runner's wall at its plenum end (the engine files'
+# thermal.t_wall_int_runner_far_k), which closes the GM / GDI intake-side deficit it had
+# uncovered: GM 0.570 / 0.485 shared -> 0.539 / 0.495, DD 1.622 -> 0.730, GDI 0.605 -> 0.604
+# (docs/findings/intrinsic_error.md, "Intake side")
+INT_STORE_AT_MANIFOLD_T = True
 RESID_MODES = ("none", "a_intake_backflow", "a_nvo", "a_late_evc", "b", "c", "bc")
 
 
@@ -182,7 +189,8 @@ class SimInputs:
     # (1..cylinder_kernel.NCELL_MAX), or 0 for the mixed imaginary pipe; None = INT_RUNNER_CELLS
     int_runner_cells: int | None = None
     # runner wall at its far (plenum) end, K; the port wall temperature at the valve end,
-    # linear between; None = t_int_k (the manifold air temperature)
+    # linear between; None = the engine file's thermal.t_wall_int_runner_far_k, absent: t_int_k
+    # (the manifold air temperature)
     t_wall_int_runner_far_k: float | None = None
     # runner column inertia (cell 0 becomes the port volume at its own pressure, fed by the
     # column's mass flow, a state); needs int_runner_cells >= 2; None = INT_RUNNER_INERTIA
@@ -291,7 +299,8 @@ class SingleCylinderSim:
         t = e.thermal
         base = SimInputs(t_wall_cyl_k=t["t_wall_cyl_k"], t_wall_head_k=t["t_wall_head_k"],
                          t_wall_piston_k=t["t_wall_piston_k"], t_wall_int_port_k=t["t_wall_int_port_k"],
-                         t_wall_exh_port_k=t["t_wall_exh_port_k"], wiebe_m=e.wiebe_m,
+                         t_wall_exh_port_k=t["t_wall_exh_port_k"],
+                         t_wall_int_runner_far_k=t.get("t_wall_int_runner_far_k"), wiebe_m=e.wiebe_m,
                          combustion_efficiency=e.combustion_efficiency, fuel=e.fuel, injection=e.injection,
                          injection_start_deg=e.injection_start_deg,
                          injection_duration_deg=e.injection_duration_deg,

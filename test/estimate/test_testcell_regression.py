@@ -25,13 +25,14 @@ DATA = Path(__file__).resolve().parents[1] / "data" / "regression"
 MARGIN = 0.003     # allowed growth of |error|, fraction (0.3 % RGF)
 
 # (case, truth) -> estimate - truth (fraction) measured with this code (see docs/results/)
-# (2026-12-17, the intake runner with column inertia; with the mixed intake pipe before:
-# +0.00355, +0.00437, +0.00695, +0.00727)
+# (2026-12-18, the runner wall at its plenum end 320 K and the upstream store at the manifold
+# temperature; before, the intake runner with column inertia of 2026-12-17: -0.00346, -0.00240,
+# +0.00230, +0.00285; with the mixed intake pipe before that: +0.00355, +0.00437, +0.00695, +0.00727)
 RECORDED: dict[tuple[str, str], float] = {
-    ("8", "shared"): -0.00346,
-    ("8", "independent"): -0.00240,
-    ("16", "shared"): +0.00230,
-    ("16", "independent"): +0.00285,
+    ("8", "shared"): -0.00365,
+    ("8", "independent"): -0.00242,
+    ("16", "shared"): +0.00077,
+    ("16", "independent"): +0.00156,
 }
 
 

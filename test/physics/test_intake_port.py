@@ -86,7 +86,7 @@ def test_runner_steady_through_flow_matches_cells_in_series(engine, sim, cells, 
     tanks-in-series form of a heat exchanger, -> exp(-NTU) for N -> inf). The wall runs
     linearly from the port temperature at the valve to t_int at the far end (cell centres)."""
     t_in, t_wall = 298.15, 393.15
-    T_cyl, T_valve, mdot, p_cyl, C = _steady_through_flow(sim, ht_mult, t_wall, cells=cells)
+    T_cyl, T_valve, mdot, p_cyl, C = _steady_through_flow(sim, ht_mult, t_wall, cells=cells, far_wall=t_in)
     d = engine.intake.port_diameter_m
     a_cell = 4.0 * engine.intake_pipe_volume_m3 / d / cells
     cp = _air_cp(t_in, C)
@@ -195,7 +195,10 @@ def test_port_wall_temperature_heats_the_charge(sim, engine, case):
 
 @pytest.mark.parametrize("model", [dict(int_runner_cells=0), dict(int_runner_cells=6, int_runner_inertia=True)])
 def test_no_port_heat_no_wall_temperature_effect(sim, engine, model):
-    inp = _case(sim, engine, 350, 406, 0.89, 1400, ht_mult_int_pipe=0.0, **model)
+    # the adiabatic upstream store: no heat at all on the intake side (the store at the manifold
+    # temperature, the default, books its gas's heat to the manifold: test_single_cylinder)
+    inp = _case(sim, engine, 350, 406, 0.89, 1400, ht_mult_int_pipe=0.0, int_store_at_manifold_temperature=False,
+                **model)
     a = sim.run(inp, tol=1e-8, max_cycles=80)
     b = sim.run(dataclasses.replace(inp, t_wall_int_port_k=inp.t_wall_int_port_k + 60.0), tol=1e-8, max_cycles=80)
     assert a.balance["q_int_port_flow_j"] == 0.0 and a.balance["q_int_pipe_j"] == 0.0
@@ -208,7 +211,9 @@ def test_runner_wall_temperature_heats_the_charge(sim, engine, case):
     temperature, and the charge at IVC warms by the size of that heat on the trapped mass.
     (Not at 4000 rpm, case 12: there the runner's tuning moves with its gas temperature, and
     T at IVC fell by 0.6 K for a 40 K hotter wall, measured 2026-12-17.)"""
-    inp = _case(sim, engine, *case, int_runner_cells=6, int_runner_inertia=True)
+    # the adiabatic upstream store, so that all intake-side heat is the runner's wall heat
+    inp = _case(sim, engine, *case, int_runner_cells=6, int_runner_inertia=True,
+                int_store_at_manifold_temperature=False)
     tw = inp.t_wall_int_port_k
     runs = {dt: sim.run(dataclasses.replace(inp, t_wall_int_port_k=tw + dt), tol=1e-8, max_cycles=80)
             for dt in (-40.0, 0.0, 40.0)}
@@ -251,8 +256,10 @@ def test_runner_pushes_backflow_beyond_its_far_end_and_gets_it_back(sim, engine,
     """A runner too small for the backflow pushes its column out at the far end into the
     upstream store and draws it back first: nothing is lost at the intake boundary (all fresh
     air drawn there is trapped), and the converged cycle differs from a runner that holds
-    everything only by where and when the backflow mixes (no wall heat: < 0.3 % RGF)."""
-    base = _case(sim, engine, *case, ht_mult_int_pipe=0.0, int_runner_cells=6, int_runner_inertia=False)
+    everything only by where and when the backflow mixes (no wall heat, the adiabatic upstream
+    store: < 0.3 % RGF)."""
+    base = _case(sim, engine, *case, ht_mult_int_pipe=0.0, int_runner_cells=6, int_runner_inertia=False,
+                 int_store_at_manifold_temperature=False)
     small = sim.run(dataclasses.replace(base, int_pipe_volume_m3=0.03e-3), tol=1e-8, max_cycles=100)
     large = sim.run(dataclasses.replace(base, int_pipe_volume_m3=0.67e-3), tol=1e-8, max_cycles=100)
     assert small.converged and large.converged

@@ -444,7 +444,7 @@ def test_int_store_at_manifold_temperature(nvo_store):
     booked as q_int_port_flow_j, so the intake side's first law still closes, and the charge
     at IVC is cooler than with the adiabatic store (whose gas is far hotter than the manifold)."""
     _, inp, off, on = nvo_store
-    assert inp.int_store_at_manifold_temperature is None   # default: the adiabatic store
+    assert inp.int_store_at_manifold_temperature is None   # default: INT_STORE_AT_MANIFOLD_T
     assert off.converged and on.converged
     # the runner overflows at this point: gas sits in the upstream store at the cycle's end
     assert on.balance["m_int_upstream_store_kg"] > 0.1 * on.m_trap_kg
@@ -456,6 +456,28 @@ def test_int_store_at_manifold_temperature(nvo_store):
         assert abs(b["mass_residual_rel"]) < 1e-12
         assert abs(b["burned_change_kg"]) < 1e-6 * r.m_trap_kg      # cyclically converged, burned gas kept
     assert on.t_ivc_k < off.t_ivc_k - 5.0
+
+
+def test_intake_side_defaults_of_the_shipped_engines():
+    """The shipped engine files state the runner's wall at its plenum end (thermal.
+    t_wall_int_runner_far_k, the runner model's far-end wall instead of the manifold air) and the
+    store returns at the manifold temperature by default; an explicit value still wins."""
+    import dataclasses
+
+    from residual_estimator_ros.physics import single_cylinder as sc
+
+    assert sc.INT_STORE_AT_MANIFOLD_T is True
+    for name in ("gm42_l6", "diesel05_sc", "gdi16_i4"):
+        s = SingleCylinderSim(load_engine(name), 1.0)
+        assert s.engine.thermal["t_wall_int_runner_far_k"] == 320.0
+        r = s._resolve(s.default_inputs(t_int_k=305.0))
+        assert r.t_wall_int_runner_far_k == 320.0
+        g = s.gas(r.fuel, r.afr)
+        info = s._setup(r)[2]
+        par = s._params(r, g, info, s._cold_state(r, g, info))
+        assert par[K.Q_TW_FAR] == 320.0 and par[K.Q_UPS_AT_TINT] == 1.0
+        r2 = s._resolve(dataclasses.replace(s.default_inputs(t_int_k=305.0), t_wall_int_runner_far_k=300.0))
+        assert r2.t_wall_int_runner_far_k == 300.0
 
 
 def test_mixing_plenum_between_the_adiabatic_store_and_the_manifold_temperature(nvo_store):
