@@ -518,6 +518,25 @@ def test_mixing_plenum_between_the_adiabatic_store_and_the_manifold_temperature(
         s.run(dataclasses.replace(inp, int_plenum_mix_volume_m3=-1e-3))
 
 
+def test_engine_file_plenum_volume_checked(tmp_path):
+    """imaginary_pipes.intake_plenum_mix_volume_m3 in an engine file: read as the plenum's
+    default volume; a negative or non-numeric value is refused naming the key."""
+    import yaml
+
+    from residual_estimator_ros.paths import config_dir
+
+    d = yaml.safe_load((config_dir() / "engines" / "gm42_l6.yaml").read_text())
+    for val, ok in ((0.5e-3, True), (-1e-3, False), ("big", False)):
+        d["imaginary_pipes"]["intake_plenum_mix_volume_m3"] = val
+        p = tmp_path / "e.yaml"
+        p.write_text(yaml.safe_dump(d))
+        if ok:
+            assert load_engine(p).intake_plenum_mix_volume_m3 == val
+        else:
+            with pytest.raises(ValueError, match="intake_plenum_mix_volume_m3"):
+                load_engine(p)
+
+
 def test_thermocouple_downstream_of_the_valve_sees_the_gas_in_front_of_the_blowdown(engine, case8):
     """The engine file's thermocouple.from_valve_m (an option): the bead sees the gas at that place in flow
     order, so the first gas past it after EVO is the cooled gas that sat in front of it, not
