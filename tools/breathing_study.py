@@ -32,6 +32,18 @@ def _set(d: dict, dotted: str, value) -> None:
     d[keys[-1]] = value
 
 
+def _scale_cd_low(side: dict, ld0: float, ld1: float, factor: float) -> None:
+    """Scale Cd by `factor` at and below L/D ld0, ramping back to 1 at ld1 (a valve that flows
+    worse at low lift: a masked seat, a shrouded curtain)."""
+    cd = side["cd"]
+    for key in ("forward", "reverse"):
+        out = []
+        for ld, c in zip(cd["l_over_d"], cd[key]):
+            w = min(max((ld1 - ld) / (ld1 - ld0), 0.0), 1.0)
+            out.append(round(c * (1.0 + w * (factor - 1.0)), 4))
+        cd[key] = out
+
+
 def _scale_cd_high(side: dict, ld0: float, ld1: float, factor: float) -> None:
     """Scale Cd by a factor that ramps from 1 at L/D ld0 to `factor` at ld1 and above."""
     cd = side["cd"]
@@ -60,6 +72,12 @@ def apply_variant(name: str, eng_raw: dict, cell: dict) -> None:
             _scale_cd_high(eng_raw["intake"], 0.10, 0.20, v)
         elif key == "ecdhi":
             _scale_cd_high(eng_raw["exhaust"], 0.10, 0.20, v)
+        elif key == "icdlo":    # intake Cd at L/D <= 0.05 scaled to v, back to x1 at L/D 0.10
+            _scale_cd_low(eng_raw["intake"], 0.05, 0.10, v)
+        elif key == "ecdlo":
+            _scale_cd_low(eng_raw["exhaust"], 0.05, 0.10, v)
+        elif key == "eivcramp":  # ramp length of the EIVC (low-lift) intake cam only, crank deg
+            eng_raw["intake"]["cams"]["eivc"]["ramp_deg"] = v
         elif key == "idia":
             eng_raw["intake"]["diameter_m"] = v
         elif key == "edia":
@@ -85,6 +103,17 @@ def apply_variant(name: str, eng_raw: dict, cell: dict) -> None:
                 c["ramp_deg"] = v
         elif key == "eexp":     # exhaust cam duration change, crank deg (both flanks)
             eng_raw["exhaust"]["cams"]["standard"]["duration_deg"] += v
+        elif key in ("nvodur", "nvolift", "nvoramp"):   # the NVO cases' own low-lift intake cam
+            cams = eng_raw["intake"]["cams"]
+            cam = cams.setdefault("eivc_nvo", dict(cams["eivc"]))
+            cam[{"nvodur": "duration_deg", "nvolift": "max_lift_m", "nvoramp": "ramp_deg"}[key]] = v
+        elif key == "erdia":    # exhaust runner diameter (both ends scaled)
+            r = cell["exhaust"]["runner"]
+            s = v / r["d_out_m"]
+            r["d_in_m"] *= s
+            r["d_out_m"] = v
+        elif key == "coll":     # exhaust collector volume per group, m^3
+            cell["exhaust"]["collector"]["volume_m3"] = v
         elif key in ("decpconv", "nvoconv"):  # handled on the operating point (case_override)
             pass
         elif key == "restr":    # exhaust restriction (cat + muffler) effective area, m^2
@@ -97,6 +126,8 @@ def apply_variant(name: str, eng_raw: dict, cell: dict) -> None:
 
 def case_override(variant: str, op):
     """Operating-point part of a variant: decpconv=1 runs the DECP cases on the conventional cam."""
+    if any(k in variant for k in ("nvodur", "nvolift", "nvoramp")) and op.mode == "NVO":
+        return op.with_(intake_cam="eivc_nvo")
     if "nvoconv" in variant and op.mode == "NVO":
         return op.with_(intake_cam="conventional")
     if "decpconv" in variant and op.mode == "DECP":
@@ -104,7 +135,11 @@ def case_override(variant: str, op):
     return op
 
 
-def run_point(engine: str, variant: str, case: str, dx: float | None) -> dict:
+def run_point(engine: str, variant: str, case: str, dx: float | None, truth: str | None = None) -> dict:
+    """One converged test-cell point of a variant: NMEP against the paper's and the breathing
+    behind it (per-cylinder means: trapped air and residual at IVC, air delivered through the
+    plenum, the backflows into the intake and out of the exhaust, gross and net IMEP).
+    truth: "independent" or "shared" (None: the test-cell file's)."""
     from residual_estimator_ros.physics.engine_config import ENGINES_DIR, load_engine
     from residual_estimator_ros.testcell.cases import load_cases
     from residual_estimator_ros.testcell.engine import TESTCELL_DIR, MultiCylinderEngine
@@ -116,7 +151,7 @@ def run_point(engine: str, variant: str, case: str, dx: float | None) -> dict:
         p = Path(td) / f"{engine}.yaml"
         p.write_text(yaml.safe_dump(eng_raw))
         eng = load_engine(p)
-    mc = MultiCylinderEngine(eng, cell, dx_m=dx)
+    mc = MultiCylinderEngine(eng, cell, dx_m=dx, truth=truth)
     op = case_override(variant, load_cases(engine)[case])
     t0 = time.perf_counter()
     r = mc.run_to_convergence(op, nmep_control="afr")
@@ -130,8 +165,22 @@ def run_point(engine: str, variant: str, case: str, dx: float | None) -> dict:
             "map_spec_bar": (op.map_pa or math.nan) / 1e5, "rgf": float(r.rgf_true),
             "pexh_bar": L.pexh_pa / 1e5,
             "ve_ambient": ve, "ve_map": float(np.mean(L.m_air_kg)) / (rho_map * g.displacement_m3),
+            "truth": mc.truth, **_breathing(L, eng.n_cylinders),
             "converged": bool(r.converged), "cycles": int(r.cycles), "msg": r.message,
             "wall_s": round(time.perf_counter() - t0, 1)}
+
+
+def _breathing(L, n_cyl: int) -> dict:
+    """Per-cylinder cycle means of one cycle (mg, bar): what the cylinder traps and where it goes.
+    delivered_air_mg is the plenum's air flow per cylinder and cycle; delivered / trapped > 1
+    means fresh air leaves with the exhaust (blow-through, plus the unburned 1-2 %)."""
+    deliv = L.airflow_kg_s * L.cycle_time_s / n_cyl
+    return {"trapped_air_mg": float(np.mean(L.m_air_kg)) * 1e6, "residual_mg": float(np.mean(L.m_resid_kg)) * 1e6,
+            "delivered_air_mg": deliv * 1e6, "delivered_over_trapped": deliv / float(np.mean(L.m_air_kg)),
+            "int_backflow_mg": float(np.mean(L.int_backflow_kg)) * 1e6,
+            "exh_backflow_mg": float(np.mean(L.exh_backflow_kg)) * 1e6,
+            "gimep_bar": float(np.mean(L.gimep_pa)) / 1e5, "t_ivc_k": float(np.mean(L.t_ivc_k)),
+            "p_ivc_bar": float(np.mean(L.p_ivc_pa)) / 1e5}
 
 
 def main() -> int:
@@ -141,6 +190,8 @@ def main() -> int:
     ap.add_argument("--cases", default=",".join(str(i) for i in range(1, 27)))
     ap.add_argument("--out", default="out/breathing.jsonl")
     ap.add_argument("--dx", type=float, default=None)
+    ap.add_argument("--truth", choices=("independent", "shared"), default=None,
+                    help="truth sub-models (default: the test-cell file's)")
     a = ap.parse_args()
     out = Path(a.out)
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -154,7 +205,7 @@ def main() -> int:
             if (v, c) in done:
                 continue
             try:
-                d = run_point(a.engine, v, c, a.dx)
+                d = run_point(a.engine, v, c, a.dx, a.truth)
             except Exception as e:  # a failed point is a result too, with its reason
                 d = {"variant": v, "case": c, "error": f"{type(e).__name__}: {e}"}
             with out.open("a") as f:
