@@ -2,11 +2,13 @@
 # source: mode, NMEP, rpm, IVO, EVC (the table's last valve column read as EVC), MAP.
 # Angles: threshold events, crank deg after firing TDC in [0, 720). Pressures in bar here
 # (*_bar keys, converted to Pa on loading). EC (engineering choices, not in the source):
-# which intake cam each mode uses (EIVC cam for EIVC/NVO modes, the conventional cam for
+# which intake cam each mode uses (EIVC cam for the EIVC modes, the conventional cam for
 # the two 'conventional cams' cases 14-15 and for the dual-equal phasing cases 16-22: DECP is
 # the production phasing strategy of the conventional-cam engine; on the EIVC cam the test
 # cell made 17-30 % more NMEP than the paper at 18-22, on the conventional cam 0-7 %,
-# docs/findings/testcell_breathing.md), AFR 14.5, CA50 9 deg, 10-90 30 deg
+# docs/findings/testcell_breathing.md; the NVO cases 23-26 on the engine file's low-lift NVO lobe,
+# 190 deg / 5 mm: on the EIVC lobe the test cell made 1.04-1.26 of the paper's NMEP there, on the
+# NVO lobe 0.98-1.09, docs/findings/testcell_breathing.md, second pass), AFR 14.5, CA50 9 deg, 10-90 30 deg
 # (the docs/method.md §3 sensitivity nominals), exhaust back pressure from the fixed restriction.
 defaults:
   intake_cam: eivc
@@ -37,7 +39,7 @@ cases:
   "20": {mode: DECP, nmep_bar: 3.50, rpm: 1400, ivo_deg: 380, evc_deg: 460, map_bar: 0.67, intake_cam: conventional}
   "21": {mode: DECP, nmep_bar: 3.50, rpm: 1400, ivo_deg: 380, evc_deg: 470, map_bar: 0.74, intake_cam: conventional}
   "22": {mode: DECP, nmep_bar: 3.50, rpm: 1400, ivo_deg: 380, evc_deg: 480, map_bar: 0.82, intake_cam: conventional}
-  "23": {mode: NVO, nmep_bar: 2.00, rpm: 1200, ivo_deg: 410, evc_deg: 360, map_bar: 0.42}
-  "24": {mode: NVO, nmep_bar: 2.00, rpm: 1200, ivo_deg: 395, evc_deg: 375, map_bar: 0.33}
-  "25": {mode: NVO, nmep_bar: 2.00, rpm: 1200, ivo_deg: 360, evc_deg: 365, map_bar: 0.4}
-  "26": {mode: NVO, nmep_bar: 2.00, rpm: 1200, ivo_deg: 420, evc_deg: 350, map_bar: 0.5}
+  "23": {mode: NVO, nmep_bar: 2.00, rpm: 1200, ivo_deg: 410, evc_deg: 360, map_bar: 0.42, intake_cam: nvo}
+  "24": {mode: NVO, nmep_bar: 2.00, rpm: 1200, ivo_deg: 395, evc_deg: 375, map_bar: 0.33, intake_cam: nvo}
+  "25": {mode: NVO, nmep_bar: 2.00, rpm: 1200, ivo_deg: 360, evc_deg: 365, map_bar: 0.4, intake_cam: nvo}
+  "26": {mode: NVO, nmep_bar: 2.00, rpm: 1200, ivo_deg: 420, evc_deg: 350, map_bar: 0.5, intake_cam: nvo}

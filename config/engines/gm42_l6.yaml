@@ -53,6 +53,13 @@ intake:
       ramp_height_m: 0.30e-3   # EC
       ramp_deg: 36.0           # EC (crank deg), see valve_event_reference
       lash_m: 0.08e-3          # source: nominal effective lash 0.08 mm
+    nvo:                       # EC (2026-12-18): the NVO cases' own low-lift intake lobe, 190 crank deg,
+      duration_deg: 190.0      # 5.0 mm (a real NVO / low-lift lobe is shorter and lower than the
+      max_lift_m: 5.0e-3       # EIVC one). With the EIVC lobe the cell trapped 15 % more air per bar
+      centre_deg: 465.0        # of MAP at case 25 (valve seated near BDC) than at 23 (late closing);
+      ramp_height_m: 0.30e-3   # the paper's NMEP implies the same air at all four NVO cases. NMEP at
+      ramp_deg: 36.0           # the paper's MAP, cases 23-26: 1.11/1.04/1.26/1.07 -> 1.08/0.98/1.06/1.09
+      lash_m: 0.08e-3          # of the paper (docs/findings/testcell_breathing.md, second pass)
     conventional:              # EC: production-like cam for cases 14-15 and beyond
       duration_deg: 250.0
       max_lift_m: 10.0e-3
