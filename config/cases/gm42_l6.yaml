@@ -8,7 +8,7 @@
 # cell made 17-30 % more NMEP than the paper at 18-22, on the conventional cam 0-7 %,
 # docs/findings/testcell_breathing.md; the NVO cases 23-26 on the engine file's low-lift NVO lobe,
 # 190 deg / 5 mm: on the EIVC lobe the test cell made 1.04-1.26 of the paper's NMEP there, on the
-# NVO lobe 0.98-1.09, docs/findings/testcell_breathing.md, second pass), AFR 14.5, CA50 9 deg, 10-90 30 deg
+# NVO lobe 0.97-1.09, docs/findings/testcell_breathing.md, second pass), AFR 14.5, CA50 9 deg, 10-90 30 deg
 # (the docs/method.md §3 sensitivity nominals), exhaust back pressure from the fixed restriction.
 defaults:
   intake_cam: eivc

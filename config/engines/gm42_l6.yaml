@@ -58,7 +58,7 @@ intake:
       max_lift_m: 5.0e-3       # EIVC one). With the EIVC lobe the cell trapped 15 % more air per bar
       centre_deg: 465.0        # of MAP at case 25 (valve seated near BDC) than at 23 (late closing);
       ramp_height_m: 0.30e-3   # the paper's NMEP implies the same air at all four NVO cases. NMEP at
-      ramp_deg: 36.0           # the paper's MAP, cases 23-26: 1.11/1.04/1.26/1.07 -> 1.08/0.98/1.06/1.09
+      ramp_deg: 36.0           # the paper's MAP, cases 23-26: 1.11/1.04/1.26/1.07 -> 1.08/0.97/1.06/1.09
       lash_m: 0.08e-3          # of the paper (docs/findings/testcell_breathing.md, second pass)
     conventional:              # EC: production-like cam for cases 14-15 and beyond
       duration_deg: 250.0
