@@ -6,7 +6,7 @@ Run (resumable: finished cases are kept in the JSON and skipped):
   .venv/bin/python tools/testcell_cycles_study.py table VARIANT [VARIANT ...]   # distances to the fixed point
   .venv/bin/python tools/testcell_cycles_study.py plot VARIANT CASE [CASE ...] --out PNG
 
-The fixed point: the case run with the throttle law of the variant "base" (acceleration off)
+The fixed point: the case run with the throttle law of the variant "base"
 for FIXED_CYCLES cycles with every convergence tolerance at 1e-12 (it never stops early); its
 last cycle-to-cycle changes are kept as the reference's own residual. Default cases: all 26 GM
 cases. Results: docs/results/testcell_cycles/<variant>.json.
@@ -33,9 +33,11 @@ QUANTITIES = ("rgf", "nmep_pa", "airflow_kg_s", "map_pa")
 
 
 VARIANTS = {
-    "base": "the loop as it is (no extrapolation, speed-density throttle step)",
-    "rre": "full-state reduced rank extrapolation of the cycle map (testcell.acceleration), engine.accelerate",
-    "secant": "throttle step with the secant exponent of the engine's flow against MAP, engine.throttle_secant",
+    "base": ("the loop before 2026-12-18 session 8: speed-density throttle step, the MAP ramp to its "
+             "cut (engine.throttle_secant and engine.ramp_ends_on_firing False)"),
+    "secant": "base with the secant exponent of the engine's flow against MAP in the throttle step",
+    "fire": "base with the MAP ramp ended by the first valid cycle that does work",
+    "default": "the default loop since session 8: secant throttle step and the ramp ended by firing",
     "core_n": ("throttle step with the physics core's steady flow exponent (clipped to [1, 3]), "
                "engine.throttle_flow_model"),
     "core_na": "core_n, first throttle area from the core's airflow (orifice equation), engine.throttle_core_area",
@@ -73,8 +75,8 @@ def _engine(variant: str, fixed: bool, name: str) -> MultiCylinderEngine:
         conv = dataclasses.replace(conv, max_cycles=FIXED_CYCLES, rgf_tol=1e-12, mass_tol_rel=1e-12,
                                    balance_tol_rel=1e-12)
     eng.cell = dataclasses.replace(eng.cell, convergence=conv)
-    eng.accelerate = variant == "rre"
-    eng.throttle_secant = variant in ("secant", "core_sec")
+    eng.throttle_secant = variant in ("secant", "core_sec", "default")
+    eng.ramp_ends_on_firing = variant in ("fire", "default")
     if variant in ("core_n", "core_na", "core_sec"):
         eng.throttle_flow_model = core_flow_exponent
     eng.throttle_core_area = variant == "core_na"
@@ -139,6 +141,7 @@ def table(variants: list[str]) -> None:
     print(hdr)
     print("|---" * (2 + 5 * len(variants)) + "|")
     worst = {v: np.zeros(4) for v in variants}
+    total = {v: np.zeros(4) for v in variants}
     cyc = {v: [] for v in variants}
     cpu = {v: [] for v in variants}
     for n in names:
@@ -149,6 +152,7 @@ def table(variants: list[str]) -> None:
             dist = np.array([abs(r["rgf"] - f["rgf"]), abs(r["nmep_pa"] / f["nmep_pa"] - 1.0),
                              abs(r["airflow_kg_s"] / f["airflow_kg_s"] - 1.0), abs(r["map_pa"] - f["map_pa"])])
             worst[v] = np.maximum(worst[v], dist)
+            total[v] += dist
             cyc[v].append(r["cycles"])
             cpu[v].append(r["cpu_s"])
             row += [f"{r['cycles']}{'' if r['converged'] else ' (not conv.)'}", f"{dist[0]:.1e}",
@@ -161,6 +165,9 @@ def table(variants: list[str]) -> None:
         print(f"{v}: {len(names)} cases, cycles per point {c.mean():.2f} (README 7: {c[readme].mean():.2f}), "
               f"CPU s per point {np.mean(cpu[v]):.2f}; worst distance to the fixed point: RGF {worst[v][0]:.1e}, "
               f"NMEP {worst[v][1]:.1e} rel, airflow {worst[v][2]:.1e} rel, MAP {worst[v][3]:.0f} Pa")
+        m = total[v] / len(names)
+        print(f"  mean distance to the fixed point: RGF {m[0]:.3e}, NMEP {m[1]:.3e} rel, airflow {m[2]:.3e} rel, "
+              f"MAP {m[3]:.2f} Pa; worst (full precision): {' / '.join(f'{x:.4g}' for x in worst[v])}")
         if v != "base" and all(n in base for n in names):
             print("  " + _against_base(ds[v], base, fx, names))
 

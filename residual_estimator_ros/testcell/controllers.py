@@ -75,22 +75,38 @@ def air_orifice_flux(p0_pa: float, t0_k: float, pd_pa: float) -> float:
 class MapRamp:
     """Throttled-MAP ramp: the set-point decays from `start_pa` to `final_pa` with time constant
     `ramp_cycles` and jumps to the target once RAMP_CUT of the span is left (or it is within
-    0.2 map_tol). A cold start straight at low MAP can settle on a misfire-like branch with
-    strong exhaust re-breathing; from the unthrottled, firmly firing state it does not. The
-    cut saves the exponential's ~ramp * ln(span / map_tol) cycles: by then the engine fires
-    at a MAP near the target and the throttle's flow-balance step closes the rest."""
+    0.2 map_tol), or, with `end_on_firing`, as soon as a valid cycle has done work
+    (:meth:`note_cycle`). A cold start straight at low MAP can settle on a misfire-like branch
+    with strong exhaust re-breathing; from the unthrottled, firmly firing state it does not.
+    The ramp's set-points hold the first cycles (before any cycle is valid) near ambient; once
+    the engine fires there, the throttle's flow-balance step closes the rest. The cut saves
+    the exponential's ~ramp * ln(span / map_tol) cycles where the engine does not fire yet."""
 
-    def __init__(self, start_pa: float, final_pa: float, ramp_cycles: float, map_tol_pa: float) -> None:
+    def __init__(self, start_pa: float, final_pa: float, ramp_cycles: float, map_tol_pa: float,
+                 end_on_firing: bool = True) -> None:
         self.start_pa, self.final_pa = start_pa, final_pa
         self.ramp_cycles, self.map_tol_pa = ramp_cycles, map_tol_pa
+        self.end_on_firing = end_on_firing
+        self.ended = False      # a firing cycle ended the ramp
 
     def setpoint(self, it: int) -> float:
         """MAP set-point for cycle `it` (0 = first cycle of the run)."""
+        if self.ended:
+            return self.final_pa
         f_ramp = math.exp(-it / self.ramp_cycles)
         map_t = self.final_pa + (self.start_pa - self.final_pa) * f_ramp
         if abs(map_t - self.final_pa) < 0.2 * self.map_tol_pa or f_ramp < RAMP_CUT:
             map_t = self.final_pa
         return map_t
+
+    def note_cycle(self, valid: bool, nmep_pa: float) -> bool:
+        """A finished cycle: with end_on_firing, a valid one with positive NMEP ends the ramp.
+        True when this cycle ended it (the caller moves the set-point to the target at once,
+        so the controllers' step after this cycle already aims at it)."""
+        if self.end_on_firing and not self.ended and valid and nmep_pa > 0.0:
+            self.ended = True
+            return True
+        return False
 
 
 class ThrottleController:
@@ -140,8 +156,10 @@ class ThrottleController:
         r_meas, r_tgt = min(obs.map_pa, p_hi), min(map_t, p_hi)
         if m_thr > 0.0 and m_eng > 0.0:
             self._update_exponent(obs.map_pa, m_eng)
-            # engine flow at the target: speed-density, or the secant power law
-            pr = (map_t / obs.map_pa) ** self.n_eng if self.secant or self.n_given else map_t / obs.map_pa
+            # engine flow at the target: speed-density (n = 1, also while the secant has accepted no
+            # exponent: then in the plain step's arithmetic), or the power law with the exponent
+            n = self.n_eng if self.secant or self.n_given else 1.0
+            pr = map_t / obs.map_pa if n == 1.0 else (map_t / obs.map_pa) ** n
             ratio = (m_eng / m_thr) * pr * self._psi(p_src, r_meas) \
                 / max(self._psi(p_src, r_tgt), 1e-9)
             e_now = (map_t - obs.map_pa) / map_t
@@ -149,7 +167,7 @@ class ThrottleController:
                 self.step = max(0.25, 0.5 * self.step)
             self.e_prev = e_now
             ratio = float(np.clip(ratio, 0.5, 2.0)) ** self.step
-            m_tgt = m_eng * pr if self.secant or self.n_given else m_eng * map_t / obs.map_pa
+            m_tgt = m_eng * map_t / obs.map_pa if n == 1.0 else m_eng * pr
             t_plen = max(obs.t_plenum_integral_k_s / t, 200.0)
             dm = self.v_intake_m3 * (obs.map_pa - map_t) / (R_AIR_J_KGK * t_plen)
             od = float(np.clip(1.0 - OVERDRIVE * self.step * dm / (m_tgt * t), 0.2, 3.0))

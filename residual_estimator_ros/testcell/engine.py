@@ -30,7 +30,6 @@ from . import kernel as K
 from . import layout as L
 from .cases import OperatingPoint
 from .config import NmepControl, TestCellConfig, TruthSubModel
-from .acceleration import CycleExtrapolator, CycleState
 from .controllers import (Actuators, BackPressureController, BoostController, CycleObservation,
                           FuelController, LoadByMapController, MapRamp, MapSetpoint, ThrottleController,
                           A_THROTTLE_MIN_M2, air_orifice_flux)
@@ -40,7 +39,6 @@ from .pipe1d import NPF, NW_BUF, PipeNetwork, PipeSpec, conserved_from, sweep_sc
 TESTCELL_DIR = config_dir() / "testcell"   # see paths.config_dir(); looked up again at call time
 TABLE_STEP_DEG = 0.1   # crank resolution of valve-area and volume tables
 N_STUCK_STOP = 12      # cycles at a throttle stop short of the MAP target (or without work) that end a run
-MAX_JUMPS = 1          # state extrapolations per run (testcell.acceleration)
 TRACE_NAMES = ("p_pa", "t_k", "m_kg", "mdot_int_kg_s", "mdot_exh_kg_s", "p_int_port_pa", "p_exh_port_pa",
                "t_exh_tc_gas_k", "u_exh_tc_m_s", "xb", "rho_exh_tc_kg_m3", "cp_exh_tc_j_kgk")
 
@@ -136,8 +134,6 @@ class _Run:
     load: LoadByMapController | None
     fuel: FuelController
     back_pressure: BackPressureController | None
-    slow: CycleExtrapolator = field(default_factory=CycleExtrapolator)
-    hold_throttle: bool = False     # the throttle is held while the extrapolator samples
     history: list[dict[str, float]] = field(default_factory=list)
     prev: CycleResult | None = None     # last valid cycle (for the cycle-to-cycle changes)
     last: CycleResult | None = None
@@ -179,8 +175,9 @@ class MultiCylinderEngine:
         self.rec_step = float(rec_step_deg)
         self.nrec = int(round(720.0 / rec_step_deg))
         self.verbose = verbose
-        self.accelerate = False   # extrapolate the cycle state (testcell.acceleration)
-        self.throttle_secant = False   # throttle step with the secant exponent of the engine's flow
+        # throttle step with the secant exponent of the engine's flow against MAP (False: speed-density)
+        self.throttle_secant = True
+        self.ramp_ends_on_firing = True   # the MAP ramp ends at the first valid cycle that does work
         # throttle step with a steady flow exponent: a callable (engine config, op, MAP, P_exh, AFR,
         # intake T) -> object with n_eng and airflow_kg_s (one cylinder) or None, e.g.
         # physics.flow_sensitivity.core_flow_exponent (handed in: the test cell does not import the core)
@@ -290,7 +287,6 @@ class MultiCylinderEngine:
             self.vhA[i] = vol.h_a_w_k
             self.vtw[i] = vol.t_wall_k
         self.vol_st = np.zeros((nv, L.NVS))
-        self._slow_volumes = np.flatnonzero(self.vfixed == 0)   # extrapolated volumes (all but the reservoirs)
         # open ends (junctions) have the full pipe area as orifice
         for e in range(len(net.end_vol)):
             pk = e // 2
@@ -566,12 +562,11 @@ class MultiCylinderEngine:
             if self._stuck(run, obs, measure):
                 run.stopped_early = True
                 break
+            if run.ramp is not None and run.ramp.note_cycle(obs.valid, measure["nmep_pa"]):
+                run.sp.map_pa = run.ramp.final_pa
             for c in run.controllers():
-                if not (c is run.throttle and run.hold_throttle):
-                    c.update(obs)
+                c.update(obs)
             self._follow_burned_afr(run, obs, it)
-            if self.accelerate:
-                self._extrapolate_slow_mode(run, obs, measure)
             run.prev = res if obs.valid else None
         return self._result(run, t_start)
 
@@ -604,7 +599,8 @@ class MultiCylinderEngine:
         map_final = sp.map_pa
         ramp = None
         if map_final is not None and fresh and not sp.boosted and not load_by_throttle:
-            ramp = MapRamp(max(map_final, 0.95 * self.p_amb), map_final, ctl.map_ramp_cycles, ctl.map_tol_pa)
+            ramp = MapRamp(max(map_final, 0.95 * self.p_amb), map_final, ctl.map_ramp_cycles, ctl.map_tol_pa,
+                           self.ramp_ends_on_firing)
         act = self.act
         return _Run(
             op=op, max_cycles=max_cycles, nmep_fuel=nmep_fuel, afr=afr, sig50=sig50, sigd=sigd, ccv=ccv,
@@ -634,32 +630,6 @@ class MultiCylinderEngine:
             self.act.a_throttle_m2 = float(np.clip(a0, A_THROTTLE_MIN_M2, self.a_throttle_max))
         self.last_core_n = cf.n_eng
         return cf.n_eng
-
-    def _extrapolate_slow_mode(self, run: "_Run", obs: CycleObservation, measure: dict[str, float]) -> None:
-        """Once the set-point is final and MAP within its tolerance: hold the throttle and
-        sample the state at the cycle boundary; at the extrapolator's limit
-        (testcell.acceleration) move there and hand the throttle back to its controller.
-        Once per run."""
-        if run.slow.jumps >= MAX_JUMPS:
-            return
-        settled = run.sp.map_pa is None or run.map_final is None or abs(run.sp.map_pa - run.map_final) < 1.0
-        near = abs(measure["e_map_pa"]) <= self.cell.controllers.map_tol_pa
-        if not (obs.valid and settled and near):
-            run.slow.reset()
-            run.hold_throttle = False
-            return
-        run.hold_throttle = run.sp.map_pa is not None and not run.sp.boosted and not run.load_by_throttle
-        vs, act = self._slow_volumes, self.act
-        target = run.slow.add(CycleState(self.q.copy(), self.vm[vs].copy(), self.vU[vs].copy(),
-                                         act.a_throttle_m2, act.m_fuel_kg, obs.map_pa))
-        if target is None:
-            return
-        run.hold_throttle = False
-        self.q[:] = target.q
-        self.vm[vs] = target.vm
-        self.vU[vs] = target.vu
-        act.m_fuel_kg = target.m_fuel_kg
-        run.throttle.e_prev = None   # the jump is no overshoot of the loop
 
     def _nmep_mode(self, nmep_control: str | NmepControl | None) -> NmepControl:
         """The run's load-control mode: argument, else the test-cell file, else by injection type."""

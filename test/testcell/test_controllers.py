@@ -95,8 +95,8 @@ def test_throttle_step_response_reaches_the_plants_steady_state():
 @pytest.mark.parametrize("secant", [False, True])
 def test_throttle_secant_finds_the_engine_flow_exponent_of_a_rebreathing_plant(secant):
     # engine flow k (MAP - p_floor): locally ~ MAP^n with n = p / (p - p_floor) = 2.5 at the
-    # 0.5 bar target, not the speed-density n = 1 the default step assumes. The secant mode
-    # (the test cell's opt-in throttle_secant) estimates n from successive cycles and closes
+    # 0.5 bar target, not the speed-density n = 1 the controller's plain step assumes. The secant
+    # mode (the test cell's throttle_secant, its default since 2026-12-18) estimates n from successive cycles and closes
     # the step in fewer cycles; both reach the plant's exact steady area.
     plant = PlenumPlant(k_kg_s_pa=8e-7, p_floor_pa=0.3e5)
     a_max = 2.0 * plant.steady_area_m2(0.9e5)
@@ -117,7 +117,7 @@ def test_throttle_with_a_given_steady_exponent_closes_the_step_fast_only_when_it
     # before the first cycle (in the test cell from the physics core's steady runs), clipped to
     # [1, N_ENG_MAX]. On the re-breathing plant (exact n = 2.5 at the 0.5 bar target) the right
     # exponent closes the 0.95 -> 0.5 bar step within 4 cycles; forcing n = 1 (speed-density,
-    # the default) takes 6 or more; 7 is clipped to 3 (overshoots, then lands). All reach the
+    # the controller's plain step) takes 6 or more; 7 is clipped to 3 (overshoots, then lands). All reach the
     # exact area.
     plant = PlenumPlant(k_kg_s_pa=8e-7, p_floor_pa=0.3e5)
     a_max = 2.0 * plant.steady_area_m2(0.9e5)
@@ -329,3 +329,17 @@ def test_map_ramp_decays_from_the_start_and_jumps_to_the_target():
     assert sps[n_cut - 1] > 0.4e5 and all(s == 0.4e5 for s in sps[n_cut:])
     # a span smaller than 0.2 map_tol is no ramp at all
     assert MapRamp(0.4e5 + 50.0, 0.4e5, 4.0, 500.0).setpoint(0) == 0.4e5
+
+
+def test_map_ramp_ends_at_the_first_valid_cycle_that_does_work():
+    ramp = MapRamp(start_pa=0.95e5, final_pa=0.4e5, ramp_cycles=4.0, map_tol_pa=500.0)
+    first = ramp.setpoint(1)
+    # neither a start-up (invalid) cycle nor a valid one without work ends the ramp
+    assert not ramp.note_cycle(False, 5e5) and not ramp.note_cycle(True, -2e4) and not ramp.note_cycle(True, 0.0)
+    assert ramp.setpoint(1) == first > 0.4e5
+    assert ramp.note_cycle(True, 3e5)          # the first firing cycle ends it, once
+    assert not ramp.note_cycle(True, 3e5)
+    assert all(ramp.setpoint(i) == 0.4e5 for i in range(6))
+    # without end_on_firing the exponential ramp runs to its cut whatever the cycles do
+    slow = MapRamp(0.95e5, 0.4e5, 4.0, 500.0, end_on_firing=False)
+    assert not slow.note_cycle(True, 3e5) and slow.setpoint(1) == first

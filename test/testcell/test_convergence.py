@@ -11,11 +11,13 @@ MAP ramp, the part of the path that was shortened.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 import yaml
 
-from residual_estimator_ros.testcell.cases import OperatingPoint
+from residual_estimator_ros.testcell.cases import OperatingPoint, load_cases
 from residual_estimator_ros.testcell.engine import TESTCELL_DIR, MultiCylinderEngine
 
 
@@ -46,3 +48,46 @@ def test_default_stop_agrees_with_tight_convergence(tmp_path, map_bar, ivo, evc)
     assert abs(r.last.airflow_kg_s / rt.last.airflow_kg_s - 1.0) <= 2e-3
     # NMEP is a result of the PFI point (fuel follows air): the same bound as airflow, loosely
     assert abs(np.mean(r.last.nmep_pa) / np.mean(rt.last.nmep_pa) - 1.0) <= 5e-3
+
+
+def _run_on_tight(eng: MultiCylinderEngine, op: OperatingPoint, max_cycles: int = 40):
+    """Continue a converged engine (warm, same actuators) with every tolerance 40-200x tighter and
+    MAP to 20 Pa: a state next to the cell's fixed point at op."""
+    conv = dataclasses.replace(eng.cell.convergence, rgf_tol=1e-6, mass_tol_rel=1e-5, balance_tol_rel=1e-5)
+    ctl = dataclasses.replace(eng.cell.controllers, map_tol_pa=20.0)
+    eng.cell = dataclasses.replace(eng.cell, convergence=conv, controllers=ctl)
+    return eng.run_to_convergence(op, warm=True, max_cycles=max_cycles)
+
+
+@pytest.mark.parametrize("case", ["6", "13"])
+def test_default_loop_stops_near_the_fixed_point_of_gm_cases(case):
+    # the default throttle loop (secant exponent, MAP ramp ended by the first firing cycle) on the
+    # full engine: case 6 is throttled (89 kPa, through the ramp), case 13 is the slowest to settle
+    # (97 kPa, a mode between the two exhaust banks). The default stop must lie within 1e-3 RGF
+    # and 2e-3 airflow of the state the same engine reaches when it runs on with tight tolerances
+    op = load_cases("gm42_l6")[case]
+    eng = MultiCylinderEngine.from_config("gm42_l6")
+    assert eng.throttle_secant and eng.ramp_ends_on_firing
+    r = eng.run_to_convergence(op)
+    assert r.converged, r.convergence
+    rgf, air = r.rgf_true, r.last.airflow_kg_s
+    rt = _run_on_tight(eng, op)
+    assert rt.converged, rt.convergence
+    assert abs(rt.last.map_pa - op.map_pa) <= 20.0
+    assert abs(rgf - rt.rgf_true) <= 1e-3, (rgf, rt.rgf_true)
+    assert abs(air / rt.last.airflow_kg_s - 1.0) <= 2e-3
+
+
+def test_ramp_ended_by_firing_saves_cycles_and_keeps_the_answer():
+    # single-cylinder throttled point (0.45 bar): the ramp that ends at the first valid cycle with
+    # work must converge in fewer cycles than the exponential ramp to its cut, on the same answer
+    op = OperatingPoint(name="ramp", rpm=1400.0, map_pa=0.45e5, ivo_deg=330.0, evc_deg=410.0, afr=14.5)
+    runs = {}
+    for ends in (True, False):
+        eng = MultiCylinderEngine.from_config("gm42_l6", single_cylinder=True)
+        eng.ramp_ends_on_firing = ends
+        runs[ends] = eng.run_to_convergence(op)
+        assert runs[ends].converged, runs[ends].convergence
+    assert runs[True].cycles < runs[False].cycles, (runs[True].cycles, runs[False].cycles)
+    assert abs(runs[True].rgf_true - runs[False].rgf_true) <= 1e-3
+    assert abs(runs[True].last.airflow_kg_s / runs[False].last.airflow_kg_s - 1.0) <= 2e-3
