@@ -175,7 +175,9 @@ class MultiCylinderEngine:
         self.rec_step = float(rec_step_deg)
         self.nrec = int(round(720.0 / rec_step_deg))
         self.verbose = verbose
-        # throttle step with the secant exponent of the engine's flow against MAP (False: speed-density)
+        # throttle step with the secant exponent of the engine's flow against MAP (False: speed-density);
+        # runs with a MAP target only: under the load cascade the set-point moves every cycle and the
+        # secant measured slower there (GDI development set, docs/results/testcell_kernel_speed.md)
         self.throttle_secant = True
         self.ramp_ends_on_firing = True   # the MAP ramp ends at the first valid cycle that does work
         # throttle step with a steady flow exponent: a callable (engine config, op, MAP, P_exh, AFR,
@@ -607,7 +609,8 @@ class MultiCylinderEngine:
             progress=progress, sp=sp, map_final=map_final, load_t=load_t, load_by_throttle=load_by_throttle,
             ramp=ramp, throttle=ThrottleController(act, sp, self.a_throttle_max, self.v_intake, self.t_int,
                                                    self.eng.injection == "pfi", ctl.map_tol_pa,
-                                                   self.throttle_secant, self._core_n(op, sp, afr, fresh)),
+                                                   self.throttle_secant and not load_by_throttle,
+                                                   self._core_n(op, sp, afr, fresh)),
             boost=BoostController(act, sp, ctl.relax),
             load=LoadByMapController(act, sp, load_t, self.p_amb, self.a_throttle_max) if load_by_throttle else None,
             fuel=FuelController(act, afr, load_t if nmep_fuel else None, ctl.relax, ctl.afr_band),

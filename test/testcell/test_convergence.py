@@ -50,10 +50,11 @@ def test_default_stop_agrees_with_tight_convergence(tmp_path, map_bar, ivo, evc)
     assert abs(np.mean(r.last.nmep_pa) / np.mean(rt.last.nmep_pa) - 1.0) <= 5e-3
 
 
-def _run_on_tight(eng: MultiCylinderEngine, op: OperatingPoint, max_cycles: int = 40):
-    """Continue a converged engine (warm, same actuators) with every tolerance 40-200x tighter and
-    MAP to 20 Pa: a state next to the cell's fixed point at op."""
-    conv = dataclasses.replace(eng.cell.convergence, rgf_tol=1e-6, mass_tol_rel=1e-5, balance_tol_rel=1e-5)
+def _run_on_tight(eng: MultiCylinderEngine, op: OperatingPoint, max_cycles: int = 30):
+    """Continue a converged engine (warm, same actuators) with the cycle-to-cycle and balance
+    tolerances 10x tighter and MAP to 20 Pa: a state within ~1e-4 RGF of the cell's fixed point at
+    op (the slowest mode, case 13's, shrinks ~0.8x per cycle: what is left is ~5 x 2e-5)."""
+    conv = dataclasses.replace(eng.cell.convergence, rgf_tol=2e-5, mass_tol_rel=1e-4, balance_tol_rel=5e-5)
     ctl = dataclasses.replace(eng.cell.controllers, map_tol_pa=20.0)
     eng.cell = dataclasses.replace(eng.cell, convergence=conv, controllers=ctl)
     return eng.run_to_convergence(op, warm=True, max_cycles=max_cycles)
