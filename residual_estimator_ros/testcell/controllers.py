@@ -115,8 +115,10 @@ class ThrottleController:
     A Newton step on the steady flow balance throttle flow = engine flow, both taken as
     functions of the cycle-mean MAP (so the plenum's filling during the cycle does not
     enter): throttle flow = c A psi(p_src, MAP) with c calibrated on this cycle (duct loss,
-    pulsation), engine flow ~ MAP (speed-density). The step exponent halves (to 1/4 at least)
-    when the error changes sign without shrinking by half (overshoot). On top, the gas held
+    pulsation), engine flow ~ MAP (speed-density), or ~ MAP^n with n given (`n_eng`) or, with
+    `secant`, from the last two cycles (the test cell's default with a MAP target). The step
+    exponent halves (to 1/4 at least) when the error changes sign without shrinking by half
+    (overshoot). On top, the gas held
     downstream of the throttle (plenum + runners, volume v_intake_m3), which relaxes with
     ~3-5 cycles at a choked throttle, has OVERDRIVE of its excess over the target moved in
     the next cycle. The area stays between the closed stop and a_max_m2."""

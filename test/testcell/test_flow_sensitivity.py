@@ -4,8 +4,9 @@ MultiCylinderEngine.throttle_flow_model).
 Independent check of the physics: at low valve overlap the engine breathes as speed-density
 (fresh-air flow ~ MAP, n near 1); at high overlap more MAP also means less exhaust
 re-breathing, so the flow moves several times as fast as MAP. In the cell the opt-in loop
-takes that exponent (clipped to [1, 3]) and converges in fewer cycles than the default at a
-throttled high-overlap case, to the same point within the convergence tolerances.
+takes that exponent (clipped to [1, 3]) and converges in fewer cycles than the speed-density
+step it replaces at a throttled high-overlap case, to the same point within the convergence
+tolerances.
 """
 
 from __future__ import annotations
@@ -36,9 +37,14 @@ def test_core_exponent_is_none_when_the_core_does_not_converge(monkeypatch):
 
 
 def test_cell_with_the_core_exponent_converges_faster_to_the_same_point():
+    # against the speed-density step (the secant, the cell's default since 2026-12-18, is off in
+    # both: with it on, its own estimate replaces the given exponent after two cycles)
     op = load_cases("gm42_l6")["2"]                 # throttled (89 kPa), large overlap
-    ref = MultiCylinderEngine.from_config("gm42_l6").run_to_convergence(op)
+    ref_eng = MultiCylinderEngine.from_config("gm42_l6")
+    ref_eng.throttle_secant = False
+    ref = ref_eng.run_to_convergence(op)
     eng = MultiCylinderEngine.from_config("gm42_l6")
+    eng.throttle_secant = False
     eng.throttle_flow_model = fs.core_flow_exponent
     r = eng.run_to_convergence(op)
     assert ref.converged and r.converged
