@@ -21,7 +21,7 @@ import numpy as np
 
 from residual_estimator_ros.rtmodel.fit import FitData, evaluate_on
 from residual_estimator_ros.rtmodel.model import RtModel
-from residual_estimator_ros.rtmodel.sweep import read_records
+from residual_estimator_ros.rtmodel.sweep import counted_records, read_records
 
 FLAGGED_RGF_PCT = 1.5  # a flagged point's cost in the loss, % RGF (as the fit's ranking)
 
@@ -30,7 +30,7 @@ def counted_points(path: Path) -> FitData:
     """The points of a map file that count, read as ``rgf rtmodel report`` reads them: converged
     records (the last of a key wins) whose source made positive NMEP."""
     _header, recs = read_records(path)
-    return FitData.from_records([r for r in recs if not (r.get("ok") and r.get("meta", {}).get("nmep_pa", 1.0) <= 0)])
+    return FitData.from_records(counted_records(recs))
 
 
 def score(model: RtModel, pts: FitData, rgf_limit: float | None) -> tuple[np.ndarray, np.ndarray]:

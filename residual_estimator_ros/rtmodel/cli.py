@@ -146,7 +146,7 @@ def _load_data(paths: list[str], positive_work: bool = False):
     """Header, FitData and file digests of sweep files (``positive_work``: drop points whose source
     reports NMEP <= 0, which are not running operating points)."""
     from .fit import FitData
-    from .sweep import read_records
+    from .sweep import counted_records, read_records
 
     header, recs, files = None, [], []
     for p in paths:
@@ -157,7 +157,7 @@ def _load_data(paths: list[str], positive_work: bool = False):
             raise SystemExit(f"rgf rtmodel fit: {p} comes from a different data source than {paths[0]}")
         header = h
         if positive_work:
-            r = [x for x in r if not (x.get("ok") and x.get("meta", {}).get("nmep_pa", 1.0) <= 0)]
+            r = counted_records(r)
         recs += r
         files.append({"path": str(p), "sha256": _sha256(Path(p)), "records": len(r),
                       "failed": sum(not x.get("ok") for x in r), "code": h.get("code")})
@@ -238,7 +238,7 @@ def _cmd_fit_smooth(args, grid) -> int:
     """``fit --smooth``: smooth physical-input coefficients, chosen on validation, reported on test."""
     from .fit import error_stats, evaluate_on
     from .overlap import ValveGear
-    from .domain import candidate_limits, choose_rule
+    from .domain import candidate_limits, choose_rule, rgf_max_candidates
     from .smooth import SPECS, LocalSpeed, axis, fit_smooth, tabulate
 
     header, data_all, files = _load_data(args.data, positive_work=True)
@@ -272,8 +272,9 @@ def _cmd_fit_smooth(args, grid) -> int:
     cutoffs = [args.max_rgf] if args.max_rgf is not None or val is None else list(MAX_RGF_CANDIDATES)
     bandwidths = _bandwidths(args.speed_bandwidth, val)
     # with a validation set and the domain limit, every candidate is scored by the loss it reaches with
-    # its own best domain rule (flagged points count as the goal's max error), i.e. by the final figure;
-    # the rules' limits depend only on the fit points, so they are computed once per cutoff
+    # its own best domain rule and output limit (none or its cutoff; flagged points count as the goal's
+    # max error), i.e. by the final figure; the rules' limits depend only on the fit points, so they
+    # are computed once per cutoff
     joint = val is not None and args.domain == "auto"
     limits: dict[Any, Any] = {}
     comparison, best = {}, None
@@ -291,7 +292,7 @@ def _cmd_fit_smooth(args, grid) -> int:
             if joint:
                 if cut not in limits:
                     limits[cut] = candidate_limits(m, gear, data)
-                _m, dc = choose_rule(m, gear, data, val, limits=limits[cut])
+                _m, dc = choose_rule(m, gear, data, val, limits=limits[cut], rgf_maxes=rgf_max_candidates(cut))
                 res = dc["results"][dc["chosen"]]
                 entry["with_domain"] = {"rule": dc["chosen"], "loss": res["loss"],
                                         "validation_in_range": res["validation_in_range"],
@@ -319,6 +320,7 @@ def _cmd_fit_smooth(args, grid) -> int:
                       "use": {"fit": "regression", "validation": "every choice (term set, form, ridge, cutoff, "
                                                                  "speed bandwidth, domain rule)",
                               "test": "reported only"}},
+            # (the output limit rgf_max, none or the cutoff, is chosen with the domain rule, on validation)
             "smooth_comparison": {"basis": basis_, "results": comparison,
                                   "chosen": _candidate_key(sp, fm, rg, cut, bw)},
             "max_rgf": cut, "speed_bandwidth_rpm": bw}
@@ -326,8 +328,8 @@ def _cmd_fit_smooth(args, grid) -> int:
     model = tabulate(fit_smooth(data, fm, dataclasses.replace(SPECS[sp], ridge=rg), gear, local=local), gear, data,
                      *axes, provenance=prov)
     if args.correction == "auto":
-        model = _choose_correction(model, gear, data, val, limits.get(cut) if joint else None)
-    model = _apply_domain(args, model, gear, data, val, axes)
+        model = _choose_correction(model, gear, data, val, limits.get(cut) if joint else None, cut)
+    model = _apply_domain(args, model, gear, data, val, axes, cut)
     for s, (d, _f) in sets.items():
         ev = evaluate_on(model, d)
         model.provenance[f"{s}_stats"] = {"all": ev["all"], "in_range": ev["in_range"],
@@ -344,11 +346,12 @@ def _cmd_fit_smooth(args, grid) -> int:
     return 0
 
 
-def _choose_correction(model, gear, data, val, limits):
+def _choose_correction(model, gear, data, val, limits, cut):
     """``fit --smooth --correction auto``: the coarse correction (or none) with the smallest validation
-    loss (with the domain limit: the loss with its best rule; else the rms over all points)."""
+    loss (with the domain limit: the loss with its best rule and output limit, none or the RGF cutoff
+    ``cut``; else the rms over all points)."""
     from .correction import CANDIDATES, fit_correction
-    from .domain import choose_rule
+    from .domain import choose_rule, rgf_max_candidates
     from .fit import evaluate_on
 
     if val is None:
@@ -360,7 +363,7 @@ def _choose_correction(model, gear, data, val, limits):
         entry = {"validation": {"all": ev["all"], "in_range": ev["in_range"]}}
         score = ev["all"]["rms"]
         if limits is not None:
-            _m, dc = choose_rule(m, gear, data, val, limits=limits)
+            _m, dc = choose_rule(m, gear, data, val, limits=limits, rgf_maxes=rgf_max_candidates(cut))
             res = dc["results"][dc["chosen"]]
             entry["with_domain"] = {"rule": dc["chosen"], "loss": res["loss"],
                                     "validation_in_range": res["validation_in_range"],
@@ -382,15 +385,16 @@ def _choose_correction(model, gear, data, val, limits):
     return out
 
 
-def _apply_domain(args, model, gear, data, val, axes):
-    """``fit --smooth``: the domain limit (rtmodel.domain), its rule chosen on validation."""
-    from .domain import DomainRule, choose_rule, domain_limit, with_limit
+def _apply_domain(args, model, gear, data, val, axes, cut):
+    """``fit --smooth``: the domain limit (rtmodel.domain) and the output limit, chosen on validation
+    (rule, and none or the RGF cutoff ``cut``); without validation the default rule and the cutoff."""
+    from .domain import DomainRule, choose_rule, domain_limit, rgf_max_candidates, with_limit
 
     if args.domain == "none":
         return model
     if val is None:
-        return with_limit(model, domain_limit(DomainRule(), gear, data, axes, model.p_int_range_pa))
-    out, comparison = choose_rule(model, gear, data, val)
+        return with_limit(model, domain_limit(DomainRule(), gear, data, axes, model.p_int_range_pa), cut)
+    out, comparison = choose_rule(model, gear, data, val, rgf_maxes=rgf_max_candidates(cut))
     out.provenance["domain_comparison"] = comparison
     res = comparison["results"][comparison["chosen"]]
     print(f"[fit] domain {comparison['chosen']}: validation {res['validation_n_in_range']}/{res['validation_n']} in "
@@ -470,7 +474,7 @@ def _cmd_report(args) -> int:
     from .model import RtModel
     from .report import accuracy_report, format_region_table, plot_report, public
     from .sources import source_from_description
-    from .sweep import read_records, run_sweep
+    from .sweep import converged_without_work, read_records, run_sweep
 
     model = RtModel.load(args.calibration)
     if args.heldout:
@@ -497,8 +501,8 @@ def _cmd_report(args) -> int:
                   file=sys.stderr)
     # A point counts when the source converged with positive work (a test cell that makes no NMEP
     # is not an operating point of the running domain).
-    no_work = [r for r in recs if r.get("ok") and r.get("meta", {}).get("nmep_pa", 1.0) <= 0]
-    recs = [r for r in recs if r not in no_work]
+    no_work = [r for r in recs if converged_without_work(r)]
+    recs = [r for r in recs if not converged_without_work(r)]
     rep = accuracy_report(model, FitData.from_records(recs))
     rep["n_no_work"] = len(no_work)
     rep["heldout_files"] = [str(p) for p in paths]
@@ -533,7 +537,7 @@ def _cmd_export(args) -> int:
 
 
 def _cmd_eval(args) -> int:
-    from .model import RtModel
+    from .model import RGF_LIMITED, RtModel
 
     m = RtModel.load(args.calibration)
     x = (args.rpm, args.intake, args.exhaust, args.p_int, args.p_exh)
@@ -544,8 +548,10 @@ def _cmd_eval(args) -> int:
                           "clamped": [{"input": c.name, "value": c.value, "clamped_to": c.clamped_to,
                                        "reason": c.reason} for c in clamps]}))
     else:
-        print(f"RGF {100 * rgf:.2f} %" + ("" if ok else " (inputs clamped to the calibrated range: "
-                                          + "; ".join(c.describe() for c in clamps) + ")"))
+        ins = [c.describe() for c in clamps if c.name != RGF_LIMITED]
+        said = ([f"inputs clamped to the calibrated range: {'; '.join(ins)}"] if ins else []) + [
+            f"output limited: {c.describe()}" for c in clamps if c.name == RGF_LIMITED]
+        print(f"RGF {100 * rgf:.2f} %" + ("" if ok else f" ({'; '.join(said)})"))
     return 0
 
 

@@ -14,7 +14,10 @@ kernels, the C export and the node flag it without change:
   (0: the fitted range's lower bound): the mapped domain is not a box (at large overlap only high
   MAP runs), and below the fitted pressures of the neighbourhood the form extrapolates too.
 
-The rule is chosen on the validation set (``choose_rule``), never on the test set.
+The rule is chosen on the validation set (``choose_rule``), never on the test set, together with
+the output limit (``RtModel.rgf_max``: none, or the fit's RGF cutoff): the fit uses only points
+with true RGF up to the cutoff, so a model RGF above it is the regression extrapolated, a limit
+the inputs alone do not show.
 """
 
 from __future__ import annotations
@@ -128,18 +131,32 @@ CANDIDATES: tuple[DomainRule, ...] = tuple(
     DomainRule(sp, q, k) for sp in DomainSpace for q in (0.9, 0.95, 1.0) for k in (0, 4, 8, 12, 20))
 
 
-def with_limit(model, limit: DomainLimit):
-    """Copy of a table model (rtmodel.model.RtModel) with the limit's per-node lower P_int limit and a
-    new calibration id (the id hashes the limit too)."""
+def with_limit(model, limit: DomainLimit, rgf_max: float | None = None):
+    """Copy of a table model (rtmodel.model.RtModel) with the limit's per-node lower P_int limit, the
+    output limit ``rgf_max`` (fraction; None: none) and a new calibration id (the id hashes both)."""
     from .model import RtModel
 
     m = RtModel(form=model.form, rpm=model.rpm, intake_phase_deg=model.intake_phase_deg,
                 exhaust_phase_deg=model.exhaust_phase_deg, coef=model.coef, p_int_range_pa=model.p_int_range_pa,
                 p_exh_range_pa=model.p_exh_range_pa, engine=model.engine, provenance=dict(model.provenance),
-                p_int_min_pa=limit.p_int_min_pa)
+                p_int_min_pa=limit.p_int_min_pa, rgf_max=rgf_max)
     m.calibration_id = f"{model.engine or 'engine'}-{model.form}-{m.content_hash()}"
     m.provenance["domain"] = limit.summary()
+    if rgf_max is not None:
+        m.provenance["output_limit"] = {
+            "rgf_max": rgf_max, "description": "a model RGF above the fit's RGF cutoff is flagged (in_range false; "
+                                               "value published unclamped)"}
     return m
+
+
+def rgf_max_candidates(cutoff: float | None) -> tuple[float | None, ...]:
+    """Output limits ``choose_rule`` ranks: none, and the fit's RGF cutoff when there is one."""
+    return (None,) if cutoff is None else (None, float(cutoff))
+
+
+def candidate_label(rule: DomainRule, rgf_max: float | None) -> str:
+    """A candidate's name in the comparison: the rule's label, plus the output limit when set."""
+    return rule.label() + ("" if rgf_max is None else f"/rgf_max {rgf_max:g}")
 
 
 def candidate_limits(model, gear: ValveGear, fit: FitData,
@@ -152,11 +169,14 @@ def candidate_limits(model, gear: ValveGear, fit: FitData,
 
 def choose_rule(model, gear: ValveGear, fit: FitData, validation: FitData,
                 candidates: Sequence[DomainRule] = CANDIDATES,
-                limits: Sequence[DomainLimit] | None = None) -> tuple[Any, dict[str, Any]]:
-    """The candidate rule with the smallest ``flagged_loss`` on the validation set (ties: more
-    validation points in range, then more fit points in range, then candidate order); returns the
-    model with that limit and the comparison of all candidates. ``limits``: the candidates' limits
-    precomputed by ``candidate_limits`` on the same fit points and axes."""
+                limits: Sequence[DomainLimit] | None = None,
+                rgf_maxes: Sequence[float | None] = (None,)) -> tuple[Any, dict[str, Any]]:
+    """The candidate (rule, output limit) with the smallest ``flagged_loss`` on the validation set
+    (ties: more validation points in range, then more fit points in range, then candidate order, so
+    an output limit that flags nothing loses to none); returns the model with that rule's limit and
+    output limit, and the comparison of all candidates. ``limits``: the candidates' limits
+    precomputed by ``candidate_limits`` on the same fit points and axes; ``rgf_maxes``: the output
+    limits tried with every rule (``rgf_max_candidates``)."""
     from .fit import error_stats, evaluate_on
 
     if limits is None:
@@ -165,18 +185,20 @@ def choose_rule(model, gear: ValveGear, fit: FitData, validation: FitData,
         raise ValueError("choose_rule: the precomputed limits are not those of the candidate rules")
     results: dict[str, dict[str, Any]] = {}
     best = None
-    for n, (rule, lim) in enumerate(zip(candidates, limits)):
-        m = with_limit(model, lim)
+    pairs = [(rule, lim, rmax) for rule, lim in zip(candidates, limits) for rmax in rgf_maxes]
+    for n, (rule, lim, rmax) in enumerate(pairs):
+        m = with_limit(model, lim, rmax)
         ev, ev_fit = evaluate_on(m, validation), evaluate_on(m, fit)
         loss = flagged_loss(ev["err"], ev["ok"])
         n_in, n_fit_in = int(np.sum(ev["ok"])), int(np.sum(ev_fit["ok"]))
-        results[rule.label()] = {"loss": loss, "validation_in_range": error_stats(ev["err"][ev["ok"]]),
-                                 "validation_n_in_range": n_in, "validation_n": len(validation),
-                                 "fit_n_in_range": n_fit_in, "fit_n": len(fit),
-                                 "support_radius": lim.support_radius, "n_unsupported_nodes": lim.n_unsupported}
+        label = candidate_label(rule, rmax)
+        results[label] = {"loss": loss, "validation_in_range": error_stats(ev["err"][ev["ok"]]),
+                          "validation_n_in_range": n_in, "validation_n": len(validation),
+                          "fit_n_in_range": n_fit_in, "fit_n": len(fit), "rgf_max": rmax,
+                          "support_radius": lim.support_radius, "n_unsupported_nodes": lim.n_unsupported}
         key = (round(loss, 12), -n_in, -n_fit_in, n)
         if best is None or key < best[0]:
-            best = (key, m, rule)
+            best = (key, m, label)
     comparison = {"basis": f"validation, flagged points count as {100 * FLAG_PENALTY_RGF:g} % RGF error",
-                  "results": results, "chosen": best[2].label()}
+                  "results": results, "chosen": best[2]}
     return best[1], comparison

@@ -5,7 +5,8 @@ C code (``export_c.py``): NaN check, clamp every input to the calibrated box
 (flag), bracket each grid axis (largest i <= n-2 with g[i] <= x), raise P_int
 to the mapped domain's lower limit (a per-node table interpolated like the
 coefficients; flag), bilinear coefficients in (intake, exhaust) phase, form +
-link at both bracketing speeds, linear in speed.
+link at both bracketing speeds, linear in speed; a result above the output
+limit ``rgf_max`` (inf: none) is flagged and returned unclamped.
 """
 
 from __future__ import annotations
@@ -55,11 +56,12 @@ def _clamp(x, lo, hi):
 
 
 @njit(cache=True)
-def eval_one(basis_id, link, rpm_g, ip_g, ep_g, coef, plo, lim, rpm, ip, ep, pi, pe):
+def eval_one(basis_id, link, rpm_g, ip_g, ep_g, coef, plo, lim, rgf_max, rpm, ip, ep, pi, pe):
     """RGF and in-range flag at one point.
 
     coef is flat (n_rpm*n_ip*n_ep*3); plo flat (n_rpm*n_ip*n_ep), the lowest
-    mapped P_int at each node; lim = [pi_lo, pi_hi, pe_lo, pe_hi].
+    mapped P_int at each node; lim = [pi_lo, pi_hi, pe_lo, pe_hi]; rgf_max the
+    output limit, fraction (inf: none).
     """
     if not (math.isfinite(rpm) and math.isfinite(ip) and math.isfinite(ep)
             and math.isfinite(pi) and math.isfinite(pe)):
@@ -123,14 +125,17 @@ def eval_one(basis_id, link, rpm_g, ip_g, ep_g, coef, plo, lim, rpm, ip, ep, pi,
         else:
             r = 0.0 if s < 0.0 else (1.0 if s > 1.0 else s)
         out += wk * r
+    if out > rgf_max:
+        ok = False
     return out, ok
 
 
 @njit(cache=True)
-def eval_many(basis_id, link, rpm_g, ip_g, ep_g, coef, plo, lim, rpm, ip, ep, pi, pe, out, ok):
+def eval_many(basis_id, link, rpm_g, ip_g, ep_g, coef, plo, lim, rgf_max, rpm, ip, ep, pi, pe, out, ok):
     """Vectorised evaluation into out (float64) and ok (bool) arrays of the same length as the inputs."""
     for n in range(rpm.shape[0]):
-        r, f = eval_one(basis_id, link, rpm_g, ip_g, ep_g, coef, plo, lim, rpm[n], ip[n], ep[n], pi[n], pe[n])
+        r, f = eval_one(basis_id, link, rpm_g, ip_g, ep_g, coef, plo, lim, rgf_max, rpm[n], ip[n], ep[n], pi[n],
+                        pe[n])
         out[n] = r
         ok[n] = f
 
@@ -143,5 +148,6 @@ def warm_up() -> None:
     lim = np.array([1.0, 2.0, 1.0, 2.0])
     x = np.array([0.5])
     for fid in (0, 1):
-        eval_one(fid, True, g, g, g, coef, plo, lim, 0.5, 0.5, 0.5, 1.5, 1.5)
-        eval_many(fid, True, g, g, g, coef, plo, lim, x, x, x, x + 1, x + 1, np.empty(1), np.empty(1, dtype=np.bool_))
+        eval_one(fid, True, g, g, g, coef, plo, lim, math.inf, 0.5, 0.5, 0.5, 1.5, 1.5)
+        eval_many(fid, True, g, g, g, coef, plo, lim, math.inf, x, x, x, x + 1, x + 1, np.empty(1),
+                  np.empty(1, dtype=np.bool_))

@@ -12,6 +12,11 @@ mapped domain is not a box: at large valve overlap a low manifold pressure
 gives no usable (firing, converged) point, so each node stores the lowest
 P_int it was mapped at (``p_int_min_pa``, interpolated like the coefficients);
 a lower P_int is raised to it and flagged the same way.
+A calibration may also carry an output limit (``rgf_max``, the highest true RGF
+it was fitted to): a model RGF above it is the regression extrapolated, so it is
+flagged too (``in_range`` False). The value is then the model's own, not the
+limit: above the limit the fitted form reads low (docs/rtmodel.md, "An output
+limit"), and a value held at the limit would read lower still.
 Non-finite inputs give ``(nan, False)``.
 """
 
@@ -70,8 +75,9 @@ class RtResult:
     input_stamp_ns: int = 0                   # source stamp of the CycleAverages it came from, ns (0 = none)
     input_to_publish_latency_s: float = math.nan   # stamp_ns - input_stamp_ns, s
     reason: str = ""                          # why not valid ("" when valid)
-    # which inputs were clamped (comma-separated input field names, "" when in range) and the
-    # inputs the model was evaluated at (equal to the inputs unless clamped; NaN when not valid)
+    # which inputs were clamped (comma-separated input field names, "" when in range; "rgf" when the
+    # model's RGF is above the calibration's output limit) and the inputs the model was evaluated at
+    # (equal to the inputs unless clamped; NaN when not valid)
     clamped_inputs: str = ""
     model_engine_speed_rpm: float = math.nan        # rev/min
     model_intake_cam_phase_deg: float = math.nan    # crank deg
@@ -87,18 +93,24 @@ RT_INPUTS = ("engine_speed_rpm", "intake_cam_phase_deg", "exhaust_cam_phase_deg"
 
 # Clamp reason where the limit is the upper P_int bound: the speed and phasers are outside the mapped domain
 OUTSIDE_MAPPED = "speed and phasers outside the mapped domain (P_int limit at its upper bound)"
+# Name and reason of the output-limit entry of RtModel.clamps (the RGF itself, not an input)
+RGF_LIMITED = "rgf"
+ABOVE_RGF_MAX = "model RGF above the calibration's output limit (published unclamped)"
 
 
 @dataclass(frozen=True)
 class Clamp:
-    """One input clamped to the calibrated range: which, from what, to what and why."""
+    """One input clamped to the calibrated range: which, from what, to what and why; or (name
+    ``RGF_LIMITED``) the model's RGF above the output limit: its value and the limit."""
 
-    name: str          # input field name (RT_INPUTS)
-    value: float       # the input, in its unit
-    clamped_to: float  # the value the model used, same unit
-    reason: str        # "below range", "above range", "below the mapped P_int limit" or OUTSIDE_MAPPED
+    name: str          # input field name (RT_INPUTS), or RGF_LIMITED
+    value: float       # the input, in its unit (RGF_LIMITED: the model's RGF, fraction)
+    clamped_to: float  # the value the model used, same unit (RGF_LIMITED: the limit rgf_max, fraction)
+    reason: str        # "below range", "above range", "below the mapped P_int limit", OUTSIDE_MAPPED, ABOVE_RGF_MAX
 
     def describe(self) -> str:
+        if self.name == RGF_LIMITED:
+            return f"{self.name} {self.value:.6g} > limit {self.clamped_to:.6g} ({self.reason})"
         return f"{self.name} {self.value:.6g} -> {self.clamped_to:.6g} ({self.reason})"
 
 
@@ -108,6 +120,7 @@ class RtModel:
 
     ``coef`` has shape (n_rpm, n_intake, n_exhaust, 3): A0, A1, A2 at every
     grid node. Pressure limits are in Pa, speeds in rpm, phases in crank deg.
+    ``rgf_max``: output limit, fraction (None: none); a model RGF above it is flagged.
     """
 
     form: str
@@ -121,6 +134,7 @@ class RtModel:
     calibration_id: str = ""
     provenance: dict[str, Any] = field(default_factory=dict)
     p_int_min_pa: np.ndarray | None = None  # (n_rpm, n_ip, n_ep): lowest mapped P_int per node, Pa
+    rgf_max: float | None = None            # output limit: highest RGF the calibration answers for, fraction
 
     def __post_init__(self) -> None:
         self._form: Form = get_form(self.form)
@@ -150,6 +164,10 @@ class RtModel:
             raise ValueError(f"p_int_min_pa shape {self.p_int_min_pa.shape} does not match the grid {shape[:3]}")
         if np.any(self.p_int_min_pa < lo_i) or np.any(self.p_int_min_pa > hi_i):
             raise ValueError("p_int_min_pa must lie inside p_int_range_pa")
+        if self.rgf_max is not None:
+            self.rgf_max = float(self.rgf_max)
+            if not 0.0 < self.rgf_max <= 1.0:
+                raise ValueError(f"rgf_max must be a fraction in (0, 1], got {self.rgf_max!r}")
         if not self.calibration_id:
             self.calibration_id = self.content_hash()
         # Precomputed Python lists for the scalar path (list indexing beats numpy scalar access).
@@ -159,6 +177,7 @@ class RtModel:
         self._coef_l = self.coef.ravel().tolist()
         self._plo_l = self.p_int_min_pa.ravel().tolist()
         self._lim = np.array([lo_i, hi_i, lo_e, hi_e])
+        self._rmax = math.inf if self.rgf_max is None else self.rgf_max  # the one "above the limit" test: out > _rmax
         self._fid = self._form.basis_id
         self._link = LINK_CODE[self._form.link]
 
@@ -227,11 +246,14 @@ class RtModel:
             else:
                 r = 0.0 if s < 0.0 else (1.0 if s > 1.0 else s)
             out += wk * r
+        if out > self._rmax:
+            ok = False
         return out, ok
 
     def clamps(self, rpm: float, intake_phase_deg: float, exhaust_phase_deg: float,
                p_int_pa: float, p_exh_pa: float) -> tuple[list[Clamp], tuple[float, ...]]:
-        """Which inputs :meth:`evaluate` clamps, and the five inputs it evaluates the model at.
+        """Which inputs :meth:`evaluate` clamps, and the five inputs it evaluates the model at; last,
+        an ``RGF_LIMITED`` entry (model RGF and the limit) when the RGF is above ``rgf_max``.
 
         Empty list exactly when ``evaluate`` says in range (finite inputs); kept apart from
         ``evaluate`` so the per-cycle path pays for it only when an input is out of range."""
@@ -257,6 +279,10 @@ class RtModel:
                    else "below the mapped P_int limit")
             out.append(Clamp("intake_pressure_pa", x[3], plo, why))
             used[3] = plo
+        if self.rgf_max is not None:
+            rgf, _ok = self.evaluate(*x)
+            if rgf > self._rmax:
+                out.append(Clamp(RGF_LIMITED, rgf, self.rgf_max, ABOVE_RGF_MAX))
         return out, tuple(used)
 
     def _p_int_min_at(self, rpm: float, ip: float, ep: float) -> float:
@@ -279,7 +305,7 @@ class RtModel:
         from .kernels import eval_one
 
         r, ok = eval_one(self._fid, self._link, self.rpm, self.intake_phase_deg, self.exhaust_phase_deg,
-                         self._coef_flat(), self.p_int_min_pa.reshape(-1), self._lim, float(rpm),
+                         self._coef_flat(), self.p_int_min_pa.reshape(-1), self._lim, self._rmax, float(rpm),
                          float(intake_phase_deg), float(exhaust_phase_deg), float(p_int_pa), float(p_exh_pa))
         return float(r), bool(ok)
 
@@ -298,16 +324,20 @@ class RtModel:
         out = np.empty(flat[0].size)
         ok = np.empty(flat[0].size, dtype=np.bool_)
         eval_many(self._fid, self._link, self.rpm, self.intake_phase_deg, self.exhaust_phase_deg,
-                  self._coef_flat(), self.p_int_min_pa.reshape(-1), self._lim, *flat, out, ok)
+                  self._coef_flat(), self.p_int_min_pa.reshape(-1), self._lim, self._rmax, *flat, out, ok)
         return out.reshape(shape), ok.reshape(shape)
 
     # ------------------------------------------------------------------ persistence
     def content_hash(self) -> str:
-        """Short hash of what determines the model's output (form, grids, tables, limits)."""
+        """Short hash of what determines the model's output (form, grids, tables, limits). The output
+        limit enters only when set, so a calibration without one keeps the id it always had."""
         h = hashlib.sha256()
         h.update(self.form.encode())
-        for a in (self.rpm, self.intake_phase_deg, self.exhaust_phase_deg, self.coef,
-                  np.array([*self.p_int_range_pa, *self.p_exh_range_pa]), self.p_int_min_pa):
+        arrays = [self.rpm, self.intake_phase_deg, self.exhaust_phase_deg, self.coef,
+                  np.array([*self.p_int_range_pa, *self.p_exh_range_pa]), self.p_int_min_pa]
+        if self.rgf_max is not None:
+            arrays.append(np.array([self.rgf_max]))
+        for a in arrays:
             h.update(np.ascontiguousarray(a, dtype="<f8").tobytes())
         return h.hexdigest()[:12]
 
@@ -331,6 +361,10 @@ class RtModel:
             "coef": self.coef.tolist(),
             "p_int_min_pa_layout": "p_int_min_pa[rpm][intake_phase][exhaust_phase]: lowest mapped P_int, Pa",
             "p_int_min_pa": self.p_int_min_pa.tolist(),
+            **({} if self.rgf_max is None else {
+                "rgf_max": self.rgf_max,
+                "rgf_max_note": "output limit, fraction: a model RGF above it is flagged (in_range false), "
+                                "the value published unclamped"}),
             "provenance": self.provenance,
         }
 
@@ -353,7 +387,8 @@ class RtModel:
                 p_int_range_pa=tuple(d["p_int_range_pa"]), p_exh_range_pa=tuple(d["p_exh_range_pa"]),
                 engine=d.get("engine", ""), calibration_id=d.get("calibration_id", ""),
                 provenance=d.get("provenance", {}),
-                p_int_min_pa=np.array(d["p_int_min_pa"]) if "p_int_min_pa" in d else None)
+                p_int_min_pa=np.array(d["p_int_min_pa"]) if "p_int_min_pa" in d else None,
+                rgf_max=d.get("rgf_max"))
         if not m.calibration_id.endswith(m.content_hash()):
             raise ValueError(f"calibration id {m.calibration_id!r} does not match the table content "
                              f"(hash {m.content_hash()}): file edited or corrupted")

@@ -86,6 +86,18 @@ def read_records(path: str | Path) -> tuple[dict[str, Any] | None, list[dict[str
     return header, recs
 
 
+def converged_without_work(rec: dict[str, Any]) -> bool:
+    """A record whose source converged but made no positive NMEP: not a running operating point,
+    so it does not count in a fit, validation or test set (a record without NMEP counts)."""
+    return bool(rec.get("ok")) and rec.get("meta", {}).get("nmep_pa", 1.0) <= 0
+
+
+def counted_records(recs: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
+    """The records that count: all but those that converged without positive work
+    (failed records stay: ``FitData.from_records`` drops them)."""
+    return [r for r in recs if not converged_without_work(r)]
+
+
 class _Progress:
     """A single stderr progress line (rewritten in place on a terminal, throttled otherwise)."""
 

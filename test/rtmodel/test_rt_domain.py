@@ -182,3 +182,51 @@ def test_rtmodel_eval_names_the_out_of_domain_input_and_its_limit(limited, tmp_p
          "reason": OUTSIDE_MAPPED}]
     assert main(args + ["--rpm", "3000", "--p-int", "90000"]) == 0
     assert "outside the mapped domain" in capsys.readouterr().out
+
+
+def test_output_limit_is_chosen_with_the_rule_only_where_it_lowers_the_loss(limited):
+    """choose_rule ranks every rule with and without the output limit: the limit wins when it flags a
+    validation point the model misses by more than the flag penalty, and loses (ties go to none)
+    when it flags nothing."""
+    from residual_estimator_ros.rtmodel.domain import rgf_max_candidates
+
+    base, fit, _lim, _m = limited
+    cands = [DomainRule(DomainSpace.CAM, 1.0, 0)]
+    x = [(1500.0, 10.0, 10.0, 6.0e4, PE), (1200.0, 5.0, 15.0, 5.5e4, PE)]
+    pred = [base.evaluate(*p)[0] for p in x]
+    assert all(base.evaluate(*p)[1] for p in x)
+    cut = 0.5 * (pred[0] + pred[1])        # between the two points' model values
+    hi = int(np.argmax(pred))
+    true = list(pred)
+    true[hi] = pred[hi] + 0.05             # the model misses the point above the cut by 5 % RGF
+    val = FitData(*[np.array(a) for a in zip(*x)], np.array(true), ["v0", "v1"])
+    m, comp = choose_rule(base, None, fit, val, candidates=cands, rgf_maxes=rgf_max_candidates(cut))
+    assert len(comp["results"]) == 2 and comp["chosen"].endswith(f"rgf_max {cut:g}") and m.rgf_max == cut
+    assert not m.evaluate(*x[hi])[1] and m.evaluate(*x[1 - hi])[1]
+    assert m.provenance["output_limit"]["rgf_max"] == cut
+    # a limit above every validation value flags nothing: the tie goes to no limit
+    m2, comp2 = choose_rule(base, None, fit, val, candidates=cands, rgf_maxes=rgf_max_candidates(0.99))
+    assert m2.rgf_max is None and "rgf_max" not in comp2["chosen"]
+    assert rgf_max_candidates(None) == (None,)
+
+
+def test_rtmodel_eval_names_the_limited_output(limited, tmp_path, capsys):
+    """An in-range input whose model RGF is above the output limit: `rgf rtmodel eval` says the RGF
+    was limited and to what, and publishes the model's value."""
+    from residual_estimator_ros.cli import main
+
+    base, _fit, lim, _m = limited
+    x = (1500.0, 10.0, 10.0, 6.0e4, PE)
+    r, _ok = base.evaluate(*x)
+    m = with_limit(base, lim, rgf_max=0.9 * r)
+    cal = m.save(tmp_path / "cal.json")
+    capsys.readouterr()
+    args = ["rtmodel", "eval", "--calibration", str(cal), "--rpm", "1500", "--intake", "10", "--exhaust", "10",
+            "--p-int", "60000", "--p-exh", str(PE)]
+    assert main(args + ["--json"]) == 0
+    ev = json.loads(capsys.readouterr().out)
+    assert not ev["in_range"] and ev["rgf"] == r
+    assert ev["clamped"] == [{"input": "rgf", "value": r, "clamped_to": 0.9 * r,
+                              "reason": "model RGF above the calibration's output limit (published unclamped)"}]
+    assert main(args) == 0
+    assert "output limited: rgf" in capsys.readouterr().out

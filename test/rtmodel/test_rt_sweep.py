@@ -136,3 +136,16 @@ def test_grid_overlap_range_keeps_only_draws_inside_it_and_the_rest_of_the_draw_
             MapGrid.from_dict({**box, "overlap_deg": bad})
     with pytest.raises(ValueError, match="no draws inside overlap_deg"):
         MapGrid.from_dict({**box, "overlap_deg": [500, 600]}).heldout_points(2, seed=1)
+
+
+def test_converged_without_positive_work_is_not_counted():
+    """One predicate (sweep.converged_without_work) decides which records count, for the fit, the
+    report and the tools: converged with NMEP <= 0 is left out; failed records and records without
+    NMEP stay (FitData drops the failed ones)."""
+    from residual_estimator_ros.rtmodel.sweep import converged_without_work, counted_records
+
+    recs = [{"ok": True, "meta": {"nmep_pa": 3.0e5}}, {"ok": True, "meta": {"nmep_pa": 0.0}},
+            {"ok": True, "meta": {"nmep_pa": -2.0e4}}, {"ok": False, "meta": {"nmep_pa": -1.0}},
+            {"ok": True, "meta": {}}, {"ok": True}]
+    assert [converged_without_work(r) for r in recs] == [False, True, True, False, False, False]
+    assert counted_records(recs) == [recs[0], recs[3], recs[4], recs[5]]
