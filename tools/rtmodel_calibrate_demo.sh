@@ -12,11 +12,14 @@
 #                demo-region box (seed 1404) and the dense large-overlap design (seed 1502,
 #                grids/gm42_l6_high_overlap.yaml)
 #   validation   gm42_l6_tc_validation_b.jsonl (seed 1501): every choice (term set, ridge, cutoff, speed
-#                bandwidth of the local fit, correction table, domain rule); gm42_l6_tc_validation.jsonl
+#                bandwidth of the local fit, correction table, domain rule, output limit: none or the
+#                cutoff); gm42_l6_tc_validation.jsonl
 #                (seed 1202, the earlier validation set): a second validation figure, reported
 #   test         gm42_l6_tc_test.jsonl (seed 1101), gm42_l6_tc_test_b.jsonl (seed 1109): only reported;
-#                gm42_l6_tc_test_c.jsonl (seed 1111, drawn after the session-7 choice): reported with
-#                `rgf rtmodel report --heldout` (not in the fit, so the shipped file stays as it was made)
+#                gm42_l6_tc_test_c.jsonl (seed 1111, drawn after the session-7 choice) and
+#                gm42_l6_tc_test_d.jsonl (seed 1601, session 8, drawn over the box before the output-limit
+#                fit and read only after it was shipped): reported with `rgf rtmodel report --heldout`
+#                (not in the fit, so the shipped file stays as it was made)
 # The form is `flow`: flow_log and flow_ratio lost on validation in every comparison (docs/rtmodel.md).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -34,6 +37,7 @@ if [ "${MAP:-0}" = 1 ]; then
   $R map --grid $G $W --heldout "${N_TEST:-40}" --seed 1101 --out $M/gm42_l6_tc_test.jsonl
   $R map --grid $G $W --heldout "${N_TEST_B:-120}" --seed 1109 --out $M/gm42_l6_tc_test_b.jsonl
   $R map --grid $G $W --heldout "${N_TEST_C:-120}" --seed 1111 --out $M/gm42_l6_tc_test_c.jsonl
+  $R map --grid $G $W --heldout "${N_TEST_D:-200}" --seed 1601 --out $M/gm42_l6_tc_test_d.jsonl
   $R map --grid $D $W --heldout "${N_DEMO:-16}" --seed 1404 --out $M/gm42_l6_tc_fit_demo_region.jsonl
   $R map --grid $G $W --heldout "${N_FIT:-400}" --seed 1303 --out $M/gm42_l6_tc_fit.jsonl
   $R map --grid $G $W --heldout "${N_FIT_D:-600}" --seed 1307 --out $M/gm42_l6_tc_fit_d.jsonl
