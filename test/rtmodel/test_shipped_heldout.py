@@ -35,7 +35,7 @@ def test_report_on_shipped_heldout_matches_provenance(name):
     acc = json.loads(cal.read_text())["provenance"]["accuracy"]
     stored = acc["in_range"]
     # enough points for the figures to mean something: >= 15 counted, >= 10 of them in range (the
-    # demo calibration's domain limit flags 10 of its 21 test points)
+    # demo calibration's domain and output limits flag 9 of its 21 first test points, 33 of the 105)
     assert got["n"] == stored["n"] and rep["all"]["n"] >= 15 and got["n"] >= 10
     assert rep["n_out_of_range"] == acc["n_out_of_range"]
     for key in ("mean", "std", "rms", "max_abs", "frac_within_2pct"):
