@@ -812,8 +812,12 @@ class ResidualEstimator:
             ms = self.model_structure_sigma_rgf()
             est.rgf_sigma_contributions[MODEL_STRUCTURE] = ms
             est.rgf_sigma = total_sigma(est.rgf_sigma_inputs, ms)
-        except (_Failure, ValueError) as exc:
-            est.status = f"{est.status}; uncertainty not available: {exc}"
+        except (_Failure, ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
+            # a perturbed simulation can fail where the nominal one converged (seen: a division by
+            # zero in the cycle kernel at diesel D5 with random input errors): the estimate stands,
+            # its 1-sigma is NaN and the status says why
+            est.rgf_sigma, est.rgf_sigma_inputs = _NAN, _NAN
+            est.status = f"{est.status}; uncertainty not available: {type(exc).__name__}: {exc}"
 
     def model_structure_sigma_rgf(self) -> float:
         """The structural 1-sigma used (fraction RGF): the config's, else the engine file's, else

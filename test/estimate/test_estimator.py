@@ -197,3 +197,19 @@ def test_large_linearised_sensitivity_is_re_solved(engine, windows, monkeypatch)
     assert fixed.rgf_sigma_contributions["airflow"] == pytest.approx(lin.rgf_sigma_contributions["airflow"],
                                                                      rel=0.3, abs=5e-4)
     assert fixed.simulations > lin.simulations     # the re-solves are counted
+
+
+@pytest.mark.parametrize("exc", [ZeroDivisionError("division by zero"), FloatingPointError("diverged")])
+def test_failed_perturbed_simulation_leaves_the_estimate_with_a_reason(engine, windows, monkeypatch, exc):
+    """A perturbed simulation of the 1-sigma can fail where the nominal converged (a division by
+    zero in the cycle kernel was seen at a diesel point with input errors): the estimate is kept,
+    its 1-sigma is NaN, and the status says why; nothing raises."""
+    w, _ = windows["eivc6"]
+
+    def failing(self, *a, **kw):
+        raise exc
+
+    monkeypatch.setattr(ResidualEstimator, "_sensitivities", failing)
+    e = ResidualEstimator(engine, EstimatorConfig()).estimate(w)
+    assert e.converged and 0.0 < e.rgf < 1.0
+    assert math.isnan(e.rgf_sigma) and f"uncertainty not available: {type(exc).__name__}" in e.status
