@@ -32,27 +32,22 @@ def _set(d: dict, dotted: str, value) -> None:
     d[keys[-1]] = value
 
 
+def _scale_cd(side: dict, weight, factor: float) -> None:
+    """Scale each Cd by 1 + w (factor - 1), w = weight(L/D) in [0, 1], forward and reverse alike."""
+    cd = side["cd"]
+    for key in ("forward", "reverse"):
+        cd[key] = [round(c * (1.0 + weight(ld) * (factor - 1.0)), 4) for ld, c in zip(cd["l_over_d"], cd[key])]
+
+
 def _scale_cd_low(side: dict, ld0: float, ld1: float, factor: float) -> None:
     """Scale Cd by `factor` at and below L/D ld0, ramping back to 1 at ld1 (a valve that flows
     worse at low lift: a masked seat, a shrouded curtain)."""
-    cd = side["cd"]
-    for key in ("forward", "reverse"):
-        out = []
-        for ld, c in zip(cd["l_over_d"], cd[key]):
-            w = min(max((ld1 - ld) / (ld1 - ld0), 0.0), 1.0)
-            out.append(round(c * (1.0 + w * (factor - 1.0)), 4))
-        cd[key] = out
+    _scale_cd(side, lambda ld: min(max((ld1 - ld) / (ld1 - ld0), 0.0), 1.0), factor)
 
 
 def _scale_cd_high(side: dict, ld0: float, ld1: float, factor: float) -> None:
     """Scale Cd by a factor that ramps from 1 at L/D ld0 to `factor` at ld1 and above."""
-    cd = side["cd"]
-    for key in ("forward", "reverse"):
-        out = []
-        for ld, c in zip(cd["l_over_d"], cd[key]):
-            w = min(max((ld - ld0) / (ld1 - ld0), 0.0), 1.0)
-            out.append(round(c * (1.0 + w * (factor - 1.0)), 4))
-        cd[key] = out
+    _scale_cd(side, lambda ld: min(max((ld - ld0) / (ld1 - ld0), 0.0), 1.0), factor)
 
 
 # variant name -> list of (target, path, value) edits; target "engine" or "cell"; value may be
