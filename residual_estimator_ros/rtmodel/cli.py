@@ -388,13 +388,16 @@ def _choose_correction(model, gear, data, val, limits, cut):
 def _apply_domain(args, model, gear, data, val, axes, cut):
     """``fit --smooth``: the domain limit (rtmodel.domain) and the output limit, chosen on validation
     (rule, and none or the RGF cutoff ``cut``); without validation the default rule and the cutoff."""
-    from .domain import DomainRule, choose_rule, domain_limit, rgf_max_candidates, with_limit
+    from .domain import FLOOR_RGF_CANDIDATES, DomainRule, choose_rule, domain_limit, rgf_max_candidates, with_limit
 
     if args.domain == "none":
         return model
     if val is None:
         return with_limit(model, domain_limit(DomainRule(), gear, data, axes, model.p_int_range_pa), cut)
-    out, comparison = choose_rule(model, gear, data, val, rgf_maxes=rgf_max_candidates(cut))
+    # the low-RGF relaxation of the MAP floor is ranked here only, on the final model (it needs the model's
+    # tables, and ranking it for every smooth candidate would triple the search)
+    out, comparison = choose_rule(model, gear, data, val, rgf_maxes=rgf_max_candidates(cut),
+                                  floor_rgfs=FLOOR_RGF_CANDIDATES)
     out.provenance["domain_comparison"] = comparison
     res = comparison["results"][comparison["chosen"]]
     print(f"[fit] domain {comparison['chosen']}: validation {res['validation_n_in_range']}/{res['validation_n']} in "

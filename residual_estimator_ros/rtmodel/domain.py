@@ -12,7 +12,13 @@ kernels, the C export and the node flag it without change:
   An unsupported node's limit is the upper P_int bound: every input there is flagged;
 * at a supported node the limit is the lowest P_int of its ``floor_neighbours`` nearest fit points
   (0: the fitted range's lower bound): the mapped domain is not a box (at large overlap only high
-  MAP runs), and below the fitted pressures of the neighbourhood the form extrapolates too.
+  MAP runs), and below the fitted pressures of the neighbourhood the form extrapolates too;
+* optionally (``floor_rgf``, issue 11 session 9) that floor applies only where the model's own RGF
+  is high: a supported node's limit is lowered to the P_int from which up the model at the node
+  (at the upper P_exh bound, where the residual is largest) reads at most ``floor_rgf``. Below it
+  the residual is mostly the gas trapped at EVC, which the form's Pe/Pi term carries in pressure;
+  on the validation sets no point flagged by the floor with true RGF below 25 % had an unflagged
+  error above 1.5 % RGF, while at high RGF the floor and the output limit flag the same points.
 
 The rule is chosen on the validation set (``choose_rule``), never on the test set, together with
 the output limit (``RtModel.rgf_max``: none, or the fit's RGF cutoff): the fit uses only points
@@ -22,7 +28,7 @@ the inputs alone do not show.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from enum import Enum
 from typing import Any, Sequence
 
@@ -48,12 +54,17 @@ class DomainRule:
     space: DomainSpace = DomainSpace.PHYSICAL
     support_quantile: float = 1.0  # quantile of the fit points' nearest-neighbour distances, 0..1
     floor_neighbours: int = 8      # fit points whose lowest P_int is a node's limit (0: range bound)
+    floor_rgf: float | None = None  # the floor applies only where the model's RGF exceeds this (None: always)
 
     def label(self) -> str:
-        return f"{self.space.value}/q {self.support_quantile:g}/k {self.floor_neighbours}"
+        tail = "" if self.floor_rgf is None else f"/floor_rgf {self.floor_rgf:g}"
+        return f"{self.space.value}/q {self.support_quantile:g}/k {self.floor_neighbours}" + tail
 
     def to_dict(self) -> dict[str, Any]:
-        return {**asdict(self), "space": self.space.value}
+        d = {**asdict(self), "space": self.space.value}
+        if self.floor_rgf is None:  # rules without it keep the dictionary (and calibration files) they had
+            del d["floor_rgf"]
+        return d
 
 
 def coordinates(space: DomainSpace, gear: ValveGear, rpm, ip, ep) -> np.ndarray:
@@ -86,7 +97,10 @@ class DomainLimit:
                 "n_unsupported_nodes": self.n_unsupported,
                 "description": "node supported when its nearest fit point (coordinates scaled by the fit "
                                "range) is within the fit points' nearest-neighbour spacing at the quantile; "
-                               "limit = lowest P_int of the k nearest fit points (unsupported: upper bound)"}
+                               "limit = lowest P_int of the k nearest fit points (unsupported: upper bound)"
+                               + ("" if self.rule.floor_rgf is None else
+                                  "; at a supported node no higher than the P_int from which up the model "
+                                  "(upper P_exh bound) reads at most floor_rgf")}
 
 
 def domain_limit(rule: DomainRule, gear: ValveGear, fit: FitData, axes: Sequence[Sequence[float]],
@@ -116,6 +130,45 @@ def domain_limit(rule: DomainRule, gear: ValveGear, fit: FitData, axes: Sequence
         floor = np.full(d.shape[0], lo)
     floor = np.clip(np.where(supported, floor, hi), lo, hi)
     return DomainLimit(rule, floor.reshape(rr.shape), radius, int(d.shape[0]), int(np.sum(~supported)))
+
+
+LOW_RGF_FLOOR_STEP_PA = 500.0  # P_int resolution of the low-RGF floor, Pa (0.5 kPa; the fits' MAPs are ~70 kPa apart)
+
+
+def low_rgf_floor(model, floor_rgf: float) -> np.ndarray:
+    """Per node of a table model: the lowest P_int from which up the model at the node (no domain or
+    output limit, P_exh at its upper bound) reads at most ``floor_rgf`` (the upper P_int bound when it
+    reads more even there), on a 0.5 kPa grid of P_int, Pa, shape (n_rpm, n_ip, n_ep)."""
+    from .model import RtModel
+
+    raw = RtModel(form=model.form, rpm=model.rpm, intake_phase_deg=model.intake_phase_deg,
+                  exhaust_phase_deg=model.exhaust_phase_deg, coef=model.coef, p_int_range_pa=model.p_int_range_pa,
+                  p_exh_range_pa=model.p_exh_range_pa, engine=model.engine)
+    lo, hi = map(float, model.p_int_range_pa)
+    ps = np.linspace(lo, hi, int(np.ceil((hi - lo) / LOW_RGF_FLOOR_STEP_PA)) + 1)
+    rr, ii, ee = np.meshgrid(model.rpm, model.intake_phase_deg, model.exhaust_phase_deg, indexing="ij")
+    rep = lambda a: np.repeat(a.ravel(), ps.size)  # noqa: E731
+    rgf, _ok = raw.evaluate_many(rep(rr), rep(ii), rep(ee), np.tile(ps, rr.size),
+                                 np.full(rr.size * ps.size, float(model.p_exh_range_pa[1])))
+    high = ~(rgf.reshape(rr.size, ps.size) <= floor_rgf)  # NaN counts as high
+    # index of the last P_int that reads high; the floor is the next grid P_int (lo when none reads high)
+    last = np.where(high.any(axis=1), ps.size - 1 - np.argmax(high[:, ::-1], axis=1), -1)
+    return ps[np.minimum(last + 1, ps.size - 1)].reshape(rr.shape)
+
+
+def relax_floor(limit: DomainLimit, model, floor_rgf: float | None) -> DomainLimit:
+    """The limit with its MAP floor applied only where the model reads more than ``floor_rgf`` (see the
+    module docstring): a supported node's limit becomes min(floor, low_rgf_floor); unsupported nodes
+    (no fit point near these speed and phasers) keep the upper bound. ``None``: the limit unchanged."""
+    if floor_rgf is None:
+        return limit
+    if not 0.0 < floor_rgf < 1.0:
+        raise ValueError(f"domain limit: floor_rgf {floor_rgf} outside (0, 1)")
+    q = limit.p_int_min_pa
+    supported = q < float(model.p_int_range_pa[1]) * (1.0 - 1e-9)
+    out = np.where(supported, np.minimum(q, low_rgf_floor(model, floor_rgf)), q)
+    return DomainLimit(replace(limit.rule, floor_rgf=float(floor_rgf)), out, limit.support_radius, limit.n_nodes,
+                       limit.n_unsupported)
 
 
 def flagged_loss(err: np.ndarray, in_range: np.ndarray, penalty: float = FLAG_PENALTY_RGF) -> float:
@@ -149,6 +202,9 @@ def with_limit(model, limit: DomainLimit, rgf_max: float | None = None):
     return m
 
 
+FLOOR_RGF_CANDIDATES: tuple[float | None, ...] = (None, 0.3)  # low-RGF relaxations of the floor ranked by the fit
+
+
 def rgf_max_candidates(cutoff: float | None) -> tuple[float | None, ...]:
     """Output limits ``choose_rule`` ranks: none, and the fit's RGF cutoff when there is one."""
     return (None,) if cutoff is None else (None, float(cutoff))
@@ -170,13 +226,16 @@ def candidate_limits(model, gear: ValveGear, fit: FitData,
 def choose_rule(model, gear: ValveGear, fit: FitData, validation: FitData,
                 candidates: Sequence[DomainRule] = CANDIDATES,
                 limits: Sequence[DomainLimit] | None = None,
-                rgf_maxes: Sequence[float | None] = (None,)) -> tuple[Any, dict[str, Any]]:
+                rgf_maxes: Sequence[float | None] = (None,),
+                floor_rgfs: Sequence[float | None] = (None,)) -> tuple[Any, dict[str, Any]]:
     """The candidate (rule, output limit) with the smallest ``flagged_loss`` on the validation set
     (ties: more validation points in range, then more fit points in range, then candidate order, so
     an output limit that flags nothing loses to none); returns the model with that rule's limit and
     output limit, and the comparison of all candidates. ``limits``: the candidates' limits
     precomputed by ``candidate_limits`` on the same fit points and axes; ``rgf_maxes``: the output
-    limits tried with every rule (``rgf_max_candidates``)."""
+    limits tried with every rule (``rgf_max_candidates``); ``floor_rgfs``: the low-RGF relaxations of the
+    MAP floor tried with every rule (``relax_floor``; None first, so a relaxation that changes nothing
+    loses the tie)."""
     from .fit import error_stats, evaluate_on
 
     if limits is None:
@@ -185,8 +244,10 @@ def choose_rule(model, gear: ValveGear, fit: FitData, validation: FitData,
         raise ValueError("choose_rule: the precomputed limits are not those of the candidate rules")
     results: dict[str, dict[str, Any]] = {}
     best = None
-    pairs = [(rule, lim, rmax) for rule, lim in zip(candidates, limits) for rmax in rgf_maxes]
-    for n, (rule, lim, rmax) in enumerate(pairs):
+    pairs = [(lim, rmax) for tau in floor_rgfs for lim in (relax_floor(x, model, tau) for x in limits)
+             for rmax in rgf_maxes]
+    for n, (lim, rmax) in enumerate(pairs):
+        rule = lim.rule
         m = with_limit(model, lim, rmax)
         ev, ev_fit = evaluate_on(m, validation), evaluate_on(m, fit)
         loss = flagged_loss(ev["err"], ev["ok"])

@@ -230,3 +230,72 @@ def test_rtmodel_eval_names_the_limited_output(limited, tmp_path, capsys):
                               "reason": "model RGF above the calibration's output limit (published unclamped)"}]
     assert main(args) == 0
     assert "output limited: rgf" in capsys.readouterr().out
+
+
+def test_low_rgf_floor_is_where_the_model_falls_to_the_threshold(limited):
+    """low_rgf_floor: at every node, the model read at the upper P_exh bound is above the threshold
+    just below the floor (one 0.5 kPa step) and at most the threshold from the floor up (checked on a
+    few P_int values); a threshold above every model value gives the lower P_int bound."""
+    from residual_estimator_ros.rtmodel.domain import LOW_RGF_FLOOR_STEP_PA, low_rgf_floor
+
+    base, _fit, _lim, _m = limited
+    pe_hi = base.p_exh_range_pa[1]
+    rr, ii, ee = np.meshgrid(base.rpm, base.intake_phase_deg, base.exhaust_phase_deg, indexing="ij")
+    lo, hi = base.p_int_range_pa
+    mid = float(np.median([base.evaluate(r, i, e, 0.5 * (lo + hi), pe_hi)[0]
+                           for r, i, e in zip(rr.ravel(), ii.ravel(), ee.ravel())]))
+    floor = low_rgf_floor(base, mid)
+    assert floor.shape == base.p_int_min_pa.shape and np.all((floor >= lo) & (floor <= hi))
+    assert np.any(floor > lo + 1.0) and np.any(floor < hi - 1.0)  # the threshold binds at some nodes only
+    for n in range(rr.size):
+        x, f = (rr.ravel()[n], ii.ravel()[n], ee.ravel()[n]), floor.ravel()[n]
+        if f < hi - 1.0:
+            assert all(base.evaluate(*x, p, pe_hi)[0] <= mid + 1e-12 for p in np.linspace(f, hi, 7))
+        if f > lo + 1.0:
+            assert base.evaluate(*x, f - LOW_RGF_FLOOR_STEP_PA, pe_hi)[0] > mid
+    assert np.all(low_rgf_floor(base, 0.999) == lo)
+
+
+def test_relaxed_floor_flags_only_where_the_model_reads_high(limited):
+    """relax_floor lowers a supported node's MAP floor to where the model reads at most floor_rgf,
+    never raises it, leaves unsupported nodes at the upper bound, and names itself in the rule; a
+    point below the old floor is in range after it exactly when the model there reads low."""
+    from residual_estimator_ros.rtmodel.domain import low_rgf_floor, relax_floor
+
+    base, _fit, lim, m_old = limited
+    tau = 0.3
+    rel = relax_floor(lim, base, tau)
+    hi = base.p_int_range_pa[1]
+    q0, q1 = lim.p_int_min_pa, rel.p_int_min_pa
+    unsupported = q0 >= hi * (1 - 1e-9)
+    assert np.all(q1 <= q0) and np.all(q1[unsupported] == q0[unsupported])
+    assert np.allclose(q1[~unsupported], np.minimum(q0, low_rgf_floor(base, tau))[~unsupported])
+    assert rel.rule.floor_rgf == tau and rel.rule.label().endswith("/floor_rgf 0.3")
+    assert relax_floor(lim, base, None) is lim and "floor_rgf" not in lim.rule.to_dict()
+    x = (1500.0, 10.0, 10.0, 4.0e4, PE)        # below the fitted 50 kPa of its (supported) region
+    assert not m_old.evaluate(*x)[1]
+    # the model reads below 99.9 % everywhere: no floor left where there is support, and none added
+    assert with_limit(base, relax_floor(lim, base, 0.999)).evaluate(*x)[1]
+    assert not with_limit(base, relax_floor(lim, base, 0.999)).evaluate(3000.0, 40.0, 40.0, 9.0e4, PE)[1]
+    # a threshold below every model value leaves the floor as it was
+    assert np.array_equal(relax_floor(lim, base, 1e-6).p_int_min_pa, q0)
+    with pytest.raises(ValueError):
+        relax_floor(lim, base, 1.5)
+
+
+def test_choose_rule_ranks_the_relaxed_floor_and_keeps_it_only_when_it_wins(limited):
+    """A validation point below the fitted MAP that the model gets right: the relaxed floor brings it
+    in range and wins; with a wrong truth there it costs more than the flag, and the floor stays."""
+    from residual_estimator_ros.rtmodel.domain import relax_floor
+
+    base, fit, lim, _m = limited
+    cands = [lim.rule]
+    x = (1500.0, 10.0, 10.0, 4.0e4, PE)
+    r, _ = base.evaluate(*x)
+    tau = float(min(0.95, base.evaluate(*x[:4], base.p_exh_range_pa[1])[0] + 0.05))  # the point reads low
+    assert with_limit(base, relax_floor(lim, base, tau)).evaluate(*x)[1]
+    for err, relaxed in ((0.0, True), (0.05, False)):
+        val = FitData(*[np.array([v]) for v in x], np.array([r - err]), ["v0"])
+        m, comp = choose_rule(base, None, fit, val, candidates=cands, floor_rgfs=(None, tau))
+        assert len(comp["results"]) == 2 and ("floor_rgf" in comp["chosen"]) is relaxed
+        assert m.evaluate(*x)[1] is relaxed
