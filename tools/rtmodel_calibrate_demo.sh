@@ -13,13 +13,18 @@
 #                grids/gm42_l6_high_overlap.yaml)
 #   validation   gm42_l6_tc_validation_b.jsonl (seed 1501): every choice (term set, ridge, cutoff, speed
 #                bandwidth of the local fit, correction table, domain rule, output limit: none or the
-#                cutoff); gm42_l6_tc_validation.jsonl
+#                cutoff; MAP floor everywhere or only where the model reads above 0.3);
+#                gm42_l6_tc_validation.jsonl
 #                (seed 1202, the earlier validation set): a second validation figure, reported
 #   test         gm42_l6_tc_test.jsonl (seed 1101), gm42_l6_tc_test_b.jsonl (seed 1109): only reported;
-#                gm42_l6_tc_test_c.jsonl (seed 1111, drawn after the session-7 choice) and
+#                gm42_l6_tc_test_c.jsonl (seed 1111, drawn after the session-7 choice),
 #                gm42_l6_tc_test_d.jsonl (seed 1601, session 8, drawn over the box before the output-limit
-#                fit and read only after it was shipped): reported with `rgf rtmodel report --heldout`
-#                (not in the fit, so the shipped file stays as it was made)
+#                fit and read only after it was shipped) and gm42_l6_tc_test_e.jsonl (seed 1701, session 9,
+#                mapped while the session-9 choice was made, read once after it): reported with
+#                `rgf rtmodel report --heldout` (not in the fit, so the shipped file stays as it was made)
+#   not fitted   maps/next/gm42_l6_tc_fit_h_late_exhaust.jsonl (seed 1703, session 9, first 219 drawn over
+#                grids/gm42_l6_late_exhaust.yaml): outside the fit glob, it lost on validation with the
+#                shipped choices (docs/rtmodel.md, "Session 9"); map it further with MAP=1 N_FIT_H=600
 # The form is `flow`: flow_log and flow_ratio lost on validation in every comparison (docs/rtmodel.md).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -29,6 +34,7 @@ M=config/calibration/maps
 G=config/calibration/grids/gm42_l6_domain.yaml
 D=config/calibration/grids/gm42_l6_demo_region.yaml
 H=config/calibration/grids/gm42_l6_high_overlap.yaml
+L=config/calibration/grids/gm42_l6_late_exhaust.yaml
 OUT=${OUT:-config/calibration/gm42_l6_demo.json}
 if [ "${MAP:-0}" = 1 ]; then
   W="--source testcell --backend ${BACKEND:-process} --workers ${WORKERS:-1}"
@@ -38,12 +44,14 @@ if [ "${MAP:-0}" = 1 ]; then
   $R map --grid $G $W --heldout "${N_TEST_B:-120}" --seed 1109 --out $M/gm42_l6_tc_test_b.jsonl
   $R map --grid $G $W --heldout "${N_TEST_C:-120}" --seed 1111 --out $M/gm42_l6_tc_test_c.jsonl
   $R map --grid $G $W --heldout "${N_TEST_D:-200}" --seed 1601 --out $M/gm42_l6_tc_test_d.jsonl
+  $R map --grid $G $W --heldout "${N_TEST_E:-180}" --seed 1701 --out $M/gm42_l6_tc_test_e.jsonl
   $R map --grid $D $W --heldout "${N_DEMO:-16}" --seed 1404 --out $M/gm42_l6_tc_fit_demo_region.jsonl
   $R map --grid $G $W --heldout "${N_FIT:-400}" --seed 1303 --out $M/gm42_l6_tc_fit.jsonl
   $R map --grid $G $W --heldout "${N_FIT_D:-600}" --seed 1307 --out $M/gm42_l6_tc_fit_d.jsonl
   $R map --grid $G $W --heldout "${N_FIT_E:-400}" --seed 1308 --out $M/gm42_l6_tc_fit_e.jsonl
   $R map --grid $G $W --heldout "${N_FIT_F:-1000}" --seed 1310 --out $M/gm42_l6_tc_fit_f.jsonl
   $R map --grid $H $W --heldout "${N_FIT_G:-300}" --seed 1502 --out $M/gm42_l6_tc_fit_g_high_overlap.jsonl
+  $R map --grid $L $W --heldout "${N_FIT_H:-219}" --seed 1703 --out $M/next/gm42_l6_tc_fit_h_late_exhaust.jsonl
 fi
 FIT=$(ls $M/gm42_l6_tc_fit*.jsonl)
 # shellcheck disable=SC2086
