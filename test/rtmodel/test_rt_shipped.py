@@ -95,3 +95,30 @@ def test_readme_eval_example_is_an_in_range_point(capsys):
     assert main(argv + ["--json"]) == 0
     ev = json.loads(capsys.readouterr().out)
     assert ev["in_range"] and ev["clamped"] == [] and 0 < ev["rgf"] < 1
+
+
+def test_shipped_domain_limit_is_its_rule_applied_to_its_fit_points(demo):
+    """The shipped per-node P_int limit is what its recorded rule gives on the recorded fit files
+    (points that count, RGF up to the fitted cutoff), with the low-RGF relaxation of the MAP floor
+    where the rule has one; unsupported nodes stay at the upper bound, and the relaxation only lowers."""
+    from dataclasses import replace
+
+    from residual_estimator_ros.rtmodel.cli import _load_data
+    from residual_estimator_ros.rtmodel.domain import DomainRule, DomainSpace, domain_limit, relax_floor
+    from residual_estimator_ros.rtmodel.overlap import ValveGear
+
+    prov = demo.provenance
+    r = prov["domain"]["rule"]
+    rule = DomainRule(DomainSpace(r["space"]), r["support_quantile"], r["floor_neighbours"], r.get("floor_rgf"))
+    _h, data, _f = _load_data([str(repo_root() / f["path"]) for f in prov["split"]["fit"]["files"]],
+                              positive_work=True)
+    if prov["max_rgf"] is not None:
+        data = data.subset(data.rgf <= prov["max_rgf"])
+    assert len(data) == prov["n_points_fit"]
+    axes = (demo.rpm.tolist(), demo.intake_phase_deg.tolist(), demo.exhaust_phase_deg.tolist())
+    plain = domain_limit(replace(rule, floor_rgf=None), ValveGear(demo.engine), data, axes, demo.p_int_range_pa)
+    lim = relax_floor(plain, demo, rule.floor_rgf)
+    assert lim.rule == rule and np.allclose(lim.p_int_min_pa, demo.p_int_min_pa, rtol=0, atol=1e-6)
+    assert np.all(demo.p_int_min_pa <= plain.p_int_min_pa)
+    top = plain.p_int_min_pa >= demo.p_int_range_pa[1] * (1 - 1e-9)
+    assert np.array_equal(demo.p_int_min_pa[top], plain.p_int_min_pa[top])
