@@ -5,6 +5,8 @@ Run (resumable: finished cases are kept in the JSON and skipped):
   .venv/bin/python tools/testcell_cycles_study.py run VARIANT [case ...]  # a loop variant, with its history
   .venv/bin/python tools/testcell_cycles_study.py table VARIANT [VARIANT ...]   # distances to the fixed point
   .venv/bin/python tools/testcell_cycles_study.py plot VARIANT CASE [CASE ...] --out PNG
+  .venv/bin/python tools/testcell_cycles_study.py long VARIANT [case ...]  # the variant run on, never stopping
+  .venv/bin/python tools/testcell_cycles_study.py stoprule [case ...]      # stop rules applied to long_default
 
 The fixed point: the case run with the throttle law of the variant "base"
 for FIXED_CYCLES cycles with every convergence tolerance at 1e-12 (it never stops early); its
@@ -16,6 +18,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 import sys
 import time
 from pathlib import Path
@@ -29,6 +32,7 @@ from residual_estimator_ros.testcell.engine import MultiCylinderEngine
 
 OUT = Path(__file__).resolve().parents[1] / "docs" / "results" / "testcell_cycles"
 FIXED_CYCLES = 45
+LONG_CYCLES = 32      # "long": the variant's loop run on without its stop (the controllers never read it)
 QUANTITIES = ("rgf", "nmep_pa", "airflow_kg_s", "map_pa")
 
 
@@ -43,6 +47,9 @@ VARIANTS = {
     "core_na": "core_n, first throttle area from the core's airflow (orifice equation), engine.throttle_core_area",
     "core_sec": "core_n as the secant's first exponent (engine.throttle_flow_model and throttle_secant)",
     "held": "diagnostic: throttle held from the first cycle at the fixed point's area (no throttle loop)",
+    "recover": "default with the throttle's halved step exponent doubling back once the error shrinks by half",
+    "od1": "default with the throttle's overdrive 1.0 instead of 0.5",
+    "recover_od1": "recover and od1 together",
 }
 
 
@@ -66,17 +73,21 @@ def _hold_at_fixed_area(eng: MultiCylinderEngine, name: str) -> None:
     eng._start_run = _start_run
 
 
-def _engine(variant: str, fixed: bool, name: str) -> MultiCylinderEngine:
+def _engine(variant: str, fixed: bool, name: str, n_cycles: int = FIXED_CYCLES) -> MultiCylinderEngine:
     if variant not in VARIANTS:
         raise SystemExit(f"variant must be one of {list(VARIANTS)}")
     eng = MultiCylinderEngine.from_config("gm42_l6")
     conv = eng.cell.convergence
     if fixed:
-        conv = dataclasses.replace(conv, max_cycles=FIXED_CYCLES, rgf_tol=1e-12, mass_tol_rel=1e-12,
+        conv = dataclasses.replace(conv, max_cycles=n_cycles, rgf_tol=1e-12, mass_tol_rel=1e-12,
                                    balance_tol_rel=1e-12)
     eng.cell = dataclasses.replace(eng.cell, convergence=conv)
-    eng.throttle_secant = variant in ("secant", "core_sec", "default")
-    eng.ramp_ends_on_firing = variant in ("fire", "default")
+    loop_now = variant in ("default", "recover", "od1", "recover_od1")   # session 8's default loop under it
+    eng.throttle_secant = variant in ("secant", "core_sec") or loop_now
+    eng.ramp_ends_on_firing = variant == "fire" or loop_now
+    eng.throttle_step_recovers = variant in ("recover", "recover_od1")
+    if variant in ("od1", "recover_od1"):
+        eng.throttle_overdrive = 1.0
     if variant in ("core_n", "core_na", "core_sec"):
         eng.throttle_flow_model = core_flow_exponent
     eng.throttle_core_area = variant == "core_na"
@@ -85,22 +96,32 @@ def _engine(variant: str, fixed: bool, name: str) -> MultiCylinderEngine:
     return eng
 
 
-def run_case(name: str, variant: str, fixed: bool = False) -> dict:
-    """One fresh run of a GM case: its result, CPU time and per-cycle history (plenum T added)."""
+def run_case(name: str, variant: str, fixed: bool = False, n_cycles: int = FIXED_CYCLES) -> dict:
+    """One fresh run of a GM case: its result, CPU time and per-cycle history (plenum T and the
+    engine-mean RGF as RunResult.rgf_true has it added)."""
     op = load_cases("gm42_l6")[name]
-    eng = _engine(variant, fixed, name)
+    eng = _engine(variant, fixed, name, n_cycles)
     t_plen: list[float] = []
+    rgf_eng: list[float] = []
     observe = eng._observe
 
     def _observe(run, res):   # the cycle-mean plenum temperature, next to what the history holds
         t_plen.append(float(eng.eacc[L.E_TPLEN] / eng.eacc[L.E_TIME]))
+        rgf_eng.append(float(res.m_resid_kg.sum() / res.m_trap_kg.sum()))
         return observe(run, res)
 
     eng._observe = _observe
+    converged = eng._converged
+
+    def _converged(run, it, measure):   # the back-pressure floor flag, for stop rules applied afterwards
+        measure["pexh_floor"] = float(run.back_pressure is not None and run.back_pressure.floor)
+        return converged(run, it, measure)
+
+    eng._converged = _converged
     tc = time.process_time()
     r = eng.run_to_convergence(op)
     cpu = time.process_time() - tc
-    hist = [{**h, "t_plenum_k": t} for h, t in zip(r.history, t_plen)]
+    hist = [{**h, "t_plenum_k": t, "rgf_true": g} for h, t, g in zip(r.history, t_plen, rgf_eng)]
     last = r.history[-1]
     return {"case": name, "converged": r.converged, "cycles": r.cycles, "cpu_s": cpu, "rgf": r.rgf_true,
             "nmep_pa": float(np.mean(r.last.nmep_pa)), "airflow_kg_s": r.last.airflow_kg_s, "map_pa": r.last.map_pa,
@@ -117,15 +138,16 @@ def _save(variant: str, d: dict) -> None:
     (OUT / f"{variant}.json").write_text(json.dumps(d, separators=(",", ":")))
 
 
-def collect(variant: str, names: list[str], fixed: bool) -> None:
-    """Run the cases not yet in the variant's JSON (saved after each: resumable)."""
-    key = "fixed" if fixed else variant
+def collect(variant: str, names: list[str], fixed: bool, long: bool = False) -> None:
+    """Run the cases not yet in the variant's JSON (saved after each: resumable). long: the
+    variant's loop for LONG_CYCLES cycles with the stop tolerances at 1e-12 (key long_VARIANT)."""
+    key = f"long_{variant}" if long else "fixed" if fixed else variant
     d = _load(key)
     for i, n in enumerate(names):
         if n in d:
             continue
         t = time.perf_counter()
-        d[n] = run_case(n, "base" if fixed else variant, fixed)
+        d[n] = (run_case(n, variant, True, LONG_CYCLES) if long else run_case(n, "base" if fixed else variant, fixed))
         _save(key, d)
         print(f"[study] {key} case {n} ({i + 1}/{len(names)}): {d[n]['cycles']} cycles, RGF {d[n]['rgf']:.6f}, "
               f"{d[n]['cpu_s']:.1f} s CPU, {time.perf_counter() - t:.0f} s wall", file=sys.stderr, flush=True)
@@ -193,6 +215,56 @@ def _against_base(d: dict, base: dict, fx: dict, names: list[str]) -> str:
             + "; ".join(f"{q} at {len(c)} cases {c}" for q, c in further.items()))
 
 
+RGF_TOL, MASS_TOL, BAL_TOL, MAP_TOL, PEXH_TOL, MIN_CYCLES = 2e-4, 1e-3, 5e-4, 500.0, 500.0, 6
+
+
+def _targets_ok(x: dict) -> bool:
+    """The stop's target part, as MultiCylinderEngine._converged has it for the GM cases."""
+    ok_pexh = abs(x["e_pexh_pa"]) <= PEXH_TOL or (x["pexh_floor"] > 0.0 and x["e_pexh_pa"] > 0.0)
+    return abs(x["e_map_pa"]) <= MAP_TOL and abs(x["e_nmep_rel"]) <= 0.01 and ok_pexh
+
+
+def _changes_ok(x: dict, k_bal: float = 1.0) -> bool:
+    """The stop's cycle-to-cycle part (the balance tolerance scaled by k_bal)."""
+    return ("d_rgf" in x and x["d_rgf"] <= RGF_TOL and x["d_mtrap_rel"] <= MASS_TOL
+            and x["d_airflow_rel"] <= 5 * MASS_TOL and x["d_balance_rel"] <= k_bal * BAL_TOL)
+
+
+STOP_RULES = {
+    "today": lambda h, i: _targets_ok(h[i]) and _changes_ok(h[i]),
+    "no balance test": lambda h, i: _targets_ok(h[i]) and _changes_ok(h[i], math.inf),
+    "balance 2x": lambda h, i: _targets_ok(h[i]) and _changes_ok(h[i], 2.0),
+    "balance 0.5x": lambda h, i: _targets_ok(h[i]) and _changes_ok(h[i], 0.5),
+}
+
+
+def stoprules(names: list[str]) -> None:
+    """Each stop rule applied to the long_default histories (the loop does not read its stop, so
+    the history up to any cycle is that of a run stopped there): cycles per point and the mean /
+    worst distance of the stopped cycle to the fixed point. The rule "today" must reproduce
+    default.json's stops and values exactly (checked)."""
+    lg, fx, dflt = _load("long_default"), _load("fixed"), _load("default")
+    names = [n for n in names if n in lg]
+    readme = [j for j, n in enumerate(names) if n in ("2", "6", "8", "14", "16", "23", "25")]
+    for rule, ok in STOP_RULES.items():
+        cyc, dist = [], []
+        for n in names:
+            h = lg[n]["history"]
+            i = next((i for i in range(len(h)) if i + 1 >= MIN_CYCLES and ok(h, i)), len(h) - 1)
+            x, f = h[i], fx[n]
+            r = {"rgf": x["rgf_true"], "nmep_pa": x["nmep_pa"], "airflow_kg_s": x["airflow_kg_s"], "map_pa": x["map_pa"]}
+            if rule == "today" and n in dflt:
+                same = dflt[n]["cycles"] == i + 1 and all(r[q] == dflt[n][q] for q in QUANTITIES)
+                if not same:
+                    print(f"  check failed at case {n}: long history stopped by today's rule differs from default.json")
+            cyc.append(i + 1)
+            dist.append(_distance(r, f))
+        c, dd = np.array(cyc, float), np.array(dist)
+        m, w = dd.mean(axis=0), dd.max(axis=0)
+        print(f"| {rule} | {c.mean():.2f} ({c[readme].mean():.2f}) | {m[0]:.3e} / {m[1]:.3e} / {m[2]:.3e} / {m[3]:.2f} | "
+              f"{w[0]:.3e} / {w[1]:.3e} / {w[2]:.3e} / {w[3]:.1f} |")
+
+
 def plot(variant: str, names: list[str], out: str) -> None:
     """Per cycle: MAP error, throttle area, plenum temperature and RGF change, one column per case."""
     import matplotlib
@@ -238,6 +310,10 @@ def main(argv: list[str]) -> int:
         collect("base", rest or cases, fixed=True)
     elif cmd == "run":
         collect(rest[0], rest[1:] or cases, fixed=False)
+    elif cmd == "long":
+        collect(rest[0], rest[1:] or cases, fixed=False, long=True)
+    elif cmd == "stoprule":
+        stoprules(rest or cases)
     elif cmd == "table":
         table(rest)
     elif cmd == "plot":

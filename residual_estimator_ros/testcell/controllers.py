@@ -125,9 +125,13 @@ class ThrottleController:
 
     def __init__(self, act: Actuators, sp: MapSetpoint, a_max_m2: float, v_intake_m3: float, t_int_k: float,
                  port_injection: bool, map_tol_pa: float, secant: bool = False,
-                 n_eng: float | None = None) -> None:
+                 n_eng: float | None = None, overdrive: float = OVERDRIVE, step_recovers: bool = False) -> None:
         self.act, self.sp = act, sp
         self.secant = secant
+        self.overdrive = float(overdrive)
+        # the halved step exponent doubles back (to 1 at most) after a cycle whose error kept its
+        # sign and shrank by half or more: an overshoot in the start-up must not slow the whole tail
+        self.step_recovers = step_recovers
         # engine flow ~ MAP ** n_eng: given (a steady estimate, clipped to [1, N_ENG_MAX]),
         # or from the secant, or 1 (speed-density)
         self.n_given = n_eng is not None
@@ -167,12 +171,15 @@ class ThrottleController:
             e_now = (map_t - obs.map_pa) / map_t
             if self.e_prev is not None and e_now * self.e_prev < 0.0 and abs(e_now) > 0.5 * abs(self.e_prev):
                 self.step = max(0.25, 0.5 * self.step)
+            elif (self.step_recovers and self.e_prev is not None and e_now * self.e_prev > 0.0
+                  and abs(e_now) <= 0.5 * abs(self.e_prev)):
+                self.step = min(1.0, 2.0 * self.step)
             self.e_prev = e_now
             ratio = float(np.clip(ratio, 0.5, 2.0)) ** self.step
             m_tgt = m_eng * map_t / obs.map_pa if n == 1.0 else m_eng * pr
             t_plen = max(obs.t_plenum_integral_k_s / t, 200.0)
             dm = self.v_intake_m3 * (obs.map_pa - map_t) / (R_AIR_J_KGK * t_plen)
-            od = float(np.clip(1.0 - OVERDRIVE * self.step * dm / (m_tgt * t), 0.2, 3.0))
+            od = float(np.clip(1.0 - self.overdrive * self.step * dm / (m_tgt * t), 0.2, 3.0))
             self.act.a_throttle_m2 = float(np.clip(self.act.a_throttle_m2 * ratio * od, A_THROTTLE_MIN_M2,
                                                    self.a_max_m2))
 
