@@ -322,6 +322,23 @@ def _unmapped_floats(table: Table, msg_t) -> tuple[str, ...]:
     return _UNMAPPED_FLOATS[table.msg_type]
 
 
+_PLAIN, _STAMP, _OTHER = 0, 1, 2
+_PLANS: dict[int, tuple[Table, tuple[tuple[int, str, str, Callable, bool, Any], ...]]] = {}
+
+
+def _plan(table: Table) -> tuple[tuple[int, str, str, Callable, bool, Any], ...]:
+    """The table's fields as flat tuples (kind, message field, attribute, put, gated, entry), made
+    once per table object: the per-message walk then reads no dataclass attributes. A Time field
+    is written in place into the message's own Time (no new Time per message)."""
+    ent = _PLANS.get(id(table))
+    if ent is None or ent[0] is not table:
+        ent = (table, tuple(
+            (_STAMP if f.put is _time_from_ns else _PLAIN, f.msg, f.attr, f.put, f.gated, f) if type(f) is Field
+            else (_OTHER, "", "", _same, f.gated, f) for f in table.fields))
+        _PLANS[id(table)] = ent
+    return ent[1]
+
+
 def to_msg(obj: Any, msg: Any = None, *, frame_id: str | None = None, stamp_ns: int | None = None):
     """Record -> message (a new one, or ``msg`` filled in place), walking the record's table.
 
@@ -337,12 +354,16 @@ def to_msg(obj: Any, msg: Any = None, *, frame_id: str | None = None, stamp_ns: 
     t_ns = stamp_ns if stamp_ns is not None else (_record_stamp_ns(table, obj) if table.stamp else 0)
     set_stamp(msg.header, t_ns)
     gate = bool(getattr(obj, table.gate)) if table.gate else True
-    for f in table.fields:
-        if type(f) is Field:  # the common case inline: this runs per message on the real-time path
-            if gate or not f.gated:
-                setattr(msg, f.msg, f.put(getattr(obj, f.attr)))
-        elif gate or not f.gated:
-            f.to_msg(obj, msg, msg.header.frame_id)
+    for kind, name, attr, put, gated, f in _plan(table):  # runs per message on the real-time path
+        if gate or not gated:
+            if kind == _PLAIN:
+                setattr(msg, name, put(getattr(obj, attr)))
+            elif kind == _STAMP:
+                t = int(getattr(obj, attr))
+                tm = getattr(msg, name)
+                tm.sec, tm.nanosec = t // 1_000_000_000, t % 1_000_000_000
+            else:
+                f.to_msg(obj, msg, msg.header.frame_id)
     if not gate:
         for f in table.fields:  # a gated-off record carries no numbers
             if f.gated and isinstance(f, Field) and f.put is float:

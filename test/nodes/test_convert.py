@@ -183,3 +183,24 @@ def test_stamp_field_round_trip():
     f = convert.stamp_field("input_stamp", "input_stamp_ns")
     t = f.put(12_000_000_345)
     assert (t.sec, t.nanosec) == (12, 345) and f.get(t) == 12_000_000_345
+
+
+@pytest.mark.parametrize("name", sorted(SAMPLES))
+def test_message_filled_in_place_equals_a_new_one(name):
+    """A message reused per cycle (the real-time node's) and filled from another record first
+    ends equal to a new message: every field, the header and the input stamp (a Time written in
+    place) are overwritten, nothing of the earlier record is left."""
+    rec = SAMPLES[name]()
+    table = next(t for t in TABLES if t.msg_type == name)
+    other = dataclasses.replace(rec, **{a: 7.5 for a in table.float_attrs()})
+    if name == "RealTimeRgf":
+        other = dataclasses.replace(other, input_stamp_ns=99_000_000_001, sequence=9, reason="stale",
+                                    clamped_inputs="rgf")
+        rec = dataclasses.replace(rec, input_stamp_ns=12_000_000_777, sequence=3)
+    reused = to_msg(other, frame_id="old")
+    stamp_obj = reused.input_stamp if name == "RealTimeRgf" else None
+    out = to_msg(rec, reused, frame_id="cell7")
+    assert out is reused
+    assert _same(out, to_msg(rec, frame_id="cell7"))
+    if stamp_obj is not None:
+        assert out.input_stamp is stamp_obj and (out.input_stamp.sec, out.input_stamp.nanosec) == (12, 777)
