@@ -50,6 +50,8 @@ VARIANTS = {
     "recover": "default with the throttle's halved step exponent doubling back once the error shrinks by half",
     "od1": "default with the throttle's overdrive 1.0 instead of 0.5",
     "recover_od1": "recover and od1 together",
+    "mean2": "default with the throttle step's engine / throttle flows taken as two-cycle means",
+    "od1_unchoked": "default with the overdrive 1.0 where the throttle is not choked at the target (0.5 where it is)",
 }
 
 
@@ -82,10 +84,13 @@ def _engine(variant: str, fixed: bool, name: str, n_cycles: int = FIXED_CYCLES) 
         conv = dataclasses.replace(conv, max_cycles=n_cycles, rgf_tol=1e-12, mass_tol_rel=1e-12,
                                    balance_tol_rel=1e-12)
     eng.cell = dataclasses.replace(eng.cell, convergence=conv)
-    loop_now = variant in ("default", "recover", "od1", "recover_od1")   # session 8's default loop under it
+    loop_now = variant in ("default", "recover", "od1", "recover_od1", "mean2", "od1_unchoked")   # session 8's default loop under it
     eng.throttle_secant = variant in ("secant", "core_sec") or loop_now
     eng.ramp_ends_on_firing = variant == "fire" or loop_now
     eng.throttle_step_recovers = variant in ("recover", "recover_od1")
+    eng.throttle_flow_mean2 = variant == "mean2"
+    if variant == "od1_unchoked":
+        eng.throttle_overdrive_unchoked = 1.0
     if variant in ("od1", "recover_od1"):
         eng.throttle_overdrive = 1.0
     if variant in ("core_n", "core_na", "core_sec"):
@@ -230,11 +235,35 @@ def _changes_ok(x: dict, k_bal: float = 1.0) -> bool:
             and x["d_airflow_rel"] <= 5 * MASS_TOL and x["d_balance_rel"] <= k_bal * BAL_TOL)
 
 
+def _remaining(h: list, i: int, q: str, rho_max: float = 0.9) -> float:
+    """Estimated distance of cycle i's value of q to the fixed point, from a geometric tail:
+    |last change| rho / (1 - rho), rho from the last two changes taken over two cycles (the
+    throttle's alternating steps make single-cycle ratios swing), clipped to rho_max."""
+    if i < 3:
+        return math.inf
+    x = [h[j]["rgf_true" if q == "rgf" else q] for j in (i - 3, i - 2, i - 1, i)]
+    d1, d3 = abs(x[3] - x[2]), abs(x[1] - x[0])
+    rho = min(rho_max, math.sqrt(abs(x[3] - x[1]) / max(abs(x[2] - x[0]), 1e-300))) if d3 > 0.0 else 0.0
+    scale = 1.0 if q in ("rgf", "map_pa") else abs(x[3])
+    return max(d1, 0.5 * abs(x[3] - x[1])) * rho / (1.0 - rho) / scale
+
+
+def _tail_ok(h: list, i: int, k: float = 1.0) -> bool:
+    """The estimated distance to the fixed point within the stop's own tolerances (x k): RGF
+    rgf_tol, NMEP and airflow mass_tol_rel, MAP 0.02 map_tol."""
+    return (_remaining(h, i, "rgf") <= k * RGF_TOL and _remaining(h, i, "nmep_pa") <= k * MASS_TOL
+            and _remaining(h, i, "airflow_kg_s") <= k * MASS_TOL and _remaining(h, i, "map_pa") <= k * 0.02 * MAP_TOL)
+
+
 STOP_RULES = {
     "today": lambda h, i: _targets_ok(h[i]) and _changes_ok(h[i]),
     "no balance test": lambda h, i: _targets_ok(h[i]) and _changes_ok(h[i], math.inf),
     "balance 2x": lambda h, i: _targets_ok(h[i]) and _changes_ok(h[i], 2.0),
     "balance 0.5x": lambda h, i: _targets_ok(h[i]) and _changes_ok(h[i], 0.5),
+    "tail estimate": lambda h, i: _targets_ok(h[i]) and _tail_ok(h, i),
+    "tail estimate 0.5x": lambda h, i: _targets_ok(h[i]) and _tail_ok(h, i, 0.5),
+    "today and tail 2x": lambda h, i: _targets_ok(h[i]) and _changes_ok(h[i]) and _tail_ok(h, i, 2.0),
+    "today or tail 0.5x": lambda h, i: _targets_ok(h[i]) and (_changes_ok(h[i]) or _tail_ok(h, i, 0.5)),
 }
 
 
@@ -252,7 +281,7 @@ def stoprules(names: list[str]) -> None:
             h = lg[n]["history"]
             i = next((i for i in range(len(h)) if i + 1 >= MIN_CYCLES and ok(h, i)), len(h) - 1)
             x, f = h[i], fx[n]
-            r = {"rgf": x["rgf_true"], "nmep_pa": x["nmep_pa"], "airflow_kg_s": x["airflow_kg_s"], "map_pa": x["map_pa"]}
+            r = {"rgf": x["rgf_true"], **{q: x[q] for q in QUANTITIES[1:]}}
             if rule == "today" and n in dflt:
                 same = dflt[n]["cycles"] == i + 1 and all(r[q] == dflt[n][q] for q in QUANTITIES)
                 if not same:
@@ -261,8 +290,8 @@ def stoprules(names: list[str]) -> None:
             dist.append(_distance(r, f))
         c, dd = np.array(cyc, float), np.array(dist)
         m, w = dd.mean(axis=0), dd.max(axis=0)
-        print(f"| {rule} | {c.mean():.2f} ({c[readme].mean():.2f}) | {m[0]:.3e} / {m[1]:.3e} / {m[2]:.3e} / {m[3]:.2f} | "
-              f"{w[0]:.3e} / {w[1]:.3e} / {w[2]:.3e} / {w[3]:.1f} |")
+        print(f"| {rule} | {c.mean():.2f} ({c[readme].mean():.2f}) | {m[0]:.3e} / {m[1]:.3e} / {m[2]:.3e} / "
+              f"{m[3]:.2f} | {w[0]:.3e} / {w[1]:.3e} / {w[2]:.3e} / {w[3]:.1f} |")
 
 
 def plot(variant: str, names: list[str], out: str) -> None:
