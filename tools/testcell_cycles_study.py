@@ -47,12 +47,10 @@ VARIANTS = {
     "core_na": "core_n, first throttle area from the core's airflow (orifice equation), engine.throttle_core_area",
     "core_sec": "core_n as the secant's first exponent (engine.throttle_flow_model and throttle_secant)",
     "held": "diagnostic: throttle held from the first cycle at the fixed point's area (no throttle loop)",
-    "recover": "default with the throttle's halved step exponent doubling back once the error shrinks by half",
-    "od1": "default with the throttle's overdrive 1.0 instead of 0.5",
-    "recover_od1": "recover and od1 together",
-    "mean2": "default with the throttle step's engine / throttle flows taken as two-cycle means",
-    "od1_unchoked": "default with the overdrive 1.0 where the throttle is not choked at the target (0.5 where it is)",
 }
+# Session 9's throttle variants recover, od1, mean2, od1_unchoked (recover.json, od1.json, mean2.json,
+# od1_unchoked.json) ran with the switches of commit 7a92456; none was adopted and the switches were
+# removed (docs/results/testcell_kernel_speed.md, session 9).
 
 
 def _hold_at_fixed_area(eng: MultiCylinderEngine, name: str) -> None:
@@ -84,15 +82,8 @@ def _engine(variant: str, fixed: bool, name: str, n_cycles: int = FIXED_CYCLES) 
         conv = dataclasses.replace(conv, max_cycles=n_cycles, rgf_tol=1e-12, mass_tol_rel=1e-12,
                                    balance_tol_rel=1e-12)
     eng.cell = dataclasses.replace(eng.cell, convergence=conv)
-    loop_now = variant in ("default", "recover", "od1", "recover_od1", "mean2", "od1_unchoked")   # session 8's default loop under it
-    eng.throttle_secant = variant in ("secant", "core_sec") or loop_now
-    eng.ramp_ends_on_firing = variant == "fire" or loop_now
-    eng.throttle_step_recovers = variant in ("recover", "recover_od1")
-    eng.throttle_flow_mean2 = variant == "mean2"
-    if variant == "od1_unchoked":
-        eng.throttle_overdrive_unchoked = 1.0
-    if variant in ("od1", "recover_od1"):
-        eng.throttle_overdrive = 1.0
+    eng.throttle_secant = variant in ("secant", "core_sec", "default")
+    eng.ramp_ends_on_firing = variant in ("fire", "default")
     if variant in ("core_n", "core_na", "core_sec"):
         eng.throttle_flow_model = core_flow_exponent
     eng.throttle_core_area = variant == "core_na"
@@ -248,11 +239,15 @@ def _remaining(h: list, i: int, q: str, rho_max: float = 0.9) -> float:
     return max(d1, 0.5 * abs(x[3] - x[1])) * rho / (1.0 - rho) / scale
 
 
-def _tail_ok(h: list, i: int, k: float = 1.0) -> bool:
+def _tail_ok(h: list, i: int, k: float = 1.0, rho_max: float = 0.9) -> bool:
     """The estimated distance to the fixed point within the stop's own tolerances (x k): RGF
     rgf_tol, NMEP and airflow mass_tol_rel, MAP 0.02 map_tol."""
-    return (_remaining(h, i, "rgf") <= k * RGF_TOL and _remaining(h, i, "nmep_pa") <= k * MASS_TOL
-            and _remaining(h, i, "airflow_kg_s") <= k * MASS_TOL and _remaining(h, i, "map_pa") <= k * 0.02 * MAP_TOL)
+    return all(_remaining(h, i, q, rho_max) <= k * tol for q, tol in
+               (("rgf", RGF_TOL), ("nmep_pa", MASS_TOL), ("airflow_kg_s", MASS_TOL), ("map_pa", 0.02 * MAP_TOL)))
+
+
+def _tail_rule(k: float, rho_max: float = 0.9):
+    return lambda h, i: _targets_ok(h[i]) and _tail_ok(h, i, k, rho_max)
 
 
 STOP_RULES = {
@@ -260,10 +255,9 @@ STOP_RULES = {
     "no balance test": lambda h, i: _targets_ok(h[i]) and _changes_ok(h[i], math.inf),
     "balance 2x": lambda h, i: _targets_ok(h[i]) and _changes_ok(h[i], 2.0),
     "balance 0.5x": lambda h, i: _targets_ok(h[i]) and _changes_ok(h[i], 0.5),
-    "tail estimate": lambda h, i: _targets_ok(h[i]) and _tail_ok(h, i),
-    "tail estimate 0.5x": lambda h, i: _targets_ok(h[i]) and _tail_ok(h, i, 0.5),
     "today and tail 2x": lambda h, i: _targets_ok(h[i]) and _changes_ok(h[i]) and _tail_ok(h, i, 2.0),
-    "today or tail 0.5x": lambda h, i: _targets_ok(h[i]) and (_changes_ok(h[i]) or _tail_ok(h, i, 0.5)),
+    **{f"tail {k}x": _tail_rule(k) for k in (0.5, 1, 2, 3, 4, 6, 8)},
+    **{f"tail {k}x, rho_max {r}": _tail_rule(k, r) for k in (3, 4) for r in (0.8, 0.95)},
 }
 
 

@@ -22,7 +22,6 @@ R_AIR_J_KGK = 287.0
 GAMMA_AIR = 1.4
 A_THROTTLE_MIN_M2 = 1e-7   # the throttle's closed stop (leakage area)
 A_THROTTLE_SHUT_M2 = 1.01e-7   # at or below this the throttle counts as shut
-P_RATIO_CRIT_AIR = (2.0 / (GAMMA_AIR + 1.0)) ** (GAMMA_AIR / (GAMMA_AIR - 1.0))   # 0.528: choked below
 OVERDRIVE = 0.5            # throttle loop: fraction of the intake's excess gas removed per cycle
 SECANT_MIN_DLN = 1e-3      # secant on the engine's flow: MAP steps below 0.1 % are noise
 N_ENG_MIN, N_ENG_MAX = 0.5, 3.0   # accepted range of the secant exponent (5: overshoots, period 2)
@@ -126,21 +125,9 @@ class ThrottleController:
 
     def __init__(self, act: Actuators, sp: MapSetpoint, a_max_m2: float, v_intake_m3: float, t_int_k: float,
                  port_injection: bool, map_tol_pa: float, secant: bool = False,
-                 n_eng: float | None = None, overdrive: float = OVERDRIVE, step_recovers: bool = False,
-                 flow_mean2: bool = False, overdrive_unchoked: float | None = None) -> None:
+                 n_eng: float | None = None) -> None:
         self.act, self.sp = act, sp
         self.secant = secant
-        self.overdrive = float(overdrive)
-        # the halved step exponent doubles back (to 1 at most) after a cycle whose error kept its
-        # sign and shrank by half or more: an overshoot in the start-up must not slow the whole tail
-        self.step_recovers = step_recovers
-        # the storage term (engine / throttle flow) from the mean of this and the last cycle's sums:
-        # a period-2 swing of the intake after an area step then does not feed the next step
-        self.flow_mean2 = flow_mean2
-        # overdrive where the throttle is not choked at the target (MAP / source above the critical
-        # pressure ratio); None: `overdrive` everywhere
-        self.overdrive_unchoked = overdrive_unchoked
-        self.prev_flows: tuple[float, float] | None = None
         # engine flow ~ MAP ** n_eng: given (a steady estimate, clipped to [1, N_ENG_MAX]),
         # or from the secant, or 1 (speed-density)
         self.n_given = n_eng is not None
@@ -166,11 +153,6 @@ class ThrottleController:
         m_eng = obs.intake_valves_net_sum_kg / t
         if self.port_injection:
             m_eng -= obs.fuel_sum_kg / t
-        if self.flow_mean2:
-            now = (m_thr, m_eng)
-            if self.prev_flows is not None:
-                m_thr, m_eng = 0.5 * (m_thr + self.prev_flows[0]), 0.5 * (m_eng + self.prev_flows[1])
-            self.prev_flows = now
         p_src = self.act.p_source_pa
         p_hi = 0.999 * p_src
         r_meas, r_tgt = min(obs.map_pa, p_hi), min(map_t, p_hi)
@@ -185,18 +167,12 @@ class ThrottleController:
             e_now = (map_t - obs.map_pa) / map_t
             if self.e_prev is not None and e_now * self.e_prev < 0.0 and abs(e_now) > 0.5 * abs(self.e_prev):
                 self.step = max(0.25, 0.5 * self.step)
-            elif (self.step_recovers and self.e_prev is not None and e_now * self.e_prev > 0.0
-                  and abs(e_now) <= 0.5 * abs(self.e_prev)):
-                self.step = min(1.0, 2.0 * self.step)
             self.e_prev = e_now
             ratio = float(np.clip(ratio, 0.5, 2.0)) ** self.step
             m_tgt = m_eng * map_t / obs.map_pa if n == 1.0 else m_eng * pr
             t_plen = max(obs.t_plenum_integral_k_s / t, 200.0)
             dm = self.v_intake_m3 * (obs.map_pa - map_t) / (R_AIR_J_KGK * t_plen)
-            k_od = self.overdrive
-            if self.overdrive_unchoked is not None and r_tgt / p_src > P_RATIO_CRIT_AIR:
-                k_od = self.overdrive_unchoked
-            od = float(np.clip(1.0 - k_od * self.step * dm / (m_tgt * t), 0.2, 3.0))
+            od = float(np.clip(1.0 - OVERDRIVE * self.step * dm / (m_tgt * t), 0.2, 3.0))
             self.act.a_throttle_m2 = float(np.clip(self.act.a_throttle_m2 * ratio * od, A_THROTTLE_MIN_M2,
                                                    self.a_max_m2))
 

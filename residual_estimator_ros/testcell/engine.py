@@ -32,7 +32,7 @@ from .cases import OperatingPoint
 from .config import NmepControl, TestCellConfig, TruthSubModel
 from .controllers import (Actuators, BackPressureController, BoostController, CycleObservation,
                           FuelController, LoadByMapController, MapRamp, MapSetpoint, ThrottleController,
-                          A_THROTTLE_MIN_M2, OVERDRIVE, air_orifice_flux)
+                          A_THROTTLE_MIN_M2, air_orifice_flux)
 from .gasmix import GasTables, mix_e_cv, tables_from_physics
 from .pipe1d import NPF, NW_BUF, PipeNetwork, PipeSpec, conserved_from, sweep_scratch
 
@@ -180,12 +180,6 @@ class MultiCylinderEngine:
         # secant measured slower there (GDI development set, docs/results/testcell_kernel_speed.md)
         self.throttle_secant = True
         self.ramp_ends_on_firing = True   # the MAP ramp ends at the first valid cycle that does work
-        # runs with a MAP target only (as the secant): the throttle's overdrive (fraction of the intake's
-        # excess gas removed per cycle), and whether its halved step exponent doubles back once the error shrinks
-        self.throttle_overdrive = OVERDRIVE
-        self.throttle_step_recovers = False
-        self.throttle_flow_mean2 = False   # the throttle step's flow ratio from two-cycle means
-        self.throttle_overdrive_unchoked: float | None = None   # overdrive where the throttle is not choked
         # throttle step with a steady flow exponent: a callable (engine config, op, MAP, P_exh, AFR,
         # intake T) -> object with n_eng and airflow_kg_s (one cylinder) or None, e.g.
         # physics.flow_sensitivity.core_flow_exponent (handed in: the test cell does not import the core)
@@ -616,11 +610,7 @@ class MultiCylinderEngine:
             ramp=ramp, throttle=ThrottleController(act, sp, self.a_throttle_max, self.v_intake, self.t_int,
                                                    self.eng.injection == "pfi", ctl.map_tol_pa,
                                                    self.throttle_secant and not load_by_throttle,
-                                                   self._core_n(op, sp, afr, fresh),
-                                                   OVERDRIVE if load_by_throttle else self.throttle_overdrive,
-                                                   self.throttle_step_recovers and not load_by_throttle,
-                                                   self.throttle_flow_mean2 and not load_by_throttle,
-                                                   None if load_by_throttle else self.throttle_overdrive_unchoked),
+                                                   self._core_n(op, sp, afr, fresh)),
             boost=BoostController(act, sp, ctl.relax),
             load=LoadByMapController(act, sp, load_t, self.p_amb, self.a_throttle_max) if load_by_throttle else None,
             fuel=FuelController(act, afr, load_t if nmep_fuel else None, ctl.relax, ctl.afr_band),
