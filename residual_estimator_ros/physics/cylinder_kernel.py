@@ -331,6 +331,17 @@ def _column_friction(W, rho, T, par):
 
 
 @njit(cache=True, inline="always")
+def _critical_flux(p0, T0, R, g, par):
+    """Critical (choked) mass flow (kg/s) of gas at rest at p0 (Pa), T0 (K), R, gamma through
+    the runner's cross-section (Q_DI_PORT): A p0 sqrt(gamma / (R T0)) (2 / (gamma + 1))^((gamma +
+    1) / (2 (gamma - 1))); 0 for a port without gas."""
+    if p0 <= 0.0 or T0 <= 0.0 or g <= 1.0:
+        return 0.0
+    area = 0.25 * np.pi * par[Q_DI_PORT] * par[Q_DI_PORT]
+    return area * p0 * np.sqrt(g / (R * T0)) * np.exp((g + 1.0) / (2.0 * (g - 1.0)) * np.log(2.0 / (g + 1.0)))
+
+
+@njit(cache=True, inline="always")
 def _plenum_return_t(m_u, T_u, cp_u, par):
     """Temperature (K) at which gas drawn back from the upstream store (m_u kg at T_u K, cp_u
     J/kg/K) re-enters the runner: the manifold temperature with Q_UPS_AT_TINT; else the
@@ -346,23 +357,24 @@ def _plenum_return_t(m_u, T_u, cp_u, par):
 
 @njit(cache=True, _nrt=False)   # no allocation (see _rhs)
 def _intake_runner(X, D, pc, p_c, T_c, R_c, g_c, h_c, y_c, z_c, C, par, tg, cs, y, yb_i, y_u, aux):
-    """Intake side as a runner of Q_NCELL plug-flow cells of the intake-pipe volume (cell 0 at
-    the valve), always full. Cells at the boundary pressure keep their volume V/N: the volume
-    flux through each face follows, cell by cell from the valve, from the cell's volume
-    balance (heat expands, a pressure rise compresses, a drift from V/N relaxes within
-    TAU_RUN_STEPS crank steps), each face carrying the gas of its upwind cell. With column
-    inertia (Q_KCOL > 0) cell 0 is the port, a fixed volume V/N at its own pressure p_0 (its
-    block holds U, not H), and the flow from cell 1 into it is the column's state W:
-    dW/dt = A/L (p_boundary - p_0) - wall friction (a Helmholtz resonator of the runner
-    column on the port volume); the valve then sees p_0. At the far end gas enters from the
-    upstream store first, then from the boundary (fresh charge at t_int, drawn into A_IB),
-    and leaves into the upstream store. Every cell exchanges wall heat with the runner wall
-    all cycle, h = pipe correlation at the mass flow through its valve-side face (>= h_min)
-    x the intake HT multiplier over its share A/N of the wall (wall temperature linear from
-    the port's at the valve to Q_TW_FAR at the far end), and cells at the boundary pressure
-    get V dp for its change (dH = dQ + V dp). Adds the fluxes to D; aux[T_P0], aux[T_M0]
-    get the port state; returns (valve flow kg/s, T of the gas at the valve K, burned mass
-    in the runner kg)."""
+    """Intake side as a runner of Q_NCELL plug-flow cells of the intake-pipe volume (cell 0 at the
+    valve), always full. Cells at the boundary pressure keep their volume V/N: the volume flux
+    through each face follows, cell by cell from the valve, from the cell's volume balance
+    (heat expands, a pressure rise compresses, a drift from V/N relaxes within TAU_RUN_STEPS
+    crank steps), each face carrying the gas of its upwind cell. With column inertia (Q_KCOL >
+    0) cell 0 is the port, a fixed volume V/N at its own pressure p_0 (its block holds U, not
+    H), and the flow from cell 1 into it is the column's state W: dW/dt = A/L (p_boundary -
+    p_0) - wall friction (a Helmholtz resonator of the runner column on the port volume); the
+    valve then sees p_0. The column's flow out of the port is capped at the critical flux of
+    the port's gas (it cannot draw the port below vacuum). At the far end gas enters from the
+    upstream store first, then from the boundary (fresh charge at t_int, drawn into A_IB), and
+    leaves into the upstream store. Every cell exchanges wall heat with the runner wall all
+    cycle, h = pipe correlation at the mass flow through its valve-side face (>= h_min) x the
+    intake HT multiplier over its share A/N of the wall (wall temperature linear from the
+    port's at the valve to Q_TW_FAR at the far end), and cells at the boundary pressure get V
+    dp for its change (dH = dQ + V dp). Adds the fluxes to D; aux[T_P0], aux[T_M0] get the port
+    state; returns (valve flow kg/s, T of the gas at the valve K, burned mass in the runner
+    kg)."""
     om = par[Q_OMEGA]
     nc = int(par[Q_NCELL])
     p = pc[P_PINT]
@@ -434,6 +446,11 @@ def _intake_runner(X, D, pc, p_c, T_c, R_c, g_c, h_c, y_c, z_c, C, par, tg, cs, 
                     _cell_flux(D, RUN + NB, RUN, W, X, cs[NCS + CS_M])
                 vf = W * cs[NCS + CS_V]
             else:
+                # gas leaves the port at most at the critical (sonic) flux of its own state: a
+                # column carried on by its inertia cannot pull the port below vacuum (the lumped
+                # column has no other bound; seen at a diesel NVO backflow with the column flow
+                # twice the valve's, the port drawn to 0.3 mg / 3 kPa and then round-off)
+                W = -min(-W, _critical_flux(p0, cs[CS_T], cs[CS_R], cs[CS_G], par))
                 if cs[CS_M] > 0.0:
                     _port_flux(D, RUN + NB, -W, X, cs[CS_M], cs[CS_H])
                 vf = W * cs[CS_V]
