@@ -14,4 +14,5 @@
     estimator:                    # EstimatorConfig fields (estimate/estimator.py)
       resid_mode: bc              # residual modulation: a | b | c | bc (paper's most robust: bc)
       pegging: polyc              # polyc (auto-pegging) | bdc_map | exhaust_window | known
+      intake_temperature_site: manifold  # where the intake air thermocouple sits: manifold | air-box (before the plenum)
       compute_sigma: true         # 1-sigma RGF from input uncertainties (Jacobian)

@@ -62,7 +62,9 @@ def run(args: argparse.Namespace) -> int:
         inputs = ("perfect" if args.input_errors is None
                   else f"random errors from their 1-sigma, seed {args.input_errors}")
         sub = "" if shared is None else f", sub-models switched to the shared: {', '.join(shared) or 'none'}"
-        print(f"truth: {args.truth} (test-cell cylinder sub-models{sub}); inputs: {inputs}")
+        site = rows[0].get("intake_temperature_site", "?") if rows else "?"
+        print(f"truth: {args.truth} (test-cell cylinder sub-models{sub}; intake air temperature measured at "
+              f"the {site}, the estimator told so); inputs: {inputs}")
         print(f"{'case':>5} {'true %':>8} {'est %':>8} {'err %':>7} {'Fox %':>7}  status")
         for r in rows:
             print(f"{r['case']:>5} {100 * r['rgf_true']:8.2f} {100 * r['rgf_est']:8.2f} "

@@ -75,7 +75,8 @@ import numpy as np
 
 from residual_estimator_ros.estimate import pegging as peg
 from residual_estimator_ros.estimate import plausibility as plaus
-from residual_estimator_ros.estimate.options import Method, Pegging, ResidMode, option_values, parse_option
+from residual_estimator_ros.estimate.options import (IntakeTemperatureSite, Method, Pegging, ResidMode, option_values,
+                                                     parse_option)
 from residual_estimator_ros.estimate.simadapter import Controls, SimAdapter, SimOutput
 from residual_estimator_ros.estimate.uncertainty import (
     MODEL_STRUCTURE, MODEL_STRUCTURE_SIGMA_RGF, apply_perturbation, combine_sigma, default_sigmas, parameters_for,
@@ -158,6 +159,9 @@ class EstimatorConfig:
     # tried in order, cold, when the configured set-up fails on a window (config field overrides);
     # the status names the one used. Empty = no fallback.
     fallbacks: tuple[dict, ...] = ({"bc_max_area_scale": 30.0}, {"resid_mode": "c"}, {"resid_mode": "a"})
+    # where the window's intake air temperature is measured (options.IntakeTemperatureSite):
+    # the manifold (default) or the air box before the plenum
+    intake_temperature_site: IntakeTemperatureSite = IntakeTemperatureSite.MANIFOLD
     compute_sigma: bool = True
     sigmas: dict[str, float] | None = None   # 1-sigma input uncertainties; None = docs/method.md §3 defaults
     # 1-sigma of the method's structural error, fraction RGF, added in quadrature to the input
@@ -181,6 +185,8 @@ class EstimatorConfig:
         self.method = parse_option(Method, self.method, "method")
         self.resid_mode = parse_option(ResidMode, self.resid_mode, "resid_mode")
         self.pegging = parse_option(Pegging, self.pegging, "pegging")
+        self.intake_temperature_site = parse_option(IntakeTemperatureSite, self.intake_temperature_site,
+                                                    "intake_temperature_site")
         plaus.PlausibilityConfig.from_dict(self.plausibility)
         ms = self.model_structure_sigma_rgf
         if ms is not None and not 0.0 <= ms < 1.0:   # also refuses NaN

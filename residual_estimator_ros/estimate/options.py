@@ -27,6 +27,19 @@ class ResidMode(StrEnum):
     BC = "bc"    # one control moving both P_exh and the backflow area
 
 
+class IntakeTemperatureSite(StrEnum):
+    """Where the intake air temperature (Window.t_int_k) is measured, which sets how the core
+    returns the gas its runner pushed beyond its far end (docs/findings/intrinsic_error.md,
+    "Diesel shared truth")."""
+
+    # in the manifold / plenum: the reading already holds the heat of the overflow mixed into
+    # it, so the overflow returns at the reading (the upstream store at the manifold temperature)
+    MANIFOLD = "manifold"
+    # at the air box, before the plenum: the reading is the supply air's, the overflow's heat is
+    # not in it, so the overflow returns with its own (the adiabatic upstream store)
+    AIR_BOX = "air-box"
+
+
 class Pegging(StrEnum):
     """How the relative piezo trace gets its absolute offset."""
 

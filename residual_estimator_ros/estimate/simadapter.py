@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from residual_estimator_ros.estimate.options import IntakeTemperatureSite
 from residual_estimator_ros.physics.single_cylinder import SimInputs, SingleCylinderSim
 
 # nominal low-lift Cd of docs/method.md §3's table: a Cd error d becomes a scale 1 + d / 0.7
@@ -77,7 +78,11 @@ class SimAdapter:
         self.n_sims = 0
         self.n_cycles = 0          # simulated engine cycles (hardware-independent cost)
         self.warm_max_cycles = 15
-        self._base: SimInputs = self.sim.default_inputs()
+        # the runner's overflow returns at the manifold reading, or with its own heat when the
+        # reading is the air box's (EstimatorConfig.intake_temperature_site)
+        site = getattr(config, "intake_temperature_site", IntakeTemperatureSite.MANIFOLD)
+        self._base: SimInputs = self.sim.default_inputs(
+            int_store_at_manifold_temperature=site == IntakeTemperatureSite.MANIFOLD)
         self._geom_cache: dict[float, Any] = {}
 
     # ---- geometry and valve events (from the engine file)

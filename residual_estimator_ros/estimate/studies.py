@@ -19,6 +19,7 @@ import numpy as np
 from residual_estimator_ros.estimate.co2 import FUELS, stoich_afr
 from residual_estimator_ros.estimate.estimator import EstimatorConfig, ResidualEstimator
 from residual_estimator_ros.estimate.fox import fox_rgf, overlap_factor
+from residual_estimator_ros.estimate.options import IntakeTemperatureSite
 from residual_estimator_ros.estimate.testcell_bridge import record_case, window_from_record
 from residual_estimator_ros.estimate.uncertainty import apply_perturbation, parameters_for
 from residual_estimator_ros.estimate.window import Window
@@ -55,6 +56,14 @@ def _input_errors(seed: int | None, case: str, cfg: EstimatorConfig, eng: Any) -
     return draw_input_errors(rng, cfg.sigmas or default_sigmas(method, eng), method)
 
 
+def truth_intake_temperature_site(truth_model: str, shared: tuple[str, ...] | None) -> str:
+    """Where a test-cell truth measures the intake air temperature it records: the manifold
+    (the independent truth), or the air box before the plenum (the shared truth, and the
+    independent one with its manifold_temperature sub-model shared); the estimator is told."""
+    at_air_box = truth_model == "shared" or "manifold_temperature" in (shared or ())
+    return IntakeTemperatureSite.AIR_BOX.value if at_air_box else IntakeTemperatureSite.MANIFOLD.value
+
+
 def _perturbed(w: Window, model: dict[str, float], errors: dict[str, float]) -> tuple[Window, dict[str, float]]:
     """The window and model assumptions with every drawn input error applied."""
     for name, d in errors.items():
@@ -87,7 +96,7 @@ def _intrinsic_case(args: tuple) -> dict:
             os.makedirs(record_dir, exist_ok=True)
             rec.save(path)
     w, truth = window_from_record(rec, cylinder=cylinder)
-    cfg = EstimatorConfig(**cfg_kw)
+    cfg = EstimatorConfig(**{"intake_temperature_site": truth_intake_temperature_site(truth_model, shared), **cfg_kw})
     errors = _input_errors(seed, case, cfg, eng)
     w_est, model = _perturbed(w, dict(cfg.model), errors)
     est = ResidualEstimator(eng, cfg).estimate(w_est, model=model)
@@ -101,6 +110,7 @@ def _intrinsic_case(args: tuple) -> dict:
         # the truth is burned species at IVC, as the published rgf: compare like with like;
         # the "not fresh this cycle" RGF also counts carried-over unburned mixture
         "truth_model": truth_model, "truth_shared_sub_models": list(shared or ()),
+        "intake_temperature_site": str(cfg.intake_temperature_site),
         "rgf_true": truth.rgf, "rgf_est": est.rgf, "error": est.rgf - truth.rgf,
         "rgf_est_not_fresh": est.rgf_not_fresh, "error_not_fresh": est.rgf_not_fresh - truth.rgf,
         "converged": est.converged, "status": est.status, "rgf_sigma": est.rgf_sigma,

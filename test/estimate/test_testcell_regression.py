@@ -18,6 +18,7 @@ from pathlib import Path
 import pytest
 
 from residual_estimator_ros.estimate.estimator import EstimatorConfig, ResidualEstimator
+from residual_estimator_ros.estimate.studies import truth_intake_temperature_site
 from residual_estimator_ros.estimate.testcell_bridge import load_record, record_case, window_from_record
 from residual_estimator_ros.physics.engine_config import load_engine
 
@@ -25,13 +26,17 @@ DATA = Path(__file__).resolve().parents[1] / "data" / "regression"
 MARGIN = 0.003     # allowed growth of |error|, fraction (0.3 % RGF)
 
 # (case, truth) -> estimate - truth (fraction) measured with this code (see docs/results/)
+# (2026-12-18, branch s9-diesel: the estimator told where each truth measures the intake air, the
+# shared truth at the air box, as `rgf intrinsic` does; the shared values were -0.00365 / +0.00077
+# with the manifold's store; the runner column's flow out of the port capped at the critical flux
+# leaves all four to the digit)
 # (2026-12-18, the runner wall at its plenum end 320 K and the upstream store at the manifold
 # temperature; before, the intake runner with column inertia of 2026-12-17: -0.00346, -0.00240,
 # +0.00230, +0.00285; with the mixed intake pipe before that: +0.00355, +0.00437, +0.00695, +0.00727)
 RECORDED: dict[tuple[str, str], float] = {
-    ("8", "shared"): -0.00365,
+    ("8", "shared"): -0.00523,
     ("8", "independent"): -0.00242,
-    ("16", "shared"): +0.00077,
+    ("16", "shared"): +0.00009,
     ("16", "independent"): +0.00156,
 }
 
@@ -40,11 +45,16 @@ def _path(case: str, truth: str) -> Path:
     return DATA / f"gm42_l6_case{case}_{truth}.npz"
 
 
+def _config(truth: str) -> EstimatorConfig:
+    """The estimator as the intrinsic study runs it on that truth (told where it measures T_int)."""
+    return EstimatorConfig(compute_sigma=False, intake_temperature_site=truth_intake_temperature_site(truth, None))
+
+
 @pytest.mark.parametrize("case,truth", sorted(RECORDED))
 def test_error_does_not_grow(case: str, truth: str):
     rec = load_record(str(_path(case, truth)))
     w, t = window_from_record(rec, cylinder=0)
-    est = ResidualEstimator(load_engine("gm42_l6"), EstimatorConfig(compute_sigma=False)).estimate(w)
+    est = ResidualEstimator(load_engine("gm42_l6"), _config(truth)).estimate(w)
     assert est.converged, est.status
     err = est.rgf - t.rgf
     ref = RECORDED[(case, truth)]
@@ -60,5 +70,5 @@ if __name__ == "__main__":     # re-record (slow: one test-cell run per record) 
         r = record_case("gm42_l6", case, n_cycles=3, perfect=True, truth=truth)
         r.save(str(_path(case, truth)))
         w, t = window_from_record(r, cylinder=0)
-        e = ResidualEstimator(load_engine("gm42_l6"), EstimatorConfig(compute_sigma=False)).estimate(w)
+        e = ResidualEstimator(load_engine("gm42_l6"), _config(truth)).estimate(w)
         print(f"{case} {truth}: error {e.rgf - t.rgf:+.5f} ({e.status})", file=sys.stderr)
