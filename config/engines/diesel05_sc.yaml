@@ -80,8 +80,8 @@ blowby:
 input_uncertainty:             # 1-sigma input uncertainties of the published rgf_sigma, own units
   compression_ratio: 0.1       # EC: production tolerance of a known compression ratio
 structural_uncertainty:        # the estimator's structural 1-sigma on this engine (published rgf_sigma)
-  rgf_sigma: 0.0073            # fraction RGF: RMS intrinsic error, perfect inputs, independent truth
-  source: "development set config/devsets/diesel05_sc.yaml (DD1-DD8, 8/8 converged), intake runner wall 320 K at the plenum + store at the manifold temperature, branch s8-estacc, 2026-12-18; D1-D8 never set it"
+  rgf_sigma: 0.0062            # fraction RGF: RMS intrinsic error, perfect inputs, independent truth
+  source: "development set config/devsets/diesel05_sc.yaml (DD1-DD8, 8/8 converged, RMS 0.615 %), runner column capped at the port's critical flux + Woschni C1 by the period, branch s9-diesel, 2026-12-18 (before: 0.0073, branch s8-estacc); D1-D8 never set it"
 thermocouple:                  # EC
   bead_diameter_m: 1.5e-3
   bead_density_kg_m3: 8700.0

@@ -110,10 +110,13 @@ INT_RUNNER_INERTIA = True
 # default of SimInputs.woschni_c1_by_period: False = Woschni's C1 by the valves' state (2.28
 # whenever both valves are shut, so also in a closed NVO recompression). True = by the cycle's
 # period as Woschni defined it (gas exchange EVO -> IVC: 6.18) and as the test cell does it:
-# measured 2026-12-18 (docs/findings/intrinsic_error.md, "Development sets"), it helps the
-# diesel's NVO points by +0.3..+0.4 % RGF but moves the GM NVO cases 23-26 positive (26: -0.06
-# -> +1.72 %), so the GM decision set's RMS 0.57 -> 0.67 %: not adopted
-WOSCHNI_C1_BY_PERIOD = False
+# measured 2026-12-18 (docs/findings/intrinsic_error.md, "Development sets"), it helped the
+# diesel's NVO points by +0.3..+0.4 % RGF but moved the GM NVO cases 23-26 positive (GM 26 RMS
+# 0.57 -> 0.67 %): not adopted then. Re-measured with the intake side of session 8, the runner
+# column capped at the port's critical flux and the estimator told its truth's T_int site
+# ("Diesel NVO", 2026-12-18, branch s9-diesel): GM 26 0.600 -> 0.542 (shared 0.582 -> 0.443),
+# diesel DD 0.713 -> 0.615 (shared 1.269 -> 1.138), GDI G 0.604 unchanged: adopted
+WOSCHNI_C1_BY_PERIOD = True
 # default of SimInputs.int_store_at_manifold_temperature (runner model): False = the gas pushed
 # beyond the runner into the upstream store returns at its own temperature (an adiabatic store);
 # True = it returns at the measured manifold temperature t_int_k, as gas that mixed into the

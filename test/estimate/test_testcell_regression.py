@@ -29,7 +29,7 @@ MARGIN = 0.003     # allowed growth of |error|, fraction (0.3 % RGF)
 # (2026-12-18, branch s9-diesel: the estimator told where each truth measures the intake air, the
 # shared truth at the air box, as `rgf intrinsic` does; the shared values were -0.00365 / +0.00077
 # with the manifold's store; the runner column's flow out of the port capped at the critical flux
-# leaves all four to the digit)
+# and Woschni's C1 by the period leave all four to the digit)
 # (2026-12-18, the runner wall at its plenum end 320 K and the upstream store at the manifold
 # temperature; before, the intake runner with column inertia of 2026-12-17: -0.00346, -0.00240,
 # +0.00230, +0.00285; with the mixed intake pipe before that: +0.00355, +0.00437, +0.00695, +0.00727)

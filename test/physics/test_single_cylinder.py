@@ -377,8 +377,8 @@ def test_thermocouple_gas_cools_to_the_wall_between_pulses():
 
 def test_woschni_c1_by_period_in_nvo_recompression():
     """woschni_c1_by_period: C1 by the cycle's period (gas exchange EVO -> IVC: 6.18, high
-    pressure IVC -> EVO: 2.28) gives a closed NVO recompression the gas-exchange value; the
-    default valve-state rule gives it 2.28. With positive overlap both are the same profile."""
+    pressure IVC -> EVO: 2.28; the default) gives a closed NVO recompression the gas-exchange
+    value; the valve-state rule (False) gives it 2.28. With positive overlap both are the same profile."""
     import dataclasses
 
     from residual_estimator_ros.physics.heat_transfer import WOSCHNI_C1_CLOSED, WOSCHNI_C1_GAS_EXCHANGE
@@ -387,7 +387,7 @@ def test_woschni_c1_by_period_in_nvo_recompression():
     s = SingleCylinderSim(e, 0.5)
     inp = s.default_inputs(rpm=1500, p_int_pa=1.1e5, p_exh_pa=1.2e5, exhaust_phase_deg=-64.0, afr=40.0,
                            ca50_deg=8.0, burn_10_90_deg=25.0)
-    assert inp.woschni_c1_by_period is None   # default: the valve-state rule (not adopted, see the module)
+    assert inp.woschni_c1_by_period is None   # default: WOSCHNI_C1_BY_PERIOD (the period rule since 2026-12-18)
     old = dataclasses.replace(inp, woschni_c1_by_period=False)
     inp = dataclasses.replace(inp, woschni_c1_by_period=True)
     prof, _, _ = s._setup(s._resolve(inp))
