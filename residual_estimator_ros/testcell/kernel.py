@@ -69,7 +69,7 @@ from .layout import (C_BB_AREA, C_V_CREV, CREV_H, CREV_MA, CREV_MB, CREV_MF,
                      PDT_PREV, PSI_PREV, QCOMB_FUEL, QWALL, T_IVC, V_IVC, VS_CP, VS_GAMMA, VS_H,
                      VS_P, VS_R, VS_T, VS_YA, VS_YF, WORK, WORK_GROSS, XB, CylBlowby,
                      CylHeatTransfer, InjectionMode)
-from .pipe1d import compute_primitives, pipes_step, stable_dt
+from .pipe1d import compute_primitives, pipes_step, stable_dt_pipes
 
 _HT_WOSCHNI = int(CylHeatTransfer.WOSCHNI)
 _HT_HOHENBERG = int(CylHeatTransfer.HOHENBERG)
@@ -116,8 +116,8 @@ class PipeState(NamedTuple):
     W (pipe1d.NW_BUF, NC) primitives (a row per quantity), scr (pipe1d.NSCR, NC) the pipe
     sweeps' scratch, endF (2*npipe, NQ) end fluxes, src (NC, NQ) sources, end_aout/end_ain
     (2*npipe) orifice areas per pipe end, end_pf (2*npipe, pipe1d.NPF) each end's face pressure
-    of the last two steps and the residual's slope at the last root (the end solver's warm
-    start)."""
+    of the last four steps and the residual's slope at the last three roots (the end solver's
+    warm start)."""
 
     q: np.ndarray
     Tc: np.ndarray
@@ -742,7 +742,7 @@ def engine_cycle(run, pg, ps, gas, vol, cyl, out):
         _record(phi, cpar, cs, ctr, ctr_done, done, chv_old, chv_new, rec_next, meta, rec_step)
         erec_next = _record_engine(phi, phi0, ech_old_e, ech_new, etr, erec_next, rec_step, meta)
         # ---- time step
-        dt = stable_dt(W, dxc, run.cfl)
+        dt = stable_dt_pipes(W, dxc, pipe_c0, pipe_n, run.cfl)
         dt_max = run.dphi_max_deg / omega
         if dt > dt_max:
             dt = dt_max

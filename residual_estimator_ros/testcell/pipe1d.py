@@ -22,10 +22,11 @@ temperature-dependent mixture (gasmix). The scheme:
   directions, choking at the orifice and sonic limit at the pipe end. The same
   flux is applied to pipe and volume, so mass, species and energy are conserved
   to round-off. Its root finder starts with secant steps from the face pressure
-  extrapolated from the end's last two steps and the residual's slope at the last root;
-  where they leave the search interval, from a narrow bracket around that pressure, then
-  the full interval: the same root to the finder's tolerance (1e-12 relative) in fewer
-  residual evaluations (3.3 per flowing end at GM case 8, 6.6 from the full interval).
+  extrapolated (cubic) from the end's last four steps and the residual's slope extrapolated
+  from its last three roots; where they leave the search interval, from a narrow bracket
+  around the linearly extrapolated pressure, then the full interval: the same root to the
+  finder's tolerance (1e-12 relative) in fewer residual evaluations (2.5 per flowing end at
+  GM case 8, 6.6 from the full interval).
 """
 
 from __future__ import annotations
@@ -53,7 +54,12 @@ llvm.set_option("", f"-vectorize-memory-check-threshold={VECTORISER_MEMORY_CHECK
 NQ = 5      # conserved variables per cell
 NW = 13     # primitive record (rows of W, NW x NC): rho, u, p, ya, yf, a, gamma, e_off, R, cp, T, de/dya, de/dyf
 NW_BUF = NW + 2   # rows of the W buffer compute_primitives fills: the record, then two rows of its scratch
-NPF = 3     # warm-start record of a pipe end: face pressure of the last two steps (Pa), residual slope
+# warm-start record of a pipe end (a row of end_pf): the face pressure of its last PF_NP steps
+# (Pa, newest first; 0: none) and the residual's slope at its last PF_NS roots (0: not known)
+PF_NP = 4
+PF_NS = 3
+PF_S = PF_NP   # column of the newest slope
+NPF = PF_NP + PF_NS
 PR_GAS = 0.71  # Prandtl number used for wall heat transfer
 PR_COLBURN = PR_GAS ** (-2.0 / 3.0)  # Colburn factor Pr^(-2/3)
 # Reynolds number where the laminar 16/Re and Blasius 0.0791 Re^-0.25 friction factors cross
@@ -217,6 +223,26 @@ def stable_dt(W, dxc, cfl):
     return cfl / smax
 
 
+@njit(cache=True, _nrt=False, error_model="numpy")
+def stable_dt_pipes(W, dxc, pipe_c0, pipe_n, cfl):
+    """stable_dt of a network whose cells are uniform within each pipe (PipeNetwork), bit for
+    bit: the largest |u| + a of each pipe divided once by its dx (a correctly rounded division
+    by a positive number keeps the order, so the largest quotient is the quotient of the
+    largest), instead of a division per cell."""
+    smax = 0.0
+    for k in range(pipe_c0.shape[0]):
+        c0 = pipe_c0[k]
+        wmax = 0.0
+        for i in range(c0, c0 + pipe_n[k]):
+            w = abs(W[1, i]) + W[5, i]
+            if w > wmax:
+                wmax = w
+        s = wmax / dxc[c0]
+        if s > smax:
+            smax = s
+    return cfl / smax
+
+
 @njit(cache=True, inline="always")
 def _vl(a, b):
     """van Leer limited slope."""
@@ -249,24 +275,18 @@ def _rho_behind(p, rk, pk, g):
 
 @njit(cache=True, _nrt=False, error_model="numpy")
 def _p_wall(rk, uk, pk, ak, g):
-    """Pressure at which the outward velocity uk is brought to rest (wall reflection)."""
+    """Pressure at which the outward velocity uk is brought to rest (wall reflection): the
+    root of Toro's f_K(p) = uk. Towards the end (uk > 0) a reflected shock, whose curve
+    (p - pk) sqrt(A / (p + B)) = uk is a quadratic in x = p - pk, A x^2 = uk^2 (x + pk + B),
+    solved in closed form (both terms positive: no cancellation); away from it a rarefaction."""
     if uk <= 0.0:
         base = 1.0 + 0.5 * (g - 1.0) * uk / ak
         if base < 1e-3:
             base = 1e-3
         return pk * base ** (2.0 * g / (g - 1.0))
-    p = pk + rk * ak * uk
-    for _ in range(30):
-        A = 2.0 / ((g + 1.0) * rk)
-        B = (g - 1.0) / (g + 1.0) * pk
-        s = math.sqrt(A / (p + B))
-        f = (p - pk) * s - uk
-        df = s * (1.0 - 0.5 * (p - pk) / (p + B))
-        dp = -f / df
-        p += dp
-        if abs(dp) < 1e-12 * p:
-            break
-    return p
+    A = 2.0 / ((g + 1.0) * rk)
+    B = (g - 1.0) / (g + 1.0) * pk
+    return pk + uk * (uk + math.sqrt(uk * uk + 4.0 * A * (pk + B))) / (2.0 * A)
 
 
 @njit(cache=True, inline="always")
@@ -379,20 +399,68 @@ def _warm_bracket(pf_hist, a, b):
 SECANT_ITERATIONS = 6   # secant steps from the warm start before the bracketed search takes over
 
 
-@njit(cache=True, _nrt=False, error_model="numpy")
-def _secant_out(hist, a, b, rk, uk, pk, ak, g, r, cp, Ap, aout, pv):
-    """Root of _g_out from this end's extrapolated face pressure and its last residual slope
-    hist[2]: one slope step, then secant steps, every iterate inside (a, b), stopped as the
-    Illinois loop stops (the iterate moves by < 1e-12 relative); two iterates whose residuals
-    differ in sign hand over to the Illinois loop with them as its bracket. Returns (root,
-    slope of the residual there), or (-1, 0) without a history or slope, or when an iterate
-    leaves (a, b) or the iteration stalls (then the bracketed search runs)."""
+@njit(cache=True, inline="always")
+def _secant_start(hist, falls):
+    """The secant's first iterate and slope from an end's history: the face pressure
+    extrapolated from its last four steps (cubic; quadratic / linear from three / two) and the
+    residual slope from its last three roots (quadratic; linear, or the last one), each of
+    the residual's sign (falls: the residual falls with p); a higher order whose slope has the
+    wrong sign falls back to the last slope. (-1, 0) without two pressures and a slope of that
+    sign. The start only changes how many residuals the root costs, not the root (the secant
+    stops where its step is below 1e-12 relative)."""
     p1 = hist[0]
     p2 = hist[1]
-    s = hist[2]
-    if p1 <= 0.0 or p2 <= 0.0 or not s < 0.0:    # the outflow residual falls with p
+    p3 = hist[2]
+    p4 = hist[3]
+    s1 = hist[PF_S]
+    s2 = hist[PF_S + 1]
+    s3 = hist[PF_S + 2]
+    ok1 = s1 < 0.0 if falls else s1 > 0.0
+    if p1 <= 0.0 or p2 <= 0.0 or not ok1:
         return -1.0, 0.0
-    x0 = 2.0 * p1 - p2
+    if p3 <= 0.0:
+        x0 = 2.0 * p1 - p2
+    elif p4 <= 0.0:
+        x0 = 3.0 * p1 - 3.0 * p2 + p3
+    else:
+        x0 = 4.0 * p1 - 6.0 * p2 + 4.0 * p3 - p4
+    s = s1
+    ok2 = s2 < 0.0 if falls else s2 > 0.0
+    if ok2:
+        ok3 = s3 < 0.0 if falls else s3 > 0.0
+        se = 3.0 * s1 - 3.0 * s2 + s3 if ok3 else 2.0 * s1 - s2
+        if se < 0.0 if falls else se > 0.0:
+            s = se
+    return x0, s
+
+
+@njit(cache=True, inline="always")
+def _push_history(pf_hist, pf, sl):
+    """Append this step's face pressure and residual slope to an end's history."""
+    for c in range(PF_NP - 1, 0, -1):
+        pf_hist[c] = pf_hist[c - 1]
+    pf_hist[0] = pf
+    for c in range(PF_S + PF_NS - 1, PF_S, -1):
+        pf_hist[c] = pf_hist[c - 1]
+    pf_hist[PF_S] = sl
+
+
+@njit(cache=True, inline="always")
+def _clear_history(pf_hist):
+    """No flow solved at this end this step: its history starts again."""
+    for c in range(NPF):
+        pf_hist[c] = 0.0
+
+
+@njit(cache=True, _nrt=False, error_model="numpy")
+def _secant_out(hist, a, b, rk, uk, pk, ak, g, r, cp, Ap, aout, pv):
+    """Root of _g_out from this end's extrapolated face pressure and residual slope
+    (_secant_start): one slope step, then secant steps, every iterate inside (a, b), stopped as
+    the Illinois loop stops (the iterate moves by < 1e-12 relative); two iterates whose
+    residuals differ in sign hand over to the Illinois loop with them as its bracket. Returns
+    (root, slope of the residual there), or (-1, 0) without a history or slope, or when an
+    iterate leaves (a, b) or the iteration stalls (then the bracketed search runs)."""
+    x0, s = _secant_start(hist, True)      # the outflow residual falls with p
     if not (a < x0 < b):
         return -1.0, 0.0
     f0 = _g_out(x0, rk, uk, pk, ak, g, r, cp, Ap, aout, pv)
@@ -417,12 +485,7 @@ def _secant_out(hist, a, b, rk, uk, pk, ak, g, r, cp, Ap, aout, pv):
 @njit(cache=True, _nrt=False, error_model="numpy")
 def _secant_in(hist, a, b, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv):
     """_secant_out for _g_in (the inflow residual rises with p)."""
-    p1 = hist[0]
-    p2 = hist[1]
-    s = hist[2]
-    if p1 <= 0.0 or p2 <= 0.0 or not s > 0.0:
-        return -1.0, 0.0
-    x0 = 2.0 * p1 - p2
+    x0, s = _secant_start(hist, False)
     if not (a < x0 < b):
         return -1.0, 0.0
     f0 = _g_in(x0, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv)
@@ -533,9 +596,9 @@ def end_flux(Wi, dirn, Ap, aout, ain, pv, Tv, rv, gv, cpv, yav, yfv, hv, par, R,
     Ap: pipe face area (m^2); aout/ain: effective orifice areas (m^2) for flow out of
     the pipe into the volume / from the volume into the pipe; volume state p, T, R,
     gamma, cp, composition and specific enthalpy hv (J/kg). F gets the 5 fluxes.
-    pf_hist (NPF): this end's face pressure (Pa) of the last two steps (0: none) and the
-    residual's slope at the last root (0: not known), the warm start of the root finder
-    (_secant_out, _warm_bracket); updated here.
+    pf_hist (NPF): this end's face pressure (Pa) of the last PF_NP steps (0: none) and the
+    residual's slope at the last PF_NS roots (0: not known), the warm start of the root finder
+    (_secant_start, _warm_bracket); updated here.
     Returns the mass flow into the volume (kg/s).
     """
     rk = Wi[0]
@@ -549,7 +612,7 @@ def end_flux(Wi, dirn, Ap, aout, ain, pv, Tv, rv, gv, cpv, yav, yfv, hv, par, R,
     yf = Wi[4]
     if aout <= 0.0 and ain <= 0.0:
         pw = _p_wall(rk, uk, pk, ak, g)
-        pf_hist[0] = pf_hist[1] = pf_hist[2] = 0.0
+        _clear_history(pf_hist)
         F[0] = 0.0
         F[1] = pw
         F[2] = 0.0
@@ -557,7 +620,7 @@ def end_flux(Wi, dirn, Ap, aout, ain, pv, Tv, rv, gv, cpv, yav, yfv, hv, par, R,
         F[4] = 0.0
         return 0.0
     if uk >= ak:  # supersonic outflow: the end state leaves unchanged
-        pf_hist[0] = pf_hist[1] = pf_hist[2] = 0.0
+        _clear_history(pf_hist)
         m = rk * uk
         e, cv = mix_e_cv(Wi[10], ya, yf, par, cvt, et)
         h0 = e + r * Wi[10] + 0.5 * uk * uk
@@ -574,9 +637,7 @@ def end_flux(Wi, dirn, Ap, aout, ain, pv, Tv, rv, gv, cpv, yav, yfv, hv, par, R,
         ps = pk * (as_ / ak) ** (2.0 * g / (g - 1.0))
         plo = max(pv, ps)
         pf, sl = _root_out(pf_hist, plo, pw, rk, uk, pk, ak, g, r, cp, Ap, aout, pv)
-        pf_hist[1] = pf_hist[0]
-        pf_hist[0] = pf
-        pf_hist[2] = sl
+        _push_history(pf_hist, pf, sl)
         rf = _rho_behind(pf, rk, pk, g)
         uf = uk - _fwave(pf, rk, pk, ak, g)
         if uf < 0.0:
@@ -593,9 +654,7 @@ def end_flux(Wi, dirn, Ap, aout, ain, pv, Tv, rv, gv, cpv, yav, yfv, hv, par, R,
         return m * Ap
     if pw < pv and ain > 0.0:
         pf, sl = _root_in(pf_hist, pw, rk, uk, pk, ak, g, Ap, ain, pv, Tv, rv, gv, cpv)
-        pf_hist[1] = pf_hist[0]
-        pf_hist[0] = pf
-        pf_hist[2] = sl
+        _push_history(pf_hist, pf, sl)
         w = _fwave(pf, rk, pk, ak, g) - uk
         if w < 0.0:
             w = 0.0
@@ -611,7 +670,7 @@ def end_flux(Wi, dirn, Ap, aout, ain, pv, Tv, rv, gv, cpv, yav, yfv, hv, par, R,
         F[4] = -dirn * m * yfv
         return -m * Ap
     # no flow possible in the favoured direction (that orifice is shut): wall
-    pf_hist[0] = pf_hist[1] = pf_hist[2] = 0.0
+    _clear_history(pf_hist)
     F[0] = 0.0
     F[1] = pw
     F[2] = 0.0
@@ -801,6 +860,8 @@ def pipes_step(q, W, dt, dxc, areac, aLc, aRc, dhc, twc, fmc, htc,
     """
     nc = q.shape[0]
     npipe = pipe_c0.shape[0]
+    if end_pf.shape[0] < 2 * npipe or end_pf.shape[1] < NPF:
+        raise ValueError("pipes_step: end_pf must have a row per pipe end and NPF columns")
     S = scr
     for k in range(npipe):               # dt / (2 dx) of each pipe's cells
         c = 0.5 * dt / dxc[pipe_c0[k]]

@@ -131,11 +131,7 @@ def _gi(c, ai):
 def _secant_evals(hist, a, b, outflow, ao, ai):
     """Residual evaluations of pipe1d._secant_out / _secant_in (same logic) and whether it
     found the root (True) or handed over to the bracketed search (False)."""
-    p1, p2, s = hist[0], hist[1], hist[2]
-    ok_sign = s < 0.0 if outflow else s > 0.0
-    if p1 <= 0.0 or p2 <= 0.0 or not ok_sign:
-        return 0, False
-    x0 = 2.0 * p1 - p2
+    x0, s = P._secant_start(hist, outflow)
     if not (a < x0 < b):
         return 0, False
     f0 = _go(x0, ao) if outflow else _gi(x0, ai)
@@ -394,7 +390,7 @@ def profiled_cycle(run, pg, ps, gas, vol, cyl, out, prof, cnt):
         K._record(phi, cpar, cs, ctr, ctr_done, done, chv_old, chv_new, rec_next, meta, rec_step)
         erec_next = K._record_engine(phi, phi0, ech_old_e, ech_new, etr, erec_next, rec_step, meta)
         t4 = _rdtsc()
-        dt = P.stable_dt(W, dxc, run.cfl)
+        dt = P.stable_dt_pipes(W, dxc, pipe_c0, pipe_n, run.cfl)
         dt_max = run.dphi_max_deg / omega
         if dt > dt_max:
             dt = dt_max

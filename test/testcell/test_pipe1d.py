@@ -94,7 +94,7 @@ def _run(net, q, t_end, gas, cfl=0.8):
         dt = min(pipe1d.stable_dt(W, net.dxc, cfl), t_end - t)
         pipe1d.pipes_step(q, W, dt, net.dxc, net.areac, net.aLc, net.aRc, net.dhc, net.twc, net.fmc,
                           net.htc, net.pipe_c0, net.pipe_n, net.end_vol, z, z, vol, par, R, cvt, et,
-                          endF, src, scr, np.zeros((2 * len(net.pipes), 2)))
+                          endF, src, scr, np.zeros((2 * len(net.pipes), pipe1d.NPF)))
         t += dt
         steps += 1
     pipe1d.compute_primitives(q, Tc, W, par, R, cvt, et)
@@ -310,17 +310,27 @@ def test_end_solver_warm_start_finds_the_cold_start_root(p_cell, u_cell, p_vol):
     hists = ([pf * (1 + 1e-5), pf * (1 + 3e-5)], [pf * (1 + 2.5e-7), pf * (1 + 7.5e-7)],
              [pf * (1 - 2e-3), pf * (1 - 1e-3)], [pf * (1 + 2e-3), pf * (1 + 1e-3)], [pf * 1.01, pf * 1.2],
              [1.1 * pf, 1.05 * pf])
+    # and four-step histories for the higher-order start: smooth towards the root, smooth past
+    # it, and oscillating (its cubic extrapolation lands far off)
+    hists += ([pf * (1 + 4e-6), pf * (1 + 9e-6), pf * (1 + 1.6e-5), pf * (1 + 2.5e-5)],
+              [pf * (1 - 1e-4), pf * (1 - 3e-4), pf * (1 - 6e-4), pf * (1 - 1e-3)],
+              [pf * 1.02, pf * 0.98, pf * 1.02, pf * 0.98])
     # each with the residual slope of the cold start (the secant's first step), 10x and 0.1x
-    # that, the wrong sign, and none
-    s0 = h0[2]
+    # that, the wrong sign, and none; with one slope, and with three (smooth, and one of them
+    # of the wrong sign)
+    s0 = h0[pipe1d.PF_S]
     for hist in hists:
         for slope in (s0, 10.0 * s0, 0.1 * s0, -s0, 0.0):
-            F = np.empty(5)
-            h = np.array(hist + [slope])
-            m = pipe1d.end_flux(*args, F, h)
-            assert m == pytest.approx(m0, rel=1e-9, abs=1e-12)
-            assert np.allclose(F, F0, rtol=1e-9, atol=1e-9 * np.max(np.abs(F0)))
-            assert h[1] == hist[0] and h[0] == pytest.approx(pf, rel=1e-10)
+            for slopes in ([slope], [slope, 1.01 * slope, 1.03 * slope], [slope, -slope, slope]):
+                F = np.empty(5)
+                h = np.zeros(pipe1d.NPF)
+                h[:len(hist)] = hist
+                h[pipe1d.PF_S:pipe1d.PF_S + len(slopes)] = slopes
+                m = pipe1d.end_flux(*args, F, h)
+                assert m == pytest.approx(m0, rel=1e-9, abs=1e-12)
+                assert np.allclose(F, F0, rtol=1e-9, atol=1e-9 * np.max(np.abs(F0)))
+                assert h[1] == hist[0] and h[0] == pytest.approx(pf, rel=1e-10)
+                assert h[2] == (hist[1] if len(hist) > 1 else 0.0)
 
 
 def test_primitives_refuse_a_record_without_the_scratch_rows():
@@ -335,3 +345,62 @@ def test_primitives_refuse_a_record_without_the_scratch_rows():
     W = np.zeros((pipe1d.NW_BUF, 3))
     pipe1d.compute_primitives(q, np.full(3, 500.0), W, par, R, cvt, et)
     assert np.allclose(W[10], 500.0, rtol=1e-12) and np.all(W[1] == 10.0)
+
+
+def test_wall_pressure_is_the_root_of_the_wave_curve():
+    """The wall-reflection pressure (closed form of the reflected shock's quadratic, a
+    rarefaction away from the wall) brings the outward velocity to rest: Toro's f_K at it
+    equals uk to round-off, and it matches a bisection of f_K - uk, over random states."""
+    rng = np.random.default_rng(7)
+    for _ in range(400):
+        pk = rng.uniform(2e4, 5e5)
+        g = rng.uniform(1.25, 1.4)
+        rk = pk / (287.0 * rng.uniform(280.0, 1200.0))
+        ak = math.sqrt(g * pk / rk)
+        uk = rng.uniform(-0.9, 0.9) * ak
+        pw = pipe1d._p_wall(rk, uk, pk, ak, g)
+        lo, hi = 1e-6 * pk, 50.0 * pk
+        for _ in range(200):
+            mid = 0.5 * (lo + hi)
+            lo, hi = (mid, hi) if _f(mid, rk, pk, g) < uk else (lo, mid)
+        assert pw == pytest.approx(0.5 * (lo + hi), rel=1e-12)
+        assert _f(pw, rk, pk, g) == pytest.approx(uk, rel=1e-10, abs=1e-9 * ak)
+
+
+def test_time_step_by_pipe_is_the_time_step_by_cell_bit_for_bit():
+    """stable_dt_pipes (one division per pipe) gives stable_dt's step to the last bit on a
+    network of pipes of different cell sizes, whichever pipe or cell holds the fastest wave."""
+    pipes = [pipe1d.PipeSpec(f"p{k}", length, 0.04, 0.05, 400.0, None, None)
+             for k, length in enumerate((0.31, 0.5, 0.123, 1.7))]
+    net = pipe1d.PipeNetwork(pipes, 0.025, {})
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        nc = net.n_cells
+        W = np.zeros((pipe1d.NW_BUF, nc))
+        W[1] = rng.uniform(-300.0, 300.0, nc)
+        W[5] = rng.uniform(300.0, 900.0, nc)
+        dt = pipe1d.stable_dt_pipes(W, net.dxc, net.pipe_c0, net.pipe_n, 0.8)
+        assert dt == pipe1d.stable_dt(W, net.dxc, 0.8)
+
+
+def test_pipes_step_refuses_a_short_end_history():
+    """pipes_step writes NPF columns of each end's warm-start history: an end_pf with fewer
+    columns (or rows) is refused with a clear error instead of being written past its end."""
+    gas = gasmix.tables_from_physics(14.5)
+    net = _single_pipe(8)
+    q = np.array([pipe1d.conserved_from(1.2, 0.0, 300.0, 1.0, 0.0, *gas.pack())] * net.n_cells)
+    for bad in ((2, pipe1d.NPF - 1), (1, pipe1d.NPF)):
+        with pytest.raises(ValueError, match="end_pf"):
+            _run_one_step(net, q.copy(), gas, np.zeros(bad))
+    _run_one_step(net, q.copy(), gas, np.zeros((2, pipe1d.NPF)))
+
+
+def _run_one_step(net, q, gas, end_pf):
+    par, R, cvt, et = gas.pack()
+    nc = net.n_cells
+    W = np.empty((pipe1d.NW_BUF, nc))
+    pipe1d.compute_primitives(q, np.full(nc, 300.0), W, par, R, cvt, et)
+    z = np.zeros(2)
+    pipe1d.pipes_step(q, W, 1e-6, net.dxc, net.areac, net.aLc, net.aRc, net.dhc, net.twc, net.fmc, net.htc,
+                      net.pipe_c0, net.pipe_n, net.end_vol, z, z, np.zeros((1, 9)), par, R, cvt, et,
+                      np.zeros((2, 5)), np.zeros((nc, 5)), pipe1d.sweep_scratch(nc), end_pf)
