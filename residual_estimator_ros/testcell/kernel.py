@@ -32,12 +32,13 @@ it calls allocate nothing and are compiled without reference counting (_nrt=Fals
 small table / gas-property helpers are inline="always". The pipe data are structure-of-arrays
 (W and the sweep scratch one row per quantity), and pipe1d's cell sweeps are loops without
 calls or branches that LLVM vectorises. A step (GM case 8: 334 cells, 32 pipe ends, ~2960
-steps per cycle) is ~40 % the pipe-end / valve boundary solver (pipe1d.end_flux: exact
-wave curve and nozzle, secant steps from the end's extrapolated face pressure and last
-residual slope, Illinois on a bracket where they fail; scalar, 3.3 residual evaluations per
-flowing end), ~25 % pipe-cell updates (pipe1d.pipes_step: MUSCL-Hancock, HLLC, friction and
-wall heat), ~21 % primitives (pipe1d.compute_primitives: closed-form T(e)), ~14 % volumes,
-cylinders, recorder (test/benchmarks/profile_testcell_kernel.py measures it).
+steps per cycle) is ~35 % the pipe-end / valve boundary solver (pipe1d.end_flux: exact
+wave curve and nozzle, secant steps from the end's face pressure and residual slope
+extrapolated from its history, Illinois on a bracket where they fail; scalar, 2.5 residual
+evaluations per flowing end), ~27 % pipe-cell updates (pipe1d.pipes_step: MUSCL-Hancock,
+HLLC, friction and wall heat), ~22 % primitives (pipe1d.compute_primitives: closed-form
+T(e)), ~16 % volumes, cylinders, recorder, time step
+(test/benchmarks/profile_testcell_kernel.py measures it).
 """
 
 from __future__ import annotations
