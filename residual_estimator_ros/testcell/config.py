@@ -109,6 +109,14 @@ class Exhaust:
     groups: tuple[tuple[int, ...], ...] | None = None   # None: one group of all cylinders
     downpipe: Pipe | None = None          # required with more than one group
     merge: ExhaustVolume | None = None    # required with more than one group
+    # primary length per cylinder (m, cylinder 1 first): a manifold whose ports are at different
+    # distances from their collector (a log or a cast manifold); None: runner.length_m for all
+    runner_length_by_cylinder_m: tuple[float, ...] | None = None
+
+    def runner_length_m(self, cylinder: int) -> float:
+        """Primary length of cylinder `cylinder` (1-based)."""
+        by = self.runner_length_by_cylinder_m
+        return by[cylinder - 1] if by else self.runner.length_m
 
 
 @dataclass(frozen=True)
@@ -242,8 +250,9 @@ class TestCellConfig:
             i, inlet_duct=duct, throttle=dataclasses.replace(i.throttle, bore_m=i.throttle.bore_m / rn),
             plenum=dataclasses.replace(i.plenum, volume_m3=i.plenum.volume_m3 / n))
         tail = dataclasses.replace(e.tailpipe, d_in_m=e.tailpipe.d_in_m / rn, d_out_m=e.tailpipe.d_out_m / rn)
+        by = e.runner_length_by_cylinder_m
         exhaust = dataclasses.replace(e, groups=((1,),), restriction_area_m2=e.restriction_area_m2 / n,
-                                      tailpipe=tail)
+                                      tailpipe=tail, runner_length_by_cylinder_m=by[:1] if by else None)
         return dataclasses.replace(self, intake=intake, exhaust=exhaust)
 
 

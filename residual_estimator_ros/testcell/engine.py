@@ -3,8 +3,9 @@
 Layout (all pipes 1-D, all junctions 0-D volumes):
   source reservoir (ambient or boost) -> inlet duct -> throttle -> plenum
   -> one runner per cylinder -> intake valves -> cylinder -> exhaust valves
-  -> one runner per cylinder -> collector -> tailpipe -> back-pressure
-  restriction -> ambient sink.
+  -> one runner per cylinder (its own length if the test-cell file gives one per
+  cylinder) -> collector (one per exhaust group; with several groups a downpipe
+  each into a merge volume) -> tailpipe -> back-pressure restriction -> ambient sink.
 Gas, valve flow, valve lift / Cd, geometry, Woschni and Wiebe are the physics
 core's; the boundary pressures come from the pipes (nothing is held constant
 at the valves). Controllers adjust throttle (or boost pressure), fuel and,
@@ -237,9 +238,13 @@ class MultiCylinderEngine:
             pipes.append(PipeSpec(f"int{k + 1}", ir.length_m, ir.d_in_m, ir.d_out_m, ir.t_wall_in_k,
                                   "plenum", f"cyl{k + 1}", ir.friction_mult, ir.ht_mult))
         grp_of = {cyl: j for j, g in enumerate(groups) for cyl in g}
+        by = c.exhaust.runner_length_by_cylinder_m
+        if by is not None and len(by) != n:
+            raise ValueError(f"test-cell config {c.source}: exhaust.runner_length_by_cylinder_m has {len(by)} "
+                             f"values, the engine has {n} cylinders")
         for k in range(n):
-            pipes.append(PipeSpec(f"exh{k + 1}", er.length_m, er.d_in_m, er.d_out_m, er.t_wall_in_k,
-                                  f"cyl{k + 1}", colls[grp_of[k + 1]], er.friction_mult, er.ht_mult))
+            pipes.append(PipeSpec(f"exh{k + 1}", c.exhaust.runner_length_m(k + 1), er.d_in_m, er.d_out_m,
+                                  er.t_wall_in_k, f"cyl{k + 1}", colls[grp_of[k + 1]], er.friction_mult, er.ht_mult))
         if ng > 1:
             dp, mg = c.exhaust.downpipe, c.exhaust.merge
             if dp is None or mg is None:
