@@ -70,6 +70,10 @@ class EngineConfig:
     # the mixing plenum behind the core's intake runner (m^3; 0 = none: the adiabatic upstream
     # store), SimInputs.int_plenum_mix_volume_m3's default
     intake_plenum_mix_volume_m3: float = 0.0
+    # diameter of the intake imaginary pipe (the runner, m) of the cylinder-pressure method:
+    # with intake_pipe_volume_m3 it gives the runner's length V / (pi D^2 / 4), which sets the
+    # column inertia and the wall area 4 V / D; None = the intake port_diameter_m
+    intake_pipe_diameter_m: float | None = None
     # 1-sigma input uncertainties stated for this engine (parameter name -> own unit); inputs
     # not named here take estimate.uncertainty's defaults
     input_sigmas: dict[str, float] = field(default_factory=dict)
@@ -78,6 +82,11 @@ class EngineConfig:
     # the engine file); None = not stated (the estimator then uses the GM decision set's figure)
     model_structure_sigma_rgf: float | None = None
     raw: dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
+
+    @property
+    def intake_runner_diameter_m(self) -> float:
+        """Diameter of the cylinder-pressure method's intake runner (imaginary pipe), m."""
+        return self.intake_pipe_diameter_m or self.intake.port_diameter_m
 
     # ------------------------------------------------ valve events / phasers
     def intake_cam(self, cam: str | None = None) -> CamProfile:
@@ -172,6 +181,16 @@ def _non_negative(v: Any, key: str, path: Path) -> float:
     return x
 
 
+def _positive_or_none(v: Any, key: str, path: Path) -> float | None:
+    """None (key absent) or a finite value > 0 of an engine file's key, checked."""
+    if v is None:
+        return None
+    x = _non_negative(v, key, path)
+    if x == 0.0:
+        raise ValueError(f"engine file {path}: {key} must be > 0, got {v!r}")
+    return x
+
+
 def load_engine(name_or_path: str | Path) -> EngineConfig:
     """Load an engine by name (config/engines/<name>.yaml) or by file path."""
     p = Path(name_or_path)
@@ -208,6 +227,8 @@ def load_engine(name_or_path: str | Path) -> EngineConfig:
             pipe_h_min_w_m2k=float(pipes.get("h_min_w_m2k", 20.0)),
             intake_plenum_mix_volume_m3=_non_negative(pipes.get("intake_plenum_mix_volume_m3", 0.0),
                                                       "imaginary_pipes.intake_plenum_mix_volume_m3", p),
+            intake_pipe_diameter_m=_positive_or_none(pipes.get("intake_diameter_m"),
+                                                     "imaginary_pipes.intake_diameter_m", p),
             crankcase_pressure_pa=float(d.get("blowby", {}).get("crankcase_pressure_pa", 1e5)),
             blowby_fraction=float(d.get("blowby", {}).get("nominal_fraction", 0.0)),
             input_sigmas={str(k): float(v) for k, v in (d.get("input_uncertainty") or {}).items()},

@@ -455,7 +455,7 @@ class SingleCylinderSim:
         par[K.Q_SP] = 2.0 * geo.stroke_m * inp.rpm / 60.0
         par[K.Q_VD] = geo.displacement_m3
         par[K.Q_AHEAD], par[K.Q_APISTON] = geo.fixed_wall_area_m2
-        par[K.Q_DI_PORT] = inp.int_port_diameter_m or e.intake.port_diameter_m
+        par[K.Q_DI_PORT] = inp.int_port_diameter_m or e.intake_runner_diameter_m
         par[K.Q_DE_PORT] = inp.exh_port_diameter_m or e.exhaust.port_diameter_m
         par[K.Q_VINT] = inp.int_pipe_volume_m3 or e.intake_pipe_volume_m3
         par[K.Q_VEXH] = inp.exh_pipe_volume_m3 or e.exhaust_pipe_volume_m3

@@ -347,14 +347,18 @@ def test_port_heating_matches_the_test_cell_runner(tmp_path, engine, sim):
     assert 0.5 < ratio["runner"] < 1.4, ratio
 
 
-def test_runner_column_on_the_port_volume_rings_at_the_helmholtz_frequency(engine, sim):
+@pytest.mark.parametrize("runner_d_m", [None, 0.0386])
+def test_runner_column_on_the_port_volume_rings_at_the_helmholtz_frequency(engine, runner_d_m):
     """Column inertia: with both valves shut, a port (runner cell 0) pressure 2 kPa above the
     boundary's sets the runner column ringing on the port volume. Textbook Helmholtz
-    resonator: omega = c sqrt(A / (L V_port)), c = sqrt(gamma R T), A the port area, L = V/A
+    resonator: omega = c sqrt(A / (L V_port)), c = sqrt(gamma R T), A the runner's area, L = V/A
     the column length of a runner of the intake-pipe volume V, V_port = V/N. The pressure
     trace's period (zero crossings of p_0 - p_boundary) must match within 2 %, and the
-    oscillation decays (wall friction) without growing."""
+    oscillation decays (wall friction) without growing. runner_d_m: the engine file's
+    imaginary_pipes.intake_diameter_m (None: absent, the runner has the port's diameter)."""
     n = 6
+    engine = dataclasses.replace(engine, intake_pipe_diameter_m=runner_d_m)
+    sim = SingleCylinderSim(engine, step_deg=0.5)
     inp = sim._resolve(SimInputs(rpm=1500, p_int_pa=1.0e5, t_int_k=298.15, p_exh_pa=1.0e5, ht_mult_cyl=0.0,
                                  ht_mult_exh_pipe=0.0, ht_mult_int_pipe=0.0, injection="di",
                                  injection_start_deg=-300.0, injection_duration_deg=10.0,
@@ -376,7 +380,7 @@ def test_runner_column_on_the_port_volume_rings_at_the_helmholtz_frequency(engin
     R = R_mass(np.array([1.0, 0.0, 0.0]), g.C)      # DI: the runner holds air
     cp = _air_cp(298.15, g.C)
     c = np.sqrt(cp / (cp - R) * R * 298.15)
-    d = engine.intake.port_diameter_m
+    d = engine.intake.port_diameter_m if runner_d_m is None else runner_d_m
     area = 0.25 * np.pi * d * d
     v = engine.intake_pipe_volume_m3
     omega = c * np.sqrt(area / ((v / area) * (v / n)))

@@ -571,3 +571,27 @@ def test_thermocouple_downstream_of_the_valve_sees_the_gas_in_front_of_the_blowd
     assert np.all(seen[0][first] < r_probe.t_k[first] - 100.0)      # the probe: older, cooled gas
     assert np.mean(seen[1][first]) > np.mean(seen[0][first]) + 100.0   # at the valve: the blowdown
     assert 700.0 < r_probe.t_exh_tc_k < r_valve.t_exh_tc_k
+
+
+def test_engine_file_intake_runner_diameter_checked(tmp_path):
+    """imaginary_pipes.intake_diameter_m in an engine file: the cylinder-pressure method's
+    runner diameter (absent: the intake port's), used for the runner's column and wall; zero,
+    negative or non-numeric is refused naming the key."""
+    import yaml
+
+    from residual_estimator_ros.paths import config_dir
+
+    d = yaml.safe_load((config_dir() / "engines" / "gdi16_i4.yaml").read_text())
+    d["imaginary_pipes"].pop("intake_diameter_m", None)
+    p = tmp_path / "e.yaml"
+    p.write_text(yaml.safe_dump(d))
+    e = load_engine(p)
+    assert e.intake_pipe_diameter_m is None and e.intake_runner_diameter_m == e.intake.port_diameter_m
+    for val, ok in ((0.0386, True), (0.0, False), (-0.04, False), ("wide", False)):
+        d["imaginary_pipes"]["intake_diameter_m"] = val
+        p.write_text(yaml.safe_dump(d))
+        if ok:
+            assert load_engine(p).intake_runner_diameter_m == val
+        else:
+            with pytest.raises(ValueError, match="intake_diameter_m"):
+                load_engine(p)
