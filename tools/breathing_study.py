@@ -57,11 +57,63 @@ VARIANTS: dict[str, list] = {
 }
 
 
+# exhaust manifold topologies (key egroups / elog): cylinder groups per collector
+_GROUPS = {1: [[1, 2, 3, 4, 5, 6]],                 # 6-into-1: every blowdown 120 deg after the last
+           2: [[1, 2, 3], [4, 5, 6]],               # split 2 x 3-into-1 (the default): 240 deg apart
+           3: [[1, 6], [2, 5], [3, 4]]}             # three pairs (2-into-1 each): 360 deg apart
+_LOG_PITCH_M = 0.105   # EC: port-to-port distance along the head (bore 93 mm + the bore bridge)
+_LOG_STUB_M = 0.12     # EC: port flange to the log's axis (past the transducer and thermocouple)
+
+
+def _one_collector(cell: dict) -> None:
+    """One collector for all cylinders, holding both banks' collector volume; the downpipe's
+    length goes to the tailpipe so the path to the cat is as long as before."""
+    ex = cell["exhaust"]
+    n_groups = len(ex.get("groups") or [[0]])
+    ex["collector"]["volume_m3"] *= n_groups
+    if n_groups > 1:
+        ex["tailpipe"]["length_m"] += ex["downpipe"]["length_m"]
+
+
+def _set_groups(cell: dict, n: int) -> None:
+    """Regroup the manifold into _GROUPS[n] at the same total collector volume."""
+    ex = cell["exhaust"]
+    if n == 1:
+        _one_collector(cell)
+    else:
+        old = len(ex.get("groups") or [[0]])
+        ex["collector"]["volume_m3"] *= old / n
+    ex["groups"] = _GROUPS[n]
+
+
+def _log_manifold(cell: dict, outlet: str) -> None:
+    """A cast log manifold as one collector at the outlet: each primary is the stub to the
+    log plus the log's length from the port to the outlet (centre: between 3 and 4; rear:
+    at 6). The pulses do not pass the other ports on the way (an approximation)."""
+    _one_collector(cell)
+    cell["exhaust"]["groups"] = _GROUPS[1]
+    where = {"c": 3.5, "r": 6.0}[outlet]
+    cell["exhaust"]["runner_length_by_cylinder_m"] = [
+        round(_LOG_STUB_M + abs(k - where) * _LOG_PITCH_M, 4) for k in range(1, 7)]
+
+
+def _bank_length(cell: dict, bank: int, length_m: float) -> None:
+    """Primary length of one bank (0 front 1-3, 1 rear 4-6) of the split manifold."""
+    ex = cell["exhaust"]
+    by = ex.get("runner_length_by_cylinder_m") or [ex["runner"]["length_m"]] * 6
+    for cyl in ex["groups"][bank]:
+        by[cyl - 1] = length_m
+    ex["runner_length_by_cylinder_m"] = by
+
+
 def apply_variant(name: str, eng_raw: dict, cell: dict) -> None:
     for part in name.split("+"):
         if part == "base":
             continue
         key, _, val = part.partition("=")
+        if key == "elog":       # log manifold, outlet c (centre) or r (rear)
+            _log_manifold(cell, val)
+            continue
         v = float(val)
         if key == "icdhi":      # intake Cd above L/D 0.1 scaled to v at L/D >= 0.2
             _scale_cd_high(eng_raw["intake"], 0.10, 0.20, v)
@@ -115,6 +167,12 @@ def apply_variant(name: str, eng_raw: dict, cell: dict) -> None:
             cell["exhaust"]["restriction_area_m2"] = v
         elif key == "erlen":
             cell["exhaust"]["runner"]["length_m"] = v
+        elif key == "egroups":  # manifold topology, _GROUPS
+            _set_groups(cell, int(v))
+        elif key == "edown":    # downpipe length of the split manifold (collector to the bank merge), m
+            cell["exhaust"]["downpipe"]["length_m"] = v
+        elif key in ("erlenf", "erlenr"):   # primary length of the front / rear bank only
+            _bank_length(cell, 0 if key == "erlenf" else 1, v)
         else:
             raise ValueError(f"unknown variant key {key!r}")
 
