@@ -98,14 +98,17 @@ thermal:                       # defaults of the SimInputs thermal fields
                                # linearly from t_wall_int_port_k at the valve to it (was: the
                                # manifold air, t_int). docs/findings/intrinsic_error.md "Intake side"
 imaginary_pipes:
-  intake_volume_m3: 0.67e-3    # EC: the intake runner, plenum to valve (0.42 m, 48 -> 42 mm, as the
-                               # test cell's): the cylinder-pressure method's boundary is where MAP
-                               # and T_int are measured, the manifold, so the pipe between it and the
-                               # valve is the runner; its wall heats the fresh charge. (The
-                               # port-pressure method uses its own transducer-to-valve pipes, docs/method.md §4:
-                               # estimate.EstimatorConfig.port_pipe_length_*). Measured on the
-                               # intrinsic study (9 cases, 2026-12-12): error +1.3..+1.9 % RGF with
-                               # the 0.18 L transducer-to-valve pipe, +0.55..+1.64 % with the runner.
+  intake_volume_m3: 0.491e-3   # the engine's intake runner, plenum to valve: 0.42 m long, 41.1 -> 36 mm
+                               # (a cone, 0.491 L; 0.67 L before 2026-12-18, the runner of 48 -> 42 mm the
+                               # engine had before the breathing change, docs/findings/testcell_breathing.md).
+                               # The cylinder-pressure method's boundary is where MAP and T_int are measured,
+                               # the manifold, so the pipe between it and the valve is the runner; its wall
+                               # heats the fresh charge. (The port-pressure method uses its own
+                               # transducer-to-valve pipes, docs/method.md §4: estimate.EstimatorConfig.port_pipe_length_*.)
+  intake_diameter_m: 0.0386    # the runner's volume-mean diameter: with the volume, its 0.42 m length (the
+                               # column's inertia) and its wall area 4 V / D (before: the 47 mm port diameter).
+                               # The engine's geometry, not the test cell's sub-models. Adopted 2026-12-18 on
+                               # GM 26 (docs/findings/intrinsic_error.md, "Intake runner geometry").
   exhaust_volume_m3: 0.094e-3  # docs/method.md §4 transducer-to-valve pipe: 75 mm x 40 mm dia
   h_min_w_m2k: 20.0            # EC: floor of the pipe HT coefficient when the flow stops
 blowby:

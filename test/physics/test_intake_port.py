@@ -297,8 +297,8 @@ def test_step_halving_with_overflow(sim, engine):
 
 def test_port_heating_matches_the_test_cell_runner(tmp_path, engine, sim):
     """Independent reference: the test cell's own 1-D runner (its pipe friction and
-    wall heat transfer, exact valve boundary), made uniform (0.42 m x 45 mm, the volume
-    of the engine file's runner-sized intake pipe, 0.67 L) with a plenum large enough to
+    wall heat transfer, exact valve boundary), made uniform (0.42 m x 45 mm, 0.67 L, the
+    core's pipe of the same size) with a plenum large enough to
     hold MAP, at case 6 (little backflow). Raising both runner walls from T_int to the
     393 K port temperature warms the charge at IVC by the same amount in both codes
     within a factor of two. Measured 2026-12-12: test cell +14.7 K, core +9.1 K (the
@@ -336,7 +336,7 @@ def test_port_heating_matches_the_test_cell_runner(tmp_path, engine, sim):
                                   t_int_k=t_int, intake_phase_deg=ip, exhaust_phase_deg=ep,
                                   intake_cam=op.intake_cam, exhaust_cam=op.exhaust_cam, afr=14.5,
                                   t_wall_int_port_k=tw, t_wall_int_runner_far_k=tw,   # a uniform wall, as here
-                                  int_pipe_volume_m3=0.25 * np.pi * 0.045 ** 2 * 0.42)
+                                  int_pipe_volume_m3=0.25 * np.pi * 0.045 ** 2 * 0.42, int_port_diameter_m=0.045)
         core = {k: sim.run(dataclasses.replace(inp, **m), tol=1e-7, max_cycles=80).t_ivc_k for k, m in models.items()}
         runs.append((float(np.mean(L.t_ivc_k)), core))
     d_tc = runs[1][0] - runs[0][0]

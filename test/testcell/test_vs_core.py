@@ -59,13 +59,13 @@ def test_single_cylinder_subconfig_matches_core_at_constant_boundaries(tmp_path)
     sim = SingleCylinderSim(eng, step_deg=0.5)
     ip, ep = op.phases(eng)
     # the core's imaginary pipes sized as the cut runners (the engine file's intake pipe is the
-    # full 0.67 L runner)
+    # full 0.49 L, 38.6 mm runner)
     # The mixed intake pipe (int_runner_cells = 0): this test checks reverse flow, donor states and
     # bookkeeping against the test cell, with the tolerances measured for that model. The default
     # runner (plug-flow cells, column inertia) is checked against the test cell's runner in
     # test/physics/test_intake_port.py; here it traps 4.9 % less than the test cell (2026-12-17).
     inp = dataclasses.replace(sim.default_inputs(), int_runner_cells=0,
-                              int_pipe_volume_m3=0.25 * np.pi * 0.047 ** 2 * 0.105,
+                              int_pipe_volume_m3=0.25 * np.pi * 0.047 ** 2 * 0.105, int_port_diameter_m=0.047,
                               exh_pipe_volume_m3=0.25 * np.pi * 0.040 ** 2 * 0.075,
                               rpm=op.rpm, p_int_pa=L.map_pa, p_exh_pa=L.pexh_pa,
                               intake_phase_deg=ip, exhaust_phase_deg=ep, intake_cam=op.intake_cam,
