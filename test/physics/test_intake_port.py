@@ -87,7 +87,7 @@ def test_runner_steady_through_flow_matches_cells_in_series(engine, sim, cells, 
     linearly from the port temperature at the valve to t_int at the far end (cell centres)."""
     t_in, t_wall = 298.15, 393.15
     T_cyl, T_valve, mdot, p_cyl, C = _steady_through_flow(sim, ht_mult, t_wall, cells=cells, far_wall=t_in)
-    d = engine.intake.port_diameter_m
+    d = engine.intake_runner_diameter_m   # the runner the engine file states (imaginary_pipes)
     a_cell = 4.0 * engine.intake_pipe_volume_m3 / d / cells
     cp = _air_cp(t_in, C)
     T = t_in
@@ -114,7 +114,7 @@ def test_runner_uniform_wall_tanks_in_series_limit(engine, sim):
     in docs/findings/intrinsic_error.md); and more cells approach the pipe's exp(-NTU)."""
     t_in, t_wall = 298.15, 393.15
     out = {n: _steady_through_flow(sim, 7.0, t_wall, cells=n, far_wall=t_wall) for n in (1, 8)}
-    d = engine.intake.port_diameter_m
+    d = engine.intake_runner_diameter_m   # the runner the engine file states (imaginary_pipes)
     area = 4.0 * engine.intake_pipe_volume_m3 / d
     for n, (_t_cyl, T_valve, mdot, _, C) in out.items():
         cp = _air_cp(t_in, C)
@@ -133,7 +133,7 @@ def test_steady_through_flow_matches_closed_form_effectiveness(engine, sim, ht_m
     T_cyl, T_valve, mdot, p_cyl, C = _steady_through_flow(sim, ht_mult, t_wall)
     # Colburn: Nu = 0.023 Re^0.8 Pr^(1/3), Pr = 0.7, mu = 1.716e-5 (T/273.15)^0.7 (the model's stated
     # property assumptions), gas properties at the inlet temperature
-    d = engine.intake.port_diameter_m
+    d = engine.intake_runner_diameter_m   # the runner the engine file states (imaginary_pipes)
     area_wall = 4.0 * engine.intake_pipe_volume_m3 / d          # lateral wall of the pipe
     cp = _air_cp(t_in, C)
     mu = 1.716e-5 * (t_in / 273.15) ** 0.7

@@ -103,7 +103,7 @@ def test_port_heat_against_the_intake_flow_trace(case6_mixed, sim, engine):
     assert b["m_int_valve_rev_kg"] < 0.02 * (r.m_air_kg + r.m_fuel_kg)
     inp_r = sim._resolve(inp)
     cp = float(cp_mass(inp_r.t_int_k, _fresh_y(inp_r), sim.gas(inp_r.fuel, inp_r.afr).C))
-    d = engine.intake.port_diameter_m
+    d = engine.intake_runner_diameter_m   # the runner the engine file states (imaginary_pipes)
     area = 4.0 * engine.intake_pipe_volume_m3 / d
     md = np.clip(r.mdot_int_kg_s, 0.0, None)
     mu = 1.716e-5 * (inp_r.t_int_k / 273.15) ** 0.7
