@@ -87,7 +87,7 @@ def test_runner_steady_through_flow_matches_cells_in_series(engine, sim, cells, 
     linearly from the port temperature at the valve to t_int at the far end (cell centres)."""
     t_in, t_wall = 298.15, 393.15
     T_cyl, T_valve, mdot, p_cyl, C = _steady_through_flow(sim, ht_mult, t_wall, cells=cells, far_wall=t_in)
-    d = engine.intake.port_diameter_m
+    d = engine.intake_runner_diameter_m   # the runner the engine file states (imaginary_pipes)
     a_cell = 4.0 * engine.intake_pipe_volume_m3 / d / cells
     cp = _air_cp(t_in, C)
     T = t_in
@@ -114,7 +114,7 @@ def test_runner_uniform_wall_tanks_in_series_limit(engine, sim):
     in docs/findings/intrinsic_error.md); and more cells approach the pipe's exp(-NTU)."""
     t_in, t_wall = 298.15, 393.15
     out = {n: _steady_through_flow(sim, 7.0, t_wall, cells=n, far_wall=t_wall) for n in (1, 8)}
-    d = engine.intake.port_diameter_m
+    d = engine.intake_runner_diameter_m   # the runner the engine file states (imaginary_pipes)
     area = 4.0 * engine.intake_pipe_volume_m3 / d
     for n, (_t_cyl, T_valve, mdot, _, C) in out.items():
         cp = _air_cp(t_in, C)
@@ -133,7 +133,7 @@ def test_steady_through_flow_matches_closed_form_effectiveness(engine, sim, ht_m
     T_cyl, T_valve, mdot, p_cyl, C = _steady_through_flow(sim, ht_mult, t_wall)
     # Colburn: Nu = 0.023 Re^0.8 Pr^(1/3), Pr = 0.7, mu = 1.716e-5 (T/273.15)^0.7 (the model's stated
     # property assumptions), gas properties at the inlet temperature
-    d = engine.intake.port_diameter_m
+    d = engine.intake_runner_diameter_m   # the runner the engine file states (imaginary_pipes)
     area_wall = 4.0 * engine.intake_pipe_volume_m3 / d          # lateral wall of the pipe
     cp = _air_cp(t_in, C)
     mu = 1.716e-5 * (t_in / 273.15) ** 0.7
@@ -297,8 +297,8 @@ def test_step_halving_with_overflow(sim, engine):
 
 def test_port_heating_matches_the_test_cell_runner(tmp_path, engine, sim):
     """Independent reference: the test cell's own 1-D runner (its pipe friction and
-    wall heat transfer, exact valve boundary), made uniform (0.42 m x 45 mm, the volume
-    of the engine file's runner-sized intake pipe, 0.67 L) with a plenum large enough to
+    wall heat transfer, exact valve boundary), made uniform (0.42 m x 45 mm, 0.67 L, the
+    core's pipe of the same size) with a plenum large enough to
     hold MAP, at case 6 (little backflow). Raising both runner walls from T_int to the
     393 K port temperature warms the charge at IVC by the same amount in both codes
     within a factor of two. Measured 2026-12-12: test cell +14.7 K, core +9.1 K (the
@@ -336,7 +336,7 @@ def test_port_heating_matches_the_test_cell_runner(tmp_path, engine, sim):
                                   t_int_k=t_int, intake_phase_deg=ip, exhaust_phase_deg=ep,
                                   intake_cam=op.intake_cam, exhaust_cam=op.exhaust_cam, afr=14.5,
                                   t_wall_int_port_k=tw, t_wall_int_runner_far_k=tw,   # a uniform wall, as here
-                                  int_pipe_volume_m3=0.25 * np.pi * 0.045 ** 2 * 0.42)
+                                  int_pipe_volume_m3=0.25 * np.pi * 0.045 ** 2 * 0.42, int_port_diameter_m=0.045)
         core = {k: sim.run(dataclasses.replace(inp, **m), tol=1e-7, max_cycles=80).t_ivc_k for k, m in models.items()}
         runs.append((float(np.mean(L.t_ivc_k)), core))
     d_tc = runs[1][0] - runs[0][0]
@@ -347,14 +347,18 @@ def test_port_heating_matches_the_test_cell_runner(tmp_path, engine, sim):
     assert 0.5 < ratio["runner"] < 1.4, ratio
 
 
-def test_runner_column_on_the_port_volume_rings_at_the_helmholtz_frequency(engine, sim):
+@pytest.mark.parametrize("runner_d_m", [None, 0.0386])
+def test_runner_column_on_the_port_volume_rings_at_the_helmholtz_frequency(engine, runner_d_m):
     """Column inertia: with both valves shut, a port (runner cell 0) pressure 2 kPa above the
     boundary's sets the runner column ringing on the port volume. Textbook Helmholtz
-    resonator: omega = c sqrt(A / (L V_port)), c = sqrt(gamma R T), A the port area, L = V/A
+    resonator: omega = c sqrt(A / (L V_port)), c = sqrt(gamma R T), A the runner's area, L = V/A
     the column length of a runner of the intake-pipe volume V, V_port = V/N. The pressure
     trace's period (zero crossings of p_0 - p_boundary) must match within 2 %, and the
-    oscillation decays (wall friction) without growing."""
+    oscillation decays (wall friction) without growing. runner_d_m: the engine file's
+    imaginary_pipes.intake_diameter_m (None: absent, the runner has the port's diameter)."""
     n = 6
+    engine = dataclasses.replace(engine, intake_pipe_diameter_m=runner_d_m)
+    sim = SingleCylinderSim(engine, step_deg=0.5)
     inp = sim._resolve(SimInputs(rpm=1500, p_int_pa=1.0e5, t_int_k=298.15, p_exh_pa=1.0e5, ht_mult_cyl=0.0,
                                  ht_mult_exh_pipe=0.0, ht_mult_int_pipe=0.0, injection="di",
                                  injection_start_deg=-300.0, injection_duration_deg=10.0,
@@ -376,7 +380,7 @@ def test_runner_column_on_the_port_volume_rings_at_the_helmholtz_frequency(engin
     R = R_mass(np.array([1.0, 0.0, 0.0]), g.C)      # DI: the runner holds air
     cp = _air_cp(298.15, g.C)
     c = np.sqrt(cp / (cp - R) * R * 298.15)
-    d = engine.intake.port_diameter_m
+    d = engine.intake.port_diameter_m if runner_d_m is None else runner_d_m
     area = 0.25 * np.pi * d * d
     v = engine.intake_pipe_volume_m3
     omega = c * np.sqrt(area / ((v / area) * (v / n)))

@@ -103,7 +103,7 @@ def test_port_heat_against_the_intake_flow_trace(case6_mixed, sim, engine):
     assert b["m_int_valve_rev_kg"] < 0.02 * (r.m_air_kg + r.m_fuel_kg)
     inp_r = sim._resolve(inp)
     cp = float(cp_mass(inp_r.t_int_k, _fresh_y(inp_r), sim.gas(inp_r.fuel, inp_r.afr).C))
-    d = engine.intake.port_diameter_m
+    d = engine.intake_runner_diameter_m   # the runner the engine file states (imaginary_pipes)
     area = 4.0 * engine.intake_pipe_volume_m3 / d
     md = np.clip(r.mdot_int_kg_s, 0.0, None)
     mu = 1.716e-5 * (inp_r.t_int_k / 273.15) ** 0.7
@@ -571,3 +571,27 @@ def test_thermocouple_downstream_of_the_valve_sees_the_gas_in_front_of_the_blowd
     assert np.all(seen[0][first] < r_probe.t_k[first] - 100.0)      # the probe: older, cooled gas
     assert np.mean(seen[1][first]) > np.mean(seen[0][first]) + 100.0   # at the valve: the blowdown
     assert 700.0 < r_probe.t_exh_tc_k < r_valve.t_exh_tc_k
+
+
+def test_engine_file_intake_runner_diameter_checked(tmp_path):
+    """imaginary_pipes.intake_diameter_m in an engine file: the cylinder-pressure method's
+    runner diameter (absent: the intake port's), used for the runner's column and wall; zero,
+    negative or non-numeric is refused naming the key."""
+    import yaml
+
+    from residual_estimator_ros.paths import config_dir
+
+    d = yaml.safe_load((config_dir() / "engines" / "gdi16_i4.yaml").read_text())
+    d["imaginary_pipes"].pop("intake_diameter_m", None)
+    p = tmp_path / "e.yaml"
+    p.write_text(yaml.safe_dump(d))
+    e = load_engine(p)
+    assert e.intake_pipe_diameter_m is None and e.intake_runner_diameter_m == e.intake.port_diameter_m
+    for val, ok in ((0.0386, True), (0.0, False), (-0.04, False), ("wide", False)):
+        d["imaginary_pipes"]["intake_diameter_m"] = val
+        p.write_text(yaml.safe_dump(d))
+        if ok:
+            assert load_engine(p).intake_runner_diameter_m == val
+        else:
+            with pytest.raises(ValueError, match="intake_diameter_m"):
+                load_engine(p)
