@@ -1,13 +1,21 @@
 """Mass, work and energy audit of the trapped charge: the estimator's core vs the test cell.
 
-Measurements behind docs/findings/intrinsic_error.md (section of 2026-12-17). Two sub-commands:
+Measurements behind docs/findings/intrinsic_error.md (sections of 2026-12-17 on). Three sub-commands:
 
     .venv/bin/python tools/charge_audit.py fit RECORD.npz [--boundary constant|int-trace|both-traces]
                                                  [--no-ht-fit] [--method port-pressure]
+                                                 [--site manifold|air-box] [--t-int-k K]
+                                                 [--cfg NAME=JSON ...]
     .venv/bin/python tools/charge_audit.py forward --engine gm42_l6 --case 10 --truth shared
                                                  [--dynamic-head-d-m 0.0373] [--cases-file FILE]
                                                  [--woschni-c1-by-period default|off|on|both]
                                                  [--core NAME=VALUE ...]
+    .venv/bin/python tools/charge_audit.py unfitted RECORD.npz [--site air-box] [--dp-int-kpa 0 5 10]
+
+``unfitted``: the core at constant boundaries P_int = MAP + dp, P_exh = measured (exhaust HT
+multiplier 1, no residual control) on a record: airflow over the metered, RGF, trapped and
+burned mass against the record's truth (how far the core's breathing is from the test cell's
+before any fit).
 
 ``fit``: the estimator on a perfect-sensor test-cell record (as ``rgf intrinsic --record-dir``
 writes them); prints one JSON line: error, trapped masses (core at its solution / truth), piston
@@ -36,6 +44,7 @@ import numpy as np
 
 from residual_estimator_ros.estimate import simadapter as sa
 from residual_estimator_ros.estimate.estimator import EstimatorConfig, ResidualEstimator, _Problem
+from residual_estimator_ros.estimate.studies import truth_intake_temperature_site
 from residual_estimator_ros.estimate.testcell_bridge import load_record, window_from_record
 from residual_estimator_ros.physics import gas
 from residual_estimator_ros.physics.engine_config import load_engine
@@ -52,8 +61,15 @@ def fit(args: argparse.Namespace) -> dict:
     """The estimator on a record; its final simulation against the record's truth."""
     rec = load_record(args.record)
     w, t = window_from_record(rec, cylinder=0)
+    if args.t_int_k is not None:     # the estimator told another intake temperature (a sensitivity)
+        w = dataclasses.replace(w, t_int_k=args.t_int_k)
     eng = load_engine(str(rec.engine))
-    kw = {"compute_sigma": False, "fit_exhaust_ht": not args.no_ht_fit, "method": args.method}
+    kw = {"compute_sigma": False, "fit_exhaust_ht": not args.no_ht_fit, "method": args.method,
+          "intake_temperature_site": args.site}
+    for kv in args.cfg:     # EstimatorConfig fields (JSON values), e.g. resid_mode="a", fallbacks=[]
+        name, val = kv.split("=", 1)
+        v = json.loads(val)
+        kw[name] = tuple(v) if isinstance(v, list) else v
     est = ResidualEstimator(eng, EstimatorConfig(**kw))
     last: dict = {}
     run, inputs = sa.SimAdapter.run, sa.SimAdapter.inputs
@@ -98,7 +114,33 @@ def fit(args: argparse.Namespace) -> dict:
             "backflow_area_scale": c.area_scale, "t_int_k": w.t_int_k,
             # the core's intake overflow beyond its runner into the upstream store (one cycle)
             "m_int_overflow_core_mg": 1e6 * res.balance.get("m_int_overflow_kg", float("nan")),
-            "airflow_core_mg": 1e6 * res.airflow_kg_s * 120.0 / w.rpm}
+            "airflow_core_mg": 1e6 * res.airflow_kg_s * 120.0 / w.rpm,
+            "t_ivc_core_k": res.t_ivc_k, "p_ivc_core_kpa": res.p_ivc_pa / 1e3,
+            "t_exh_tc_core_k": res.t_exh_tc_k, "t_exh_tc_measured_k": w.t_exh_tc_k,
+            "t_exh_valve_core_k": res.t_exh_valve_k, "resid_mode": str(c.resid_mode), "source_mg": 1e6 * c.source_kg,
+            "exhaust_temperature_mismatch_k": e.exhaust_temperature_mismatch_k,
+            "compression": _compression(res, th, w.mean_trace() + e.pegging_offset_pa, ivc, w.rpm)}
+
+
+def _compression(out, th_meas: np.ndarray, p_meas_pegged: np.ndarray, ivc: float, rpm: float) -> dict:
+    """Cylinder pressure of the fitted core against the record's pegged trace from IVC to
+    -30 deg (kPa), and the core's T and m there: where in compression the two part."""
+    th_c = (np.asarray(out.theta_deg) + 360.0) % 720.0 - 360.0
+    o = np.argsort(th_c, kind="stable")
+    rows = []
+    for a in (ivc - 20.0, ivc - 10.0, ivc, ivc + 5.0, ivc + 10.0, ivc + 30.0, ivc + 50.0, ivc + 70.0, -60.0, -30.0):
+        j = int(np.argmin(abs(th_c[o] - a)))
+        k = int(np.argmin(abs(th_meas - a)))
+        rows.append({"deg": float(a), "p_core_kpa": float(out.p_pa[o][j]) / 1e3,
+                     "p_meas_pegged_kpa": float(p_meas_pegged[k]) / 1e3,
+                     "t_core_k": float(out.t_k[o][j]),
+                     "m_core_mg": 1e6 * float(out.m_kg[o][j])})
+    md = np.asarray(out.mdot_int_kg_s)[o]
+    dt = np.gradient(th_c[o]) / (6.0 * rpm)
+    after = th_c[o] >= ivc
+    flowing = np.nonzero((np.abs(md) > 1e-6) & (th_c[o] < 0.0) & (th_c[o] > -300.0))[0]
+    return {"angles": rows, "int_valve_net_after_ivc_mg": 1e6 * float((md * dt)[after].sum()),
+            "int_valve_last_flow_deg": float(th_c[o][flowing].max()) if flowing.size else float("nan")}
 
 
 def _induction_audit(eng, inp, theta, p, t_k, m, m_burned_ivc, a_deg, ivc_deg, rpm, c_gas) -> dict:
@@ -143,7 +185,9 @@ def forward(args: argparse.Namespace) -> dict:
     th_tc = th_tc[o]
     tr = {k: np.asarray(v)[0][o] for k, v in run.traces.items()}
     eng = load_engine(args.engine)
-    est = ResidualEstimator(eng, EstimatorConfig(compute_sigma=False))
+    # the estimator is told where its truth measures the intake air (as rgf intrinsic does)
+    site = truth_intake_temperature_site(args.truth, None)
+    est = ResidualEstimator(eng, EstimatorConfig(compute_sigma=False, intake_temperature_site=site))
     prob = _Problem(est, w, {})
     c = sa.Controls(p_int_pa=w.map_pa, p_exh_pa=w.pexh_pa, resid_mode="none", ht_mult_exh_pipe=1.0, peg_pa=0.0)
     inp = est.adapter.inputs(w, {}, c, prob.afr, prob.burn_in, prob.cr)
@@ -162,6 +206,7 @@ def forward(args: argparse.Namespace) -> dict:
                                     woschni_c1_by_period=by_period)
         runs[{None: "default", False: "off", True: "on"}[by_period]] = _core_vs_cell(eng, est, w, rec, inp_r, th_tc, tr)
     head = {"engine": args.engine, "case": args.case, "truth": args.truth, "dynamic_head_d_m": args.dynamic_head_d_m,
+            "intake_temperature_site": str(site),
             "rgf_true_cyl1": float(rec.arrays["rgf_true_per_cyl"][0, 0])}
     if len(runs) == 1:
         return {**head, **next(iter(runs.values()))}
@@ -195,7 +240,28 @@ def _core_vs_cell(eng, est, w, rec, inp, th_tc: np.ndarray, tr: dict) -> dict:
             "states": _states(ev, ivc, th_tc, tr, th_c[oc], tc),
             "intake_backflow": _intake_backflow(ev, ivc, th_tc, tr, th_c[oc], r.mdot_int_kg_s[oc], r.t_k[oc],
                                                 r.burned_fraction[oc], r.m_kg[oc], w.rpm),
-            "nvo_recompression": _recompression_audit(eng, inp, ev, th_tc, tr, th_c[oc], tc, w.rpm, c_gas)}
+            "nvo_recompression": _recompression_audit(eng, inp, ev, th_tc, tr, th_c[oc], tc, w.rpm, c_gas),
+            "exhaust": _exhaust_side(w, th_tc, tr, r, th_c[oc], oc)}
+
+
+def _exhaust_side(w, th_tc: np.ndarray, tr: dict, r, th_c: np.ndarray, oc: np.ndarray) -> dict:
+    """Exhaust side, test cell / core: the gas leaving through the exhaust valve (mass and
+    mass-weighted temperature over the cycle, the cylinder's temperature where the valve flow
+    is outwards), the gas pushed back into the cylinder, and the thermocouple reading (the
+    record's against the core's at its exhaust HT multiplier)."""
+    out: dict = {"t_tc_k": [float(w.t_exh_tc_k), float(r.t_exh_tc_k)], "order": "test cell, core"}
+    for name, th, md, tk in (("test_cell", th_tc, np.asarray(tr["mdot_exh_kg_s"]), np.asarray(tr["t_k"])),
+                             ("core", th_c, r.mdot_exh_kg_s[oc], r.t_k[oc])):
+        dt = np.gradient(th) / (6.0 * w.rpm)
+        outw = np.clip(-md, 0.0, None) * dt
+        back = np.clip(md, 0.0, None) * dt
+        out[name] = {"out_mg": 1e6 * float(outw.sum()), "back_mg": 1e6 * float(back.sum()),
+                     "out_t_k": float((outw * tk).sum() / max(outw.sum(), 1e-30))}
+    if "t_exh_tc_gas_k" in tr:
+        out["test_cell"]["tc_gas_mean_k"] = float(np.mean(tr["t_exh_tc_gas_k"]))
+    out["core"]["t_exh_valve_k"] = float(r.t_exh_valve_k)
+    out["core"]["t_exh_gas_k"] = float(r.t_exh_gas_k)
+    return out
 
 
 def _recompression_audit(eng, inp, ev, th_tc, tr, th_c, tc, rpm, c_gas) -> dict | None:
@@ -284,6 +350,29 @@ def _states(ev: dict, ivc: float, th_tc: np.ndarray, tr: dict, th_c: np.ndarray,
     return out
 
 
+def unfitted(args: argparse.Namespace) -> dict:
+    """The core, unfitted, at constant boundaries (P_int = MAP + dp, P_exh = measured, exhaust HT
+    multiplier 1, no residual control) on a record, against the record's truth."""
+    rec = load_record(args.record)
+    w, t = window_from_record(rec, cylinder=0)
+    est = ResidualEstimator(load_engine(str(rec.engine)),
+                            EstimatorConfig(compute_sigma=False, intake_temperature_site=args.site))
+    prob = _Problem(est, w, {})
+    a = rec.arrays
+    out: dict = {"engine": str(rec.engine), "case": str(rec.case), "site": args.site, "rgf_true": t.rgf,
+                 "m_trap_true_mg": 1e6 * a["m_trap_kg"].mean(), "m_resid_true_mg": 1e6 * a["m_resid_kg"].mean(),
+                 "t_exh_tc_measured_k": w.t_exh_tc_k, "runs": []}
+    for dp in args.dp_int_kpa:
+        c = sa.Controls(p_int_pa=w.map_pa + 1e3 * dp, p_exh_pa=w.pexh_pa, resid_mode="none",
+                        ht_mult_exh_pipe=1.0, peg_pa=0.0)
+        r = est.adapter.sim.run(est.adapter.inputs(w, {}, c, prob.afr, prob.burn_in, prob.cr))
+        out["runs"].append({"p_int_minus_map_kpa": dp,
+                            "airflow_core_over_measured": r.airflow_kg_s / w.airflow_cyl_kg_s,
+                            "rgf_core": r.m_burned_ivc_kg / r.m_trap_ivc_kg, "m_trap_core_mg": 1e6 * r.m_trap_ivc_kg,
+                            "m_burned_core_mg": 1e6 * r.m_burned_ivc_kg, "t_exh_tc_core_k": r.t_exh_tc_k})
+    return out
+
+
 def main(argv: list[str]) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     sub = ap.add_subparsers(dest="cmd", required=True)
@@ -292,6 +381,11 @@ def main(argv: list[str]) -> int:
     f.add_argument("--boundary", choices=("constant", "int-trace", "both-traces"), default="constant")
     f.add_argument("--no-ht-fit", action="store_true")
     f.add_argument("--method", default="cylinder-pressure")
+    f.add_argument("--site", choices=("manifold", "air-box"), default="manifold",
+                   help="where the record's truth measures T_int (air-box for the shared truth)")
+    f.add_argument("--t-int-k", type=float, default=None, help="intake temperature given to the estimator, K")
+    f.add_argument("--cfg", action="append", default=[], metavar="NAME=JSON",
+                   help='override an EstimatorConfig field, e.g. resid_mode=\'"a"\' or fallbacks=[]')
     g = sub.add_parser("forward")
     g.add_argument("--engine", default="gm42_l6")
     g.add_argument("--case", required=True)
@@ -303,8 +397,13 @@ def main(argv: list[str]) -> int:
                         "valves' state, both = the core run with each on the same test-cell run")
     g.add_argument("--core", action="append", default=[], metavar="NAME=VALUE",
                    help="override a SimInputs field of the core (number), e.g. t_wall_int_runner_far_k=320")
+    u = sub.add_parser("unfitted")
+    u.add_argument("record")
+    u.add_argument("--site", choices=("manifold", "air-box"), default="manifold")
+    u.add_argument("--dp-int-kpa", type=float, nargs="+", default=[0.0, 5.0, 10.0])
     args = ap.parse_args(argv)
-    print(json.dumps(fit(args) if args.cmd == "fit" else forward(args), default=float))
+    cmd = {"fit": fit, "forward": forward, "unfitted": unfitted}[args.cmd]
+    print(json.dumps(cmd(args), default=float))
     return 0
 
 
