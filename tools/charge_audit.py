@@ -2,7 +2,8 @@
 
 Measurements behind docs/findings/intrinsic_error.md (section of 2026-12-17). Two sub-commands:
 
-    .venv/bin/python tools/charge_audit.py fit RECORD.npz [--boundary constant|int-trace|both-traces]
+    .venv/bin/python tools/charge_audit.py fit RECORD.npz --truth shared|independent
+                                                 [--boundary constant|int-trace|both-traces]
                                                  [--no-ht-fit] [--method port-pressure]
     .venv/bin/python tools/charge_audit.py forward --engine gm42_l6 --case 10 --truth shared
                                                  [--dynamic-head-d-m 0.0373] [--cases-file FILE]
@@ -10,10 +11,12 @@ Measurements behind docs/findings/intrinsic_error.md (section of 2026-12-17). Tw
                                                  [--core NAME=VALUE ...]
 
 ``fit``: the estimator on a perfect-sensor test-cell record (as ``rgf intrinsic --record-dir``
-writes them); prints one JSON line: error, trapped masses (core at its solution / truth), piston
-work from gas-exchange TDC to IVC (core trace / the record's true-pegged trace), fitted P_int -
-MAP, pegging offset, exhaust HT multiplier, backflow area scale. ``--boundary`` imposes the
-record's port-pressure traces (re-centred on the fitted means) as the core's boundaries.
+writes them; ``--truth`` names the record's truth, so that the estimator is told where it measured
+the intake air temperature, as ``rgf intrinsic`` tells it); prints one JSON line: error, trapped
+masses (core at its solution / truth), piston work from gas-exchange TDC to IVC (core trace / the
+record's true-pegged trace), fitted P_int - MAP, pegging offset, exhaust HT multiplier, backflow
+area scale. ``--boundary`` imposes the record's port-pressure traces (re-centred on the fitted
+means) as the core's boundaries.
 
 ``forward``: runs the test cell at the case (minutes), then the core, unfitted, at the measured
 means with cylinder 1's own port-pressure traces as boundaries (``--dynamic-head-d-m``: plus
@@ -36,6 +39,7 @@ import numpy as np
 
 from residual_estimator_ros.estimate import simadapter as sa
 from residual_estimator_ros.estimate.estimator import EstimatorConfig, ResidualEstimator, _Problem
+from residual_estimator_ros.estimate.studies import truth_intake_temperature_site
 from residual_estimator_ros.estimate.testcell_bridge import load_record, window_from_record
 from residual_estimator_ros.physics import gas
 from residual_estimator_ros.physics.engine_config import load_engine
@@ -53,7 +57,9 @@ def fit(args: argparse.Namespace) -> dict:
     rec = load_record(args.record)
     w, t = window_from_record(rec, cylinder=0)
     eng = load_engine(str(rec.engine))
-    kw = {"compute_sigma": False, "fit_exhaust_ht": not args.no_ht_fit, "method": args.method}
+    kw = {"compute_sigma": False, "fit_exhaust_ht": not args.no_ht_fit, "method": args.method,
+          # where the record's truth measured T_int, as rgf intrinsic tells the estimator
+          "intake_temperature_site": truth_intake_temperature_site(args.truth, None)}
     est = ResidualEstimator(eng, EstimatorConfig(**kw))
     last: dict = {}
     run, inputs = sa.SimAdapter.run, sa.SimAdapter.inputs
@@ -143,7 +149,8 @@ def forward(args: argparse.Namespace) -> dict:
     th_tc = th_tc[o]
     tr = {k: np.asarray(v)[0][o] for k, v in run.traces.items()}
     eng = load_engine(args.engine)
-    est = ResidualEstimator(eng, EstimatorConfig(compute_sigma=False))
+    est = ResidualEstimator(eng, EstimatorConfig(
+        compute_sigma=False, intake_temperature_site=truth_intake_temperature_site(args.truth, None)))
     prob = _Problem(est, w, {})
     c = sa.Controls(p_int_pa=w.map_pa, p_exh_pa=w.pexh_pa, resid_mode="none", ht_mult_exh_pipe=1.0, peg_pa=0.0)
     inp = est.adapter.inputs(w, {}, c, prob.afr, prob.burn_in, prob.cr)
@@ -292,6 +299,8 @@ def main(argv: list[str]) -> int:
     f.add_argument("--boundary", choices=("constant", "int-trace", "both-traces"), default="constant")
     f.add_argument("--no-ht-fit", action="store_true")
     f.add_argument("--method", default="cylinder-pressure")
+    f.add_argument("--truth", choices=("independent", "shared"), required=True,
+                   help="the record's truth: where it measured the intake air temperature (the estimator is told)")
     g = sub.add_parser("forward")
     g.add_argument("--engine", default="gm42_l6")
     g.add_argument("--case", required=True)
