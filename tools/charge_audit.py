@@ -2,7 +2,8 @@
 
 Measurements behind docs/findings/intrinsic_error.md (sections of 2026-12-17 on). Three sub-commands:
 
-    .venv/bin/python tools/charge_audit.py fit RECORD.npz [--boundary constant|int-trace|both-traces]
+    .venv/bin/python tools/charge_audit.py fit RECORD.npz --truth shared|independent
+                                                 [--boundary constant|int-trace|both-traces]
                                                  [--no-ht-fit] [--method port-pressure]
                                                  [--site manifold|air-box] [--t-int-k K]
                                                  [--cfg NAME=JSON ...]
@@ -18,10 +19,12 @@ burned mass against the record's truth (how far the core's breathing is from the
 before any fit).
 
 ``fit``: the estimator on a perfect-sensor test-cell record (as ``rgf intrinsic --record-dir``
-writes them); prints one JSON line: error, trapped masses (core at its solution / truth), piston
-work from gas-exchange TDC to IVC (core trace / the record's true-pegged trace), fitted P_int -
-MAP, pegging offset, exhaust HT multiplier, backflow area scale. ``--boundary`` imposes the
-record's port-pressure traces (re-centred on the fitted means) as the core's boundaries.
+writes them; ``--truth`` names the record's truth, so that the estimator is told where it measured
+the intake air temperature, as ``rgf intrinsic`` tells it); prints one JSON line: error, trapped
+masses (core at its solution / truth), piston work from gas-exchange TDC to IVC (core trace / the
+record's true-pegged trace), fitted P_int - MAP, pegging offset, exhaust HT multiplier, backflow
+area scale. ``--boundary`` imposes the record's port-pressure traces (re-centred on the fitted
+means) as the core's boundaries.
 
 ``forward``: runs the test cell at the case (minutes), then the core, unfitted, at the measured
 means with cylinder 1's own port-pressure traces as boundaries (``--dynamic-head-d-m``: plus
@@ -57,6 +60,15 @@ def _work(theta: np.ndarray, p: np.ndarray, v: np.ndarray, a: float, b: float) -
     return float(np.trapezoid(p[s], v[s]))
 
 
+def _site(args: argparse.Namespace) -> str:
+    """Where the estimator is told T_int was measured: --site, else the --truth's site."""
+    if args.site is not None:
+        return args.site
+    if args.truth is None:
+        raise SystemExit("charge_audit fit: give --truth independent|shared (or --site)")
+    return truth_intake_temperature_site(args.truth, None)
+
+
 def fit(args: argparse.Namespace) -> dict:
     """The estimator on a record; its final simulation against the record's truth."""
     rec = load_record(args.record)
@@ -65,7 +77,8 @@ def fit(args: argparse.Namespace) -> dict:
         w = dataclasses.replace(w, t_int_k=args.t_int_k)
     eng = load_engine(str(rec.engine))
     kw = {"compute_sigma": False, "fit_exhaust_ht": not args.no_ht_fit, "method": args.method,
-          "intake_temperature_site": args.site}
+          # where the record's truth measured T_int, as rgf intrinsic tells the estimator
+          "intake_temperature_site": _site(args)}
     for kv in args.cfg:     # EstimatorConfig fields (JSON values), e.g. resid_mode="a", fallbacks=[]
         name, val = kv.split("=", 1)
         v = json.loads(val)
@@ -381,8 +394,10 @@ def main(argv: list[str]) -> int:
     f.add_argument("--boundary", choices=("constant", "int-trace", "both-traces"), default="constant")
     f.add_argument("--no-ht-fit", action="store_true")
     f.add_argument("--method", default="cylinder-pressure")
-    f.add_argument("--site", choices=("manifold", "air-box"), default="manifold",
-                   help="where the record's truth measures T_int (air-box for the shared truth)")
+    f.add_argument("--truth", choices=("independent", "shared"), default=None,
+                   help="the record's truth: where it measured the intake air temperature (the estimator is told)")
+    f.add_argument("--site", choices=("manifold", "air-box"), default=None,
+                   help="override: where the estimator is told T_int was measured (default: the --truth's site)")
     f.add_argument("--t-int-k", type=float, default=None, help="intake temperature given to the estimator, K")
     f.add_argument("--cfg", action="append", default=[], metavar="NAME=JSON",
                    help='override an EstimatorConfig field, e.g. resid_mode=\'"a"\' or fallbacks=[]')
