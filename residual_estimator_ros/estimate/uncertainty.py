@@ -191,9 +191,9 @@ def apply_perturbation(window, model: dict[str, float], name: str, delta: float)
 # (docs/results/intrinsic_gm42_l6.json; 0.0102 with the mixed intake pipe, 0.0057 with the
 # intake runner of 2026-12-17, 0.0054 with its wall at 320 K at the plenum end and the store at the
 # manifold temperature, 2026-12-18, docs/results/s8_intake/; 0.0060 with the NVO cases on their own
-# intake lobe, the same day; config/engines/gm42_l6.yaml states the same). The held-out sets check
-# it (coverage), never set it.
-MODEL_STRUCTURE_SIGMA_RGF = 0.0060
+# intake lobe, the same day; 0.0054 with the session-9 estimator and the GM runner's geometry;
+# config/engines/gm42_l6.yaml states the same). The held-out sets check it (coverage), never set it.
+MODEL_STRUCTURE_SIGMA_RGF = 0.0054
 MODEL_STRUCTURE = "model_structure"   # its key in Estimate.rgf_sigma_contributions
 
 
