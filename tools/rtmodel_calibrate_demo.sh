@@ -56,8 +56,13 @@ fi
 FIT=$(ls $M/gm42_l6_tc_fit*.jsonl)
 # shellcheck disable=SC2086
 TEST="$M/gm42_l6_tc_test.jsonl $M/gm42_l6_tc_test_b.jsonl"
+# NO_TEST=1: fit without reading any test file (no --test, no report on them; the tables and the id are the
+# same, the provenance then has no test_stats): for a helper choosing on validation before the test is read
+if [ "${NO_TEST:-0}" = 1 ]; then TEST_ARGS=""; else TEST_ARGS="--test $TEST"; fi
 # shellcheck disable=SC2086
 $R fit --data $FIT --grid $G --smooth auto --form flow --validation $M/gm42_l6_tc_validation_b.jsonl \
-  --speed-bandwidth auto --correction auto --test $TEST --out "$OUT"
-# shellcheck disable=SC2086
-$R report --calibration "$OUT" --heldout $TEST --store --plot "${OUT%.json}_accuracy.png"
+  --speed-bandwidth auto --correction auto $TEST_ARGS --out "$OUT"
+if [ "${NO_TEST:-0}" != 1 ]; then
+  # shellcheck disable=SC2086
+  $R report --calibration "$OUT" --heldout $TEST --store --plot "${OUT%.json}_accuracy.png"
+fi
