@@ -9,13 +9,16 @@
 # Sets (random points of the running-domain box config/calibration/grids/gm42_l6_domain.yaml, each
 # with its own seed; a rerun skips every point already in a file):
 #   fit          gm42_l6_tc_fit*.jsonl: random in the box (seeds 1303, 1305, 1306, 1307, 1308, 1310), the
-#                demo-region box (seed 1404) and the dense large-overlap design (seed 1502,
-#                grids/gm42_l6_high_overlap.yaml)
+#                demo-region box (seed 1404), the dense large-overlap design (seed 1502,
+#                grids/gm42_l6_high_overlap.yaml) and the low-speed high-MAP design (seed 1804,
+#                grids/gm42_l6_low_speed_high_map.yaml, session 9c)
 #   validation   gm42_l6_tc_validation_b.jsonl (seed 1501): every choice (term set, ridge, cutoff, speed
 #                bandwidth of the local fit, correction table, domain rule, output limit: none or the
 #                cutoff; MAP floor everywhere or only where the model reads above 0.3);
 #                gm42_l6_tc_validation.jsonl
-#                (seed 1202, the earlier validation set): a second validation figure, reported
+#                (seed 1202, the earlier validation set): a second validation figure, reported;
+#                gm42_l6_tc_validation_c.jsonl (seed 1805, grids/gm42_l6_low_speed_high_map.yaml, session 9c):
+#                a third figure for the decision (not given to the fit)
 #   test         gm42_l6_tc_test.jsonl (seed 1101), gm42_l6_tc_test_b.jsonl (seed 1109): only reported;
 #                gm42_l6_tc_test_c.jsonl (seed 1111, drawn after the session-7 choice),
 #                gm42_l6_tc_test_d.jsonl (seed 1601, session 8, drawn over the box before the output-limit
@@ -35,11 +38,13 @@ G=config/calibration/grids/gm42_l6_domain.yaml
 D=config/calibration/grids/gm42_l6_demo_region.yaml
 H=config/calibration/grids/gm42_l6_high_overlap.yaml
 L=config/calibration/grids/gm42_l6_late_exhaust.yaml
+S=config/calibration/grids/gm42_l6_low_speed_high_map.yaml
 OUT=${OUT:-config/calibration/gm42_l6_demo.json}
 if [ "${MAP:-0}" = 1 ]; then
   W="--source testcell --backend ${BACKEND:-process} --workers ${WORKERS:-1}"
   $R map --grid $G $W --heldout "${N_VAL_B:-250}" --seed 1501 --out $M/gm42_l6_tc_validation_b.jsonl
   $R map --grid $G $W --heldout "${N_VAL:-120}" --seed 1202 --out $M/gm42_l6_tc_validation.jsonl
+  $R map --grid $S $W --heldout "${N_VAL_C:-70}" --seed 1805 --out $M/gm42_l6_tc_validation_c.jsonl
   $R map --grid $G $W --heldout "${N_TEST:-40}" --seed 1101 --out $M/gm42_l6_tc_test.jsonl
   $R map --grid $G $W --heldout "${N_TEST_B:-120}" --seed 1109 --out $M/gm42_l6_tc_test_b.jsonl
   $R map --grid $G $W --heldout "${N_TEST_C:-120}" --seed 1111 --out $M/gm42_l6_tc_test_c.jsonl
@@ -51,6 +56,7 @@ if [ "${MAP:-0}" = 1 ]; then
   $R map --grid $G $W --heldout "${N_FIT_E:-400}" --seed 1308 --out $M/gm42_l6_tc_fit_e.jsonl
   $R map --grid $G $W --heldout "${N_FIT_F:-1000}" --seed 1310 --out $M/gm42_l6_tc_fit_f.jsonl
   $R map --grid $H $W --heldout "${N_FIT_G:-300}" --seed 1502 --out $M/gm42_l6_tc_fit_g_high_overlap.jsonl
+  $R map --grid $S $W --heldout "${N_FIT_I:-200}" --seed 1804 --out $M/gm42_l6_tc_fit_i_low_speed_high_map.jsonl
   $R map --grid $L $W --heldout "${N_FIT_H:-219}" --seed 1703 --out $M/next/gm42_l6_tc_fit_h_late_exhaust.jsonl
 fi
 FIT=$(ls $M/gm42_l6_tc_fit*.jsonl)

@@ -14,7 +14,7 @@ the loss (flagged points counted as 1.5 % RGF), coverage, in-range rms and worst
 and the in-range rms / mean for MAP >= 0.85 bar. Rows: `shipped` (the shipped choices), `a012` (the
 correction's offsets on A0, A1 and A2), `a012s3` (the same, smoothing 3), `rpm17` (the correction grid
 at 125 rpm instead of 250), `a012rpm17`, `s03` / `s01` (the shipped grid with neighbour smoothing 0.3 / 0.1),
-`a012s03`.
+`a012s03`, `a012s01` (the session-9b candidate's correction, 9 x 13 x 15 on A0+A1+A2, smoothing 0.1).
 
 `--full-fit OUT.json` runs `rgf rtmodel fit` exactly as `tools/rtmodel_calibrate_demo.sh` does (every choice
 on seed 1501; no test file is given or read) with the correction candidates extended by EXTRA_CORRECTIONS:
@@ -58,6 +58,7 @@ ROWS = {
     "s03": dataclasses.replace(SHIPPED_CORRECTION, smooth=0.3),
     "s01": dataclasses.replace(SHIPPED_CORRECTION, smooth=0.1),
     "a012s03": dataclasses.replace(SHIPPED_CORRECTION, coefficients=(0, 1, 2), smooth=0.3),
+    "a012s01": dataclasses.replace(SHIPPED_CORRECTION, coefficients=(0, 1, 2), smooth=0.1),
 }
 
 
