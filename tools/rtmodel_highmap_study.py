@@ -4,6 +4,7 @@ the two validation sets (docs/rtmodel.md, "Session 9b: high MAP"). No test set i
 
     python tools/rtmodel_highmap_study.py ROW [ROW ...] [--save-dir DIR] [--json OUT.json]
     python tools/rtmodel_highmap_study.py --full-fit OUT.json   # the candidate calibration, whole search
+    python tools/rtmodel_highmap_study.py --full-fit OUT.json --report-test   # the same, test files reported
     python tools/rtmodel_highmap_study.py --pulse-screen        # the smoothed-cusp basis, function only
     python tools/rtmodel_highmap_study.py --pocket              # the demo's neighbourhood by MAP, per design
 
@@ -47,6 +48,7 @@ from residual_estimator_ros.rtmodel.smooth import SPECS, LocalSpeed, axis, fit_s
 MAPS = config_dir() / "calibration" / "maps"
 VALIDATION = {"1501": MAPS / "gm42_l6_tc_validation_b.jsonl", "1202": MAPS / "gm42_l6_tc_validation.jsonl"}
 CUT = 0.5
+REPORTED_TEST = ("gm42_l6_tc_test.jsonl", "gm42_l6_tc_test_b.jsonl")  # the calibration script's --test files
 BANDWIDTH_RPM = 150.0
 SHIPPED_CORRECTION = CorrectionSpec(9, 13, 15, smooth=1.0, coefficients=(0, 1))
 ROWS = {
@@ -67,8 +69,10 @@ EXTRA_CORRECTIONS = tuple(CorrectionSpec(*n, smooth=sm, coefficients=c) for c in
                           for n in _FINE_GRIDS for sm in (0.1, 0.3, 1.0, 3.0, 10.0))
 
 
-def full_fit(out: str) -> int:
-    """The shipped search of tools/rtmodel_calibrate_demo.sh with the extended correction candidates."""
+def full_fit(out: str, report_test: bool = False) -> int:
+    """The shipped search of tools/rtmodel_calibrate_demo.sh with the extended correction candidates
+    (``report_test``: pass the script's two test files as ``--test``, only reported in the provenance, for
+    a file to ship after the choice; the tables and the id are the same)."""
     from residual_estimator_ros import cli as top_cli
     from residual_estimator_ros.rtmodel import correction as correction_mod
 
@@ -78,7 +82,8 @@ def full_fit(out: str) -> int:
     return top_cli.main(["rtmodel", "fit", "--data", *fit, "--grid",
                          str(config_dir() / "calibration" / "grids" / "gm42_l6_domain.yaml"), "--smooth", "auto",
                          "--form", "flow", "--validation", str(VALIDATION["1501"]), "--speed-bandwidth", "auto",
-                         "--correction", "auto", "--out", out])
+                         "--correction", "auto", "--out", out]
+                        + (["--test", *(str(MAPS / f) for f in REPORTED_TEST)] if report_test else []))
 
 
 def pulse_screen(gear, axes, data, vals, dp0s_pa=(0.0, 3e3, 6e3, 10e3, 15e3)) -> None:
@@ -193,13 +198,15 @@ def main() -> int:
     ap.add_argument("--pocket", action="store_true", help="the demo's neighbourhood by MAP, per design")
     ap.add_argument("--pulse-screen", action="store_true", help="screen the smoothed-cusp pressure basis")
     ap.add_argument("--full-fit", default=None, metavar="OUT.json", help="the candidate calibration (whole search)")
+    ap.add_argument("--report-test", action="store_true",
+                    help="--full-fit: record the script's test files in the provenance (only after the choice)")
     ap.add_argument("--save-dir", default=None, help="write each row's calibration as DIR/ROW.json")
     ap.add_argument("--json", default=None, help="write the rows' figures to this file")
     a = ap.parse_args()
     if set(a.rows) - set(ROWS):
         ap.error(f"unknown rows {sorted(set(a.rows) - set(ROWS))}; choose from {sorted(ROWS)}")
     if a.full_fit:
-        return full_fit(a.full_fit)
+        return full_fit(a.full_fit, a.report_test)
     _grid, gear, axes, data, vals = setup()
     if a.pocket:
         pocket(gear, axes, data)
