@@ -69,21 +69,35 @@ EXTRA_CORRECTIONS = tuple(CorrectionSpec(*n, smooth=sm, coefficients=c) for c in
                           for n in _FINE_GRIDS for sm in (0.1, 0.3, 1.0, 3.0, 10.0))
 
 
-def full_fit(out: str, report_test: bool = False) -> int:
+def full_fit(out: str, report_test: bool = False, fixed_smooth: bool = False, extended: bool = True) -> int:
     """The shipped search of tools/rtmodel_calibrate_demo.sh with the extended correction candidates
     (``report_test``: pass the script's two test files as ``--test``, only reported in the provenance, for
-    a file to ship after the choice; the tables and the id are the same)."""
+    a file to ship after the choice; the tables and the id are the same). ``fixed_smooth``: the smooth stage
+    at the shipped choices (`split_quad`, fitted RGF <= 0.5, 150-rpm kernel; the three ridges still ranked)
+    instead of the 252 candidates, session 9c's time budget. ``extended`` False: the shipped correction
+    candidates (`correction.CANDIDATES`) unchanged."""
     from residual_estimator_ros import cli as top_cli
     from residual_estimator_ros.rtmodel import correction as correction_mod
 
-    base = [c for c in correction_mod.CANDIDATES if c is None or c.coefficients == (0,)]
-    correction_mod.CANDIDATES = tuple(base) + EXTRA_CORRECTIONS
-    fit = [str(p) for p in sorted(MAPS.glob("gm42_l6_tc_fit*.jsonl"))]
+    if extended:
+        base = [c for c in correction_mod.CANDIDATES if c is None or c.coefficients == (0,)]
+        correction_mod.CANDIDATES = tuple(base) + EXTRA_CORRECTIONS
+    fit = [_rel(p) for p in sorted(MAPS.glob("gm42_l6_tc_fit*.jsonl"))]
+    smooth = (["--smooth", "split_quad", "--max-rgf", str(CUT), "--speed-bandwidth", str(BANDWIDTH_RPM)]
+              if fixed_smooth else ["--smooth", "auto", "--speed-bandwidth", "auto"])
     return top_cli.main(["rtmodel", "fit", "--data", *fit, "--grid",
-                         str(config_dir() / "calibration" / "grids" / "gm42_l6_domain.yaml"), "--smooth", "auto",
-                         "--form", "flow", "--validation", str(VALIDATION["1501"]), "--speed-bandwidth", "auto",
+                         _rel(config_dir() / "calibration" / "grids" / "gm42_l6_domain.yaml"), *smooth,
+                         "--form", "flow", "--validation", _rel(VALIDATION["1501"]),
                          "--correction", "auto", "--out", out]
-                        + (["--test", *(str(MAPS / f) for f in REPORTED_TEST)] if report_test else []))
+                        + (["--test", *(_rel(MAPS / f) for f in REPORTED_TEST)] if report_test else []))
+
+
+def _rel(path: Path) -> str:
+    """A path relative to the working directory when under it (the provenance records the paths as given)."""
+    try:
+        return str(Path(path).resolve().relative_to(Path.cwd().resolve()))
+    except ValueError:
+        return str(path)
 
 
 def pulse_screen(gear, axes, data, vals, dp0s_pa=(0.0, 3e3, 6e3, 10e3, 15e3)) -> None:
@@ -200,13 +214,17 @@ def main() -> int:
     ap.add_argument("--full-fit", default=None, metavar="OUT.json", help="the candidate calibration (whole search)")
     ap.add_argument("--report-test", action="store_true",
                     help="--full-fit: record the script's test files in the provenance (only after the choice)")
+    ap.add_argument("--fixed-smooth", action="store_true",
+                    help="--full-fit: the smooth stage at the shipped choices (split_quad, cutoff 0.5, 150 rpm)")
+    ap.add_argument("--shipped-corrections", action="store_true",
+                    help="--full-fit: the shipped correction candidates instead of the extended list")
     ap.add_argument("--save-dir", default=None, help="write each row's calibration as DIR/ROW.json")
     ap.add_argument("--json", default=None, help="write the rows' figures to this file")
     a = ap.parse_args()
     if set(a.rows) - set(ROWS):
         ap.error(f"unknown rows {sorted(set(a.rows) - set(ROWS))}; choose from {sorted(ROWS)}")
     if a.full_fit:
-        return full_fit(a.full_fit, a.report_test)
+        return full_fit(a.full_fit, a.report_test, a.fixed_smooth, not a.shipped_corrections)
     _grid, gear, axes, data, vals = setup()
     if a.pocket:
         pocket(gear, axes, data)
