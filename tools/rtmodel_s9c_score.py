@@ -91,6 +91,21 @@ def wins(base: dict, cand: dict) -> tuple[bool, list[str]]:
     return not why, why
 
 
+def list_points(m: RtModel, d) -> list[str]:
+    """Validation-c points in the neighbourhood or at 1200-1500 rpm above 0.9 bar, by MAP: inputs, truth, error."""
+    ev = evaluate_on(m, d)
+    pk = in_pocket(d)
+    sel = pk | ((d.p_int_pa > 0.9e5) & (d.rpm > 1200) & (d.rpm < 1500))
+    lines = []
+    for i in np.argsort(d.p_int_pa):
+        if sel[i]:
+            lines.append(f"  {d.rpm[i]:6.0f} rpm {d.intake_phase_deg[i]:5.1f}/{d.exhaust_phase_deg[i]:5.1f} deg "
+                         f"MAP {d.p_int_pa[i] / 1e5:.3f} P_exh {d.p_exh_pa[i] / 1e5:.3f} true {100 * d.rgf[i]:5.2f} "
+                         f"err {100 * ev['err'][i]:+.2f} {'in range' if ev['ok'][i] else 'flagged'}"
+                         f"{' (neighbourhood)' if pk[i] else ''}")
+    return lines
+
+
 def _line(name: str, s: dict) -> str:
     r = s["in_range"]
     txt = "" if r["n"] == 0 else f" rms {r['rms']:.3f} bias {r['bias']:+.2f} worst {r['worst']:+.2f}"
@@ -101,8 +116,14 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("calibrations", nargs="+", help="the shipped calibration first, then the candidates")
     ap.add_argument("--json", default=None)
+    ap.add_argument("--list", action="store_true", help="list validation-c points near the neighbourhood")
     a = ap.parse_args()
     sets = {k: _load_data([str(p)], positive_work=True)[1] for k, p in SETS.items()}
+    if a.list:
+        for c in a.calibrations:
+            m = RtModel.load(c)
+            print(f"== {m.calibration_id}\n" + "\n".join(list_points(m, sets["c"])))
+        return 0
     res = [score(c, sets) for c in a.calibrations]
     for r in res:
         print(f"== {r['calibration']} ({r['file']}); in range over the three sets "
