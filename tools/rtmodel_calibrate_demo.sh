@@ -65,15 +65,16 @@ TEST="$M/gm42_l6_tc_test.jsonl $M/gm42_l6_tc_test_b.jsonl"
 # NO_TEST=1: fit without reading any test file (no --test, no report on them; the tables and the id are the
 # same, the provenance then has no test_stats): for a helper choosing on validation before the test is read
 if [ "${NO_TEST:-0}" = 1 ]; then TEST_ARGS=""; else TEST_ARGS="--test $TEST"; fi
-# SEARCH=s9c (the default, the shipped calibration since session 9c): the smooth stage at the choices it made
-# in every search since session 8 (split_quad, fitted RGF <= 0.5, 150-rpm kernel; the three ridges ranked) and
-# the correction candidates extended by offsets on A0+A1+A2 and smoothing 0.1 / 0.3
-# (tools/rtmodel_highmap_study.py --full-fit --fixed-smooth; docs/rtmodel.md, "Session 9c");
-# SEARCH=full: the whole search of session 9 (252 smooth candidates, the shipped correction list; ~1 h at load 7)
+# SEARCH=s9c (the default, the shipped calibration since session 9c): the whole search of session 9 with the
+# correction candidates extended by offsets on A0+A1+A2 and smoothing 0.1 / 0.3 (tools/rtmodel_highmap_study.py
+# --full-fit; docs/rtmodel.md, "Session 9c"; about 7 min wall at load 7); FIXED_SMOOTH=1: the smooth stage held
+# at split_quad / cutoff 0.5 / 150 rpm (the three ridges ranked; the same choice and id here, 2.5 min);
+# SEARCH=s9: the session-9 search (the shipped correction list)
 if [ "${SEARCH:-s9c}" = s9c ]; then
   if [ "${NO_TEST:-0}" = 1 ]; then RT=""; else RT="--report-test"; fi
+  if [ "${FIXED_SMOOTH:-0}" = 1 ]; then FS="--fixed-smooth"; else FS=""; fi
   # shellcheck disable=SC2086
-  $PY tools/rtmodel_highmap_study.py --full-fit "$OUT" --fixed-smooth $RT
+  $PY tools/rtmodel_highmap_study.py --full-fit "$OUT" $FS $RT
 else
   # shellcheck disable=SC2086
   $R fit --data $FIT --grid $G --smooth auto --form flow --validation $M/gm42_l6_tc_validation_b.jsonl \
