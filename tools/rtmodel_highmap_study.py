@@ -4,6 +4,7 @@ the two validation sets (docs/rtmodel.md, "Session 9b: high MAP"). No test set i
 
     python tools/rtmodel_highmap_study.py ROW [ROW ...] [--save-dir DIR] [--json OUT.json]
     python tools/rtmodel_highmap_study.py --full-fit OUT.json   # the candidate calibration, whole search
+    python tools/rtmodel_highmap_study.py --full-fit OUT.json --report-test   # the same, test files reported
     python tools/rtmodel_highmap_study.py --pulse-screen        # the smoothed-cusp basis, function only
     python tools/rtmodel_highmap_study.py --pocket              # the demo's neighbourhood by MAP, per design
 
@@ -14,7 +15,7 @@ the loss (flagged points counted as 1.5 % RGF), coverage, in-range rms and worst
 and the in-range rms / mean for MAP >= 0.85 bar. Rows: `shipped` (the shipped choices), `a012` (the
 correction's offsets on A0, A1 and A2), `a012s3` (the same, smoothing 3), `rpm17` (the correction grid
 at 125 rpm instead of 250), `a012rpm17`, `s03` / `s01` (the shipped grid with neighbour smoothing 0.3 / 0.1),
-`a012s03`.
+`a012s03`, `a012s01` (the session-9b candidate's correction, 9 x 13 x 15 on A0+A1+A2, smoothing 0.1).
 
 `--full-fit OUT.json` runs `rgf rtmodel fit` exactly as `tools/rtmodel_calibrate_demo.sh` does (every choice
 on seed 1501; no test file is given or read) with the correction candidates extended by EXTRA_CORRECTIONS:
@@ -47,6 +48,7 @@ from residual_estimator_ros.rtmodel.smooth import SPECS, LocalSpeed, axis, fit_s
 MAPS = config_dir() / "calibration" / "maps"
 VALIDATION = {"1501": MAPS / "gm42_l6_tc_validation_b.jsonl", "1202": MAPS / "gm42_l6_tc_validation.jsonl"}
 CUT = 0.5
+REPORTED_TEST = ("gm42_l6_tc_test.jsonl", "gm42_l6_tc_test_b.jsonl")  # the calibration script's --test files
 BANDWIDTH_RPM = 150.0
 SHIPPED_CORRECTION = CorrectionSpec(9, 13, 15, smooth=1.0, coefficients=(0, 1))
 ROWS = {
@@ -58,6 +60,7 @@ ROWS = {
     "s03": dataclasses.replace(SHIPPED_CORRECTION, smooth=0.3),
     "s01": dataclasses.replace(SHIPPED_CORRECTION, smooth=0.1),
     "a012s03": dataclasses.replace(SHIPPED_CORRECTION, coefficients=(0, 1, 2), smooth=0.3),
+    "a012s01": dataclasses.replace(SHIPPED_CORRECTION, coefficients=(0, 1, 2), smooth=0.1),
 }
 
 
@@ -66,18 +69,35 @@ EXTRA_CORRECTIONS = tuple(CorrectionSpec(*n, smooth=sm, coefficients=c) for c in
                           for n in _FINE_GRIDS for sm in (0.1, 0.3, 1.0, 3.0, 10.0))
 
 
-def full_fit(out: str) -> int:
-    """The shipped search of tools/rtmodel_calibrate_demo.sh with the extended correction candidates."""
+def full_fit(out: str, report_test: bool = False, fixed_smooth: bool = False, extended: bool = True) -> int:
+    """The shipped search of tools/rtmodel_calibrate_demo.sh with the extended correction candidates
+    (``report_test``: pass the script's two test files as ``--test``, only reported in the provenance, for
+    a file to ship after the choice; the tables and the id are the same). ``fixed_smooth``: the smooth stage
+    at the shipped choices (`split_quad`, fitted RGF <= 0.5, 150-rpm kernel; the three ridges still ranked)
+    instead of the 252 candidates, session 9c's time budget. ``extended`` False: the shipped correction
+    candidates (`correction.CANDIDATES`) unchanged."""
     from residual_estimator_ros import cli as top_cli
     from residual_estimator_ros.rtmodel import correction as correction_mod
 
-    base = [c for c in correction_mod.CANDIDATES if c is None or c.coefficients == (0,)]
-    correction_mod.CANDIDATES = tuple(base) + EXTRA_CORRECTIONS
-    fit = [str(p) for p in sorted(MAPS.glob("gm42_l6_tc_fit*.jsonl"))]
+    if extended:
+        base = [c for c in correction_mod.CANDIDATES if c is None or c.coefficients == (0,)]
+        correction_mod.CANDIDATES = tuple(base) + EXTRA_CORRECTIONS
+    fit = [_rel(p) for p in sorted(MAPS.glob("gm42_l6_tc_fit*.jsonl"))]
+    smooth = (["--smooth", "split_quad", "--max-rgf", str(CUT), "--speed-bandwidth", str(BANDWIDTH_RPM)]
+              if fixed_smooth else ["--smooth", "auto", "--speed-bandwidth", "auto"])
     return top_cli.main(["rtmodel", "fit", "--data", *fit, "--grid",
-                         str(config_dir() / "calibration" / "grids" / "gm42_l6_domain.yaml"), "--smooth", "auto",
-                         "--form", "flow", "--validation", str(VALIDATION["1501"]), "--speed-bandwidth", "auto",
-                         "--correction", "auto", "--out", out])
+                         _rel(config_dir() / "calibration" / "grids" / "gm42_l6_domain.yaml"), *smooth,
+                         "--form", "flow", "--validation", _rel(VALIDATION["1501"]),
+                         "--correction", "auto", "--out", out]
+                        + (["--test", *(_rel(MAPS / f) for f in REPORTED_TEST)] if report_test else []))
+
+
+def _rel(path: Path) -> str:
+    """A path relative to the working directory when under it (the provenance records the paths as given)."""
+    try:
+        return str(Path(path).resolve().relative_to(Path.cwd().resolve()))
+    except ValueError:
+        return str(path)
 
 
 def pulse_screen(gear, axes, data, vals, dp0s_pa=(0.0, 3e3, 6e3, 10e3, 15e3)) -> None:
@@ -192,13 +212,19 @@ def main() -> int:
     ap.add_argument("--pocket", action="store_true", help="the demo's neighbourhood by MAP, per design")
     ap.add_argument("--pulse-screen", action="store_true", help="screen the smoothed-cusp pressure basis")
     ap.add_argument("--full-fit", default=None, metavar="OUT.json", help="the candidate calibration (whole search)")
+    ap.add_argument("--report-test", action="store_true",
+                    help="--full-fit: record the script's test files in the provenance (only after the choice)")
+    ap.add_argument("--fixed-smooth", action="store_true",
+                    help="--full-fit: the smooth stage at the shipped choices (split_quad, cutoff 0.5, 150 rpm)")
+    ap.add_argument("--shipped-corrections", action="store_true",
+                    help="--full-fit: the shipped correction candidates instead of the extended list")
     ap.add_argument("--save-dir", default=None, help="write each row's calibration as DIR/ROW.json")
     ap.add_argument("--json", default=None, help="write the rows' figures to this file")
     a = ap.parse_args()
     if set(a.rows) - set(ROWS):
         ap.error(f"unknown rows {sorted(set(a.rows) - set(ROWS))}; choose from {sorted(ROWS)}")
     if a.full_fit:
-        return full_fit(a.full_fit)
+        return full_fit(a.full_fit, a.report_test, a.fixed_smooth, not a.shipped_corrections)
     _grid, gear, axes, data, vals = setup()
     if a.pocket:
         pocket(gear, axes, data)
