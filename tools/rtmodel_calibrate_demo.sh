@@ -50,6 +50,7 @@ if [ "${MAP:-0}" = 1 ]; then
   $R map --grid $G $W --heldout "${N_TEST_C:-120}" --seed 1111 --out $M/gm42_l6_tc_test_c.jsonl
   $R map --grid $G $W --heldout "${N_TEST_D:-200}" --seed 1601 --out $M/gm42_l6_tc_test_d.jsonl
   $R map --grid $G $W --heldout "${N_TEST_E:-180}" --seed 1701 --out $M/gm42_l6_tc_test_e.jsonl
+  $R map --grid $G $W --heldout "${N_TEST_F:-180}" --seed 1801 --out $M/gm42_l6_tc_test_f.jsonl
   $R map --grid $D $W --heldout "${N_DEMO:-16}" --seed 1404 --out $M/gm42_l6_tc_fit_demo_region.jsonl
   $R map --grid $G $W --heldout "${N_FIT:-400}" --seed 1303 --out $M/gm42_l6_tc_fit.jsonl
   $R map --grid $G $W --heldout "${N_FIT_D:-600}" --seed 1307 --out $M/gm42_l6_tc_fit_d.jsonl
