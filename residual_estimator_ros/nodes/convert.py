@@ -300,10 +300,15 @@ def stamp_ns(header) -> int:
     return int(header.stamp.sec) * 1_000_000_000 + int(header.stamp.nanosec)
 
 
+def _fill_time(tm, t_ns: int) -> None:
+    """A builtin_interfaces Time filled in place from integer ns."""
+    tm.sec = int(t_ns // 1_000_000_000)
+    tm.nanosec = int(t_ns % 1_000_000_000)
+
+
 def set_stamp(header, t_ns: int) -> None:
     """header.stamp from integer ns."""
-    header.stamp.sec = int(t_ns // 1_000_000_000)
-    header.stamp.nanosec = int(t_ns % 1_000_000_000)
+    _fill_time(header.stamp, t_ns)
 
 
 def _record_stamp_ns(table: Table, obj: Any) -> int:
@@ -359,9 +364,7 @@ def to_msg(obj: Any, msg: Any = None, *, frame_id: str | None = None, stamp_ns: 
             if kind == _PLAIN:
                 setattr(msg, name, put(getattr(obj, attr)))
             elif kind == _STAMP:
-                t = int(getattr(obj, attr))
-                tm = getattr(msg, name)
-                tm.sec, tm.nanosec = t // 1_000_000_000, t % 1_000_000_000
+                _fill_time(getattr(msg, name), int(getattr(obj, attr)))
             else:
                 f.to_msg(obj, msg, msg.header.frame_id)
     if not gate:
