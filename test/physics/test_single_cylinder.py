@@ -518,6 +518,22 @@ def test_mixing_plenum_between_the_adiabatic_store_and_the_manifold_temperature(
         s.run(dataclasses.replace(inp, int_plenum_mix_volume_m3=-1e-3))
 
 
+def _check_pipes_key(tmp_path, d: dict, key: str, cases, read) -> None:
+    """Engine file ``d`` with imaginary_pipes.``key`` set to each value: accepted ones load as
+    ``read`` gives them back, refused ones raise a ValueError naming the key."""
+    import yaml
+
+    p = tmp_path / "e.yaml"
+    for val, ok in cases:
+        d["imaginary_pipes"][key] = val
+        p.write_text(yaml.safe_dump(d))
+        if ok:
+            assert read(load_engine(p)) == val
+        else:
+            with pytest.raises(ValueError, match=key):
+                load_engine(p)
+
+
 def test_engine_file_plenum_volume_checked(tmp_path):
     """imaginary_pipes.intake_plenum_mix_volume_m3 in an engine file: read as the plenum's
     default volume; a negative or non-numeric value is refused naming the key."""
@@ -526,15 +542,8 @@ def test_engine_file_plenum_volume_checked(tmp_path):
     from residual_estimator_ros.paths import config_dir
 
     d = yaml.safe_load((config_dir() / "engines" / "gm42_l6.yaml").read_text())
-    for val, ok in ((0.5e-3, True), (-1e-3, False), ("big", False)):
-        d["imaginary_pipes"]["intake_plenum_mix_volume_m3"] = val
-        p = tmp_path / "e.yaml"
-        p.write_text(yaml.safe_dump(d))
-        if ok:
-            assert load_engine(p).intake_plenum_mix_volume_m3 == val
-        else:
-            with pytest.raises(ValueError, match="intake_plenum_mix_volume_m3"):
-                load_engine(p)
+    _check_pipes_key(tmp_path, d, "intake_plenum_mix_volume_m3", ((0.5e-3, True), (-1e-3, False), ("big", False)),
+                     lambda e: e.intake_plenum_mix_volume_m3)
 
 
 def test_thermocouple_downstream_of_the_valve_sees_the_gas_in_front_of_the_blowdown(engine, case8):
@@ -587,11 +596,5 @@ def test_engine_file_intake_runner_diameter_checked(tmp_path):
     p.write_text(yaml.safe_dump(d))
     e = load_engine(p)
     assert e.intake_pipe_diameter_m is None and e.intake_runner_diameter_m == e.intake.port_diameter_m
-    for val, ok in ((0.0386, True), (0.0, False), (-0.04, False), ("wide", False)):
-        d["imaginary_pipes"]["intake_diameter_m"] = val
-        p.write_text(yaml.safe_dump(d))
-        if ok:
-            assert load_engine(p).intake_runner_diameter_m == val
-        else:
-            with pytest.raises(ValueError, match="intake_diameter_m"):
-                load_engine(p)
+    _check_pipes_key(tmp_path, d, "intake_diameter_m", ((0.0386, True), (0.0, False), (-0.04, False), ("wide", False)),
+                     lambda e: e.intake_runner_diameter_m)
