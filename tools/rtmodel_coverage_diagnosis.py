@@ -56,10 +56,7 @@ class PointDiagnosis:
 
 def unlimited(model: RtModel) -> RtModel:
     """The same tables with no per-node P_int limit and no output limit (the raw tabulated form)."""
-    return RtModel(form=model.form, rpm=model.rpm, intake_phase_deg=model.intake_phase_deg,
-                   exhaust_phase_deg=model.exhaust_phase_deg, coef=model.coef,
-                   p_int_range_pa=model.p_int_range_pa, p_exh_range_pa=model.p_exh_range_pa,
-                   engine=model.engine, rgf_max=None)
+    return model.tables_only()
 
 
 def rule_of(clamp) -> str:

@@ -40,8 +40,7 @@ DP_BINS_KPA = (0.0, 5.0, 10.0, 15.0, 25.0, 40.0, 80.0)  # P_exh - P_int
 
 def raw_model(m: RtModel) -> RtModel:
     """The calibration's tables with no domain limit and no output limit."""
-    return RtModel(form=m.form, rpm=m.rpm, intake_phase_deg=m.intake_phase_deg, exhaust_phase_deg=m.exhaust_phase_deg,
-                   coef=m.coef, p_int_range_pa=m.p_int_range_pa, p_exh_range_pa=m.p_exh_range_pa, engine=m.engine)
+    return m.tables_only()
 
 
 def stats(e: np.ndarray) -> dict:

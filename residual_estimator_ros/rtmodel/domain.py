@@ -139,11 +139,7 @@ def low_rgf_floor(model, floor_rgf: float) -> np.ndarray:
     """Per node of a table model: the lowest P_int from which up the model at the node (no domain or
     output limit, P_exh at its upper bound) reads at most ``floor_rgf`` (the upper P_int bound when it
     reads more even there), on a 0.5 kPa grid of P_int, Pa, shape (n_rpm, n_ip, n_ep)."""
-    from .model import RtModel
-
-    raw = RtModel(form=model.form, rpm=model.rpm, intake_phase_deg=model.intake_phase_deg,
-                  exhaust_phase_deg=model.exhaust_phase_deg, coef=model.coef, p_int_range_pa=model.p_int_range_pa,
-                  p_exh_range_pa=model.p_exh_range_pa, engine=model.engine)
+    raw = model.tables_only()
     lo, hi = map(float, model.p_int_range_pa)
     ps = np.linspace(lo, hi, int(np.ceil((hi - lo) / LOW_RGF_FLOOR_STEP_PA)) + 1)
     rr, ii, ee = np.meshgrid(model.rpm, model.intake_phase_deg, model.exhaust_phase_deg, indexing="ij")

@@ -328,6 +328,12 @@ class RtModel:
         return out.reshape(shape), ok.reshape(shape)
 
     # ------------------------------------------------------------------ persistence
+    def tables_only(self) -> "RtModel":
+        """The same tables and ranges with no domain limit (MAP floor) and no output limit."""
+        return RtModel(form=self.form, rpm=self.rpm, intake_phase_deg=self.intake_phase_deg,
+                       exhaust_phase_deg=self.exhaust_phase_deg, coef=self.coef, p_int_range_pa=self.p_int_range_pa,
+                       p_exh_range_pa=self.p_exh_range_pa, engine=self.engine)
+
     def content_hash(self) -> str:
         """Short hash of what determines the model's output (form, grids, tables, limits). The output
         limit enters only when set, so a calibration without one keeps the id it always had."""
