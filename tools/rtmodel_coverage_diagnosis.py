@@ -111,7 +111,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--calibration", required=True, help="calibration JSON")
     ap.add_argument("--maps", nargs="+", required=True, help="map files (JSON lines) to diagnose")
-    ap.add_argument("--off", type=float, default=1.0, help="list in-range points off by more than this, % RGF")
+    ap.add_argument("--off", type=float, default=1.0, help="list in-range points off by more than this, %% RGF")
     ap.add_argument("--json", help="write every point's diagnosis and the summary here")
     args = ap.parse_args()
     model = RtModel.load(args.calibration)
