@@ -7,9 +7,9 @@ Prints, per file, a markdown table (case, mode, NMEP / paper NMEP, MAP, VE, true
 """
 from __future__ import annotations
 
+import argparse
 import json
 import math
-import sys
 
 from residual_estimator_ros.estimate.cli_intrinsic import summarize
 
@@ -62,4 +62,6 @@ def main(paths: list[str]) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main(sys.argv[1:]))
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("files", nargs="+", help="`rgf intrinsic --json` outputs")
+    raise SystemExit(main(ap.parse_args().files))

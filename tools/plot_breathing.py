@@ -8,8 +8,8 @@ The optional third file is an earlier pass's per-case NMEP (a JSON list with cas
 """
 from __future__ import annotations
 
+import argparse
 import json
-import sys
 
 import matplotlib
 
@@ -50,4 +50,9 @@ def main(src: str, out: str, earlier: str | None = None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main(*sys.argv[1:4]))
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("src", help="`rgf intrinsic --json` output of the current test cell")
+    ap.add_argument("out", help="PNG to write")
+    ap.add_argument("earlier", nargs="?", help="an earlier pass's per-case NMEP (JSON list)")
+    a = ap.parse_args()
+    raise SystemExit(main(a.src, a.out, a.earlier))

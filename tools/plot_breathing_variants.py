@@ -8,8 +8,8 @@ A case that failed (an "error" line) is left out of its variant's markers.
 """
 from __future__ import annotations
 
+import argparse
 import json
-import sys
 
 import matplotlib
 
@@ -47,5 +47,14 @@ def main(src: str, out: str, variants: str) -> int:
     return 0
 
 
+def _cli(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("src", help="breathing-study results (JSON lines)")
+    ap.add_argument("out", help="PNG to write")
+    ap.add_argument("variants", help="comma-separated variant names, e.g. base,egroups=1")
+    a = ap.parse_args(argv)
+    return main(a.src, a.out, a.variants)
+
+
 if __name__ == "__main__":
-    raise SystemExit(main(*sys.argv[1:4]))
+    raise SystemExit(_cli())

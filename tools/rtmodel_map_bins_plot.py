@@ -8,6 +8,7 @@ and the fit residuals of the demo's neighbourhood (1200-1500 rpm, intake 20-46, 
 
 from __future__ import annotations
 
+import argparse
 import sys
 from pathlib import Path
 
@@ -23,13 +24,17 @@ from residual_estimator_ros.rtmodel.fit import evaluate_on
 from residual_estimator_ros.rtmodel.model import RtModel
 
 
-def main() -> int:
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("calibration", help="calibration JSON (rgf rtmodel fit output)")
+    ap.add_argument("out", help="PNG to write")
+    args = ap.parse_args(argv)
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    cal, out = sys.argv[1], sys.argv[2]
+    cal, out = args.calibration, args.out
     m = RtModel.load(cal)
     raw = raw_model(m)
     fig, axs = plt.subplots(1, 4, figsize=(17, 4.2), sharey=True)

@@ -327,6 +327,9 @@ def plot(variant: str, names: list[str], out: str) -> None:
 
 
 def main(argv: list[str]) -> int:
+    if not argv or argv[0] in ("-h", "--help"):
+        print(__doc__)
+        return 0 if argv else 2
     cases = list(load_cases("gm42_l6"))
     cmd, rest = argv[0], argv[1:]
     if cmd == "fixed":

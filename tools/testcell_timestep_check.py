@@ -42,6 +42,9 @@ def _run(case: str, cfl: float, stop: bool) -> dict:
 
 
 def main(argv: list[str]) -> int:
+    if not argv or argv[0] in ("-h", "--help"):
+        print(__doc__)
+        return 0 if argv else 2
     if len(argv) < 2 or argv[0] not in ("fixed", "stop"):
         raise SystemExit(__doc__)
     if argv[0] == "fixed":

@@ -7,13 +7,16 @@ raw `pip freeze` is not a usable lock (see ROS2_PYPI.md, pitfalls).
 
 from __future__ import annotations
 
+import argparse
 import importlib.metadata as md
-import sys
 
 OWN = {"residual-estimator-ros", "residual_estimator_ros", "residual-estimator-msgs"}
 
 
-def main() -> int:
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("out", nargs="?", default="requirements/lock.txt", help="lock file to write")
+    out = ap.parse_args(argv).out
     pins: dict[str, str] = {}
     for dist in md.distributions():
         name = dist.metadata["Name"]
@@ -24,10 +27,10 @@ def main() -> int:
     lines = ["# Full pin set of .venv (Python 3.11, x86_64); regenerate with `make lock`.",
              "# Used as a constraints file: pip install -c requirements/lock.txt -r requirements/*.txt"]
     lines += [f"{n}=={v}" for n, v in sorted(pins.items(), key=lambda kv: kv[0].lower())]
-    with open(sys.argv[1] if len(sys.argv) > 1 else "requirements/lock.txt", "w") as fh:
+    with open(out, "w") as fh:
         fh.write("\n".join(lines) + "\n")
     return 0
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    raise SystemExit(main())
