@@ -34,7 +34,7 @@ from .borrow import borrow as _borrow   # not reference-counted views for the cr
 from .gas import BURNED, R_mass, T_cp_from_h, T_cp_from_u, stream_h
 from .heat_transfer import (WOSCHNI_C2_COMBUSTION, cylinder_wall_heat, gas_viscosity, pipe_h, woschni_h_from_factor,
                             woschni_velocity)
-from .valves import valve_mdot
+from .valves import orifice_mdot, valve_mdot
 
 # ---- state layout (blocks of 5: [m_air, m_fuel, m_burned, m_fresh, U or H])
 CYL, INT, EXH, UPS = 0, 5, 10, 15   # UPS: intake upstream store (overflow of the intake pipe / runner)
@@ -333,12 +333,12 @@ def _column_friction(W, rho, T, par):
 @njit(cache=True, inline="always")
 def _critical_flux(p0, T0, R, g, par):
     """Critical (choked) mass flow (kg/s) of gas at rest at p0 (Pa), T0 (K), R, gamma through
-    the runner's cross-section (Q_DI_PORT): A p0 sqrt(gamma / (R T0)) (2 / (gamma + 1))^((gamma +
-    1) / (2 (gamma - 1))); 0 for a port without gas."""
+    the runner's cross-section (Q_DI_PORT): the orifice law into vacuum (always choked); 0 for a
+    port without gas."""
     if p0 <= 0.0 or T0 <= 0.0 or g <= 1.0:
         return 0.0
     area = 0.25 * np.pi * par[Q_DI_PORT] * par[Q_DI_PORT]
-    return area * p0 * np.sqrt(g / (R * T0)) * np.exp((g + 1.0) / (2.0 * (g - 1.0)) * np.log(2.0 / (g + 1.0)))
+    return orifice_mdot(p0, T0, R, g, 0.0, area)
 
 
 @njit(cache=True, inline="always")
