@@ -75,8 +75,8 @@ import numpy as np
 
 from residual_estimator_ros.estimate import pegging as peg
 from residual_estimator_ros.estimate import plausibility as plaus
-from residual_estimator_ros.estimate.options import (IntakeTemperatureSite, Method, Pegging, ResidMode, option_values,
-                                                     parse_option)
+from residual_estimator_ros.estimate.options import (FallbackChoice, IntakeTemperatureSite, Method, Pegging, ResidMode,
+                                                     option_values, parse_option)
 from residual_estimator_ros.estimate.simadapter import Controls, SimAdapter, SimOutput
 from residual_estimator_ros.estimate.uncertainty import (
     MODEL_STRUCTURE, MODEL_STRUCTURE_SIGMA_RGF, apply_perturbation, combine_sigma, default_sigmas, parameters_for,
@@ -159,6 +159,12 @@ class EstimatorConfig:
     # tried in order, cold, when the configured set-up fails on a window (config field overrides);
     # the status names the one used. Empty = no fallback.
     fallbacks: tuple[dict, ...] = ({"bc_max_area_scale": 30.0}, {"resid_mode": "c"}, {"resid_mode": "a"})
+    # which converging fallback is taken (options.FallbackChoice): the first in order, or the
+    # one closest to the measured cylinder pressure before IVC
+    fallback_choice: FallbackChoice = FallbackChoice.FIRST
+    # the pre-IVC window, deg relative to IVC (intake stroke near BDC, valve open): the
+    # simulated minus the measured mean pressure there is reported (pre_ivc_pressure_mismatch_pa)
+    pre_ivc_window_deg: tuple[float, float] = (-30.0, -10.0)
     # where the window's intake air temperature is measured (options.IntakeTemperatureSite):
     # the manifold (default) or the air box before the plenum
     intake_temperature_site: IntakeTemperatureSite = IntakeTemperatureSite.MANIFOLD
@@ -185,6 +191,11 @@ class EstimatorConfig:
         self.method = parse_option(Method, self.method, "method")
         self.resid_mode = parse_option(ResidMode, self.resid_mode, "resid_mode")
         self.pegging = parse_option(Pegging, self.pegging, "pegging")
+        self.fallback_choice = parse_option(FallbackChoice, self.fallback_choice, "fallback_choice")
+        lo, hi = self.pre_ivc_window_deg
+        if not lo < hi <= 0.0:
+            raise ValueError(f"pre_ivc_window_deg: (start, end) before IVC with start < end <= 0, "
+                             f"got {self.pre_ivc_window_deg!r}")
         self.intake_temperature_site = parse_option(IntakeTemperatureSite, self.intake_temperature_site,
                                                     "intake_temperature_site")
         plaus.PlausibilityConfig.from_dict(self.plausibility)
@@ -255,6 +266,8 @@ class Estimate:
     trace_residual_rms_pa: float = _NAN
     polyc_expansion_measured: float = _NAN
     polyc_expansion_simulated: float = _NAN
+    # simulated minus measured (pegged) mean cylinder pressure over the pre-IVC window, Pa
+    pre_ivc_pressure_mismatch_pa: float = _NAN
     # freshness (set by the node): source stamp of the window's newest input and its age
     input_stamp_ns: int = 0
     input_age_s: float = _NAN
@@ -386,6 +399,8 @@ class _Problem:
         if not (th0 <= min(self.win[0], cfg.polyc_start_deg) and th1 >= 60.0):
             raise _Failure(f"trace {th0:.0f}..{th1:.0f} deg does not cover compression and combustion")
         self.sel_win = (self.theta >= self.win[0]) & (self.theta <= self.win[1])
+        lo, hi = (ivc + d for d in cfg.pre_ivc_window_deg)
+        self.sel_pre_ivc = (self.theta >= lo) & (self.theta <= hi)
 
     def _pegging(self) -> tuple[float | None, float]:
         """(fixed offset or None for auto-pegging, first offset), Pa."""
@@ -525,6 +540,16 @@ class _Problem:
         c = self.controls(u)
         return self.adapter.run(self.w, self.model, c, self.afr, self.burn_in, self.cr, warm, max_cycles)
 
+    def pre_ivc_mismatch_pa(self, u: np.ndarray, out: SimOutput) -> float:
+        """Simulated minus measured (pegged at u) mean cylinder pressure over the pre-IVC
+        window, Pa; NaN when the trace does not cover it."""
+        sel = self.sel_pre_ivc
+        if sel.sum() < 2:
+            return _NAN
+        p_meas = self.p_rel[sel] + self.controls(u).peg_pa
+        p_sim = np.interp(self.theta[sel], out.theta_deg, out.p_pa)
+        return float(np.mean(p_sim) - np.mean(p_meas))
+
     def residuals(self, u: np.ndarray, out: SimOutput) -> tuple[np.ndarray, dict[str, float]]:
         """Scaled residuals (layout order) and the target mismatches by name (unknowns module)."""
         pg = self.controls(u).peg_pa
@@ -626,18 +651,26 @@ class ResidualEstimator:
                        model: dict[str, float] | None = None, compute_sigma: bool | None = None) -> Estimate:
         """One estimate with the configured set-up, as a sequence of named steps."""
         t0 = time.perf_counter()
+        est, sol = self._fit_once(window, warm, model)
+        return self._finish(est, sol, compute_sigma, t0)
+
+    def _fit_once(self, window: Window, warm: "Estimate | _SolverState | None",
+                  model: dict[str, float] | None) -> tuple[Estimate, "_Solution | None"]:
+        """The fit of one estimate with the configured set-up, without its 1-sigma; the solution
+        (None when the fit failed) is what ``_finish`` needs for the 1-sigma."""
+        t0 = time.perf_counter()
         self.adapter.n_sims = 0
         self.adapter.n_cycles = 0
         model = dict(self.config.model if model is None else model)
         problems = window.problems()
         if problems:
-            return self._failed(window, "invalid input: " + "; ".join(problems), t0)
+            return self._failed(window, "invalid input: " + "; ".join(problems), t0), None
         try:
             sol = self._first_solve(window, model, _warm_state(warm))
             self._retry_cold_if_far(window, model, sol)
             self._review_held_ht(window, model, sol)
         except _Abort as exc:
-            return self._failed(window, str(exc), t0)
+            return self._failed(window, str(exc), t0), None
         self._hold_ht_if_out_of_reach(window, model, sol)
         converged, status = self._verdict(sol)
         fit = self._plausibility(sol.prob, sol.fit.u, sol.fit.out)
@@ -652,11 +685,19 @@ class ResidualEstimator:
         est.trace_residual_rms_pa = fit.trace_residual_rms_pa
         est.polyc_expansion_measured = fit.polyc_expansion_measured
         est.polyc_expansion_simulated = fit.polyc_expansion_simulated
-        do_sigma = self.config.compute_sigma if compute_sigma is None else compute_sigma
-        if converged and do_sigma:
-            self._add_uncertainty(est, sol)
         est.simulations = self.adapter.n_sims
         est.sim_cycles = self.adapter.n_cycles
+        est.elapsed_s = time.perf_counter() - t0
+        return est, sol
+
+    def _finish(self, est: Estimate, sol: "_Solution | None", compute_sigma: bool | None, t0: float) -> Estimate:
+        """Add the 1-sigma to a converged fit (when asked) and the cost counters since ``t0``."""
+        do_sigma = self.config.compute_sigma if compute_sigma is None else compute_sigma
+        if sol is not None and est.converged and do_sigma:
+            n_sims, n_cycles = self.adapter.n_sims, self.adapter.n_cycles
+            self._add_uncertainty(est, sol)
+            est.simulations += self.adapter.n_sims - n_sims
+            est.sim_cycles += self.adapter.n_cycles - n_cycles
         est.elapsed_s = time.perf_counter() - t0
         return est
 
@@ -797,6 +838,7 @@ class ResidualEstimator:
                                       prob.burn_corr, prob.layout, held_ln_ht=held),
         )
         est.solver_state.op = (window.rpm, window.intake_phase_deg, window.exhaust_phase_deg, window.map_pa)
+        est.pre_ivc_pressure_mismatch_pa = prob.pre_ivc_mismatch_pa(u, out)
         return est
 
     def _add_uncertainty(self, est: Estimate, sol: _Solution) -> None:
@@ -889,21 +931,72 @@ class ResidualEstimator:
         if est.converged or est.suspect or not self.config.fallbacks or window.problems():
             return est
         t_total, sims, cycles = est.elapsed_s, est.simulations, est.sim_cycles
-        for fb in self.config.fallbacks:
-            if all(getattr(self.config, k) == v for k, v in fb.items()):
-                continue
-            e2 = self._sub(fb)._estimate_once(window, None, model, compute_sigma)
-            t_total, sims, cycles = t_total + e2.elapsed_s, sims + e2.simulations, cycles + e2.sim_cycles
-            if e2.suspect and not est.suspect:
-                est = e2          # the data, not the set-up, is the problem: report that
-                break
-            if e2.converged:
-                e2.status = f"{e2.status} [fallback {fb} after: {est.status}]"
-                e2.solver_state.overrides = dict(fb)
-                est = e2
-                break
-        est.elapsed_s, est.simulations, est.sim_cycles = t_total, sims, cycles
+        if self.config.fallback_choice == FallbackChoice.PRE_IVC_PRESSURE:
+            e2, spent = self._closest_pre_ivc_fallback(window, model, compute_sigma, est)
+        else:
+            e2, spent = self._first_converging_fallback(window, model, compute_sigma, est)
+        if e2 is not None:
+            est = e2
+        est.elapsed_s, est.simulations, est.sim_cycles = (t_total + spent[0], sims + spent[1],
+                                                          cycles + spent[2])
         return est
+
+    def _fallback_setups(self) -> list[dict]:
+        """The configured fallbacks that differ from the configured set-up, in order."""
+        return [fb for fb in self.config.fallbacks
+                if not all(getattr(self.config, k) == v for k, v in fb.items())]
+
+    @staticmethod
+    def _as_fallback(e2: Estimate, fb: dict, failed: Estimate) -> Estimate:
+        e2.status = f"{e2.status} [fallback {fb} after: {failed.status}]"
+        e2.solver_state.overrides = dict(fb)
+        return e2
+
+    def _first_converging_fallback(self, window: Window, model, compute_sigma,
+                                   failed: Estimate) -> tuple[Estimate | None, tuple[float, int, int]]:
+        """FallbackChoice.FIRST: the first fallback that converges (or a suspect fit, which is
+        reported: the data, not the set-up, is the problem); None when none does. Also the
+        time, simulations and cycles spent."""
+        spent = [0.0, 0, 0]
+        for fb in self._fallback_setups():
+            e2 = self._sub(fb)._estimate_once(window, None, model, compute_sigma)
+            spent = [spent[0] + e2.elapsed_s, spent[1] + e2.simulations, spent[2] + e2.sim_cycles]
+            if e2.suspect and not failed.suspect:
+                return e2, tuple(spent)
+            if e2.converged:
+                return self._as_fallback(e2, fb, failed), tuple(spent)
+        return None, tuple(spent)
+
+    def _closest_pre_ivc_fallback(self, window: Window, model, compute_sigma,
+                                  failed: Estimate) -> tuple[Estimate | None, tuple[float, int, int]]:
+        """FallbackChoice.PRE_IVC_PRESSURE: every fallback fitted; of those that converge, the
+        one with the smallest |pre-IVC pressure mismatch| (ties and NaN: the earlier one), its
+        1-sigma computed for it alone. A suspect fit met before any converged one is reported
+        (as FIRST does). Also the time, simulations and cycles spent."""
+        spent = [0.0, 0, 0]
+        best: tuple[float, Estimate, _Solution, ResidualEstimator, dict] | None = None
+        for fb in self._fallback_setups():
+            sub = self._sub(fb)
+            e2, sol = sub._fit_once(window, None, model)
+            spent = [spent[0] + e2.elapsed_s, spent[1] + e2.simulations, spent[2] + e2.sim_cycles]
+            if e2.suspect and not failed.suspect and best is None:
+                return e2, tuple(spent)
+            if not e2.converged:
+                continue
+            miss = abs(e2.pre_ivc_pressure_mismatch_pa)
+            miss = miss if math.isfinite(miss) else math.inf
+            if best is None or miss < best[0]:
+                best = (miss, e2, sol, sub, fb)
+        if best is None:
+            return None, tuple(spent)
+        _, e2, sol, sub, fb = best
+        fit_sims, fit_cycles = e2.simulations, e2.sim_cycles
+        e2 = sub._finish(e2, sol, compute_sigma, time.perf_counter())    # the 1-sigma, this one only
+        spent = [spent[0] + e2.elapsed_s, spent[1] + e2.simulations - fit_sims,
+                 spent[2] + e2.sim_cycles - fit_cycles]
+        e2.status = (f"{e2.status}; chosen by the pre-IVC pressure "
+                     f"({e2.pre_ivc_pressure_mismatch_pa / 1e3:+.1f} kPa)")
+        return self._as_fallback(e2, fb, failed), tuple(spent)
 
     def _stall_rgf_error(self, prob: _Problem, u: np.ndarray, r: np.ndarray, out: SimOutput) -> float:
         """RGF change the Newton step from a stalled point would make: dRGF/du (dr/du)^-1 (-r)."""

@@ -40,6 +40,18 @@ class IntakeTemperatureSite(StrEnum):
     AIR_BOX = "air-box"
 
 
+class FallbackChoice(StrEnum):
+    """Which fallback set-up's solution is taken when the configured set-up fails on a window."""
+
+    # the first of EstimatorConfig.fallbacks that converges, in their order
+    FIRST = "first"
+    # every fallback is tried; of those that converge, the one whose simulated cylinder pressure
+    # before IVC (EstimatorConfig.pre_ivc_window_deg, a part of the trace no target uses) is
+    # closest to the measured trace: the set-ups are alternative accounts of how the residual
+    # is modulated, and the intake stroke's measured pressure tells them apart
+    PRE_IVC_PRESSURE = "pre-ivc-pressure"
+
+
 class Pegging(StrEnum):
     """How the relative piezo trace gets its absolute offset."""
 

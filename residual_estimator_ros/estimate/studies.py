@@ -119,6 +119,9 @@ def _intrinsic_case(args: tuple) -> dict:
         "pegging_offset_true_pa": truth.pegging_offset_pa, "iterations": est.iterations,
         "simulations": est.simulations, "estimate_s": est.elapsed_s, "total_s": time.perf_counter() - t0,
         "blow_through_flag": "blow-through" in est.status,
+        "pre_ivc_pressure_mismatch_pa": est.pre_ivc_pressure_mismatch_pa,
+        "fitted_intake_pressure_pa": est.fitted_intake_pressure_pa,
+        "fitted_exhaust_pressure_pa": est.fitted_exhaust_pressure_pa,
         **_breathing(rec, eng),
     }
 
