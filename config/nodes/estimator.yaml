@@ -15,4 +15,5 @@
       resid_mode: bc              # residual modulation: a | b | c | bc (paper's most robust: bc)
       pegging: polyc              # polyc (auto-pegging) | bdc_map | exhaust_window | known
       intake_temperature_site: manifold  # where the intake air thermocouple sits: manifold | air-box (before the plenum)
+      fallback_choice: pre-ivc-pressure  # when the set-up fails: the fallback closest to the measured pre-IVC pressure | first
       compute_sigma: true         # 1-sigma RGF from input uncertainties (Jacobian)

@@ -159,9 +159,9 @@ class EstimatorConfig:
     # tried in order, cold, when the configured set-up fails on a window (config field overrides);
     # the status names the one used. Empty = no fallback.
     fallbacks: tuple[dict, ...] = ({"bc_max_area_scale": 30.0}, {"resid_mode": "c"}, {"resid_mode": "a"})
-    # which converging fallback is taken (options.FallbackChoice): the first in order, or the
-    # one closest to the measured cylinder pressure before IVC
-    fallback_choice: FallbackChoice = FallbackChoice.FIRST
+    # which converging fallback is taken (options.FallbackChoice): the one closest to the
+    # measured cylinder pressure before IVC (default), or the first in order
+    fallback_choice: FallbackChoice = FallbackChoice.PRE_IVC_PRESSURE
     # the pre-IVC window, deg relative to IVC (intake stroke near BDC, valve open): the
     # simulated minus the measured mean pressure there is reported (pre_ivc_pressure_mismatch_pa)
     pre_ivc_window_deg: tuple[float, float] = (-30.0, -10.0)
@@ -621,6 +621,11 @@ def _blow_through_note(fraction: float) -> str:
             f"exhaust during overlap (estimate less certain)")
 
 
+def _setup_name(overrides: dict) -> str:
+    """A fallback's config overrides as a short name, e.g. "resid_mode=a"."""
+    return ",".join(f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}" for k, v in overrides.items())
+
+
 def _held_note(miss_k: float, ln_ht: float) -> str:
     return (f"; exhaust temperature not matched ({miss_k:+.1f} K, HT multiplier held at its "
             f"bound {math.exp(ln_ht):.3g})")
@@ -975,12 +980,15 @@ class ResidualEstimator:
         (as FIRST does). Also the time, simulations and cycles spent."""
         spent = [0.0, 0, 0]
         best: tuple[float, Estimate, _Solution, ResidualEstimator, dict] | None = None
+        tried = []      # per fallback: its pre-IVC mismatch, kPa, or "n.c."
         for fb in self._fallback_setups():
             sub = self._sub(fb)
             e2, sol = sub._fit_once(window, None, model)
             spent = [spent[0] + e2.elapsed_s, spent[1] + e2.simulations, spent[2] + e2.sim_cycles]
             if e2.suspect and not failed.suspect and best is None:
                 return e2, tuple(spent)
+            tried.append(f"{_setup_name(fb)} " + (f"{e2.pre_ivc_pressure_mismatch_pa / 1e3:+.1f}"
+                                                  if e2.converged else "n.c."))
             if not e2.converged:
                 continue
             miss = abs(e2.pre_ivc_pressure_mismatch_pa)
@@ -995,7 +1003,7 @@ class ResidualEstimator:
         spent = [spent[0] + e2.elapsed_s, spent[1] + e2.simulations - fit_sims,
                  spent[2] + e2.sim_cycles - fit_cycles]
         e2.status = (f"{e2.status}; chosen by the pre-IVC pressure "
-                     f"({e2.pre_ivc_pressure_mismatch_pa / 1e3:+.1f} kPa)")
+                     f"({e2.pre_ivc_pressure_mismatch_pa / 1e3:+.1f} kPa; tried, kPa: {', '.join(tried)})")
         return self._as_fallback(e2, fb, failed), tuple(spent)
 
     def _stall_rgf_error(self, prob: _Problem, u: np.ndarray, r: np.ndarray, out: SimOutput) -> float:

@@ -44,9 +44,8 @@ def fake_fits(monkeypatch):
     monkeypatch.setattr(ResidualEstimator, "_fit_once", _fake_fit)
 
 
-def test_first_converging_fallback_is_taken_by_default(engine, window, fake_fits):
-    est = ResidualEstimator(engine, EstimatorConfig(compute_sigma=False)).estimate(window)
-    assert EstimatorConfig().fallback_choice == FallbackChoice.FIRST
+def test_first_converging_fallback_is_taken_with_first(engine, window, fake_fits):
+    est = ResidualEstimator(engine, EstimatorConfig(compute_sigma=False, fallback_choice="first")).estimate(window)
     assert est.converged and est.rgf == pytest.approx(0.094)
     assert "[fallback {'bc_max_area_scale': 30.0} after: not converged (bc, area 3)]" in est.status
     assert est.solver_state.overrides == {"bc_max_area_scale": 30.0}
@@ -54,10 +53,12 @@ def test_first_converging_fallback_is_taken_by_default(engine, window, fake_fits
 
 
 def test_pre_ivc_choice_takes_the_fallback_closest_to_the_measured_intake_stroke(engine, window, fake_fits):
-    cfg = EstimatorConfig(compute_sigma=False, fallback_choice="pre-ivc-pressure")
+    cfg = EstimatorConfig(compute_sigma=False)
+    assert cfg.fallback_choice == FallbackChoice.PRE_IVC_PRESSURE     # the default
     est = ResidualEstimator(engine, cfg).estimate(window)
     assert est.converged and est.rgf == pytest.approx(0.083)
-    assert "chosen by the pre-IVC pressure (-0.3 kPa)" in est.status
+    assert ("chosen by the pre-IVC pressure (-0.3 kPa; tried, kPa: bc_max_area_scale=30 +10.0, resid_mode=c n.c., "
+            "resid_mode=a -0.3)") in est.status
     assert est.solver_state.overrides == {"resid_mode": "a"}
     assert est.simulations == 10 + 20 + 10 + 20   # every fallback fitted
 

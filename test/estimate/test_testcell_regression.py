@@ -35,6 +35,8 @@ MARGIN = 0.003     # allowed growth of |error|, fraction (0.3 % RGF)
 # +0.00230, +0.00285; with the mixed intake pipe before that: +0.00355, +0.00437, +0.00695, +0.00727)
 # (2026-12-18, branch s9-nmep: the GM engine file's runner the engine's 0.491 L, 38.6 mm, 0.42 m
 # instead of 0.67 L at the 47 mm port diameter: -0.00523 / -0.00242 / +0.00009 / +0.00156 before)
+# (2026-12-18, branch s10-diesel: fallback_choice = pre-ivc-pressure by default; re-measured, all
+# four to the digit: none of the four uses a fallback)
 RECORDED: dict[tuple[str, str], float] = {
     ("8", "shared"): -0.00529,
     ("8", "independent"): -0.00184,
