@@ -62,6 +62,8 @@ exhaust:
 fuel_injection:
   pfi_start_deg: 60.0         # EC: closed-valve injection, deg after firing TDC
   pfi_duration_deg: 120.0
+  port_fuel_model: film        # unused: direct injection (the engine file's injection: di)
+  wall_film_fraction: 0.5
 combustion:                   # test-cell burn defaults (a case may override)
   ca50_deg: 8.0               # EC
   burn_10_90_deg: 25.0        # EC

@@ -76,6 +76,17 @@ exhaust:
 fuel_injection:
   pfi_start_deg: 60.0         # EC: closed-valve injection, deg after firing TDC
   pfi_duration_deg: 120.0
+  # the port fuel's energy (FuelInjection): liquid at the engine file's t_fuel_k; this share of
+  # the injected mass wets the port wall / back of the valve and evaporates with heat from the
+  # wall (vapour at the film's temperature: the wall's, capped at the fuel's boiling point at the
+  # port pressure), the rest evaporates in the gas. EC: closed-valve injection aimed at the back
+  # of the valve deposits most of the spray on the valve and port (Heywood 1988, ch. 7); the
+  # x-tau wall-film models of warm port-injected engines fit deposited fractions X of order
+  # 0.2-0.8 (Aquino 1981, SAE 810494): 0.5, the middle of that range, not fitted here.
+  # port_fuel_model: cell_temperature gives the cell of sessions <= 9 back (vapour at the
+  # injector cell's gas temperature, no heat booked).
+  port_fuel_model: film
+  wall_film_fraction: 0.5
 combustion:                   # test-cell burn defaults (a case may override)
   ca50_deg: 9.0               # source: nominal CA50 9 deg
   burn_10_90_deg: 30.0        # source: nominal 10-90 duration 30 deg

@@ -121,8 +121,28 @@ class Exhaust:
 
 @dataclass(frozen=True)
 class FuelInjection:
+    """Port injection (engines with injection: pfi): timing, and the energy of the fuel.
+
+    port_fuel_model "film" (default): the fuel arrives as liquid at the engine file's t_fuel_k;
+    wall_film_fraction of it wets the port wall / valve and evaporates with heat from the wall
+    (booked as wall heat), the rest evaporates in the gas with its latent heat from the gas.
+    "cell_temperature": the sessions <= 9 cell, vapour at the injector cell's gas temperature
+    with no heat booked (for comparison)."""
+
     pfi_start_deg: float = 60.0         # deg after firing TDC
     pfi_duration_deg: float = 120.0
+    port_fuel_model: str = "film"
+    wall_film_fraction: float = 0.5     # of the injected mass, 0..1
+
+    def __post_init__(self) -> None:
+        if self.port_fuel_model not in PORT_FUEL_MODELS:
+            raise ValueError(f"fuel_injection.port_fuel_model must be one of {PORT_FUEL_MODELS}, "
+                             f"got {self.port_fuel_model!r}")
+        if not 0.0 <= self.wall_film_fraction <= 1.0:
+            raise ValueError(f"fuel_injection.wall_film_fraction must be in [0, 1], got {self.wall_film_fraction}")
+
+
+PORT_FUEL_MODELS = ("film", "cell_temperature")
 
 
 @dataclass(frozen=True)

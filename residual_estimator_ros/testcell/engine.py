@@ -34,7 +34,7 @@ from .config import NmepControl, TestCellConfig, TruthSubModel
 from .controllers import (Actuators, BackPressureController, BoostController, CycleObservation,
                           FuelController, LoadByMapController, MapRamp, MapSetpoint, ThrottleController,
                           A_THROTTLE_MIN_M2, air_orifice_flux)
-from .gasmix import GasTables, mix_e_cv, tables_from_physics
+from .gasmix import LIQUID_FUEL, GasTables, mix_e_cv, tables_from_physics
 from .pipe1d import NPF, NW_BUF, PipeNetwork, PipeSpec, conserved_from, sweep_scratch
 
 TESTCELL_DIR = config_dir() / "testcell"   # see paths.config_dir(); looked up again at call time
@@ -82,6 +82,11 @@ class CycleResult:
     work_j: float = math.nan
     heat_to_gas_j: float = math.nan
     storage_energy_change_j: float = math.nan
+    # of heat_to_gas_j: what the port wall gives its fuel film (evaporation and heating, J; 0
+    # without port injection or with port_fuel_model cell_temperature); of energy_in_j: the
+    # enthalpy the injected fuel brings (J, liquid at t_fuel_k with the film model)
+    film_heat_j: float = math.nan
+    fuel_energy_in_j: float = math.nan
 
     @property
     def energy_balance_error_j(self) -> float:
@@ -537,6 +542,7 @@ class MultiCylinderEngine:
             energy_in_j=self.eacc[L.E_SRC_E] + self.eacc[L.E_FUEL_E],
             energy_out_j=self.eacc[L.E_SNK_E] + self.eacc[L.E_BB_E],
             work_j=self.eacc[L.E_WORK], heat_to_gas_j=self.eacc[L.E_QW],
+            film_heat_j=self.eacc[L.E_QFILM], fuel_energy_in_j=self.eacc[L.E_FUEL_E],
             storage_energy_change_j=self.storage_energy() - e0,
             exhaust_y=snk / max(snk.sum(), 1e-30), cycle_time_s=t, steps=int(steps))
 
@@ -669,9 +675,19 @@ class MultiCylinderEngine:
             self.cpar[:, L.C_INJ_MODE] = L.InjectionMode.PORT
             self.cpar[:, L.C_INJ_START] = fi.pfi_start_deg
             self.cpar[:, L.C_INJ_DUR] = fi.pfi_duration_deg
+            self._set_port_fuel(fi)
         else:
             self.cpar[:, L.C_INJ_MODE] = L.InjectionMode.DIRECT
         return sig50, sigd
+
+    def _set_port_fuel(self, fi: Any) -> None:
+        """The port-fuel energy model's columns of cpar (config.FuelInjection, gasmix.LIQUID_FUEL)."""
+        film = fi.port_fuel_model == "film"
+        h_fg, t_boil = LIQUID_FUEL[self.eng.fuel]
+        self.cpar[:, L.C_PF_MODEL] = L.PortFuelModel.FILM if film else L.PortFuelModel.CELL_TEMPERATURE
+        self.cpar[:, L.C_PF_WALL] = fi.wall_film_fraction
+        self.cpar[:, L.C_HFG] = h_fg
+        self.cpar[:, L.C_TBOIL] = t_boil
 
     def _fresh_start(self, op: OperatingPoint, sp: MapSetpoint, afr: float, load_by_throttle: bool) -> None:
         """Gas tables, pipes and volumes at rest, and first guesses of every actuator."""

@@ -27,6 +27,14 @@ DT_TABLE_K = 10.0
 # stream indices used everywhere in the test cell
 AIR, FUEL, BURNED = 0, 1, 2
 
+# Liquid fuel of the fuel-vapour species of physics.gas.FUELS (the test cell's port fuel film):
+# latent heat of vaporisation at 298.15 K (J/kg) and normal boiling point (K, at 101325 Pa).
+# iso-octane (2,2,4-trimethylpentane, M 114.23 g/mol): dH_vap 35.1 kJ/mol = 3.08e5 J/kg, T_b
+# 372.4 K (NIST Chemistry WebBook, SRD 69; Heywood 1988, App. D, lists 308 kJ/kg). n-dodecane
+# (M 170.33 g/mol): dH_vap 61.5 kJ/mol = 3.61e5 J/kg, T_b 489.4 K (NIST WebBook). The variation
+# of the latent heat between 298 K and the fuel's t_fuel_k (300 K) is < 0.1 % and is neglected.
+LIQUID_FUEL = {"gasoline": (3.08e5, 372.4), "diesel": (3.61e5, 489.4)}
+
 
 @dataclass
 class GasTables:

@@ -22,7 +22,8 @@ Shared with the physics core (the same model, called, not copied):
 - physics.gas NASA-7 stream properties, tabulated once per AFR by gasmix;
 - geometry, valve lift / Cd and Wiebe parameters, evaluated in Python into tables.
 Not shared (the test cell's own): the 1-D pipes, the 0-D plenum / collector volumes, the
-blowby model, port-injection timing, the recorder. Sub-model choices of the cylinder are the
+blowby model, port-injection timing and its fuel film (port_fuel_enthalpy), the
+recorder. Sub-model choices of the cylinder are the
 integer columns C_HT_MODEL and C_BB_MODEL of cpar (layout.CylHeatTransfer, layout.CylBlowby),
 dispatched in :func:`_wall_heat_rate` and :func:`_blowby_fraction`: the place to add an
 independent correlation (e.g. Hohenberg, Annand) or another blowby model.
@@ -57,11 +58,12 @@ from .gasmix import mix_e_cv, mix_r
 from .layout import (C_BB_AREA, C_V_CREV, CREV_H, CREV_MA, CREV_MB, CREV_MF,
                      BB_M, C_AFR_TAB, C_AHEAD, C_APIST, C_BB, C_BB_MODEL, C_BORE, C_DTH, C_ETA,
                      C_EXH_END, C_HFUEL, C_HT_MODEL, C_HTM, C_INJ_DUR, C_INJ_MODE, C_INJ_START,
-                     C_INT_END, C_MFUEL, C_OFF, C_PCRANK, C_PEXH_CELL, C_PINT_CELL, C_PORT_CELL,
+                     C_INT_END, C_MFUEL, C_OFF, C_PCRANK, C_PEXH_CELL, C_PF_MODEL, C_PF_WALL, C_HFG, C_TBOIL,
+                     C_PINT_CELL, C_PORT_CELL,
                      C_PSI_EVO, C_PSI_IVC, C_SP, C_TC_CELL, C_TH0, C_THEAD, C_TLINER, C_TPIST, C_VD,
                      C_WA, C_WM, CH_CPEXH, CH_M, CH_MDE, CH_MDI, CH_P, CH_PEP, CH_PIP, CH_REXH, CH_T,
                      CH_TEXH, CH_UEXH, CH_XB, CYCLE_ACCUMULATORS, E_BB, E_BB_E, E_FUEL, E_FUEL_E, E_PCOLL,
-                     E_PPLEN, E_QW, E_WORK,
+                     E_PPLEN, E_QFILM, E_QW, E_WORK,
                      E_SNK_E, E_SNK_M, E_SNK_MA, E_SNK_MB, E_SNK_MF, E_SRC_E, E_SRC_M, E_SRC_MA,
                      E_SRC_MB, E_STEPS, E_TIME, E_TPLEN, EC_PCOLL, EC_PPLEN, EC_TPLEN, EXH_IN,
                      EXH_IN_B, EXH_OUT, FUEL_IN, G_IVC, INT_IN, INT_IN_B, INT_OUT, INT_OUT_B,
@@ -69,7 +71,7 @@ from .layout import (C_BB_AREA, C_V_CREV, CREV_H, CREV_MA, CREV_MB, CREV_MF,
                      MB_IVC, MF_C0, MF_IVC, MIN_P, MTRAP_PREV, NCH, NCS, NECH, P_IVC, PDT,
                      PDT_PREV, PSI_PREV, QCOMB_FUEL, QWALL, T_IVC, V_IVC, VS_CP, VS_GAMMA, VS_H,
                      VS_P, VS_R, VS_T, VS_YA, VS_YF, WORK, WORK_GROSS, XB, CylBlowby,
-                     CylHeatTransfer, InjectionMode)
+                     CylHeatTransfer, InjectionMode, PortFuelModel)
 from .pipe1d import compute_primitives, pipes_step, stable_dt_pipes
 
 _HT_WOSCHNI = int(CylHeatTransfer.WOSCHNI)
@@ -78,6 +80,7 @@ _BB_ORIFICE = int(CylBlowby.ORIFICE)
 _BB_PRESSURE = int(CylBlowby.PRESSURE_PROPORTIONAL)
 _INJ_PORT = int(InjectionMode.PORT)
 _INJ_DIRECT = int(InjectionMode.DIRECT)
+_PF_CELL_T = int(PortFuelModel.CELL_TEMPERATURE)
 
 
 # ---------------------------------------------------------------------------
@@ -402,9 +405,52 @@ def _record_engine(phi, phi0, ech_old, ech_new, etr, erec_next, rec_step, meta):
 # ---------------------------------------------------------------------------
 # per-step stages of engine_cycle
 # ---------------------------------------------------------------------------
+@njit(cache=True, inline="always")
+def _fuel_vapour_h(T, par, R, cvt, et):
+    """Specific enthalpy of fuel vapour at T (J/kg, heats of formation included)."""
+    ef, _ = mix_e_cv(T, 0.0, 1.0, par, cvt, et)
+    return ef + R[1] * T
+
+
+@njit(cache=True, inline="always")
+def film_temperature_k(t_wall, p, t_boil, h_fg, r_fuel):
+    """Temperature of the evaporating port-wall film (K): the wall's, capped at the fuel's
+    saturation temperature at the port pressure p (Pa) by Clausius-Clapeyron from its normal
+    boiling point t_boil (at 101325 Pa) with the latent heat h_fg (J/kg) and the vapour's gas
+    constant r_fuel (J/(kg K)): 1/T_sat = 1/t_boil - r_fuel / h_fg * ln(p / 101325)."""
+    t_sat = 1.0 / (1.0 / t_boil - r_fuel / h_fg * math.log(p / 101325.0))
+    return t_wall if t_wall < t_sat else t_sat
+
+
+@njit(cache=True, inline="always")
+def port_fuel_enthalpy(cp_k, t_cell, p_cell, t_wall, par, R, cvt, et):
+    """Port-injected fuel per kg (cp_k: its cylinder's cpar row): (h_in, h_gas, q_wall), J/kg.
+
+    h_in: what the fuel brings into the engine; h_gas: the energy it adds to the injector cell's
+    gas; q_wall: the heat the port wall gives it (h_gas = h_in + q_wall).
+    PortFuelModel.CELL_TEMPERATURE: vapour at the cell's gas temperature, no heat booked (the
+    sessions <= 9 cell: h_in = h_gas = h_v(t_cell)). PortFuelModel.FILM: liquid at t_fuel_k,
+    h_in = h_v(t_fuel_k) - h_fg; the wall-film share f_w evaporates off the port wall and leaves
+    as vapour at the film temperature (film_temperature_k), the wall supplying
+    h_v(T_film) - h_in; the rest enters the gas as liquid, which evaporates and warms to the cell's
+    temperature in its energy balance (latent and sensible heat from the gas)."""
+    if int(cp_k[C_PF_MODEL]) == _PF_CELL_T:
+        h = _fuel_vapour_h(t_cell, par, R, cvt, et)
+        return h, h, 0.0
+    h_fg = cp_k[C_HFG]
+    h_in = cp_k[C_HFUEL] - h_fg
+    fw = cp_k[C_PF_WALL]
+    q_wall = 0.0
+    if fw > 0.0:
+        t_film = film_temperature_k(t_wall, p_cell, cp_k[C_TBOIL], h_fg, R[1]) if h_fg > 0.0 else t_wall
+        q_wall = fw * (_fuel_vapour_h(t_film, par, R, cvt, et) - h_in)
+    return h_in, h_in + q_wall, q_wall
+
+
 @njit(cache=True, _nrt=False)
-def _port_injection(phi, omega, dt, cpar, cs, areac, dxc, W, src, par, R, cvt, et, eacc):
-    """Port-injection fuel sources in the runner cell next to the valve (kg/m^3/s)."""
+def _port_injection(phi, omega, dt, cpar, cs, areac, dxc, twc, W, src, par, R, cvt, et, eacc):
+    """Port-injection fuel sources in the runner cell next to the valve (kg/m^3/s), energy by
+    port_fuel_enthalpy; the port wall's heat to the film is booked as wall heat (E_QW, E_QFILM)."""
     for k in range(cpar.shape[0]):
         if int(cpar[k, C_INJ_MODE]) != _INJ_PORT:
             continue
@@ -417,15 +463,15 @@ def _port_injection(phi, omega, dt, cpar, cs, areac, dxc, W, src, par, R, cvt, e
         if d < cpar[k, C_INJ_DUR]:
             rate = cpar[k, C_MFUEL] / (cpar[k, C_INJ_DUR] / omega)   # kg/s
             vcell = areac[ic] * dxc[ic]
-            # vapour at the cell temperature (evaporation cooling neglected: engineering choice)
-            ef, cvf = mix_e_cv(W[10, ic], 0.0, 1.0, par, cvt, et)
-            hf = ef + R[1] * W[10, ic]
+            h_in, h_gas, q_wall = port_fuel_enthalpy(cpar[k], W[10, ic], W[2, ic], twc[ic], par, R, cvt, et)
             src[ic, 0] = rate / vcell
             src[ic, 4] = rate / vcell
-            src[ic, 2] = rate * hf / vcell
+            src[ic, 2] = rate * h_gas / vcell
             cs[k, FUEL_IN] += rate * dt
             eacc[E_FUEL] += rate * dt
-            eacc[E_FUEL_E] += rate * hf * dt
+            eacc[E_FUEL_E] += rate * h_in * dt
+            eacc[E_QW] += rate * q_wall * dt
+            eacc[E_QFILM] += rate * q_wall * dt
 
 
 @njit(cache=True, _nrt=False)
@@ -750,7 +796,7 @@ def engine_cycle(run, pg, ps, gas, vol, cyl, out):
         rem = (phi_end - phi) / omega
         if dt > rem:
             dt = rem
-        _port_injection(phi, omega, dt, cpar, cs, areac, dxc, W, src, par, R, cvt, et, eacc)
+        _port_injection(phi, omega, dt, cpar, cs, areac, dxc, twc, W, src, par, R, cvt, et, eacc)
         eacc[E_QW] += pipes_step(q, W, dt, dxc, areac, aLc, aRc, dhc, twc, fmc, htc, pipe_c0, pipe_n, end_vol,
                    end_aout, end_ain, vol_st, par, R, cvt, et, endF, src, scr, end_pf)
         _volume_fluxes(dt, ncyl, cpar, cs, aLc, aRc, pipe_c0, pipe_n, end_vol, endF, vm, vU, vfixed,

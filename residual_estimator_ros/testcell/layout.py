@@ -36,6 +36,14 @@ class InjectionMode(IntEnum):
     DIRECT = 2   # into the cylinder as it burns
 
 
+class PortFuelModel(IntEnum):
+    """Energy of the port-injected fuel (cpar[:, C_PF_MODEL]), config fuel_injection.port_fuel_model."""
+
+    CELL_TEMPERATURE = 0   # vapour at the injector cell's gas temperature (sessions <= 9: no heat booked)
+    FILM = 1               # liquid at t_fuel_k: a wall-film share evaporates off the port wall
+                           # (wall heat), the rest in the gas (latent heat from the gas)
+
+
 # ---- cylinder state columns (cs, and done: the state at the end of the last completed cycle)
 MA, MF, MB = 0, 1, 2                 # in-cylinder masses air / fuel / burned (kg)
 P_IVC, V_IVC, T_IVC, G_IVC, MA_IVC, MF_IVC, MB_IVC = 3, 4, 5, 6, 7, 8, 9   # trapped state at IVC
@@ -56,7 +64,10 @@ C_PSI_IVC, C_PSI_EVO, C_HFUEL, C_INT_END, C_EXH_END, C_PORT_CELL, C_PINT_CELL, C
 C_TC_CELL, C_PCRANK, C_AFR_TAB = 28, 29, 30
 C_HT_MODEL, C_BB_MODEL = 31, 32      # sub-model choices: CylHeatTransfer, CylBlowby
 C_BB_AREA, C_V_CREV = 33, 34         # ring-pack leak area (m^2, CylBlowby.ORIFICE), crevice volume (m^3)
-NCPAR = C_V_CREV + 1
+# port fuel (PortFuelModel): model, wall-film fraction of the injected mass, latent heat of the
+# liquid at t_fuel_k (J/kg), the fuel's normal boiling point (K, the film's Clausius-Clapeyron anchor)
+C_PF_MODEL, C_PF_WALL, C_HFG, C_TBOIL = 35, 36, 37, 38
+NCPAR = C_TBOIL + 1
 
 # ---- engine accumulators over one call (eacc)
 E_SRC_M, E_SRC_MA, E_SRC_MB, E_SNK_M, E_SNK_MA, E_SNK_MF, E_SNK_MB = range(7)
@@ -64,7 +75,9 @@ E_FUEL, E_BB, E_PPLEN, E_PCOLL, E_TIME, E_STEPS, E_TPLEN, E_SNK_E, E_SRC_E = ran
 # energy balance of the whole engine (J): wall heat into the gas (pipes and volumes, minus the
 # cylinders' and crevices' losses), piston work, enthalpy of the injected fuel, of the blowby
 E_QW, E_WORK, E_FUEL_E, E_BB_E = range(16, 20)
-NEACC = E_BB_E + 1
+# the share of E_QW that the port wall gives to its fuel film (evaporation and heating, J)
+E_QFILM = 20
+NEACC = E_QFILM + 1
 
 # ---- per-cylinder trace channels (ctr, ctr_done: (ncyl, NCH, nrec))
 CH_P, CH_T, CH_M, CH_MDI, CH_MDE, CH_PIP, CH_PEP, CH_TEXH, CH_UEXH, CH_XB, CH_REXH, CH_CPEXH = range(12)
