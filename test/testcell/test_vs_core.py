@@ -40,6 +40,10 @@ def _quasi_constant_cell(tmp_path):
     cell["intake"]["plenum"].update(volume_m3=30 * cell["intake"]["plenum"]["volume_m3"], h_a_w_k=0.0)
     cell["exhaust"]["collector"]["volume_m3"] *= 100.0
     cell["exhaust"]["restriction_area_m2"] *= 5.0
+    # the core mixes its fuel in as vapour, no latent heat: the cell's port fuel as it was when
+    # the tolerances below were measured (with the film, 2026-12-18 branch s9-fuelfilm, the cell
+    # traps 5.6 % more than the core at this point instead of 3.7 %: the film's charge cooling)
+    cell["fuel_injection"]["port_fuel_model"] = "cell_temperature"
     p = tmp_path / "gm42_l6_quasi_constant.yaml"
     p.write_text(yaml.safe_dump(cell))
     return MultiCylinderEngine.from_config("gm42_l6", testcell=p, single_cylinder=True)
