@@ -56,10 +56,7 @@ class PointDiagnosis:
 
 def unlimited(model: RtModel) -> RtModel:
     """The same tables with no per-node P_int limit and no output limit (the raw tabulated form)."""
-    return RtModel(form=model.form, rpm=model.rpm, intake_phase_deg=model.intake_phase_deg,
-                   exhaust_phase_deg=model.exhaust_phase_deg, coef=model.coef,
-                   p_int_range_pa=model.p_int_range_pa, p_exh_range_pa=model.p_exh_range_pa,
-                   engine=model.engine, rgf_max=None)
+    return model.tables_only()
 
 
 def rule_of(clamp) -> str:
@@ -114,7 +111,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--calibration", required=True, help="calibration JSON")
     ap.add_argument("--maps", nargs="+", required=True, help="map files (JSON lines) to diagnose")
-    ap.add_argument("--off", type=float, default=1.0, help="list in-range points off by more than this, % RGF")
+    ap.add_argument("--off", type=float, default=1.0, help="list in-range points off by more than this, %% RGF")
     ap.add_argument("--json", help="write every point's diagnosis and the summary here")
     args = ap.parse_args()
     model = RtModel.load(args.calibration)
