@@ -115,6 +115,15 @@ blowby:
   crankcase_pressure_pa: 1.0e5 # EC
   nominal_fraction: 0.02       # source (the paper's sensitivity table, docs/method.md §3): 2 % of the trapped mass per cycle;
                                # the estimator's nominal, its sensitivity +/-0.02 around it
+port_fuel:                     # the port-injected fuel in the estimator's fresh charge (physics/port_fuel.py)
+  model: film                  # liquid at t_fuel_k; wall_film_fraction of it evaporates off the intake
+                               # port wall (vapour at the wall temperature capped at the fuel's boiling
+                               # point at MAP), the rest cools the air (manifold_vapour: the core before)
+  wall_film_fraction: 0.5      # literature nominal, not fitted: closed-valve injection at the back of the
+                               # valve deposits most of the spray on valve and port (Heywood 1988, ch. 7);
+                               # x-tau wall-film models of warm port-injected engines fit deposited
+                               # fractions of order 0.2-0.8 (Aquino 1981, SAE 810494): the middle. 1-sigma
+                               # 0.17 (that range as a uniform distribution; estimate/uncertainty.py)
 input_uncertainty:             # 1-sigma input uncertainties of the published rgf_sigma, own units
   compression_ratio: 0.1       # EC: production tolerance of a known compression ratio
 structural_uncertainty:        # the estimator's structural 1-sigma on this engine (published rgf_sigma)
@@ -134,4 +143,4 @@ polyc_window:
 combustion_defaults:
   wiebe_m: 2.0                 # EC
   combustion_efficiency: 0.98  # EC
-  t_fuel_k: 300.0              # fuel vapour temperature for DI injection
+  t_fuel_k: 300.0              # fuel temperature at the injector (port fuel: liquid, section port_fuel)

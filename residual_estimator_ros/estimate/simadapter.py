@@ -168,6 +168,9 @@ class SimAdapter:
         # the engine file's nominal blowby (blowby.nominal_fraction) +/- the perturbation; a
         # perturbation larger than the nominal stops at none
         kw["blowby_fraction"] = max(0.0, base.blowby_fraction + m.get("blowby", 0.0))
+        if base.wall_film_fraction is not None and m.get("wall_film_fraction", 0.0) != 0.0:
+            # the engine file's port fuel wall-film fraction +/- the perturbation, kept in [0, 1]
+            kw["wall_film_fraction"] = min(1.0, max(0.0, base.wall_film_fraction + m["wall_film_fraction"]))
         if m.get("valve_lash", 0.0) != 0.0:
             kw["valve_lash_m"] = self._int_cam(w).lash_m + m["valve_lash"]
         kw["cd_low_lift_scale_int"] = base.cd_low_lift_scale_int + m.get("cd_int_low", 0.0) / CD_LOW_LIFT_NOMINAL

@@ -36,6 +36,8 @@ from typing import Callable
 
 import numpy as np
 
+from residual_estimator_ros.physics.port_fuel import WALL_FILM_FRACTION_SIGMA
+
 
 @dataclass(frozen=True)
 class InputParameter:
@@ -121,6 +123,11 @@ PARAMETERS: tuple[InputParameter, ...] = (
     InputParameter("compression_ratio", "compression ratio", 1.0, "-", "model", sigma=0.1),
     InputParameter("blowby", "blowby", 0.02, "fraction", "model"),
     InputParameter("afr", "air-fuel ratio", 1.0, "ratio", "window"),
+    # port injection only (default_sigmas drops it for direct injection): the share of the port
+    # fuel that evaporates off the port wall (physics.port_fuel); the study's +/-0.3 spans the
+    # literature's 0.2-0.8, the 1-sigma is that range as a uniform distribution
+    InputParameter("wall_film_fraction", "port fuel wall-film fraction", 0.3, "fraction", "model",
+                   sigma=WALL_FILM_FRACTION_SIGMA),
     # port-pressure method only (docs/method.md §4)
     InputParameter("int_port_gain", "intake port transducer gain", 0.01, "fraction", "window",
                    ("port-pressure",)),
@@ -162,6 +169,8 @@ def default_sigmas(method: str = "cylinder-pressure", engine=None) -> dict[str, 
     """Default 1-sigma input uncertainties (own units): each parameter's default sigma, then
     the engine file's ``input_uncertainty`` entries (``engine``: an EngineConfig or None)."""
     sig = {p.name: p.default_sigma for p in parameters_for(method)}
+    if not _port_film(engine):
+        sig.pop("wall_film_fraction", None)   # direct injection (or no film model): no port fuel film
     stated = dict(getattr(engine, "input_sigmas", {}) or {})
     unknown = sorted(set(stated) - set(PARAMETER_BY_NAME))
     if unknown:
@@ -173,6 +182,13 @@ def default_sigmas(method: str = "cylinder-pressure", engine=None) -> dict[str, 
                 raise ValueError(f"engine file input_uncertainty.{k}: must be >= 0, got {v}")
             sig[k] = float(v)
     return sig
+
+
+def _port_film(engine) -> bool:
+    """Whether an engine (EngineConfig or None: the GM) runs the core's port-fuel film model."""
+    if engine is None:
+        return True
+    return getattr(engine, "injection", "pfi") == "pfi" and getattr(engine, "port_fuel_model", "film") == "film"
 
 
 def apply_perturbation(window, model: dict[str, float], name: str, delta: float):

@@ -73,7 +73,9 @@ NINC = 3
  Q_HE, Q_CPFRESH, Q_APORT_I, Q_RE, Q_GE, Q_CPE, Q_KPORT, Q_CBORE, Q_NCELL, Q_TW_FAR, Q_HMIN_RUN,
  Q_KCOL, Q_UPS_AT_TINT, Q_UPS_MIX_KG) = range(61)
 NPAR = 61
-# Q_CPFRESH: cp of the fresh charge at t_int (J/kg/K); Q_APORT_I: wall area of the intake pipe,
+# Q_TINT: temperature of the fresh charge at the intake boundary (K; with port fuel the mix of the
+# air at the measured t_int with the evaporated fuel, physics.port_fuel); Q_HFRESH / Q_RFRESH /
+# Q_GFRESH / Q_CPFRESH: its h (J/kg), R, gamma and cp (J/kg/K) there; Q_APORT_I: wall area of the intake pipe,
 # 4 V / D (m^2); Q_RE/Q_GE/Q_CPE: R, gamma, cp of the exhaust far-field gas (constant over a
 # cycle); Q_KPORT: pipe correlation for the fresh charge, h = Q_KPORT mdot^0.8 (W/m^2/K, mdot kg/s);
 # Q_CBORE: Woschni bore factor 3.26 B^-0.2; Q_NCELL: intake runner cells (0: the mixed intake pipe);

@@ -81,6 +81,12 @@ class EngineConfig:
     # intrinsic error of the engine's own development set; section structural_uncertainty of
     # the engine file); None = not stated (the estimator then uses the GM decision set's figure)
     model_structure_sigma_rgf: float | None = None
+    # port-injected fuel in the fresh charge (physics.port_fuel; section port_fuel of the engine
+    # file, port injection only): "film" (liquid at t_fuel_k, the wall share evaporated off the
+    # intake port wall, the rest in the air) or "manifold_vapour" (vapour at the intake
+    # temperature, the core before); the wall-film fraction, 0..1 (None: direct injection)
+    port_fuel_model: str = "film"
+    port_wall_film_fraction: float | None = None
     raw: dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
 
     @property
@@ -191,6 +197,33 @@ def _positive_or_none(v: Any, key: str, path: Path) -> float | None:
     return x
 
 
+def _port_fuel(sec: Any, injection: str, path: Path) -> tuple[str, float | None]:
+    """(model, wall-film fraction) of an engine file's ``port_fuel`` section, checked: port
+    injection only; absent: the film with port_fuel.WALL_FILM_FRACTION_NOMINAL."""
+    from .port_fuel import PORT_FUEL_MODELS, WALL_FILM_FRACTION_NOMINAL
+
+    if injection != "pfi":
+        if sec is not None:
+            raise ValueError(f"engine file {path}: port_fuel applies to port injection (injection: pfi), "
+                             f"this engine has injection: {injection}")
+        return "film", None
+    sec = {} if sec is None else sec
+    if not isinstance(sec, dict):
+        raise ValueError(f"engine file {path}: port_fuel must be a mapping, got {sec!r}")
+    unknown = sorted(set(sec) - {"model", "wall_film_fraction", "source"})
+    if unknown:
+        raise ValueError(f"engine file {path}: unknown key(s) port_fuel.{unknown[0]} "
+                         "(known: model, wall_film_fraction, source)")
+    model = sec.get("model", "film")
+    if model not in PORT_FUEL_MODELS:
+        raise ValueError(f"engine file {path}: port_fuel.model must be one of {PORT_FUEL_MODELS}, got {model!r}")
+    v = sec.get("wall_film_fraction", WALL_FILM_FRACTION_NOMINAL)
+    fw = _non_negative(v, "port_fuel.wall_film_fraction", path) if not isinstance(v, bool) else float("nan")
+    if not 0.0 <= fw <= 1.0:
+        raise ValueError(f"engine file {path}: port_fuel.wall_film_fraction must be a fraction in [0, 1], got {v!r}")
+    return model, fw
+
+
 def load_engine(name_or_path: str | Path) -> EngineConfig:
     """Load an engine by name (config/engines/<name>.yaml) or by file path."""
     p = Path(name_or_path)
@@ -216,6 +249,7 @@ def load_engine(name_or_path: str | Path) -> EngineConfig:
         injection = d.get("injection", "pfi")
         if injection not in ("pfi", "di"):
             raise ValueError(f"injection must be 'pfi' or 'di', got {injection!r}")
+        pf_model, pf_wall = _port_fuel(d.get("port_fuel"), injection, p)
         return EngineConfig(
             name=d.get("name", p.stem), n_cylinders=int(d["n_cylinders"]),
             firing_order=tuple(int(x) for x in d["firing_order"]), fuel=fuel, injection=injection,
@@ -241,6 +275,7 @@ def load_engine(name_or_path: str | Path) -> EngineConfig:
             t_fuel_k=float(comb.get("t_fuel_k", 300.0)),
             injection_start_deg=float(inj.get("start_deg", -10.0)),
             injection_duration_deg=float(inj.get("duration_deg", 10.0)),
+            port_fuel_model=pf_model, port_wall_film_fraction=pf_wall,
             raw=d)
     except KeyError as e:
         raise ValueError(f"engine file {p}: missing key {e}") from None

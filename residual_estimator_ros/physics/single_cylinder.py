@@ -71,8 +71,10 @@ exhaust HT multiplier fitted to the reading falls 3.3 -> 1.5). Not adopted: it m
 shared-truth RMS 0.49 -> 0.51 % (docs/findings/intrinsic_error.md, "Thermocouple gap").
 
 Cylinder: slider-crank volume, compressible valve flow both ways, Woschni,
-Wiebe, blowby, streams air / fuel vapour / burned gas, PFI (fuel vapour with
-the air) or DI (fuel vapour added over the injection window). Burned-gas
+Wiebe, blowby, streams air / fuel vapour / burned gas, PFI (the fuel mixed into the
+fresh charge at the intake boundary: liquid at t_fuel_k, a wall-film share evaporated off the
+intake port wall, the rest cooling the air, physics.port_fuel; the charge enters at the
+temperature of that adiabatic mix) or DI (fuel vapour added over the injection window). Burned-gas
 source/sink and backflow-area hooks for the residual modulation modes of
 docs/method.md section 2.2. Cycle from gas-exchange TDC (-360) to the next (360),
 run to cyclic convergence.
@@ -100,6 +102,7 @@ from .combustion import Wiebe
 from .engine_config import EngineConfig, load_engine
 from .heat_transfer import WOSCHNI_C1_CLOSED, WOSCHNI_C1_GAS_EXCHANGE, pipe_h, woschni_bore_factor
 from .gas import AIR, BURNED, FUEL, GasModel, R_mass, T_from_h, cp_mass, h_mass, stream_h
+from .port_fuel import PORT_FUEL_MODELS, FreshCharge, fresh_charge
 from .polytropic import polytropic_exponent
 from .thermocouple import plug_flow_probe_gas, thermocouple_reading
 
@@ -168,6 +171,12 @@ class SimInputs:
     injection: str | None = None       # 'pfi'|'di', None = engine file
     injection_start_deg: float | None = None
     injection_duration_deg: float | None = None
+    # port injection's fuel in the fresh charge (physics.port_fuel): "film" (liquid at the engine
+    # file's t_fuel_k, the share wall_film_fraction evaporated off the intake port wall, the rest
+    # in the air) or "manifold_vapour" (vapour at t_int_k, the core before); None = engine file.
+    # Ignored with direct injection.
+    port_fuel_model: str | None = None
+    wall_film_fraction: float | None = None
     resid_mode: str = "none"
     resid_source_kg: float = 0.0
     backflow_area_scale_int: float = 1.0
@@ -307,7 +316,8 @@ class SingleCylinderSim:
                          combustion_efficiency=e.combustion_efficiency, fuel=e.fuel, injection=e.injection,
                          injection_start_deg=e.injection_start_deg,
                          injection_duration_deg=e.injection_duration_deg,
-                         valve_lash_m=_common_lash(e), blowby_fraction=e.blowby_fraction)
+                         valve_lash_m=_common_lash(e), blowby_fraction=e.blowby_fraction,
+                         port_fuel_model=e.port_fuel_model, wall_film_fraction=e.port_wall_film_fraction)
         return dataclasses.replace(base, **kw)
 
     def gas(self, fuel: str, afr: float) -> GasModel:
@@ -441,10 +451,12 @@ class SingleCylinderSim:
         par[K.Q_OMEGA] = 6.0 * inp.rpm
         par[K.Q_PINT], par[K.Q_TINT], par[K.Q_PEXH] = inp.p_int_pa, inp.t_int_k, inp.p_exh_pa
         yf = _fresh_y(inp)
+        fc = self._fresh_charge(inp, C)
+        par[K.Q_TINT] = fc.t_k       # the fresh charge's temperature at the boundary
         par[K.Q_YF0:K.Q_YF2 + 1] = yf
-        par[K.Q_HFRESH] = h_mass(inp.t_int_k, yf, C)
-        par[K.Q_RFRESH] = R_mass(yf, C)
-        cpf = cp_mass(inp.t_int_k, yf, C)
+        par[K.Q_HFRESH] = fc.h_j_kg
+        par[K.Q_RFRESH] = fc.r_j_kgk
+        cpf = fc.cp_j_kgk
         par[K.Q_GFRESH] = cpf / (cpf - par[K.Q_RFRESH])
         par[K.Q_CPFRESH] = cpf
         par[K.Q_TLINER], par[K.Q_THEAD], par[K.Q_TPISTON] = inp.t_wall_cyl_k, inp.t_wall_head_k, inp.t_wall_piston_k
@@ -460,7 +472,7 @@ class SingleCylinderSim:
         par[K.Q_VINT] = inp.int_pipe_volume_m3 or e.intake_pipe_volume_m3
         par[K.Q_VEXH] = inp.exh_pipe_volume_m3 or e.exhaust_pipe_volume_m3
         par[K.Q_APORT_I] = 4.0 * par[K.Q_VINT] / par[K.Q_DI_PORT]   # lateral wall of a pipe of volume V, diameter D
-        par[K.Q_KPORT] = pipe_h(1.0, par[K.Q_DI_PORT], inp.t_int_k, par[K.Q_CPFRESH], 0.0)
+        par[K.Q_KPORT] = pipe_h(1.0, par[K.Q_DI_PORT], fc.t_k, par[K.Q_CPFRESH], 0.0)
         par[K.Q_HMIN] = e.pipe_h_min_w_m2k
         par[K.Q_KBB] = st.k_blowby
         par[K.Q_PCC] = e.crankcase_pressure_pa
@@ -494,8 +506,20 @@ class SingleCylinderSim:
                    else inp.int_store_at_manifold_temperature)
         par[K.Q_UPS_AT_TINT] = 1.0 if at_tint else 0.0
         v_mix = e.intake_plenum_mix_volume_m3 if inp.int_plenum_mix_volume_m3 is None else inp.int_plenum_mix_volume_m3
-        par[K.Q_UPS_MIX_KG] = inp.p_int_pa * v_mix / (par[K.Q_RFRESH] * inp.t_int_k)
+        par[K.Q_UPS_MIX_KG] = inp.p_int_pa * v_mix / (par[K.Q_RFRESH] * fc.t_k)
         return par
+
+    def _fresh_charge(self, inp: SimInputs, C: np.ndarray) -> FreshCharge:
+        """The fresh charge at the intake boundary: with port injection and the film model the
+        adiabatic mix of the air at t_int_k with the liquid fuel (physics.port_fuel); else (direct
+        injection, manifold_vapour) the mix at t_int_k, fuel as vapour."""
+        yf = _fresh_y(inp)
+        if inp.injection == "pfi" and inp.port_fuel_model == "film":
+            return fresh_charge(yf, inp.t_int_k, C, fuel=inp.fuel, t_fuel_k=self.engine.t_fuel_k,
+                                wall_film_fraction=inp.wall_film_fraction, t_wall_port_k=inp.t_wall_int_port_k,
+                                p_pa=inp.p_int_pa)
+        return FreshCharge(t_k=inp.t_int_k, h_j_kg=h_mass(inp.t_int_k, yf, C), r_j_kgk=R_mass(yf, C),
+                           cp_j_kgk=cp_mass(inp.t_int_k, yf, C))
 
     def _cold_state(self, inp: SimInputs, g: GasModel, info: dict) -> SimState:
         geo = info["geo"]
@@ -526,15 +550,16 @@ class SingleCylinderSim:
         x[K.RUN:K.NSTATE] = 0.0
         if nc == 0:
             return
-        R = R_mass(yf, C)
-        mc = inp.p_int_pa * v_int / nc / (R * inp.t_int_k)
+        fc = self._fresh_charge(inp, C)
+        R = fc.r_j_kgk
+        mc = inp.p_int_pa * v_int / nc / (R * fc.t_k)
         for k in range(nc):
             i0 = K.RUN + K.NB * k
             x[i0:i0 + 3] = mc * yf
             x[i0 + 3] = mc
-            x[i0 + 4] = mc * h_mass(inp.t_int_k, yf, C)
+            x[i0 + 4] = mc * fc.h_j_kg
         if inp.int_runner_inertia:
-            x[K.RUN + 4] -= mc * R * inp.t_int_k      # the port cell holds U
+            x[K.RUN + 4] -= mc * R * fc.t_k      # the port cell holds U
 
     # -------------------------------------------------------------- run
     def run(self, inputs: SimInputs, warm: SimState | None = None, tol: float | None = None,
@@ -701,6 +726,8 @@ class SingleCylinderSim:
             dh_int_stores_j=dh_int, m_int_valve_fwd_kg=X[K.A_IVF], m_int_valve_rev_kg=X[K.A_IVR],
             m_int_overflow_kg=ovf_i[:3].sum(), m_int_upstream_store_kg=X[K.UPS:K.UPS + 3].sum(),
             m_int_runner_burned_kg=_runner_burned(X),
+            # the intake port wall's heat to the port fuel's wall film (inside h_int_boundary_in_j)
+            q_port_film_j=X[K.A_IB:K.A_IB + 3].sum() * self._fresh_charge(inp, C).q_film_j_kg,
             **species, h_cyl_in_j=h_cyl_in, h_cyl_out_j=h_cyl_out,
             du_cyl_j=dU, fuel_energy_j=fuel_energy, fuel_burned_kg=X[K.A_BURN],
             energy_residual_rel=(dU - (h_cyl_in - h_cyl_out - X[K.A_W] - X[K.A_QC])) / fuel_energy
@@ -857,3 +884,9 @@ def _validate(inp: SimInputs) -> None:
         raise ValueError(f"backflow area scales are only used by modes b/bc, got mode {inp.resid_mode!r}")
     if inp.injection not in ("pfi", "di"):
         raise ValueError(f"injection must be 'pfi' or 'di', got {inp.injection!r}")
+    if inp.injection == "pfi":
+        if inp.port_fuel_model not in PORT_FUEL_MODELS:
+            raise ValueError(f"port_fuel_model must be one of {PORT_FUEL_MODELS}, got {inp.port_fuel_model!r}")
+        fw = inp.wall_film_fraction
+        if inp.port_fuel_model == "film" and not (fw is not None and 0.0 <= fw <= 1.0):
+            raise ValueError(f"wall_film_fraction must be in [0, 1] with the film model, got {fw!r}")

@@ -685,9 +685,18 @@ class MultiCylinderEngine:
         film = fi.port_fuel_model == "film"
         h_fg, t_boil = LIQUID_FUEL[self.eng.fuel]
         self.cpar[:, L.C_PF_MODEL] = L.PortFuelModel.FILM if film else L.PortFuelModel.CELL_TEMPERATURE
-        self.cpar[:, L.C_PF_WALL] = fi.wall_film_fraction
+        self.cpar[:, L.C_PF_WALL] = self._wall_film_fraction(fi)
         self.cpar[:, L.C_HFG] = h_fg
         self.cpar[:, L.C_TBOIL] = t_boil
+
+    def _wall_film_fraction(self, fi: Any) -> float:
+        """The port fuel's wall-film fraction: the shared truth runs the estimator's own (the engine
+        file's port_fuel.wall_film_fraction, when it states one), the independent truth the cell's
+        fuel_injection.wall_film_fraction."""
+        fw = getattr(self.eng, "port_wall_film_fraction", None)
+        if self.truth == "shared" and fw is not None:
+            return float(fw)
+        return float(fi.wall_film_fraction)
 
     def _fresh_start(self, op: OperatingPoint, sp: MapSetpoint, afr: float, load_by_throttle: bool) -> None:
         """Gas tables, pipes and volumes at rest, and first guesses of every actuator."""
