@@ -185,10 +185,8 @@ def default_sigmas(method: str = "cylinder-pressure", engine=None) -> dict[str, 
 
 
 def _port_film(engine) -> bool:
-    """Whether an engine (EngineConfig or None: the GM) runs the core's port-fuel film model."""
-    if engine is None:
-        return True
-    return getattr(engine, "injection", "pfi") == "pfi" and getattr(engine, "port_fuel_model", "film") == "film"
+    """Whether an engine (EngineConfig; None: the defaults, no film) runs the core's port-fuel film model."""
+    return getattr(engine, "injection", None) == "pfi" and getattr(engine, "port_fuel_model", None) == "film"
 
 
 def apply_perturbation(window, model: dict[str, float], name: str, delta: float):

@@ -84,8 +84,8 @@ class EngineConfig:
     # port-injected fuel in the fresh charge (physics.port_fuel; section port_fuel of the engine
     # file, port injection only): "film" (liquid at t_fuel_k, the wall share evaporated off the
     # intake port wall, the rest in the air) or "manifold_vapour" (vapour at the intake
-    # temperature, the core before); the wall-film fraction, 0..1 (None: direct injection)
-    port_fuel_model: str = "film"
+    # temperature, the default); the wall-film fraction, 0..1 (None: direct injection)
+    port_fuel_model: str = "manifold_vapour"
     port_wall_film_fraction: float | None = None
     raw: dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
 
@@ -199,14 +199,15 @@ def _positive_or_none(v: Any, key: str, path: Path) -> float | None:
 
 def _port_fuel(sec: Any, injection: str, path: Path) -> tuple[str, float | None]:
     """(model, wall-film fraction) of an engine file's ``port_fuel`` section, checked: port
-    injection only; absent: the film with port_fuel.WALL_FILM_FRACTION_NOMINAL."""
+    injection only; absent: the fuel as vapour at the intake temperature (manifold_vapour), the
+    fraction port_fuel.WALL_FILM_FRACTION_NOMINAL."""
     from .port_fuel import PORT_FUEL_MODELS, WALL_FILM_FRACTION_NOMINAL
 
     if injection != "pfi":
         if sec is not None:
             raise ValueError(f"engine file {path}: port_fuel applies to port injection (injection: pfi), "
                              f"this engine has injection: {injection}")
-        return "film", None
+        return "manifold_vapour", None
     sec = {} if sec is None else sec
     if not isinstance(sec, dict):
         raise ValueError(f"engine file {path}: port_fuel must be a mapping, got {sec!r}")
@@ -214,7 +215,7 @@ def _port_fuel(sec: Any, injection: str, path: Path) -> tuple[str, float | None]
     if unknown:
         raise ValueError(f"engine file {path}: unknown key(s) port_fuel.{unknown[0]} "
                          "(known: model, wall_film_fraction, source)")
-    model = sec.get("model", "film")
+    model = sec.get("model", "manifold_vapour")
     if model not in PORT_FUEL_MODELS:
         raise ValueError(f"engine file {path}: port_fuel.model must be one of {PORT_FUEL_MODELS}, got {model!r}")
     v = sec.get("wall_film_fraction", WALL_FILM_FRACTION_NOMINAL)

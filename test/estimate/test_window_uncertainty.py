@@ -31,7 +31,8 @@ def test_window_checks():
 
 def test_spec_table_is_complete():
     names = {p.name for p in parameters_for("cylinder-pressure")}
-    assert len(names) == 21            # docs/method.md §3 has 21 rows
+    # docs/method.md §3 has 21 rows; the port fuel's wall-film fraction (physics/port_fuel.py) is added
+    assert len(names - {"wall_film_fraction"}) == 21 and "wall_film_fraction" in names
     assert len(parameters_for("port-pressure")) > len(names) - 4
     assert default_sigmas()["pegging"] == 1e3
 
@@ -60,7 +61,8 @@ def test_random_input_errors_follow_their_sigmas():
     sig = default_sigmas()
     a = draw_input_errors(np.random.default_rng(7), sig, "cylinder-pressure")
     assert a == draw_input_errors(np.random.default_rng(7), sig, "cylinder-pressure")
-    assert set(a) == {p.name for p in parameters_for("cylinder-pressure") if sig[p.name] > 0}
+    # (the port fuel's wall-film fraction only where the engine runs the film model)
+    assert set(a) == {p.name for p in parameters_for("cylinder-pressure") if sig.get(p.name, 0.0) > 0}
     assert a != draw_input_errors(np.random.default_rng(8), sig, "cylinder-pressure")
     rng = np.random.default_rng(1)
     draws = [draw_input_errors(rng, sig, "cylinder-pressure") for _ in range(4000)]

@@ -109,11 +109,13 @@ def test_saturation_cap_against_antoine():
     assert film_temperature_k("gasoline", 330.0, 0.9e5) == 330.0
 
 
-def test_sim_uses_the_cooled_charge(sim, engine):
-    """The GM's core: the film model's boundary state is the mix's (colder than t_int), the old
-    model's the manifold's; the film's wall heat is booked in the balance."""
+def test_sim_uses_the_cooled_charge(engine):
+    """The GM's core with the film model: the boundary state is the mix's (colder than t_int), the
+    default (manifold_vapour) the manifold's."""
+    assert engine.port_fuel_model == "manifold_vapour" and engine.port_wall_film_fraction == 0.5
+    sim = SingleCylinderSim(dataclasses.replace(engine, port_fuel_model="film"), step_deg=1.0)
     inp = sim._resolve(sim.default_inputs(rpm=1400, p_int_pa=0.9e5, t_int_k=310.0))
-    assert inp.port_fuel_model == "film" and inp.wall_film_fraction == engine.port_wall_film_fraction == 0.5
+    assert inp.port_fuel_model == "film" and inp.wall_film_fraction == 0.5
     g = sim.gas(inp.fuel, inp.afr)
     _, _, info = sim._setup(inp)
     st = sim._cold_state(inp, g, info)
@@ -145,7 +147,10 @@ def test_direct_injection_unchanged():
     assert r1.rgf == r2.rgf and r1.t_ivc_k == r2.t_ivc_k and np.array_equal(r1.p_pa, r2.p_pa)
     assert r1.balance["q_port_film_j"] == 0.0
     assert "wall_film_fraction" not in default_sigmas("cylinder-pressure", eng)
-    assert default_sigmas("cylinder-pressure", load_engine("gm42_l6"))["wall_film_fraction"] == 0.17
+    gm = load_engine("gm42_l6")
+    assert "wall_film_fraction" not in default_sigmas("cylinder-pressure", gm)     # the default: no film
+    film = dataclasses.replace(gm, port_fuel_model="film")
+    assert default_sigmas("cylinder-pressure", film)["wall_film_fraction"] == 0.17
 
 
 def _engine_file(tmp_path: Path, name: str, edit) -> Path:
@@ -157,12 +162,12 @@ def _engine_file(tmp_path: Path, name: str, edit) -> Path:
 
 
 def test_engine_file_key_accepted(tmp_path):
-    e = load_engine(_engine_file(tmp_path, "gm42_l6", lambda d: d["port_fuel"].update(wall_film_fraction=0.3)))
+    e = load_engine(_engine_file(tmp_path, "gm42_l6",
+                                 lambda d: d["port_fuel"].update(model="film", wall_film_fraction=0.3)))
     assert e.port_wall_film_fraction == 0.3 and e.port_fuel_model == "film"
+    assert default_sigmas("cylinder-pressure", e)["wall_film_fraction"] == 0.17
     e = load_engine(_engine_file(tmp_path, "gm42_l6", lambda d: d.pop("port_fuel")))
-    assert e.port_wall_film_fraction == 0.5        # absent: the literature nominal
-    e = load_engine(_engine_file(tmp_path, "gm42_l6", lambda d: d["port_fuel"].update(model="manifold_vapour")))
-    assert e.port_fuel_model == "manifold_vapour"
+    assert e.port_wall_film_fraction == 0.5 and e.port_fuel_model == "manifold_vapour"   # absent
     assert "wall_film_fraction" not in default_sigmas("cylinder-pressure", e)
 
 
