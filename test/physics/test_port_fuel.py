@@ -125,6 +125,13 @@ def test_sim_uses_the_cooled_charge(engine):
     assert old[K.Q_TINT] == 310.0 and old[K.Q_HFRESH] == h_mass(310.0, y, g.C)
     assert 295.0 < par[K.Q_TINT] < 309.0
     assert h_mass(par[K.Q_TINT], y, g.C) == pytest.approx(par[K.Q_HFRESH], abs=1e-3)
+    # the wall's heat to the film, booked: per kg of fuel f_w (h_v(T_film) - h_l), on the fuel drawn
+    r = sim.run(inp, max_cycles=2)
+    t_film = film_temperature_k("gasoline", inp.t_wall_int_port_k, inp.p_int_pa)
+    q_kg = 0.5 * (stream_h(t_film, g.C, FUEL) - stream_h(300.0, g.C, FUEL) + LATENT_HEAT["gasoline"][0])
+    m_fuel_in = r.fuel_flow_kg_s * 120.0 / inp.rpm
+    assert r.balance["q_port_film_j"] == pytest.approx(m_fuel_in * q_kg, rel=1e-9)
+    assert 0.15 < q_kg * 1e-6 < 0.25     # J per mg of fuel (the test cell books 0.18-0.19 at GM 8)
 
 
 def test_direct_injection_unchanged():

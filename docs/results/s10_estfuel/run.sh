@@ -1,5 +1,7 @@
 #!/bin/bash
 # usage: run.sh TRUTH SETS...   (sets: gm g dd); writes est_<engine>_<truth>.json/.log here
+# the est_* files were measured with port_fuel.model: film in config/engines/gm42_l6.yaml and
+# gdi16_i4.yaml (the shipped default is manifold_vapour); base_diesel05_sc_*: s10-film eb37d4e (/tmp/w10a_base.sh there)
 cd "$(dirname "$0")/../../.."
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST ROS_DOMAIN_ID=231
 truth=$1; shift
