@@ -123,7 +123,7 @@ PARAMETERS: tuple[InputParameter, ...] = (
     InputParameter("compression_ratio", "compression ratio", 1.0, "-", "model", sigma=0.1),
     InputParameter("blowby", "blowby", 0.02, "fraction", "model"),
     InputParameter("afr", "air-fuel ratio", 1.0, "ratio", "window"),
-    # port injection only (default_sigmas drops it for direct injection): the share of the port
+    # port injection with the film model only (default_sigmas drops it otherwise): the share of the port
     # fuel that evaporates off the port wall (physics.port_fuel); the study's +/-0.3 spans the
     # literature's 0.2-0.8, the 1-sigma is that range as a uniform distribution
     InputParameter("wall_film_fraction", "port fuel wall-film fraction", 0.3, "fraction", "model",
