@@ -80,12 +80,12 @@ blowby:
   nominal_fraction: 0.02       # source (the paper's sensitivity table, docs/method.md §3): 2 % of the trapped mass per cycle;
                                # the estimator's nominal, its sensitivity +/-0.02 around it
 port_fuel:                     # the port-injected fuel in the estimator's fresh charge (physics/port_fuel.py)
-  model: manifold_vapour       # film: liquid at t_fuel_k, wall_film_fraction of it evaporated off the
+  model: film                  # film: liquid at t_fuel_k, wall_film_fraction of it evaporated off the
                                # intake port wall (vapour at the wall temperature capped at the fuel's
                                # boiling point at MAP), the rest cooling the air; manifold_vapour: the fuel
                                # as vapour at the intake temperature (no latent heat). Measured 2026-12-18
                                # (docs/findings/intrinsic_error.md, "Port fuel in the estimator's fresh
-                               # charge"): not adopted, GM case 13 shared truth turns suspect with the film
+                               # charge" and "Session 10 integration")
   wall_film_fraction: 0.5      # literature nominal, not fitted: closed-valve injection at the back of the
                                # valve deposits most of the spray on valve and port (Heywood 1988, ch. 7);
                                # x-tau wall-film models of warm port-injected engines fit deposited

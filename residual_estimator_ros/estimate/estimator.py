@@ -932,8 +932,10 @@ class ResidualEstimator:
             # configured set-up (cold: the fallback's unknowns mean something else)
             warm = None
         est = self._estimate_once(window, warm, model, compute_sigma)
-        # a suspect fit is a data problem, not a solver one: another set-up would not cure it
-        if est.converged or est.suspect or not self.config.fallbacks or window.problems():
+        # a suspect fit gets the fallbacks too: a fit that failed a plausibility check may sit in
+        # a wrong basin of the configured set-up (GM case 13 with the port fuel film); a data
+        # problem fails the checks in every set-up, and then the suspect estimate is reported
+        if est.converged or not self.config.fallbacks or window.problems():
             return est
         t_total, sims, cycles = est.elapsed_s, est.simulations, est.sim_cycles
         if self.config.fallback_choice == FallbackChoice.PRE_IVC_PRESSURE:

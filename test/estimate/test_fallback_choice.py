@@ -25,6 +25,9 @@ def _fake_fit(self, window, warm, model):
     """A prepared fit per set-up instead of the solve (no simulation)."""
     key = (str(self.config.resid_mode), self.config.bc_max_area_scale)
     res = _FITS[key]
+    if res == "suspect":      # converged, then refused by a plausibility check
+        return Estimate.failed(f"suspect: gain check ({key[0]}, area {key[1]:g})", 0, 0, 0, "cylinder-pressure",
+                               simulations=10, suspect=True), None
     if res is None:
         return Estimate.failed(f"not converged ({key[0]}, area {key[1]:g})", 0, 0, 0, "cylinder-pressure",
                                simulations=10), None
@@ -71,6 +74,25 @@ def test_pre_ivc_choice_reports_the_configured_failure_when_no_fallback_converge
                             ).estimate(window)
     assert not est.converged and math.isnan(est.rgf)
     assert est.status == "not converged (bc, area 3)"
+
+
+@pytest.mark.parametrize("choice", ["first", "pre-ivc-pressure"])
+def test_a_suspect_configured_fit_gets_the_fallbacks(engine, window, monkeypatch, fake_fits, choice):
+    """A fit refused by a plausibility check may sit in a wrong basin of its set-up: a fallback
+    that converges and passes every check is taken, and the status says what it replaced."""
+    monkeypatch.setitem(_FITS, ("bc", 3.0), "suspect")
+    est = ResidualEstimator(engine, EstimatorConfig(compute_sigma=False, fallback_choice=choice)).estimate(window)
+    assert est.converged and not est.suspect
+    assert "after: suspect: gain check (bc, area 3)]" in est.status
+
+
+def test_suspect_everywhere_is_reported_suspect(engine, window, monkeypatch, fake_fits):
+    """Data that fail the checks in every set-up: the configured set-up's suspect estimate, NaN."""
+    for key in _FITS:
+        monkeypatch.setitem(_FITS, key, "suspect")
+    est = ResidualEstimator(engine, EstimatorConfig(compute_sigma=False)).estimate(window)
+    assert est.suspect and not est.converged and math.isnan(est.rgf)
+    assert est.status == "suspect: gain check (bc, area 3)"
 
 
 @pytest.mark.parametrize("bad", [(-10.0, -30.0), (-10.0, 5.0), (0.0, 0.0)])
