@@ -94,8 +94,8 @@ port_fuel:                     # the port-injected fuel in the estimator's fresh
 input_uncertainty:             # 1-sigma input uncertainties of the published rgf_sigma, own units
   compression_ratio: 0.1       # EC: production tolerance of a known compression ratio
 structural_uncertainty:        # the estimator's structural 1-sigma on this engine (published rgf_sigma)
-  rgf_sigma: 0.0060            # fraction RGF: RMS intrinsic error, perfect inputs, independent truth
-  source: "development set config/devsets/gdi16_i4.yaml (G01-G10, 10/10 converged), intake runner wall 320 K at the plenum + store at the manifold temperature, branch s8-estacc, 2026-12-18; the 23 test-cell points never set it"
+  rgf_sigma: 0.0046            # fraction RGF: RMS intrinsic error, perfect inputs, independent truth
+  source: "development set config/devsets/gdi16_i4.yaml (G01-G10, 10/10 converged, RMS 0.46 %), the port fuel film in the test cell and in the estimator, session 10, 2026-12-18 (before: 0.0060, branch s8-estacc); the 23 test-cell points never set it"
 thermocouple:                  # EC
   bead_diameter_m: 1.5e-3
   bead_density_kg_m3: 8700.0

@@ -130,8 +130,8 @@ port_fuel:                     # the port-injected fuel in the estimator's fresh
 input_uncertainty:             # 1-sigma input uncertainties of the published rgf_sigma, own units
   compression_ratio: 0.1       # EC: production tolerance of a known compression ratio
 structural_uncertainty:        # the estimator's structural 1-sigma on this engine (published rgf_sigma)
-  rgf_sigma: 0.0054            # fraction RGF: RMS intrinsic error, perfect inputs, independent truth
-  source: "decision set config/cases/gm42_l6.yaml (26/26 converged, RMS 0.54 %), engine-geometry intake runner + runner column capped at the port's critical flux + Woschni C1 by the period + intake temperature site, branches s9-nmep + s9-diesel, 2026-12-18 (before: 0.0060, main 7f60244); h01-h24 never set it"
+  rgf_sigma: 0.0038            # fraction RGF: RMS intrinsic error, perfect inputs, independent truth
+  source: "decision set config/cases/gm42_l6.yaml (26/26 converged, RMS 0.38 %), the port fuel film in the test cell and in the estimator + fallbacks after a suspect fit, session 10, 2026-12-18 (before: 0.0054, RMS 0.54 % without the film, session 9); h01-h24 never set it"
 thermocouple:                  # exhaust thermocouple (EC: 1.5 mm exposed junction type K)
   bead_diameter_m: 1.5e-3
   bead_density_kg_m3: 8700.0

@@ -206,8 +206,9 @@ def apply_perturbation(window, model: dict[str, float], name: str, delta: float)
 # intake runner of 2026-12-17, 0.0054 with its wall at 320 K at the plenum end and the store at the
 # manifold temperature, 2026-12-18, docs/results/s8_intake/; 0.0060 with the NVO cases on their own
 # intake lobe, the same day; 0.0054 with the session-9 estimator and the GM runner's geometry;
+# 0.0038 with the port fuel film in the test cell and in the estimator, session 10;
 # config/engines/gm42_l6.yaml states the same). The held-out sets check it (coverage), never set it.
-MODEL_STRUCTURE_SIGMA_RGF = 0.0054
+MODEL_STRUCTURE_SIGMA_RGF = 0.0038
 MODEL_STRUCTURE = "model_structure"   # its key in Estimate.rgf_sigma_contributions
 
 

@@ -37,11 +37,14 @@ MARGIN = 0.003     # allowed growth of |error|, fraction (0.3 % RGF)
 # instead of 0.67 L at the 47 mm port diameter: -0.00523 / -0.00242 / +0.00009 / +0.00156 before)
 # (2026-12-18, branch s10-diesel: fallback_choice = pre-ivc-pressure by default; re-measured, all
 # four to the digit: none of the four uses a fallback)
+# (2026-12-18, session 10: records re-made on the test cell with the port fuel film (the truth
+# moves), the estimator's own port-fuel film and the fallbacks after a suspect fit: before, on the
+# old records, -0.00529 / -0.00184 / -0.00021 / +0.00137)
 RECORDED: dict[tuple[str, str], float] = {
-    ("8", "shared"): -0.00529,
-    ("8", "independent"): -0.00184,
-    ("16", "shared"): -0.00021,
-    ("16", "independent"): +0.00137,
+    ("8", "shared"): -0.00657,
+    ("8", "independent"): -0.00252,
+    ("16", "shared"): -0.00170,
+    ("16", "independent"): -0.00010,
 }
 
 
