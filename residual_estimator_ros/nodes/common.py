@@ -515,6 +515,10 @@ def run_single_node(node_cls, default_file: str, argv: Sequence[str] | None = No
                         help="run the process under SCHED_FIFO with this priority (1-99; 0 = normal "
                              "scheduling). For latency-critical nodes on a loaded machine; needs root "
                              "or CAP_SYS_NICE")
+    parser.add_argument("--cpu-affinity", default="", metavar="CPUS",
+                        help="pin the process (its middleware and executor threads) to these CPUs, e.g. 1 or "
+                             "2-3,6 (Linux CPU numbers). Normal scheduling; pays off when the other heavy "
+                             "processes are kept off these CPUs (isolcpus, cpusets or their own affinity)")
     default_kind = executor or (ExecutorKind.SINGLE if threads == 1 else ExecutorKind.MULTI)
     parser.add_argument("--executor", choices=[k.value for k in ExecutorKind], default=None,
                         help="rclpy executor: single (SingleThreadedExecutor), multi (MultiThreadedExecutor) or events "
@@ -527,6 +531,8 @@ def run_single_node(node_cls, default_file: str, argv: Sequence[str] | None = No
     kind = executor_choice(args.executor and ExecutorKind(args.executor), params, default_kind, f"rgf_{default_file}")
     discovery_defaults(f"rgf_{default_file}")
     print(f"rgf_{default_file}: executor {kind.value}", file=sys.stderr, flush=True)
+    if args.cpu_affinity:
+        set_cpu_affinity(parse_cpu_list(args.cpu_affinity, f"rgf_{default_file}"), f"rgf_{default_file}")
     if args.sched_fifo:
         set_realtime_priority(args.sched_fifo, f"rgf_{default_file}")
     ctx = rclpy.Context()
@@ -602,6 +608,54 @@ def set_realtime_priority(priority: int, who: str) -> bool:
               file=sys.stderr)
         return False
     return True
+
+
+def parse_cpu_list(text: str, who: str) -> set[int]:
+    """A Linux CPU list ("1", "0,2", "2-3,6") -> {CPU numbers}; SystemExit naming ``who`` if malformed."""
+    cpus: set[int] = set()
+    try:
+        for part in str(text).split(","):
+            lo, sep, hi = part.strip().partition("-")
+            first, last = int(lo), int(hi) if sep else int(lo)
+            if first < 0 or last < first:
+                raise ValueError(part)
+            cpus.update(range(first, last + 1))
+    except ValueError:
+        raise SystemExit(f"{who}: --cpu-affinity takes a CPU list such as 1 or 2-3,6, got {text!r}") from None
+    return cpus
+
+
+def set_cpu_affinity(cpus: set[int], who: str) -> set[int]:
+    """Pin this process to ``cpus``: every thread it has (numpy's BLAS pool starts at import) and,
+    called before rclpy.init, the middleware and executor threads, which inherit it.
+
+    Returns the affinity now in force; CPUs this machine does not have (or that the process may not
+    use) are a SystemExit naming them, a system without sched_setaffinity keeps running unpinned.
+    """
+    if not hasattr(os, "sched_setaffinity"):
+        print(f"{who}: CPU affinity is not available on this system; running unpinned", file=sys.stderr)
+        return set()
+    allowed = os.sched_getaffinity(0)
+    if not cpus <= allowed:
+        raise SystemExit(f"{who}: --cpu-affinity: CPU(s) {sorted(cpus - allowed)} not available to this "
+                         f"process (allowed: {sorted(allowed)})")
+    for tid in _thread_ids():   # the threads already started (numpy's BLAS pool at import) and this one
+        try:
+            os.sched_setaffinity(tid, cpus)
+        except ProcessLookupError:   # a thread that ended meanwhile
+            pass
+    now = os.sched_getaffinity(0)
+    print(f"{who}: pinned to CPU(s) {','.join(map(str, sorted(now)))}", file=sys.stderr, flush=True)
+    return now
+
+
+def _thread_ids() -> list[int]:
+    """Kernel ids of this process's threads (this one first); [0] = this thread where /proc is absent."""
+    try:
+        others = [int(t) for t in os.listdir("/proc/self/task") if int(t) != threading.get_native_id()]
+    except OSError:
+        others = []
+    return [0] + others
 
 
 class NodeStartError(RuntimeError):

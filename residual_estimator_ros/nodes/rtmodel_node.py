@@ -11,7 +11,11 @@ confirms it (``cycle_counter_reset`` / ``cycle_jump``), so the node recovers
 within one cycle.
 Latency is measured from the middleware's receipt of the CycleAverages
 (``received_timestamp`` of the message info) to the return of publish(), so it
-includes waiting in the executor; ``compute_*`` is callback entry to publish.
+includes waiting in the executor; ``compute_*`` is callback entry to publish, ``wait_*``
+receipt to callback entry (the middleware's hand-over, the executor's wake-up, take and
+deserialisation; with compute it makes up the latency).
+The rgf_rtmodel executable freezes its start-up objects and runs Python's garbage collection
+after the publish instead of at an arbitrary allocation (``gc_after_publish``, ``slack_gc``).
 """
 
 from __future__ import annotations
@@ -33,6 +37,7 @@ from ..rtmodel.model import RtResult
 from .common import (AVERAGES, REALTIME, Diagnostics, ExecutorKind, LatencyStats, NodeStartError, RateMeter,
                      RgfNodeMixin, data_qos, guarded, make_node_kwargs, reject_values, run_single_node, worst_reason)
 from .convert import from_msg, stamp_ns, to_msg
+from .slack_gc import SlackCollector
 
 RT_REQUIRED = ["engine_speed_rpm", "intake_manifold_pressure_pa", "exhaust_manifold_pressure_pa",
                "intake_cam_phase_deg", "exhaust_cam_phase_deg"]
@@ -70,6 +75,7 @@ class RtModelNode(RgfNodeMixin, Node):
         "diagnostics_period_s": 1.0,
         "log_throttle_s": 2.0,
         "stats_window": 2000,                 # cycles the latency percentiles cover (80 s at 25 cycles/s)
+        "gc_after_publish": True,             # executable only: garbage collection after publish, not on the path
     }
     RUNTIME_PARAMS = {"log_throttle_s": ParamRule(float, 0.0, 3600.0)}
 
@@ -93,6 +99,8 @@ class RtModelNode(RgfNodeMixin, Node):
         self.latency = LatencyStats(keep)
         self.compute = LatencyStats(keep)
         self.transport = LatencyStats(keep)
+        self.wait = LatencyStats(keep)        # receipt -> callback entry
+        self.slack_gc: SlackCollector | None = None   # set by the executable's node (gc_after_publish)
         self.published = 0
         self.out_of_range = 0
         n_jump = int(self.p["cycle_max_jump_cycles"])
@@ -159,7 +167,11 @@ class RtModelNode(RgfNodeMixin, Node):
         t_done = time.perf_counter()
         self.compute.add(t_done - t_in)
         # receipt -> publish: the rmw receive stamp is on the system clock
+        if recv_ns:
+            self.wait.add((now_ns - recv_ns) * 1e-9)
         self.latency.add((now_ns - recv_ns) * 1e-9 + (t_done - t_in) if recv_ns else t_done - t_in)
+        if self.slack_gc is not None:   # after the publish: a collection here delays no result
+            self.slack_gc.step()
 
     def _say_clamped(self, out: RtResult) -> None:
         """Which inputs were clamped and the inputs the model used (only on the out-of-range path)."""
@@ -195,8 +207,11 @@ class RtModelNode(RgfNodeMixin, Node):
         return ""
 
     def _collect(self):
+        if self.slack_gc is not None:   # the diagnostics timer is an idle moment too (no input, no collection)
+            self.slack_gc.step()
         lat50, lat99, lat100 = self.latency.percentiles_ms((50, 99, 100))
         c50, c99 = self.compute.percentiles_ms((50, 99))
+        w50, w99 = self.wait.percentiles_ms((50, 99))
         vals = {
             "calibration_id": self.cal_id,
             "publisher_id": self.publisher_id,
@@ -211,9 +226,14 @@ class RtModelNode(RgfNodeMixin, Node):
             "latency_max_ms": lat100,
             "compute_p50_ms": c50,
             "compute_p99_ms": c99,
+            "wait_p50_ms": w50,
+            "wait_p99_ms": w99,
             "transport_latency_p50_ms": self.transport.percentiles_ms((50,))[0],
             **reject_values(self.counter, "invalid"),
         }
+        if self.slack_gc is not None:
+            vals["gc_collections"] = sum(self.slack_gc.collections)
+            vals["gc_max_ms"] = self.slack_gc.max_s * 1e3
         if self.counter.total():
             return (Diagnostics.WARN,
                     f"{self.counter.total()} invalid/dropped input(s), {worst_reason(self.counter)}", vals)
@@ -223,15 +243,26 @@ class RtModelNode(RgfNodeMixin, Node):
 class _FrozenHeapRtModelNode(RtModelNode):
     """The node of the rgf_rtmodel executable: after start-up its objects (rclpy, numpy, the
     calibration: ~36k objects, a 70 ms full collection) move to the permanent generation, so a
-    cyclic-GC pass on the per-cycle path does not walk them."""
+    cyclic-GC pass does not walk them; with ``gc_after_publish`` (default) the process's automatic
+    collections are off and the node runs them after its publish and on the diagnostics timer
+    (``SlackCollector``), so none falls between an input's receipt and its result's publish."""
 
     def __init__(self, *args, **kwargs):
         super().__init__(*args, **kwargs)
         import gc
 
         self._collect()  # first-call costs (numpy percentile set-up) before the first cycle, not on it
-        gc.collect()
-        gc.freeze()
+        if bool(self.p["gc_after_publish"]):
+            self.slack_gc = SlackCollector()
+            self.slack_gc.install()
+        else:
+            gc.collect()
+            gc.freeze()
+
+    def close(self) -> None:
+        if self.slack_gc is not None:
+            self.slack_gc.uninstall()
+        super().close()
 
 
 def main(argv=None) -> int:

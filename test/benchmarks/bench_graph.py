@@ -140,6 +140,16 @@ def main() -> int:
                          "the feeder by N (the load generators yield to other work; the rtmodel keeps its own)")
     ap.add_argument("--rt-executor", choices=["single", "multi", "events"], default=None,
                     help="executor of the separate rtmodel process (rgf_rtmodel --executor; default: the node's)")
+    ap.add_argument("--rt-arg", action="append", default=[], metavar="ARG",
+                    help="one more argument of the separate rtmodel process (repeat: --rt-arg=--cpu-affinity "
+                         "--rt-arg=1)")
+    ap.add_argument("--rt-trace", type=Path, default=None, metavar="FILE",
+                    help="run the separate rtmodel process under test/benchmarks/trace_rtmodel.py, its "
+                         "per-message trace to FILE (analyse_rtmodel_trace.py reads it)")
+    ap.add_argument("--others-affinity", default="", metavar="CPUS",
+                    help="pin the feeder and this process (window, recorder) to these CPUs, e.g. 0, after the "
+                         "separate rtmodel process has started (with --rt-arg=--cpu-affinity --rt-arg=1: the "
+                         "node gets a core of its own, as far as the bench's load goes)")
     a = ap.parse_args()
     if a.feeder:
         return feeder(a.seconds, a.rpm, a.cylinders, a.step_deg, a.domain)
@@ -182,10 +192,20 @@ def main() -> int:
             print("bench_graph: a separate rtmodel process needs config/calibration/gm42_l6_demo.json; "
                   "use --rtmodel-inprocess", file=sys.stderr)
             return 1
-        rt_proc = subprocess.Popen([sys.executable, "-m", "residual_estimator_ros.nodes.rtmodel_node",
-                                    "-p", f"calibration:={cal}", "-p", "diagnostics_period_s:=0.5"]
+        rt_env = dict(os.environ)
+        if a.rt_trace:
+            rt_cmd = [sys.executable, str(Path(__file__).with_name("trace_rtmodel.py"))]
+            rt_env["RGF_RTMODEL_TRACE"] = str(a.rt_trace.resolve())
+        else:
+            rt_cmd = [sys.executable, "-m", "residual_estimator_ros.nodes.rtmodel_node"]
+        rt_proc = subprocess.Popen(rt_cmd + ["-p", f"calibration:={cal}", "-p", "diagnostics_period_s:=0.5"]
                                    + (["--sched-fifo", str(a.rt_fifo)] if a.rt_fifo else [])
-                                   + (["--executor", a.rt_executor] if a.rt_executor else []))
+                                   + (["--executor", a.rt_executor] if a.rt_executor else []) + a.rt_arg,
+                                   env=rt_env)
+    if a.others_affinity:   # after the rtmodel's start (it keeps its own), before the feeder's (inherits it)
+        from residual_estimator_ros.nodes.common import parse_cpu_list
+
+        os.sched_setaffinity(0, parse_cpu_list(a.others_affinity, "bench_graph"))
     if a.nice_others:   # before rclpy.init: Linux nice is per thread, the DDS threads inherit it
         os.nice(a.nice_others)
     ctx = rclpy.Context()
@@ -264,7 +284,9 @@ def main() -> int:
         "recorder_mb_per_s": mb / wall, "bag_mb": bag_mb,
         "rtmodel_layout": "in-process" if a.rtmodel_inprocess else
                           ("own process" + (f", SCHED_FIFO {a.rt_fifo}" if a.rt_fifo else "")
-                           + f", executor {a.rt_executor or 'default'}"),
+                           + f", executor {a.rt_executor or 'default'}"
+                           + (f", args {' '.join(a.rt_arg)}" if a.rt_arg else "")
+                           + (f", others on CPU(s) {a.others_affinity}" if a.others_affinity else "")),
         "rtmodel_process_cpu_s": rt_fig.get("cpu_s", float("nan")),
         "nice_rtmodel_others": f"{rt_fig.get('nice', '-')} / {os.getpriority(os.PRIO_PROCESS, 0)}",
         "rtmodel_published": rt_fig["published"], "realtime_received": rt_seen["n"],
