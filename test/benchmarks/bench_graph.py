@@ -260,6 +260,8 @@ def main() -> int:
                   "max": float(d.get("latency_max_ms", "nan")), "tp50": float(d.get("transport_latency_p50_ms", "nan")),
                   "tp99": float("nan"), "published": int(d.get("published", 0)),
                   "c50": float(d.get("compute_p50_ms", "nan")), "c99": float(d.get("compute_p99_ms", "nan")),
+                  "w50": float(d.get("wait_p50_ms", "nan")), "w99": float(d.get("wait_p99_ms", "nan")),
+                  "gc": d.get("gc_collections", "-"), "gc_max": float(d.get("gc_max_ms", "nan")),
                   "invalid": {k: v for k, v in d.items() if k.startswith("invalid.")}}
         rt_fig["cpu_s"] = _cpu_seconds(rt_proc.pid)   # user + system of the whole run (start-up included)
         rt_fig["nice"] = os.getpriority(os.PRIO_PROCESS, rt_proc.pid)
@@ -296,6 +298,10 @@ def main() -> int:
         "rtmodel_latency_ms_max": float(rt_fig["max"]),
         "rtmodel_compute_ms_p50": float(rt_fig["c50"]),
         "rtmodel_compute_ms_p99": float(rt_fig["c99"]),
+        "rtmodel_wait_ms_p50": float(rt_fig.get("w50", np.nan)),
+        "rtmodel_wait_ms_p99": float(rt_fig.get("w99", np.nan)),
+        "rtmodel_gc_after_publish": f"{rt_fig.get('gc', '-')} collections, longest "
+                                    f"{rt_fig.get('gc_max', np.nan):.3g} ms",
         "averages_transport_ms_p50": float(rt_fig["tp50"]),
         "load_average_1min": os.getloadavg()[0],
         "feeder_late_max_ms": sent["late_max_s"] * 1e3,
