@@ -7,7 +7,9 @@ entry: the middleware's hand-over, the executor's wake-up, the take and deserial
 callback (entry -> exit). For the messages over --over-ms and for the slowest 1 % it prints how
 much of their latency was the executor thread waiting runnable (run_delay, i.e. pre-empted by
 other work) before and during the callback, how much the other threads of the process (the
-middleware's) waited runnable, and how many of them overlap a Python garbage collection.
+middleware's) waited runnable, how many of them overlap a Python garbage collection, and (newer
+traces) the node callback's CPU time, whether it blocked (a voluntary context switch) or
+page-faulted, and the callback wall time none of these account for (lost vCPU, or blocking).
 """
 
 from __future__ import annotations
@@ -46,6 +48,10 @@ def split(cols: dict[str, np.ndarray], gcs: np.ndarray, over_ms: float) -> dict:
     rdw, rdc, rdo = (c[k] * 1e-6 for k in ("run_delay_wait_ns", "run_delay_callback_ns",
                                            "run_delay_other_threads_ns"))
     gco = gc_overlap_ns(c["recv_ns"], c["exit_ns"], gcs) * 1e-6
+    zero = np.zeros(lat.size)
+    ncpu = c["node_callback_cpu_ns"] * 1e-6 if "node_callback_cpu_ns" in c else zero * np.nan
+    nvol = c.get("node_callback_voluntary_switches", zero)
+    nflt = c.get("node_callback_major_faults", zero)
     res = {"messages": int(lat.size),
            "latency_p50_p99_max": [float(np.percentile(lat, 50)), float(np.percentile(lat, 99)), float(lat.max())],
            "wait_p50_p99": [float(np.percentile(wait, 50)), float(np.percentile(wait, 99))],
@@ -68,6 +74,11 @@ def split(cols: dict[str, np.ndarray], gcs: np.ndarray, over_ms: float) -> dict:
             "gc_in_it_mean": float(gco[sel].mean()), "with_gc": int((gco[sel] > 0).sum()),
             "with_exec_preempted_gt_0p5ms": int(((rdw + rdc)[sel] > 0.5).sum()),
             "with_other_threads_runnable_gt_0p5ms": int((rdo[sel] > 0.5).sum()),
+            "node_callback_cpu_mean": float(ncpu[sel].mean()),
+            "with_node_callback_blocked": int((nvol[sel] > 0).sum()),
+            "with_major_fault": int((nflt[sel] > 0).sum()),
+            # wall time of the callback that is neither its CPU time nor run-queue wait nor blocking
+            "callback_unaccounted_mean": float((cb - rdc - ncpu)[sel].mean()),
         }
     res["all_mean"] = {"wait": float(wait.mean()), "callback": float(cb.mean()),
                        "exec_thread_runnable_before": float(rdw.mean()),

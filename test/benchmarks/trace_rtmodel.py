@@ -11,7 +11,10 @@ not running (``run_delay``) before the callback (since the previous callback's e
 and during it (pre-emption), and the sum of every other thread's run_delay since the previous
 callback (the middleware's receive threads; only with RGF_RTMODEL_TRACE_THREADS=1, it costs ~0.3 ms a
 message). Python garbage collections (gc.callbacks) are kept
-with their start / stop stamps. The file is written when the node stops.
+with their start / stop stamps. Around the node's own callback: the thread's CPU time, its
+voluntary / involuntary context switches and page faults (getrusage RUSAGE_THREAD), which tell a
+callback that blocked (voluntary switch) from one that ran or lost its vCPU to the host (neither).
+The file is written when the node stops.
 ``analyse_rtmodel_trace.py`` splits the tail by cause.
 Reading schedstat costs some 10-30 us per message: the traced latency is a little higher than the
 untraced one.
@@ -23,6 +26,7 @@ import atexit
 import gc
 import json
 import os
+import resource
 import sys
 import threading
 import time
@@ -51,7 +55,7 @@ class Trace:
 
     def __init__(self, path: str):
         self.path = path
-        self.rows: list[tuple[int, int, int, int, int, int]] = []   # recv, entry, exit, rd_wait, rd_cb, rd_others
+        self.rows: list[tuple[int, ...]] = []   # see write(): "fields"
         self.gcs: list[tuple[int, int, int, int]] = []              # start ns, stop ns, generation, collected
         self._gc_start = 0
         self._last_exit_rd = None
@@ -73,13 +77,17 @@ class Trace:
             me = f"/proc/self/task/{tid}/schedstat"
             rd0 = _run_delay_ns(me)
             others = _threads_run_delay_ns(tid) if self.threads else 0
+            cpu0, ru0 = time.thread_time_ns(), resource.getrusage(resource.RUSAGE_THREAD)
             fn(msg, info)   # the node's MessageInfoCallback
+            cpu1, ru1 = time.thread_time_ns(), resource.getrusage(resource.RUSAGE_THREAD)
             t_exit = time.time_ns()
             rd1 = _run_delay_ns(me)
             recv = int(info.get("received_timestamp", 0)) if info else 0
             rd_wait = rd0 - self._last_exit_rd if self._last_exit_rd is not None else 0
             d_others = others - self._last_others if self._last_others is not None else 0
-            self.rows.append((recv, t_entry, t_exit, rd_wait, rd1 - rd0, d_others))
+            self.rows.append((recv, t_entry, t_exit, rd_wait, rd1 - rd0, d_others, cpu1 - cpu0,
+                              ru1.ru_nvcsw - ru0.ru_nvcsw, ru1.ru_nivcsw - ru0.ru_nivcsw, ru1.ru_majflt - ru0.ru_majflt,
+                              ru1.ru_minflt - ru0.ru_minflt))
             self._last_exit_rd, self._last_others = rd1, others
 
         from residual_estimator_ros.nodes.common import MessageInfoCallback
@@ -89,7 +97,9 @@ class Trace:
     def write(self) -> None:
         with open(self.path, "w") as f:
             json.dump({"fields": ["recv_ns", "entry_ns", "exit_ns", "run_delay_wait_ns", "run_delay_callback_ns",
-                                  "run_delay_other_threads_ns"], "rows": self.rows,
+                                  "run_delay_other_threads_ns", "node_callback_cpu_ns",
+                                  "node_callback_voluntary_switches", "node_callback_involuntary_switches",
+                                  "node_callback_major_faults", "node_callback_minor_faults"], "rows": self.rows,
                        "gc_fields": ["start_ns", "stop_ns", "generation", "collected"], "gc": self.gcs,
                        "gc_threshold": gc.get_threshold(), "gc_frozen": gc.get_freeze_count()}, f)
 
