@@ -9,11 +9,12 @@ CycleAverages the trace holds the middleware receipt stamp, callback entry and e
 clock, ns), and from /proc/thread-self/schedstat the time the executor thread spent runnable but
 not running (``run_delay``) before the callback (since the previous callback's exit: the wake-up)
 and during it (pre-emption), and the sum of every other thread's run_delay since the previous
-callback (the middleware's receive threads; only with RGF_RTMODEL_TRACE_THREADS=1, it costs ~0.3 ms a
-message). Python garbage collections (gc.callbacks) are kept
-with their start / stop stamps. Around the node's own callback: the thread's CPU time, its
-voluntary / involuntary context switches and page faults (getrusage RUSAGE_THREAD), which tell a
-callback that blocked (voluntary switch) from one that ran or lost its vCPU to the host (neither).
+callback (the middleware's receive threads; only with RGF_RTMODEL_TRACE_THREADS=1, it costs
+~0.3 ms a message). Python garbage collections (gc.callbacks) are kept with their start / stop
+stamps. Around the node's own callback: the thread's CPU time, its voluntary / involuntary context
+switches and page faults (getrusage RUSAGE_THREAD), which tell a callback that blocked (voluntary
+switch) from one that ran or lost its vCPU to the host (neither); and the wall and CPU time of
+its RealTimeRgf publish().
 The file is written when the node stops.
 ``analyse_rtmodel_trace.py`` splits the tail by cause.
 Reading schedstat costs some 10-30 us per message: the traced latency is a little higher than the
@@ -60,6 +61,7 @@ class Trace:
         self._gc_start = 0
         self._last_exit_rd = None
         self._last_others = None
+        self.publish_ns = (0, 0)   # wall, thread CPU of the RealTimeRgf publish() in the current callback
         self.threads = os.environ.get("RGF_RTMODEL_TRACE_THREADS", "") == "1"   # the other threads too (slower)
 
     def on_gc(self, phase: str, info: dict) -> None:
@@ -87,19 +89,36 @@ class Trace:
             d_others = others - self._last_others if self._last_others is not None else 0
             self.rows.append((recv, t_entry, t_exit, rd_wait, rd1 - rd0, d_others, cpu1 - cpu0,
                               ru1.ru_nvcsw - ru0.ru_nvcsw, ru1.ru_nivcsw - ru0.ru_nivcsw, ru1.ru_majflt - ru0.ru_majflt,
-                              ru1.ru_minflt - ru0.ru_minflt))
+                              ru1.ru_minflt - ru0.ru_minflt, *self.publish_ns))
+            self.publish_ns = (0, 0)
             self._last_exit_rd, self._last_others = rd1, others
 
         from residual_estimator_ros.nodes.common import MessageInfoCallback
 
         return MessageInfoCallback(traced)   # (msg, info) on every executor
 
+    def timed_publisher(self, pub):
+        """``pub`` with its publish() timed (wall and thread CPU) into the current row."""
+        trace = self
+
+        class Timed:
+            def __getattr__(self, name):
+                return getattr(pub, name)
+
+            def publish(self, msg):
+                w0, c0 = time.perf_counter_ns(), time.thread_time_ns()
+                pub.publish(msg)
+                trace.publish_ns = (time.perf_counter_ns() - w0, time.thread_time_ns() - c0)
+
+        return Timed()
+
     def write(self) -> None:
         with open(self.path, "w") as f:
             json.dump({"fields": ["recv_ns", "entry_ns", "exit_ns", "run_delay_wait_ns", "run_delay_callback_ns",
                                   "run_delay_other_threads_ns", "node_callback_cpu_ns",
                                   "node_callback_voluntary_switches", "node_callback_involuntary_switches",
-                                  "node_callback_major_faults", "node_callback_minor_faults"], "rows": self.rows,
+                                  "node_callback_major_faults", "node_callback_minor_faults", "publish_wall_ns",
+                                  "publish_cpu_ns"], "rows": self.rows,
                        "gc_fields": ["start_ns", "stop_ns", "generation", "collected"], "gc": self.gcs,
                        "gc_threshold": gc.get_threshold(), "gc_frozen": gc.get_freeze_count()}, f)
 
@@ -119,6 +138,13 @@ def main() -> int:
         return real_create(self, msg_type, topic, callback, *args, **kwargs)
 
     rtmodel_node.RtModelNode.create_subscription = create_subscription
+    real_pub = rtmodel_node.RtModelNode.create_publisher
+
+    def create_publisher(self, msg_type, topic, *args, **kwargs):
+        pub = real_pub(self, msg_type, topic, *args, **kwargs)
+        return trace.timed_publisher(pub) if topic == rtmodel_node.REALTIME else pub
+
+    rtmodel_node.RtModelNode.create_publisher = create_publisher
     return rtmodel_node.main()
 
 
