@@ -140,6 +140,16 @@ def main() -> int:
                          "the feeder by N (the load generators yield to other work; the rtmodel keeps its own)")
     ap.add_argument("--rt-executor", choices=["single", "multi", "events"], default=None,
                     help="executor of the separate rtmodel process (rgf_rtmodel --executor; default: the node's)")
+    ap.add_argument("--rt-arg", action="append", default=[], metavar="ARG",
+                    help="one more argument of the separate rtmodel process (repeat: --rt-arg=--cpu-affinity "
+                         "--rt-arg=1)")
+    ap.add_argument("--rt-trace", type=Path, default=None, metavar="FILE",
+                    help="run the separate rtmodel process under test/benchmarks/trace_rtmodel.py, its "
+                         "per-message trace to FILE (analyse_rtmodel_trace.py reads it)")
+    ap.add_argument("--others-affinity", default="", metavar="CPUS",
+                    help="pin the feeder and this process (window, recorder) to these CPUs, e.g. 0, after the "
+                         "separate rtmodel process has started (with --rt-arg=--cpu-affinity --rt-arg=1: the "
+                         "node gets a core of its own, as far as the bench's load goes)")
     a = ap.parse_args()
     if a.feeder:
         return feeder(a.seconds, a.rpm, a.cylinders, a.step_deg, a.domain)
@@ -182,10 +192,20 @@ def main() -> int:
             print("bench_graph: a separate rtmodel process needs config/calibration/gm42_l6_demo.json; "
                   "use --rtmodel-inprocess", file=sys.stderr)
             return 1
-        rt_proc = subprocess.Popen([sys.executable, "-m", "residual_estimator_ros.nodes.rtmodel_node",
-                                    "-p", f"calibration:={cal}", "-p", "diagnostics_period_s:=0.5"]
+        rt_env = dict(os.environ)
+        if a.rt_trace:
+            rt_cmd = [sys.executable, str(Path(__file__).with_name("trace_rtmodel.py"))]
+            rt_env["RGF_RTMODEL_TRACE"] = str(a.rt_trace.resolve())
+        else:
+            rt_cmd = [sys.executable, "-m", "residual_estimator_ros.nodes.rtmodel_node"]
+        rt_proc = subprocess.Popen(rt_cmd + ["-p", f"calibration:={cal}", "-p", "diagnostics_period_s:=0.5"]
                                    + (["--sched-fifo", str(a.rt_fifo)] if a.rt_fifo else [])
-                                   + (["--executor", a.rt_executor] if a.rt_executor else []))
+                                   + (["--executor", a.rt_executor] if a.rt_executor else []) + a.rt_arg,
+                                   env=rt_env)
+    if a.others_affinity:   # after the rtmodel's start (it keeps its own), before the feeder's (inherits it)
+        from residual_estimator_ros.nodes.common import parse_cpu_list
+
+        os.sched_setaffinity(0, parse_cpu_list(a.others_affinity, "bench_graph"))
     if a.nice_others:   # before rclpy.init: Linux nice is per thread, the DDS threads inherit it
         os.nice(a.nice_others)
     ctx = rclpy.Context()
@@ -240,6 +260,8 @@ def main() -> int:
                   "max": float(d.get("latency_max_ms", "nan")), "tp50": float(d.get("transport_latency_p50_ms", "nan")),
                   "tp99": float("nan"), "published": int(d.get("published", 0)),
                   "c50": float(d.get("compute_p50_ms", "nan")), "c99": float(d.get("compute_p99_ms", "nan")),
+                  "w50": float(d.get("wait_p50_ms", "nan")), "w99": float(d.get("wait_p99_ms", "nan")),
+                  "gc": d.get("gc_collections", "-"), "gc_max": float(d.get("gc_max_ms", "nan")),
                   "invalid": {k: v for k, v in d.items() if k.startswith("invalid.")}}
         rt_fig["cpu_s"] = _cpu_seconds(rt_proc.pid)   # user + system of the whole run (start-up included)
         rt_fig["nice"] = os.getpriority(os.PRIO_PROCESS, rt_proc.pid)
@@ -264,7 +286,9 @@ def main() -> int:
         "recorder_mb_per_s": mb / wall, "bag_mb": bag_mb,
         "rtmodel_layout": "in-process" if a.rtmodel_inprocess else
                           ("own process" + (f", SCHED_FIFO {a.rt_fifo}" if a.rt_fifo else "")
-                           + f", executor {a.rt_executor or 'default'}"),
+                           + f", executor {a.rt_executor or 'default'}"
+                           + (f", args {' '.join(a.rt_arg)}" if a.rt_arg else "")
+                           + (f", others on CPU(s) {a.others_affinity}" if a.others_affinity else "")),
         "rtmodel_process_cpu_s": rt_fig.get("cpu_s", float("nan")),
         "nice_rtmodel_others": f"{rt_fig.get('nice', '-')} / {os.getpriority(os.PRIO_PROCESS, 0)}",
         "rtmodel_published": rt_fig["published"], "realtime_received": rt_seen["n"],
@@ -274,6 +298,10 @@ def main() -> int:
         "rtmodel_latency_ms_max": float(rt_fig["max"]),
         "rtmodel_compute_ms_p50": float(rt_fig["c50"]),
         "rtmodel_compute_ms_p99": float(rt_fig["c99"]),
+        "rtmodel_wait_ms_p50": float(rt_fig.get("w50", np.nan)),
+        "rtmodel_wait_ms_p99": float(rt_fig.get("w99", np.nan)),
+        "rtmodel_gc_after_publish": f"{rt_fig.get('gc', '-')} collections, longest "
+                                    f"{rt_fig.get('gc_max', np.nan):.3g} ms",
         "averages_transport_ms_p50": float(rt_fig["tp50"]),
         "load_average_1min": os.getloadavg()[0],
         "feeder_late_max_ms": sent["late_max_s"] * 1e3,
