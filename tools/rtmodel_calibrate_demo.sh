@@ -70,12 +70,14 @@ if [ "${NO_TEST:-0}" = 1 ]; then TEST_ARGS=""; else TEST_ARGS="--test $TEST"; fi
 # correction candidates extended by offsets on A0+A1+A2 and smoothing 0.1 / 0.3 (tools/rtmodel_highmap_study.py
 # --full-fit; docs/rtmodel.md, "Session 9c"; about 7 min wall at load 7); FIXED_SMOOTH=1: the smooth stage held
 # at split_quad / cutoff 0.5 / 150 rpm (the three ridges ranked; the same choice and id here, 2.5 min);
-# SEARCH=s9: the session-9 search (the shipped correction list)
+# SEARCH=s9: the session-9 search (the shipped correction list). CORR_CUT (default 0.6, session 10; 0.5 gives
+# session 9c's bd549e497675): the correction table and the domain limit fitted to the points with true RGF up to it
+# (the smooth stage keeps its own cutoff, 0.5), output limit ranked among none / 0.5 / CORR_CUT
 if [ "${SEARCH:-s9c}" = s9c ]; then
   if [ "${NO_TEST:-0}" = 1 ]; then RT=""; else RT="--report-test"; fi
   if [ "${FIXED_SMOOTH:-0}" = 1 ]; then FS="--fixed-smooth"; else FS=""; fi
   # shellcheck disable=SC2086
-  $PY tools/rtmodel_highmap_study.py --full-fit "$OUT" $FS $RT
+  $PY tools/rtmodel_highmap_study.py --full-fit "$OUT" $FS $RT --correction-max-rgf "${CORR_CUT:-0.6}"
 else
   # shellcheck disable=SC2086
   $R fit --data $FIT --grid $G --smooth auto --form flow --validation $M/gm42_l6_tc_validation_b.jsonl \

@@ -69,13 +69,15 @@ EXTRA_CORRECTIONS = tuple(CorrectionSpec(*n, smooth=sm, coefficients=c) for c in
                           for n in _FINE_GRIDS for sm in (0.1, 0.3, 1.0, 3.0, 10.0))
 
 
-def full_fit(out: str, report_test: bool = False, fixed_smooth: bool = False, extended: bool = True) -> int:
+def full_fit(out: str, report_test: bool = False, fixed_smooth: bool = False, extended: bool = True,
+             correction_cut: float | None = None) -> int:
     """The shipped search of tools/rtmodel_calibrate_demo.sh with the extended correction candidates
     (``report_test``: pass the script's two test files as ``--test``, only reported in the provenance, for
     a file to ship after the choice; the tables and the id are the same). ``fixed_smooth``: the smooth stage
     at the shipped choices (`split_quad`, fitted RGF <= 0.5, 150-rpm kernel; the three ridges still ranked)
     instead of the 252 candidates, session 9c's time budget. ``extended`` False: the shipped correction
-    candidates (`correction.CANDIDATES`) unchanged."""
+    candidates (`correction.CANDIDATES`) unchanged. ``correction_cut``: `--correction-max-rgf` (the correction
+    table and the domain limit fitted to the points up to it; session 10)."""
     from residual_estimator_ros import cli as top_cli
     from residual_estimator_ros.rtmodel import correction as correction_mod
 
@@ -89,6 +91,7 @@ def full_fit(out: str, report_test: bool = False, fixed_smooth: bool = False, ex
                          _rel(config_dir() / "calibration" / "grids" / "gm42_l6_domain.yaml"), *smooth,
                          "--form", "flow", "--validation", _rel(VALIDATION["1501"]),
                          "--correction", "auto", "--out", out]
+                        + ([] if correction_cut is None else ["--correction-max-rgf", str(correction_cut)])
                         + (["--test", *(_rel(MAPS / f) for f in REPORTED_TEST)] if report_test else []))
 
 
@@ -218,13 +221,15 @@ def main() -> int:
                     help="--full-fit: the smooth stage at the shipped choices (split_quad, cutoff 0.5, 150 rpm)")
     ap.add_argument("--shipped-corrections", action="store_true",
                     help="--full-fit: the shipped correction candidates instead of the extended list")
+    ap.add_argument("--correction-max-rgf", type=float, default=None,
+                    help="--full-fit: the correction table and the domain limit fitted to points up to this RGF")
     ap.add_argument("--save-dir", default=None, help="write each row's calibration as DIR/ROW.json")
     ap.add_argument("--json", default=None, help="write the rows' figures to this file")
     a = ap.parse_args()
     if set(a.rows) - set(ROWS):
         ap.error(f"unknown rows {sorted(set(a.rows) - set(ROWS))}; choose from {sorted(ROWS)}")
     if a.full_fit:
-        return full_fit(a.full_fit, a.report_test, a.fixed_smooth, not a.shipped_corrections)
+        return full_fit(a.full_fit, a.report_test, a.fixed_smooth, not a.shipped_corrections, a.correction_max_rgf)
     _grid, gear, axes, data, vals = setup()
     if a.pocket:
         pocket(gear, axes, data)

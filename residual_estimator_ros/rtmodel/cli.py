@@ -80,6 +80,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     p.add_argument("--correction", default="none", choices=["auto", "none"],
                    help="--smooth: coarse regularised correction table on top of the smooth model "
                         "(rtmodel.correction); auto: grid and smoothing chosen on --validation (none among them)")
+    p.add_argument("--correction-max-rgf", type=float, default=None, metavar="FRACTION",
+                   help="--smooth: fit the correction table and build the domain limit from the points with true RGF "
+                        "up to this (>= the smooth stage's cutoff; default: that cutoff); the output limits ranked are "
+                        "then none, the smooth cutoff and this")
     p.add_argument("--domain", default="auto", choices=["auto", "none"],
                    help="--smooth: domain limit from the fit points (rtmodel.domain; auto: rule chosen on "
                         "--validation, else the default rule); none: only the fitted ranges")
@@ -325,11 +329,17 @@ def _cmd_fit_smooth(args, grid) -> int:
                                   "chosen": _candidate_key(sp, fm, rg, cut, bw)},
             "max_rgf": cut, "speed_bandwidth_rpm": bw}
     local = None if bw is None else LocalSpeed(tuple(axes[0]), bw)
-    model = tabulate(fit_smooth(data, fm, dataclasses.replace(SPECS[sp], ridge=rg), gear, local=local), gear, data,
+    ccut, data_c = _correction_data(args.correction_max_rgf, cut, data, data_all)
+    if ccut != cut:
+        prov["correction_max_rgf"] = ccut
+        prov["split"]["fit"]["n_correction_and_domain"] = len(data_c)
+    model = tabulate(fit_smooth(data, fm, dataclasses.replace(SPECS[sp], ridge=rg), gear, local=local), gear, data_c,
                      *axes, provenance=prov)
+    rmaxes = tuple(dict.fromkeys((*rgf_max_candidates(cut), *(() if ccut is None else (float(ccut),)))))
     if args.correction == "auto":
-        model = _choose_correction(model, gear, data, val, limits.get(cut) if joint else None, cut)
-    model = _apply_domain(args, model, gear, data, val, axes, cut)
+        lim_c = None if not joint else limits.get(cut) if ccut == cut else candidate_limits(model, gear, data_c)
+        model = _choose_correction(model, gear, data_c, val, lim_c, rmaxes)
+    model = _apply_domain(args, model, gear, data_c, val, axes, cut, rmaxes)
     for s, (d, _f) in sets.items():
         ev = evaluate_on(model, d)
         model.provenance[f"{s}_stats"] = {"all": ev["all"], "in_range": ev["in_range"],
@@ -346,12 +356,23 @@ def _cmd_fit_smooth(args, grid) -> int:
     return 0
 
 
-def _choose_correction(model, gear, data, val, limits, cut):
+def _correction_data(ccut, cut, data, data_all):
+    """The correction table's and the domain limit's cutoff and fit points: the smooth stage's unless
+    ``--correction-max-rgf`` raises it (points above the smooth fit's cutoff then shape the table's
+    local offsets and the MAP floor, issue 11 session 10)."""
+    if ccut is None or ccut == cut or cut is None:  # no smooth cutoff: every point is fitted already
+        return cut, data
+    if cut is not None and ccut < cut:
+        raise SystemExit(f"rgf rtmodel fit: --correction-max-rgf {ccut:g} is below the smooth cutoff {cut:g}")
+    return ccut, data_all.subset(data_all.rgf <= ccut)
+
+
+def _choose_correction(model, gear, data, val, limits, rgf_maxes):
     """``fit --smooth --correction auto``: the coarse correction (or none) with the smallest validation
-    loss (with the domain limit: the loss with its best rule and output limit, none or the RGF cutoff
-    ``cut``; else the rms over all points)."""
+    loss (with the domain limit: the loss with its best rule and output limit among ``rgf_maxes``; else
+    the rms over all points)."""
     from .correction import CANDIDATES, fit_correction
-    from .domain import choose_rule, rgf_max_candidates
+    from .domain import choose_rule
     from .fit import evaluate_on
 
     if val is None:
@@ -363,7 +384,7 @@ def _choose_correction(model, gear, data, val, limits, cut):
         entry = {"validation": {"all": ev["all"], "in_range": ev["in_range"]}}
         score = ev["all"]["rms"]
         if limits is not None:
-            _m, dc = choose_rule(m, gear, data, val, limits=limits, rgf_maxes=rgf_max_candidates(cut))
+            _m, dc = choose_rule(m, gear, data, val, limits=limits, rgf_maxes=rgf_maxes)
             res = dc["results"][dc["chosen"]]
             entry["with_domain"] = {"rule": dc["chosen"], "loss": res["loss"],
                                     "validation_in_range": res["validation_in_range"],
@@ -385,10 +406,10 @@ def _choose_correction(model, gear, data, val, limits, cut):
     return out
 
 
-def _apply_domain(args, model, gear, data, val, axes, cut):
+def _apply_domain(args, model, gear, data, val, axes, cut, rgf_maxes):
     """``fit --smooth``: the domain limit (rtmodel.domain) and the output limit, chosen on validation
-    (rule, and none or the RGF cutoff ``cut``); without validation the default rule and the cutoff."""
-    from .domain import FLOOR_RGF_CANDIDATES, DomainRule, choose_rule, domain_limit, rgf_max_candidates, with_limit
+    (rule, and an output limit among ``rgf_maxes``); without validation the default rule and the cutoff."""
+    from .domain import FLOOR_RGF_CANDIDATES, DomainRule, choose_rule, domain_limit, with_limit
 
     if args.domain == "none":
         return model
@@ -396,8 +417,7 @@ def _apply_domain(args, model, gear, data, val, axes, cut):
         return with_limit(model, domain_limit(DomainRule(), gear, data, axes, model.p_int_range_pa), cut)
     # the low-RGF relaxation of the MAP floor is ranked here only, on the final model (it needs the model's
     # tables, and ranking it for every smooth candidate would triple the search)
-    out, comparison = choose_rule(model, gear, data, val, rgf_maxes=rgf_max_candidates(cut),
-                                  floor_rgfs=FLOOR_RGF_CANDIDATES)
+    out, comparison = choose_rule(model, gear, data, val, rgf_maxes=rgf_maxes, floor_rgfs=FLOOR_RGF_CANDIDATES)
     out.provenance["domain_comparison"] = comparison
     res = comparison["results"][comparison["chosen"]]
     print(f"[fit] domain {comparison['chosen']}: validation {res['validation_n_in_range']}/{res['validation_n']} in "

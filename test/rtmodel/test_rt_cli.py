@@ -129,3 +129,45 @@ def test_cli_smooth_fit_refuses_a_bad_speed_bandwidth(tmp_path, capsys):
         with pytest.raises(SystemExit, match=msg):
             main(["rtmodel", "fit", "--data", str(d), "--grid", str(g), "--smooth", "split", "--form", "flow_log",
                   "--speed-bandwidth", bad, "--out", str(tmp_path / "c.json")])
+
+
+def test_cli_correction_cutoff_above_the_smooth_one(tmp_path, capsys):
+    """`--correction-max-rgf` (session 10): the smooth stage keeps its cutoff, the correction table and the
+    domain limit see the points up to the higher one, the output limits ranked are none / cutoff / it; equal
+    to the cutoff it changes nothing (same id), and below it is refused."""
+    import numpy as np
+    import pytest
+
+    from residual_estimator_ros.rtmodel.fit import FitData
+    from residual_estimator_ros.rtmodel.sweep import counted_records, read_records
+
+    g = tmp_path / "box.yaml"
+    g.write_text(BOX)
+    files = {}
+    for name, n, seed in (("fit", 160, 41), ("val", 40, 42)):
+        files[name] = tmp_path / f"{name}.jsonl"
+        assert main(["rtmodel", "map", "--grid", str(g), "--source", "synthetic", "--out", str(files[name]),
+                     "--heldout", str(n), "--seed", str(seed), "--backend", "serial"]) == 0
+    rgf = FitData.from_records(counted_records(read_records(files["fit"])[1])).rgf
+    cut, ccut = (float(np.round(np.quantile(rgf, q), 3)) for q in (0.6, 0.85))
+
+    def fit(out, *extra):
+        return main(["rtmodel", "fit", "--data", str(files["fit"]), "--grid", str(g), "--smooth", "split",
+                     "--form", "flow", "--validation", str(files["val"]), "--max-rgf", str(cut),
+                     "--correction", "auto", "--tab-phase-step", "10", "--out", str(out), "--json", *extra])
+
+    assert fit(tmp_path / "a.json") == 0 and fit(tmp_path / "b.json", "--correction-max-rgf", str(cut)) == 0
+    assert fit(tmp_path / "c.json", "--correction-max-rgf", str(ccut)) == 0
+    capsys.readouterr()
+    a, b, c = (json.loads((tmp_path / f"{x}.json").read_text()) for x in "abc")
+    assert a["calibration_id"] == b["calibration_id"] and "correction_max_rgf" not in b["provenance"]
+    pc = c["provenance"]
+    assert pc["correction_max_rgf"] == ccut and pc["max_rgf"] == cut
+    assert pc["split"]["fit"]["n_correction_and_domain"] == int(np.sum(rgf <= ccut)) > pc["n_points_fit"]
+    assert pc["n_points_fit"] == int(np.sum(rgf <= cut))
+    limits = {v["rgf_max"] for v in pc["domain_comparison"]["results"].values()}
+    assert limits == {None, cut, ccut}
+    # the smooth stage is the same fit: its comparison does not see the correction cutoff
+    assert pc["smooth_comparison"] == a["provenance"]["smooth_comparison"]
+    with pytest.raises(SystemExit, match="below the smooth cutoff"):
+        fit(tmp_path / "d.json", "--correction-max-rgf", str(cut / 2))

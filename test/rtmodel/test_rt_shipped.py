@@ -27,8 +27,10 @@ def test_made_from_test_cell_sweeps_with_disjoint_recorded_splits(demo):
     assert demo.engine == "gm42_l6" and demo.form in FORMS
     assert prov["data_source"]["kind"].startswith("testcell")
     split = prov["split"]
-    keys = {}
-    for name in ("fit", "validation", "test"):
+    keys = {"test": set()}
+    # a file fitted without the test files (`NO_TEST=1 tools/rtmodel_calibrate_demo.sh`, chosen on validation
+    # alone) records fit and validation; the test split and its report come with the report step after it
+    for name in ("fit", "validation", "test")[:3 if "test" in split else 2]:
         assert split[name]["n"] > 0, name
         keys[name] = set()
         for f in split[name]["files"]:
@@ -46,12 +48,23 @@ def test_made_from_test_cell_sweeps_with_disjoint_recorded_splits(demo):
     assert demo.intake_phase_deg[0] == box.intake_phase_deg[0] and demo.intake_phase_deg[-1] == box.intake_phase_deg[-1]
     assert (demo.exhaust_phase_deg[0] == box.exhaust_phase_deg[0]
             and demo.exhaust_phase_deg[-1] == box.exhaust_phase_deg[-1])
-    assert prov["accuracy"]["heldout_files"] == [f["path"] for f in split["test"]["files"]]
+    if "test" in split:
+        assert prov["accuracy"]["heldout_files"] == [f["path"] for f in split["test"]["files"]]
+    else:
+        assert "accuracy" not in prov and "test_stats" not in prov and "validation_stats" in prov
+
+
+def _needs_test_report(prov) -> None:
+    """Skip a check of the stored test report when the shipped file has none yet (see above)."""
+    if "accuracy" not in prov:
+        pytest.skip("the shipped calibration was fitted without the test files; its test report "
+                    "(`rgf rtmodel report --heldout ... --store`, tools/rtmodel_calibrate_demo.sh) is pending")
 
 
 def test_accuracy_on_heldout_points_is_recorded(demo):
     """The stored figures add up and are the ones the README quotes (a re-calibration that does
     not update the docs fails here; the numbers themselves are re-computed in test_shipped_heldout)."""
+    _needs_test_report(demo.provenance)
     acc = demo.provenance["accuracy"]
     ir = acc["in_range"]
     assert acc["calibration_id"] == demo.calibration_id
@@ -99,8 +112,9 @@ def test_readme_eval_example_is_an_in_range_point(capsys):
 
 def test_shipped_domain_limit_is_its_rule_applied_to_its_fit_points(demo):
     """The shipped per-node P_int limit is what its recorded rule gives on the recorded fit files
-    (points that count, RGF up to the fitted cutoff), with the low-RGF relaxation of the MAP floor
-    where the rule has one; unsupported nodes stay at the upper bound, and the relaxation only lowers."""
+    (points that count, RGF up to the fitted cutoff, or the correction's own cutoff when recorded), with
+    the low-RGF relaxation of the MAP floor where the rule has one; unsupported nodes stay at the upper
+    bound, and the relaxation only lowers."""
     from dataclasses import replace
 
     from residual_estimator_ros.rtmodel.cli import _load_data
@@ -112,9 +126,11 @@ def test_shipped_domain_limit_is_its_rule_applied_to_its_fit_points(demo):
     rule = DomainRule(DomainSpace(r["space"]), r["support_quantile"], r["floor_neighbours"], r.get("floor_rgf"))
     _h, data, _f = _load_data([str(repo_root() / f["path"]) for f in prov["split"]["fit"]["files"]],
                               positive_work=True)
-    if prov["max_rgf"] is not None:
-        data = data.subset(data.rgf <= prov["max_rgf"])
-    assert len(data) == prov["n_points_fit"]
+    # the domain limit's fit points: those up to the correction's cutoff when it has its own (session 10)
+    cut = prov.get("correction_max_rgf", prov["max_rgf"])
+    if cut is not None:
+        data = data.subset(data.rgf <= cut)
+    assert len(data) == prov["split"]["fit"].get("n_correction_and_domain", prov["n_points_fit"])
     axes = (demo.rpm.tolist(), demo.intake_phase_deg.tolist(), demo.exhaust_phase_deg.tolist())
     plain = domain_limit(replace(rule, floor_rgf=None), ValveGear(demo.engine), data, axes, demo.p_int_range_pa)
     lim = relax_floor(plain, demo, rule.floor_rgf)

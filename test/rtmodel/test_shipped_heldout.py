@@ -27,6 +27,9 @@ def test_report_on_shipped_heldout_matches_provenance(name):
     cal = config_dir() / "calibration" / f"{name}.json"
     ho = CASES[name]
     assert ho, f"no held-out files for {name}"
+    if "accuracy" not in json.loads(cal.read_text())["provenance"]:
+        # fitted without the test files (NO_TEST=1): nothing stored to compare, and the test files stay unread
+        pytest.skip(f"{name}: no stored test report yet (`rgf rtmodel report --heldout ... --store`)")
     out = subprocess.run([sys.executable, "-m", "residual_estimator_ros.cli", "rtmodel", "report",
                           "--calibration", str(cal), "--heldout", *map(str, ho), "--json"],
                          capture_output=True, text=True, check=True).stdout
