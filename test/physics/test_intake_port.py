@@ -173,6 +173,9 @@ def _case(sim, engine, ivo, evc, map_bar, rpm, cam="eivc", **kw):
 @pytest.mark.parametrize("case", [(350, 406, 0.89, 1400), (315, 456, 0.91, 4000)])   # docs/method.md §3 cases 6, 12
 def test_port_wall_temperature_heats_the_charge(sim, engine, case):
     inp = _case(sim, engine, *case, int_runner_cells=0)     # the mixed pipe's through-flow heat
+    # the port heat law alone: fuel as vapour at t_int, so the boundary is at t_int (with the film the
+    # boundary's temperature would move with the wall through the film's vapour)
+    inp = dataclasses.replace(inp, port_fuel_model="manifold_vapour")
     tw = inp.t_wall_int_port_k
     runs = {dt: sim.run(dataclasses.replace(inp, t_wall_int_port_k=tw + dt), tol=1e-8, max_cycles=80)
             for dt in (-40.0, 0.0, 40.0)}

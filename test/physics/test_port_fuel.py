@@ -110,9 +110,9 @@ def test_saturation_cap_against_antoine():
 
 
 def test_sim_uses_the_cooled_charge(engine):
-    """The GM's core with the film model: the boundary state is the mix's (colder than t_int), the
-    default (manifold_vapour) the manifold's."""
-    assert engine.port_fuel_model == "manifold_vapour" and engine.port_wall_film_fraction == 0.5
+    """The GM's core with the film model (the engine file's default since session 10): the boundary
+    state is the mix's (colder than t_int); manifold_vapour's the manifold's."""
+    assert engine.port_fuel_model == "film" and engine.port_wall_film_fraction == 0.5
     sim = SingleCylinderSim(dataclasses.replace(engine, port_fuel_model="film"), step_deg=1.0)
     inp = sim._resolve(sim.default_inputs(rpm=1400, p_int_pa=0.9e5, t_int_k=310.0))
     assert inp.port_fuel_model == "film" and inp.wall_film_fraction == 0.5
@@ -155,9 +155,9 @@ def test_direct_injection_unchanged():
     assert r1.balance["q_port_film_j"] == 0.0
     assert "wall_film_fraction" not in default_sigmas("cylinder-pressure", eng)
     gm = load_engine("gm42_l6")
-    assert "wall_film_fraction" not in default_sigmas("cylinder-pressure", gm)     # the default: no film
-    film = dataclasses.replace(gm, port_fuel_model="film")
-    assert default_sigmas("cylinder-pressure", film)["wall_film_fraction"] == 0.17
+    assert default_sigmas("cylinder-pressure", gm)["wall_film_fraction"] == 0.17     # the default: the film
+    vapour = dataclasses.replace(gm, port_fuel_model="manifold_vapour")
+    assert "wall_film_fraction" not in default_sigmas("cylinder-pressure", vapour)
 
 
 def _engine_file(tmp_path: Path, name: str, edit) -> Path:

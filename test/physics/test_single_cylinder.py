@@ -99,6 +99,9 @@ def test_port_heat_against_the_intake_flow_trace(case6_mixed, sim, engine):
     from residual_estimator_ros.physics.gas import cp_mass
     from residual_estimator_ros.physics.single_cylinder import _fresh_y
     inp, r = case6_mixed
+    # the estimate starts from t_int: the fuel as vapour there (the film would cool the boundary)
+    inp = dataclasses.replace(inp, port_fuel_model="manifold_vapour")
+    r = sim.run(inp)
     b = r.balance
     assert b["m_int_valve_rev_kg"] < 0.02 * (r.m_air_kg + r.m_fuel_kg)
     inp_r = sim._resolve(inp)
