@@ -20,14 +20,11 @@
 #                gm42_l6_tc_validation_c.jsonl (seed 1805, grids/gm42_l6_low_speed_high_map.yaml, session 9c):
 #                a third figure for the decision (not given to the fit)
 #   test         gm42_l6_tc_test.jsonl (seed 1101), gm42_l6_tc_test_b.jsonl (seed 1109): only reported;
-#                gm42_l6_tc_test_c.jsonl (seed 1111, drawn after the session-7 choice),
-#                gm42_l6_tc_test_d.jsonl (seed 1601, session 8, drawn over the box before the output-limit
-#                fit and read only after it was shipped) and gm42_l6_tc_test_e.jsonl (seed 1701, session 9,
-#                mapped while the session-9 choice was made, read once after it): reported with
-#                `rgf rtmodel report --heldout` (not in the fit, so the shipped file stays as it was made)
-#   not fitted   maps/next/gm42_l6_tc_fit_h_late_exhaust.jsonl (seed 1703, session 9, first 219 drawn over
-#                grids/gm42_l6_late_exhaust.yaml): outside the fit glob, it lost on validation with the
-#                shipped choices (docs/rtmodel.md, "Session 9"); map it further with MAP=1 N_FIT_H=600
+#                gm42_l6_tc_test_g.jsonl (seed 1901, session 10, drawn on the film cell while its maps were
+#                re-made, read once after the re-fit): reported with `rgf rtmodel report --heldout`
+#   every file here was re-made in session 10 on the test cell with the port fuel film (same grids, seeds
+#   and point counts); the old cell's maps, its later test files (seeds 1111, 1601, 1701, 1801) and the
+#   unfitted late-exhaust map are kept in config/calibration/maps_oldcell/ (not read by this script)
 # The form is `flow`: flow_log and flow_ratio lost on validation in every comparison (docs/rtmodel.md).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -47,18 +44,16 @@ if [ "${MAP:-0}" = 1 ]; then
   $R map --grid $S $W --heldout "${N_VAL_C:-70}" --seed 1805 --out $M/gm42_l6_tc_validation_c.jsonl
   $R map --grid $G $W --heldout "${N_TEST:-40}" --seed 1101 --out $M/gm42_l6_tc_test.jsonl
   $R map --grid $G $W --heldout "${N_TEST_B:-120}" --seed 1109 --out $M/gm42_l6_tc_test_b.jsonl
-  $R map --grid $G $W --heldout "${N_TEST_C:-120}" --seed 1111 --out $M/gm42_l6_tc_test_c.jsonl
-  $R map --grid $G $W --heldout "${N_TEST_D:-200}" --seed 1601 --out $M/gm42_l6_tc_test_d.jsonl
-  $R map --grid $G $W --heldout "${N_TEST_E:-180}" --seed 1701 --out $M/gm42_l6_tc_test_e.jsonl
-  $R map --grid $G $W --heldout "${N_TEST_F:-180}" --seed 1801 --out $M/gm42_l6_tc_test_f.jsonl
+  $R map --grid $G $W --heldout "${N_TEST_G:-180}" --seed 1901 --out $M/gm42_l6_tc_test_g.jsonl
   $R map --grid $D $W --heldout "${N_DEMO:-16}" --seed 1404 --out $M/gm42_l6_tc_fit_demo_region.jsonl
+  $R map --grid $G $W --heldout "${N_FIT_B:-18}" --seed 1305 --out $M/gm42_l6_tc_fit_b.jsonl
+  $R map --grid $G $W --heldout "${N_FIT_C:-27}" --seed 1306 --out $M/gm42_l6_tc_fit_c.jsonl
   $R map --grid $G $W --heldout "${N_FIT:-400}" --seed 1303 --out $M/gm42_l6_tc_fit.jsonl
-  $R map --grid $G $W --heldout "${N_FIT_D:-600}" --seed 1307 --out $M/gm42_l6_tc_fit_d.jsonl
+  $R map --grid $G $W --heldout "${N_FIT_D:-412}" --seed 1307 --out $M/gm42_l6_tc_fit_d.jsonl
   $R map --grid $G $W --heldout "${N_FIT_E:-400}" --seed 1308 --out $M/gm42_l6_tc_fit_e.jsonl
   $R map --grid $G $W --heldout "${N_FIT_F:-1000}" --seed 1310 --out $M/gm42_l6_tc_fit_f.jsonl
   $R map --grid $H $W --heldout "${N_FIT_G:-300}" --seed 1502 --out $M/gm42_l6_tc_fit_g_high_overlap.jsonl
   $R map --grid $S $W --heldout "${N_FIT_I:-200}" --seed 1804 --out $M/gm42_l6_tc_fit_i_low_speed_high_map.jsonl
-  $R map --grid $L $W --heldout "${N_FIT_H:-219}" --seed 1703 --out $M/next/gm42_l6_tc_fit_h_late_exhaust.jsonl
 fi
 FIT=$(ls $M/gm42_l6_tc_fit*.jsonl)
 # shellcheck disable=SC2086

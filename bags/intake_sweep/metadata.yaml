@@ -2,10 +2,10 @@ rosbag2_bagfile_information:
   version: 9
   storage_identifier: mcap
   duration:
-    nanoseconds: 8983914488
+    nanoseconds: 7991563208
   starting_time:
-    nanoseconds_since_epoch: 1797607784898334147
-  message_count: 507
+    nanoseconds_since_epoch: 1797610392381956628
+  message_count: 502
   topics_with_message_count:
   - topic_metadata:
       name: /rgf/pressure
@@ -198,7 +198,7 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_5a8a36efb05fb25070fa0fb3810290c0e6cd4862b54a8fb975a1ee8dc55a333e
-    message_count: 47
+    message_count: 42
   compression_format: ''
   compression_mode: ''
   relative_file_paths:
@@ -206,10 +206,10 @@ rosbag2_bagfile_information:
   files:
   - path: intake_sweep_0.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797607784898334147
+      nanoseconds_since_epoch: 1797610392381956628
     duration:
-      nanoseconds: 8983914488
-    message_count: 507
+      nanoseconds: 7991563208
+    message_count: 502
   custom_data:
     rgf.namespace: /
   ros_distro: jazzy
