@@ -670,7 +670,15 @@ class _CountingPublisher:
         counts.setdefault(pub.topic_name, 0)
 
     def publish(self, msg) -> None:
-        self._pub.publish(msg)
+        from rclpy._rclpy_pybind11 import InvalidHandle
+
+        try:
+            self._pub.publish(msg)
+        except InvalidHandle:
+            # the graph is closing: a callback the multithreaded executor handed to a worker
+            # thread before the stop finishes after its node was destroyed; its output has no
+            # reader left (the recorder closes last), so it is not published and not counted
+            return
         self._counts[self._pub.topic_name] += 1
 
     def __getattr__(self, name):
