@@ -670,11 +670,13 @@ class _CountingPublisher:
         counts.setdefault(pub.topic_name, 0)
 
     def publish(self, msg) -> None:
-        from rclpy._rclpy_pybind11 import InvalidHandle
-
         try:
             self._pub.publish(msg)
-        except InvalidHandle:
+        except RuntimeError as exc:
+            from rclpy._rclpy_pybind11 import InvalidHandle   # here, not per publish (0.9 us an import)
+
+            if not isinstance(exc, InvalidHandle):
+                raise
             # the graph is closing: a callback the multithreaded executor handed to a worker
             # thread before the stop finishes after its node was destroyed; its output has no
             # reader left (the recorder closes last), so it is not published and not counted
