@@ -449,10 +449,10 @@ class SingleCylinderSim:
         C = g.C
         par = np.zeros(K.NPAR)
         par[K.Q_OMEGA] = 6.0 * inp.rpm
-        par[K.Q_PINT], par[K.Q_TINT], par[K.Q_PEXH] = inp.p_int_pa, inp.t_int_k, inp.p_exh_pa
         yf = _fresh_y(inp)
         fc = self._fresh_charge(inp, C)
-        par[K.Q_TINT] = fc.t_k       # the fresh charge's temperature at the boundary
+        # Q_TINT: the fresh charge's temperature at the boundary (below t_int_k with the port fuel film)
+        par[K.Q_PINT], par[K.Q_TINT], par[K.Q_PEXH] = inp.p_int_pa, fc.t_k, inp.p_exh_pa
         par[K.Q_YF0:K.Q_YF2 + 1] = yf
         par[K.Q_HFRESH] = fc.h_j_kg
         par[K.Q_RFRESH] = fc.r_j_kgk
