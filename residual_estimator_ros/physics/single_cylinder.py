@@ -443,14 +443,17 @@ class SingleCylinderSim:
                     events=dict(ivo=ivo, ivc=ivc, evo=evo, evc=evc), cam_i=cam_i, cam_e=cam_e)
         return prof, inc, info
 
-    def _params(self, inp: SimInputs, g: GasModel, info: dict, st: SimState) -> np.ndarray:
+    def _params(self, inp: SimInputs, g: GasModel, info: dict, st: SimState,
+                fc: FreshCharge | None = None) -> np.ndarray:
+        """The kernel's parameter vector for one cycle (``fc``: the fresh charge of ``inp``,
+        computed here when not given)."""
         e = self.engine
         geo = info["geo"]
         C = g.C
         par = np.zeros(K.NPAR)
         par[K.Q_OMEGA] = 6.0 * inp.rpm
         yf = _fresh_y(inp)
-        fc = self._fresh_charge(inp, C)
+        fc = self._fresh_charge(inp, C) if fc is None else fc
         # Q_TINT: the fresh charge's temperature at the boundary (below t_int_k with the port fuel film)
         par[K.Q_PINT], par[K.Q_TINT], par[K.Q_PEXH] = inp.p_int_pa, fc.t_k, inp.p_exh_pa
         par[K.Q_YF0:K.Q_YF2 + 1] = yf
@@ -521,7 +524,8 @@ class SingleCylinderSim:
         return FreshCharge(t_k=inp.t_int_k, h_j_kg=h_mass(inp.t_int_k, yf, C), r_j_kgk=R_mass(yf, C),
                            cp_j_kgk=cp_mass(inp.t_int_k, yf, C))
 
-    def _cold_state(self, inp: SimInputs, g: GasModel, info: dict) -> SimState:
+    def _cold_state(self, inp: SimInputs, g: GasModel, info: dict, fc: FreshCharge | None = None) -> SimState:
+        """The start of a cold run (``fc`` as in ``_params``)."""
         geo = info["geo"]
         C = g.C
         x = np.zeros(K.NSTATE)
@@ -535,22 +539,23 @@ class SingleCylinderSim:
         x[K.EXH + 2] = me
         x[K.EXH + 4] = me * h_mass(Te, yb, C)
         yf = _fresh_y(inp)
-        self._fill_runner(x, inp, C)
+        self._fill_runner(x, inp, C, fc)
         m_air = inp.p_int_pa * geo.displacement_m3 * 0.8 / (R_mass(yf, C) * inp.t_int_k) * yf[AIR]
         return SimState(x=x, k_blowby=0.0, far_exh=np.array([0.0, 0.0, 1.0, 0.0, Te]),
                         m_fuel_ref=m_air / inp.afr, m_inj=m_air / inp.afr, step_deg=self.step_deg,
                         intake_model=_intake_model(inp))
 
-    def _fill_runner(self, x: np.ndarray, inp: SimInputs, C: np.ndarray) -> None:
+    def _fill_runner(self, x: np.ndarray, inp: SimInputs, C: np.ndarray, fc: FreshCharge | None = None) -> None:
         """Fill the runner cells of state x (in place) with fresh charge at the boundary state
-        (cold start; a warm state of the mixed-pipe model has them empty); others are zeroed."""
+        (cold start; a warm state of the mixed-pipe model has them empty); others are zeroed
+        (``fc`` as in ``_params``)."""
         nc = inp.int_runner_cells or 0
         yf = _fresh_y(inp)
         v_int = inp.int_pipe_volume_m3 or self.engine.intake_pipe_volume_m3
         x[K.RUN:K.NSTATE] = 0.0
         if nc == 0:
             return
-        fc = self._fresh_charge(inp, C)
+        fc = self._fresh_charge(inp, C) if fc is None else fc
         R = fc.r_j_kgk
         mc = inp.p_int_pa * v_int / nc / (R * fc.t_k)
         for k in range(nc):
@@ -571,14 +576,15 @@ class SingleCylinderSim:
         max_cycles = self.max_cycles if max_cycles is None else max_cycles
         g = self.gas(inp.fuel, inp.afr)
         prof, inc, info = self._setup(inp)
+        fc = self._fresh_charge(inp, g.C)     # the same every cycle of the run
         st = warm if (warm is not None and abs(warm.step_deg - self.step_deg) < 1e-12) else None
         if st is None:
-            st = self._cold_state(inp, g, info)
+            st = self._cold_state(inp, g, info, fc)
         else:
             st = dataclasses.replace(st, x=st.x.copy(), far_exh=st.far_exh.copy())
             if st.intake_model != _intake_model(inp):
                 # a warm state of another intake model: start the runner full of fresh charge
-                self._fill_runner(st.x, inp, g.C)
+                self._fill_runner(st.x, inp, g.C, fc)
                 st.intake_model = _intake_model(inp)
         nsub = st.nsub.copy() if st.nsub is not None and st.nsub.size == self.n else np.zeros(self.n, np.int64)
         C = g.C
@@ -594,7 +600,7 @@ class SingleCylinderSim:
         cycles = 0
         yf = _fresh_y(inp)
         while cycles < max_cycles:
-            par = self._params(inp, g, info, st)
+            par = self._params(inp, g, info, st, fc)
             X[:K.NSTATE] = st.x
             x_start = st.x.copy()
             K.run_cycle(X, prof, inc, C, par, tr, ivc, ovf_i, ovf_e, nsub)
@@ -633,11 +639,11 @@ class SingleCylinderSim:
                 break
         converged = resid <= tol
         return self._result(inp, g, info, prof, tr, X, x_start, ivc, ovf_i, ovf_e, par, st, converged,
-                            cycles, resid, tol, time.perf_counter() - t0)
+                            cycles, resid, tol, time.perf_counter() - t0, fc)
 
     # ---------------------------------------------------------- outputs
     def _result(self, inp, g, info, prof, tr, X, x0, ivc, ovf_i, ovf_e, par, st, converged, cycles,
-                resid, tol, wall) -> SimResult:
+                resid, tol, wall, fc: FreshCharge) -> SimResult:
         C = g.C
         e = self.engine
         geo = info["geo"]
@@ -727,7 +733,7 @@ class SingleCylinderSim:
             m_int_overflow_kg=ovf_i[:3].sum(), m_int_upstream_store_kg=X[K.UPS:K.UPS + 3].sum(),
             m_int_runner_burned_kg=_runner_burned(X),
             # the intake port wall's heat to the port fuel's wall film (inside h_int_boundary_in_j)
-            q_port_film_j=X[K.A_IB:K.A_IB + 3].sum() * self._fresh_charge(inp, C).q_film_j_kg,
+            q_port_film_j=X[K.A_IB:K.A_IB + 3].sum() * fc.q_film_j_kg,
             **species, h_cyl_in_j=h_cyl_in, h_cyl_out_j=h_cyl_out,
             du_cyl_j=dU, fuel_energy_j=fuel_energy, fuel_burned_kg=X[K.A_BURN],
             energy_residual_rel=(dU - (h_cyl_in - h_cyl_out - X[K.A_W] - X[K.A_QC])) / fuel_energy
