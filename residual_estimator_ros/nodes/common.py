@@ -471,7 +471,37 @@ def spin(nodes: Sequence, context, stop: threading.Event | None = None, threads:
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        join_callbacks(ex)
         ex.shutdown(timeout_sec=2.0)
+
+
+def join_callbacks(executor, timeout_s: float = 10.0, poll_s: float = 0.002) -> bool:
+    """Wait until the callbacks a MultiThreadedExecutor handed to its worker threads have finished,
+    at most ``timeout_s``; True when none is left running.
+
+    Call it after the last ``spin_once`` and before a node is closed or destroyed (or the executor
+    shut down): ``spin_once`` returns as soon as it has submitted a callback, which may still run
+    in a worker thread and would then use a destroyed publisher or guard condition. The executors
+    that run callbacks in the spinning thread have none in flight. An exception of a joined
+    callback is printed (``spin_once`` would have raised it at its next call), not left for
+    rclpy to report as "never retrieved"."""
+    import traceback
+
+    futures = getattr(executor, "_futures", None)   # rclpy's MultiThreadedExecutor: submitted, not yet reaped
+    if not futures:
+        return True
+    t_end = time.monotonic() + timeout_s
+    while not all(f.done() for f in futures):
+        if time.monotonic() > t_end:
+            return False
+        time.sleep(poll_s)
+    done, futures[:] = list(futures), []
+    for f in done:
+        exc = f.exception()
+        if exc is not None:
+            print("a callback that finished at shutdown failed:\n"
+                  + "".join(traceback.format_exception(exc)), file=sys.stderr)
+    return True
 
 
 # Set by the signal handlers below: long start-up waits (the estimator worker's warm-up)
@@ -670,17 +700,7 @@ class _CountingPublisher:
         counts.setdefault(pub.topic_name, 0)
 
     def publish(self, msg) -> None:
-        try:
-            self._pub.publish(msg)
-        except RuntimeError as exc:
-            from rclpy._rclpy_pybind11 import InvalidHandle   # here, not per publish (0.9 us an import)
-
-            if not isinstance(exc, InvalidHandle):
-                raise
-            # the graph is closing: a callback the multithreaded executor handed to a worker
-            # thread before the stop finishes after its node was destroyed; its output has no
-            # reader left (the recorder closes last), so it is not published and not counted
-            return
+        self._pub.publish(msg)
         self._counts[self._pub.topic_name] += 1
 
     def __getattr__(self, name):

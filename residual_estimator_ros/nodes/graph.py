@@ -134,9 +134,15 @@ class Graph:
     def close(self, drain_s: float = 0.5, work_timeout_s: float = 90.0) -> None:
         """Stop the sources, let in-flight messages arrive for ``drain_s`` and work in progress
         finish (at most ``work_timeout_s``), then close the rest in STOP_ORDER (the recorder
-        last, so its bag holds everything and is closed)."""
+        last, so its bag holds everything and is closed). Before a node is closed, the
+        callbacks the executor's worker threads are still running are joined."""
         import time
 
+        from .common import join_callbacks
+
+        ex = getattr(self, "_ex", None)
+        if ex is not None:
+            join_callbacks(ex)     # the last spin's callbacks, still in worker threads
         sources = [s for s in ("testcell", "player") if s in self.nodes]
         for short in sources:
             self.nodes[short].close()
@@ -150,6 +156,8 @@ class Graph:
             except Exception:
                 pass
         ex = getattr(self, "_ex", None)
+        if ex is not None:
+            join_callbacks(ex)     # the drain's: no callback may run on a node being destroyed
         for short in STOP_ORDER:
             node = self.nodes.pop(short, None)
             if node is None:

@@ -1,9 +1,8 @@
-"""The graph's counting publisher (nodes/common.py): counts what it published, and a publish on a
-publisher destroyed while the graph closes (a callback still running in an executor worker thread)
-is dropped without a traceback and not counted; any other error still raises."""
+"""The graph's counting publisher (nodes/common.py): counts what it published; a publish that
+fails raises and is not counted. (A callback still running in an executor worker thread when the
+graph closes is joined by Graph.close before its node is destroyed: test_graph_close.py.)"""
 
 import pytest
-from rclpy._rclpy_pybind11 import InvalidHandle
 
 from residual_estimator_ros.nodes.common import _CountingPublisher
 
@@ -29,14 +28,9 @@ def test_counts_what_it_published():
     assert counts["/rgf/realtime"] == 2 and p.sent == [1, 2]
 
 
-def test_publish_after_destruction_is_dropped_and_not_counted():
+def test_a_failed_publish_raises_and_is_not_counted():
     counts = {}
-    p = _CountingPublisher(_Pub(InvalidHandle("cannot use Destroyable because destruction was requested")), counts)
-    p.publish(1)
-    assert counts["/rgf/realtime"] == 0
-
-
-def test_other_errors_still_raise():
-    p = _CountingPublisher(_Pub(TypeError("wrong message type")), {})
+    p = _CountingPublisher(_Pub(TypeError("wrong message type")), counts)
     with pytest.raises(TypeError):
         p.publish(1)
+    assert counts["/rgf/realtime"] == 0

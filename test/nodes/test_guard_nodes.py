@@ -7,7 +7,8 @@ from pathlib import Path
 
 import pytest
 
-from residual_estimator_ros.nodes.common import AVERAGES, DIAGNOSTICS, REALTIME, ExecutorKind, data_qos, make_executor
+from residual_estimator_ros.nodes.common import (AVERAGES, DIAGNOSTICS, REALTIME, ExecutorKind, data_qos,
+                                                 join_callbacks, make_executor)
 
 from helpers.rosutil import Collector, tiny_rtmodel, wait_for
 
@@ -93,6 +94,7 @@ def test_rogue_realtime_publisher_is_reported_and_rejected(ros_context):
         assert all(m.rgf != 0.95 for m in accepted)           # nothing of the rogue reached the consumer
 
         # the rogue leaves: the genuine stream is accepted again, in sequence
+        join_callbacks(ex)   # none of the rogue's callbacks still in a worker thread
         ex.remove_node(rogue)
         rogue.destroy_node()
         rogue = None
@@ -114,6 +116,7 @@ def test_rogue_realtime_publisher_is_reported_and_rejected(ros_context):
         assert all(m.publisher_id == rt.publisher_id and m.rgf != 0.95 for m in accepted)
         assert n_before == 10
     finally:
+        join_callbacks(ex)
         if rogue is not None:
             rogue.destroy_node()
         ex.shutdown()
