@@ -37,7 +37,7 @@ from ..rtmodel.model import RtResult
 from .common import (AVERAGES, REALTIME, Diagnostics, ExecutorKind, LatencyStats, NodeStartError, RateMeter,
                      RgfNodeMixin, data_qos, guarded, make_node_kwargs, reject_values, run_single_node, worst_reason)
 from .convert import from_msg, stamp_ns, to_msg
-from .slack_gc import SlackCollector
+from .slack_gc import SlackCollector, freeze_startup_objects
 
 RT_REQUIRED = ["engine_speed_rpm", "intake_manifold_pressure_pa", "exhaust_manifold_pressure_pa",
                "intake_cam_phase_deg", "exhaust_cam_phase_deg"]
@@ -249,15 +249,12 @@ class _FrozenHeapRtModelNode(RtModelNode):
 
     def __init__(self, *args, **kwargs):
         super().__init__(*args, **kwargs)
-        import gc
-
         self._collect()  # first-call costs (numpy percentile set-up) before the first cycle, not on it
         if bool(self.p["gc_after_publish"]):
             self.slack_gc = SlackCollector()
             self.slack_gc.install()
         else:
-            gc.collect()
-            gc.freeze()
+            freeze_startup_objects()
 
     def close(self) -> None:
         if self.slack_gc is not None:

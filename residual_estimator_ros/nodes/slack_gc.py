@@ -28,8 +28,7 @@ class SlackCollector:
 
     def install(self) -> None:
         """Collect and freeze what start-up made, then disable the automatic collections."""
-        gc.collect()
-        gc.freeze()
+        freeze_startup_objects()
         gc.disable()
         self.installed = True
 
@@ -52,6 +51,13 @@ class SlackCollector:
         self.max_s = max(self.max_s, time.perf_counter() - t0)
         self.collections[gen] += 1
         return gen
+
+
+def freeze_startup_objects() -> None:
+    """Collect what start-up left, then move every object still alive to the permanent
+    generation (``gc.freeze``): no later collection walks them."""
+    gc.collect()
+    gc.freeze()
 
 
 def due_generation(thresholds: tuple[int, int, int]) -> int:
