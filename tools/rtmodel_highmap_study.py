@@ -242,12 +242,22 @@ def main() -> int:
     for row in a.rows:
         r, mm = score(row, fit_correction(m0, data, ROWS[row]), gear, data, vals)
         res.append(r)
-        if a.save_dir:
-            Path(a.save_dir).mkdir(parents=True, exist_ok=True)
-            mm.save(Path(a.save_dir) / f"{row}.json")
-    if a.json:
-        Path(a.json).write_text(json.dumps(res, indent=1) + "\n")
+        save_model(mm, a.save_dir, row)
+    write_json(a.json, res)
     return 0
+
+
+def save_model(model, save_dir: str | None, name: str) -> None:
+    """Write a calibration as SAVE_DIR/NAME.json (nothing without a directory)."""
+    if save_dir:
+        Path(save_dir).mkdir(parents=True, exist_ok=True)
+        model.save(Path(save_dir) / f"{name}.json")
+
+
+def write_json(path: str | None, obj) -> None:
+    """A study's figures as indented JSON (nothing without a path)."""
+    if path:
+        Path(path).write_text(json.dumps(obj, indent=1) + "\n")
 
 
 if __name__ == "__main__":

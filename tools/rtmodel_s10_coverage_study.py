@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import sys
 from pathlib import Path
 
@@ -33,6 +32,9 @@ from residual_estimator_ros.rtmodel.grid import MapGrid
 from residual_estimator_ros.rtmodel.overlap import ValveGear
 from residual_estimator_ros.rtmodel.report import valve_overlap_deg
 from residual_estimator_ros.rtmodel.smooth import SPECS, LocalSpeed, axis, fit_smooth, tabulate
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from rtmodel_highmap_study import save_model, write_json
 
 MAPS = config_dir() / "calibration" / "maps"
 VALIDATION = {"1501": MAPS / "gm42_l6_tc_validation_b.jsonl", "1202": MAPS / "gm42_l6_tc_validation.jsonl",
@@ -149,11 +151,8 @@ def main() -> int:
         r["wins"], r["fails"] = wins(r, res["shipped"])
         print(f"   -> {'WINS' if r['wins'] else 'fails ' + ', '.join(r['fails'])}", flush=True)
         res[c if a.floor_rgfs is None else f"{c}/floor {' '.join(a.floor_rgfs)}"] = r
-        if a.save_dir:
-            Path(a.save_dir).mkdir(parents=True, exist_ok=True)
-            mm.save(Path(a.save_dir) / f"cand_{cs:g}_{cc:g}.json")
-    if a.json:
-        Path(a.json).write_text(json.dumps(res, indent=1) + "\n")
+        save_model(mm, a.save_dir, f"cand_{cs:g}_{cc:g}")
+    write_json(a.json, res)
     return 0
 
 
