@@ -626,6 +626,29 @@ def _setup_name(overrides: dict) -> str:
     return ",".join(f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}" for k, v in overrides.items())
 
 
+@dataclass(frozen=True)
+class _Cost:
+    """What estimating spent: wall time, simulations and simulated engine cycles (the fallbacks'
+    bookkeeping, added to the failed estimate's own)."""
+
+    elapsed_s: float = 0.0
+    simulations: int = 0
+    sim_cycles: int = 0
+
+    @classmethod
+    def of(cls, est: Estimate) -> "_Cost":
+        """What ``est`` records it spent."""
+        return cls(est.elapsed_s, est.simulations, est.sim_cycles)
+
+    def __add__(self, other: "_Cost") -> "_Cost":
+        return _Cost(self.elapsed_s + other.elapsed_s, self.simulations + other.simulations,
+                     self.sim_cycles + other.sim_cycles)
+
+    def record_on(self, est: Estimate) -> None:
+        """Write this cost into ``est``'s elapsed_s, simulations and sim_cycles."""
+        est.elapsed_s, est.simulations, est.sim_cycles = self.elapsed_s, self.simulations, self.sim_cycles
+
+
 def _held_note(miss_k: float, ln_ht: float) -> str:
     return (f"; exhaust temperature not matched ({miss_k:+.1f} K, HT multiplier held at its "
             f"bound {math.exp(ln_ht):.3g})")
@@ -937,15 +960,14 @@ class ResidualEstimator:
         # problem fails the checks in every set-up, and then the suspect estimate is reported
         if est.converged or not self.config.fallbacks or window.problems():
             return est
-        t_total, sims, cycles = est.elapsed_s, est.simulations, est.sim_cycles
+        first = _Cost.of(est)
         if self.config.fallback_choice == FallbackChoice.PRE_IVC_PRESSURE:
             e2, spent = self._closest_pre_ivc_fallback(window, model, compute_sigma, est)
         else:
             e2, spent = self._first_converging_fallback(window, model, compute_sigma, est)
         if e2 is not None:
             est = e2
-        est.elapsed_s, est.simulations, est.sim_cycles = (t_total + spent[0], sims + spent[1],
-                                                          cycles + spent[2])
+        (first + spent).record_on(est)
         return est
 
     def _fallback_setups(self) -> list[dict]:
@@ -960,35 +982,35 @@ class ResidualEstimator:
         return e2
 
     def _first_converging_fallback(self, window: Window, model, compute_sigma,
-                                   failed: Estimate) -> tuple[Estimate | None, tuple[float, int, int]]:
+                                   failed: Estimate) -> tuple[Estimate | None, _Cost]:
         """FallbackChoice.FIRST: the first fallback that converges (or a suspect fit, which is
         reported: the data, not the set-up, is the problem); None when none does. Also the
         time, simulations and cycles spent."""
-        spent = [0.0, 0, 0]
+        spent = _Cost()
         for fb in self._fallback_setups():
             e2 = self._sub(fb)._estimate_once(window, None, model, compute_sigma)
-            spent = [spent[0] + e2.elapsed_s, spent[1] + e2.simulations, spent[2] + e2.sim_cycles]
+            spent += _Cost.of(e2)
             if e2.suspect and not failed.suspect:
-                return e2, tuple(spent)
+                return e2, spent
             if e2.converged:
-                return self._as_fallback(e2, fb, failed), tuple(spent)
-        return None, tuple(spent)
+                return self._as_fallback(e2, fb, failed), spent
+        return None, spent
 
     def _closest_pre_ivc_fallback(self, window: Window, model, compute_sigma,
-                                  failed: Estimate) -> tuple[Estimate | None, tuple[float, int, int]]:
+                                  failed: Estimate) -> tuple[Estimate | None, _Cost]:
         """FallbackChoice.PRE_IVC_PRESSURE: every fallback fitted; of those that converge, the
         one with the smallest |pre-IVC pressure mismatch| (ties and NaN: the earlier one), its
         1-sigma computed for it alone. A suspect fit met before any converged one is reported
         (as FIRST does). Also the time, simulations and cycles spent."""
-        spent = [0.0, 0, 0]
+        spent = _Cost()
         best: tuple[float, Estimate, _Solution, ResidualEstimator, dict] | None = None
         tried = []      # per fallback: its pre-IVC mismatch, kPa, or "n.c."
         for fb in self._fallback_setups():
             sub = self._sub(fb)
             e2, sol = sub._fit_once(window, None, model)
-            spent = [spent[0] + e2.elapsed_s, spent[1] + e2.simulations, spent[2] + e2.sim_cycles]
+            spent += _Cost.of(e2)
             if e2.suspect and not failed.suspect and best is None:
-                return e2, tuple(spent)
+                return e2, spent
             tried.append(f"{_setup_name(fb)} " + (f"{e2.pre_ivc_pressure_mismatch_pa / 1e3:+.1f}"
                                                   if e2.converged else "n.c."))
             if not e2.converged:
@@ -998,15 +1020,14 @@ class ResidualEstimator:
             if best is None or miss < best[0]:
                 best = (miss, e2, sol, sub, fb)
         if best is None:
-            return None, tuple(spent)
+            return None, spent
         _, e2, sol, sub, fb = best
-        fit_sims, fit_cycles = e2.simulations, e2.sim_cycles
+        fit = _Cost.of(e2)      # counted above already
         e2 = sub._finish(e2, sol, compute_sigma, time.perf_counter())    # the 1-sigma, this one only
-        spent = [spent[0] + e2.elapsed_s, spent[1] + e2.simulations - fit_sims,
-                 spent[2] + e2.sim_cycles - fit_cycles]
+        spent += _Cost(e2.elapsed_s, e2.simulations - fit.simulations, e2.sim_cycles - fit.sim_cycles)
         e2.status = (f"{e2.status}; chosen by the pre-IVC pressure "
                      f"({e2.pre_ivc_pressure_mismatch_pa / 1e3:+.1f} kPa; tried, kPa: {', '.join(tried)})")
-        return self._as_fallback(e2, fb, failed), tuple(spent)
+        return self._as_fallback(e2, fb, failed), spent
 
     def _stall_rgf_error(self, prob: _Problem, u: np.ndarray, r: np.ndarray, out: SimOutput) -> float:
         """RGF change the Newton step from a stalled point would make: dRGF/du (dr/du)^-1 (-r)."""

@@ -112,3 +112,14 @@ def test_pre_ivc_mismatch_vanishes_against_the_core_as_its_own_truth(engine, win
     est = ResidualEstimator(engine, EstimatorConfig(compute_sigma=False, fallbacks=())).estimate(window)
     assert est.converged, est.status
     assert abs(est.pre_ivc_pressure_mismatch_pa) < 300.0
+
+
+def test_cost_record_adds_time_simulations_and_cycles():
+    from residual_estimator_ros.estimate.estimator import _Cost
+
+    a = Estimate(0, 0, 0, "cylinder-pressure", simulations=10, sim_cycles=40, elapsed_s=1.5)
+    b = Estimate(0, 0, 0, "cylinder-pressure", simulations=3, sim_cycles=7, elapsed_s=0.25)
+    total = _Cost() + _Cost.of(a) + _Cost.of(b)
+    assert total == _Cost(1.75, 13, 47)
+    total.record_on(b)
+    assert (b.elapsed_s, b.simulations, b.sim_cycles) == (1.75, 13, 47)
