@@ -166,15 +166,17 @@ def pocket(gear, axes, data) -> None:
                   + " | demo (reported only) " + " ".join(f"{x:+.2f}" for x in dv), flush=True)
 
 
-def setup():
-    """Grid, valve gear, tabulation axes, fit data (RGF <= cutoff) and the validation sets."""
+def setup(validation: dict[str, Path] = VALIDATION, cut: float | None = CUT):
+    """Grid, valve gear, tabulation axes, fit data (positive work, RGF <= ``cut``; None: every
+    point) and the ``validation`` sets."""
     grid = MapGrid.load(config_dir() / "calibration" / "grids" / "gm42_l6_domain.yaml")
     gear = ValveGear(grid.engine)
     axes = (axis(grid.rpm[0], grid.rpm[-1], 250.0), axis(grid.intake_phase_deg[0], grid.intake_phase_deg[-1], 5.0),
             axis(grid.exhaust_phase_deg[0], grid.exhaust_phase_deg[-1], 5.0))
     data = _load_data([str(p) for p in sorted(MAPS.glob("gm42_l6_tc_fit*.jsonl"))], positive_work=True)[1]
-    data = data.subset(data.rgf <= CUT)
-    vals = {k: _load_data([str(p)], positive_work=True)[1] for k, p in VALIDATION.items()}
+    if cut is not None:
+        data = data.subset(data.rgf <= cut)
+    vals = {k: _load_data([str(p)], positive_work=True)[1] for k, p in validation.items()}
     return grid, gear, axes, data, vals
 
 

@@ -24,17 +24,15 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from residual_estimator_ros.paths import config_dir
-from residual_estimator_ros.rtmodel.cli import _load_data
 from residual_estimator_ros.rtmodel.correction import CorrectionSpec, fit_correction
 from residual_estimator_ros.rtmodel.domain import FLOOR_RGF_CANDIDATES, FLAG_PENALTY_RGF, choose_rule
 from residual_estimator_ros.rtmodel.fit import evaluate_on
-from residual_estimator_ros.rtmodel.grid import MapGrid
-from residual_estimator_ros.rtmodel.overlap import ValveGear
 from residual_estimator_ros.rtmodel.report import valve_overlap_deg
-from residual_estimator_ros.rtmodel.smooth import SPECS, LocalSpeed, axis, fit_smooth, tabulate
+from residual_estimator_ros.rtmodel.smooth import SPECS, LocalSpeed, fit_smooth, tabulate
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from rtmodel_highmap_study import save_model, write_json
+from rtmodel_highmap_study import setup as _highmap_setup
 
 MAPS = config_dir() / "calibration" / "maps"
 VALIDATION = {"1501": MAPS / "gm42_l6_tc_validation_b.jsonl", "1202": MAPS / "gm42_l6_tc_validation.jsonl",
@@ -46,13 +44,7 @@ OVERLAP_BINS_DEG = ((-1e9, 60.0), (60.0, 100.0), (100.0, 140.0), (140.0, 180.0),
 
 def setup():
     """Grid, valve gear, tabulation axes, all fit points (positive work) and the three validation sets."""
-    grid = MapGrid.load(config_dir() / "calibration" / "grids" / "gm42_l6_domain.yaml")
-    gear = ValveGear(grid.engine)
-    axes = (axis(grid.rpm[0], grid.rpm[-1], 250.0), axis(grid.intake_phase_deg[0], grid.intake_phase_deg[-1], 5.0),
-            axis(grid.exhaust_phase_deg[0], grid.exhaust_phase_deg[-1], 5.0))
-    data = _load_data([str(p) for p in sorted(MAPS.glob("gm42_l6_tc_fit*.jsonl"))], positive_work=True)[1]
-    vals = {k: _load_data([str(p)], positive_work=True)[1] for k, p in VALIDATION.items()}
-    return grid, gear, axes, data, vals
+    return _highmap_setup(VALIDATION, cut=None)
 
 
 def candidate(gear, axes, data, val_choice, cut_smooth: float, cut_corr: float,
