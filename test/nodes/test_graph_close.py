@@ -1,8 +1,8 @@
-"""Graph.close joins the callbacks the MultiThreadedExecutor's worker threads are still running
-before it destroys their nodes (a callback finishing on a destroyed node printed an InvalidHandle
-traceback: test_launch_sigint_closes_bag[single] failed 2 of 6 runs). Deterministic: the callback
-is known to be running when close() starts and sleeps far longer than close() needs without the
-join."""
+"""Graph.close (and the node executables' spin) joins the callbacks the MultiThreadedExecutor's
+worker threads are still running before their nodes are destroyed (a callback finishing on a
+destroyed node printed an InvalidHandle traceback: test_launch_sigint_closes_bag[single] failed 2
+of 6 runs). Deterministic: the callback is known to be running when close() starts and sleeps far
+longer than close() needs without the join."""
 
 import threading
 import time
@@ -87,3 +87,15 @@ def test_join_callbacks_gives_up_after_its_timeout(ros_context):
     assert join_callbacks(g._executor(), timeout_s=0.0) is False
     assert join_callbacks(g._executor(), timeout_s=30.0) is True and node.finished
     g.close()
+
+
+def test_single_node_spin_returns_after_its_running_callbacks(ros_context):
+    """The node executables' spin (run_single_node: close and destroy follow it) joins too."""
+    from residual_estimator_ros.nodes.common import ExecutorKind, spin
+
+    node = _slow_node(ros_context)
+    try:
+        spin([node], ros_context, until=node.started.is_set, threads=4, executor=ExecutorKind.MULTI)
+        assert node.finished
+    finally:
+        node.destroy_node()
