@@ -166,15 +166,17 @@ def pocket(gear, axes, data) -> None:
                   + " | demo (reported only) " + " ".join(f"{x:+.2f}" for x in dv), flush=True)
 
 
-def setup():
-    """Grid, valve gear, tabulation axes, fit data (RGF <= cutoff) and the validation sets."""
+def setup(validation: dict[str, Path] = VALIDATION, cut: float | None = CUT):
+    """Grid, valve gear, tabulation axes, fit data (positive work, RGF <= ``cut``; None: every
+    point) and the ``validation`` sets."""
     grid = MapGrid.load(config_dir() / "calibration" / "grids" / "gm42_l6_domain.yaml")
     gear = ValveGear(grid.engine)
     axes = (axis(grid.rpm[0], grid.rpm[-1], 250.0), axis(grid.intake_phase_deg[0], grid.intake_phase_deg[-1], 5.0),
             axis(grid.exhaust_phase_deg[0], grid.exhaust_phase_deg[-1], 5.0))
     data = _load_data([str(p) for p in sorted(MAPS.glob("gm42_l6_tc_fit*.jsonl"))], positive_work=True)[1]
-    data = data.subset(data.rgf <= CUT)
-    vals = {k: _load_data([str(p)], positive_work=True)[1] for k, p in VALIDATION.items()}
+    if cut is not None:
+        data = data.subset(data.rgf <= cut)
+    vals = {k: _load_data([str(p)], positive_work=True)[1] for k, p in validation.items()}
     return grid, gear, axes, data, vals
 
 
@@ -242,12 +244,22 @@ def main() -> int:
     for row in a.rows:
         r, mm = score(row, fit_correction(m0, data, ROWS[row]), gear, data, vals)
         res.append(r)
-        if a.save_dir:
-            Path(a.save_dir).mkdir(parents=True, exist_ok=True)
-            mm.save(Path(a.save_dir) / f"{row}.json")
-    if a.json:
-        Path(a.json).write_text(json.dumps(res, indent=1) + "\n")
+        save_model(mm, a.save_dir, row)
+    write_json(a.json, res)
     return 0
+
+
+def save_model(model, save_dir: str | None, name: str) -> None:
+    """Write a calibration as SAVE_DIR/NAME.json (nothing without a directory)."""
+    if save_dir:
+        Path(save_dir).mkdir(parents=True, exist_ok=True)
+        model.save(Path(save_dir) / f"{name}.json")
+
+
+def write_json(path: str | None, obj) -> None:
+    """A study's figures as indented JSON (nothing without a path)."""
+    if path:
+        Path(path).write_text(json.dumps(obj, indent=1) + "\n")
 
 
 if __name__ == "__main__":
