@@ -70,14 +70,15 @@ EXTRA_CORRECTIONS = tuple(CorrectionSpec(*n, smooth=sm, coefficients=c) for c in
 
 
 def full_fit(out: str, report_test: bool = False, fixed_smooth: bool = False, extended: bool = True,
-             correction_cut: float | None = None) -> int:
+             correction_cut: float | None = None, floor_rgf_point: str = "none") -> int:
     """The shipped search of tools/rtmodel_calibrate_demo.sh with the extended correction candidates
     (``report_test``: pass the script's two test files as ``--test``, only reported in the provenance, for
     a file to ship after the choice; the tables and the id are the same). ``fixed_smooth``: the smooth stage
     at the shipped choices (`split_quad`, fitted RGF <= 0.5, 150-rpm kernel; the three ridges still ranked)
     instead of the 252 candidates, session 9c's time budget. ``extended`` False: the shipped correction
     candidates (`correction.CANDIDATES`) unchanged. ``correction_cut``: `--correction-max-rgf` (the correction
-    table and the domain limit fitted to the points up to it; session 10)."""
+    table and the domain limit fitted to the points up to it; session 10). ``floor_rgf_point``:
+    `--floor-rgf-point` (none, auto or a fraction; session 11)."""
     from residual_estimator_ros import cli as top_cli
     from residual_estimator_ros.rtmodel import correction as correction_mod
 
@@ -92,6 +93,7 @@ def full_fit(out: str, report_test: bool = False, fixed_smooth: bool = False, ex
                          "--form", "flow", "--validation", _rel(VALIDATION["1501"]),
                          "--correction", "auto", "--out", out]
                         + ([] if correction_cut is None else ["--correction-max-rgf", str(correction_cut)])
+                        + ["--floor-rgf-point", floor_rgf_point]
                         + (["--test", *(_rel(MAPS / f) for f in REPORTED_TEST)] if report_test else []))
 
 
@@ -223,13 +225,16 @@ def main() -> int:
                     help="--full-fit: the shipped correction candidates instead of the extended list")
     ap.add_argument("--correction-max-rgf", type=float, default=None,
                     help="--full-fit: the correction table and the domain limit fitted to points up to this RGF")
+    ap.add_argument("--floor-rgf-point", default="none",
+                    help="--full-fit: the pointwise P_int floor (none, auto: ranked on seed 1501, or a fraction)")
     ap.add_argument("--save-dir", default=None, help="write each row's calibration as DIR/ROW.json")
     ap.add_argument("--json", default=None, help="write the rows' figures to this file")
     a = ap.parse_args()
     if set(a.rows) - set(ROWS):
         ap.error(f"unknown rows {sorted(set(a.rows) - set(ROWS))}; choose from {sorted(ROWS)}")
     if a.full_fit:
-        return full_fit(a.full_fit, a.report_test, a.fixed_smooth, not a.shipped_corrections, a.correction_max_rgf)
+        return full_fit(a.full_fit, a.report_test, a.fixed_smooth, not a.shipped_corrections, a.correction_max_rgf,
+                        a.floor_rgf_point)
     _grid, gear, axes, data, vals = setup()
     if a.pocket:
         pocket(gear, axes, data)

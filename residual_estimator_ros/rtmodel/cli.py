@@ -84,6 +84,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                    help="--smooth: fit the correction table and build the domain limit from the points with true RGF "
                         "up to this (>= the smooth stage's cutoff; default: that cutoff); the output limits ranked are "
                         "then none, the smooth cutoff and this")
+    p.add_argument("--floor-rgf-point", default="none", metavar="FRACTION|auto|none",
+                   help="--smooth with --validation: the pointwise P_int floor (a P_int below a supported node "
+                        "limit is not flagged where the model's RGF there is at most this); auto: ranked at the "
+                        "final domain step among none, 0.2, 0.25 and 0.3; none (default): the floor always flags")
     p.add_argument("--domain", default="auto", choices=["auto", "none"],
                    help="--smooth: domain limit from the fit points (rtmodel.domain; auto: rule chosen on "
                         "--validation, else the default rule); none: only the fitted ranges")
@@ -417,13 +421,31 @@ def _apply_domain(args, model, gear, data, val, axes, cut, rgf_maxes):
         return with_limit(model, domain_limit(DomainRule(), gear, data, axes, model.p_int_range_pa), cut)
     # the low-RGF relaxation of the MAP floor is ranked here only, on the final model (it needs the model's
     # tables, and ranking it for every smooth candidate would triple the search)
-    out, comparison = choose_rule(model, gear, data, val, rgf_maxes=rgf_maxes, floor_rgfs=FLOOR_RGF_CANDIDATES)
+    out, comparison = choose_rule(model, gear, data, val, rgf_maxes=rgf_maxes, floor_rgfs=FLOOR_RGF_CANDIDATES,
+                                  floor_rgf_points=_floor_rgf_points(getattr(args, "floor_rgf_point", "none")))
     out.provenance["domain_comparison"] = comparison
     res = comparison["results"][comparison["chosen"]]
     print(f"[fit] domain {comparison['chosen']}: validation {res['validation_n_in_range']}/{res['validation_n']} in "
           f"range, in-range rms {100 * res['validation_in_range']['rms']:.3f} % RGF, loss {100 * res['loss']:.3f}; "
           f"{res['n_unsupported_nodes']} unsupported nodes", file=sys.stderr)
     return out
+
+
+def _floor_rgf_points(arg: str) -> tuple[float | None, ...]:
+    """``--floor-rgf-point``: the pointwise floors the final domain step ranks (none first)."""
+    from .domain import FLOOR_RGF_POINT_CANDIDATES
+
+    if arg == "none":
+        return (None,)
+    if arg == "auto":
+        return FLOOR_RGF_POINT_CANDIDATES
+    try:
+        tau = float(arg)
+    except ValueError:
+        raise SystemExit(f"rgf rtmodel fit: --floor-rgf-point must be auto, none or a fraction, not {arg!r}")
+    if not 0.0 < tau < 1.0:
+        raise SystemExit(f"rgf rtmodel fit: --floor-rgf-point must be in (0, 1), not {arg!r}")
+    return (tau,)
 
 
 def _bag_digest(bag: str) -> dict[str, Any]:

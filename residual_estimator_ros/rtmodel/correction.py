@@ -122,7 +122,7 @@ def fit_correction(model: RtModel, data: FitData, spec: CorrectionSpec) -> RtMod
     out = RtModel(form=model.form, rpm=model.rpm, intake_phase_deg=model.intake_phase_deg,
                   exhaust_phase_deg=model.exhaust_phase_deg, coef=coef, p_int_range_pa=model.p_int_range_pa,
                   p_exh_range_pa=model.p_exh_range_pa, engine=model.engine, provenance=dict(model.provenance),
-                  p_int_min_pa=model.p_int_min_pa, rgf_max=model.rgf_max)
+                  p_int_min_pa=model.p_int_min_pa, rgf_max=model.rgf_max, floor_rgf_point=model.floor_rgf_point)
     pred2, _ok = out.evaluate_many(data.rpm, data.intake_phase_deg, data.exhaust_phase_deg, data.p_int_pa,
                                    data.p_exh_pa)
     out.provenance["correction"] = correction_summary(spec, axes, cs, pred - data.rgf, pred2 - data.rgf)

@@ -18,7 +18,14 @@ kernels, the C export and the node flag it without change:
   (at the upper P_exh bound, where the residual is largest) reads at most ``floor_rgf``. Below it
   the residual is mostly the gas trapped at EVC, which the form's Pe/Pi term carries in pressure;
   on the validation sets no point flagged by the floor with true RGF below 25 % had an unflagged
-  error above 1.5 % RGF, while at high RGF the floor and the output limit flag the same points.
+  error above 1.5 % RGF, while at high RGF the floor and the output limit flag the same points;
+* optionally (``floor_rgf_point``, issue 11 session 11) the same idea point by point, at run time: a
+  P_int below the node limit is kept, and not flagged, where the model's own RGF at that point (the
+  P_int not raised) is at most ``floor_rgf_point``; where the limit is the upper P_int bound (no fit
+  point near the speed and phasers) it always flags. Unlike ``floor_rgf`` it sees the actual P_exh and
+  is not carried into a table cell by an unsupported corner node's limit (the interpolated limit is
+  only the threshold; the model's value decides). It is a field of the calibration
+  (``RtModel.floor_rgf_point``), evaluated by the Python path, the numba kernels and the C export.
 
 The rule is chosen on the validation set (``choose_rule``), never on the test set, together with
 the output limit (``RtModel.rgf_max``: none, or the fit's RGF cutoff): the fit uses only points
@@ -55,15 +62,18 @@ class DomainRule:
     support_quantile: float = 1.0  # quantile of the fit points' nearest-neighbour distances, 0..1
     floor_neighbours: int = 8      # fit points whose lowest P_int is a node's limit (0: range bound)
     floor_rgf: float | None = None  # the floor applies only where the model's RGF exceeds this (None: always)
+    floor_rgf_point: float | None = None  # at run time, the floor flags only where the model's RGF there exceeds this
 
     def label(self) -> str:
         tail = "" if self.floor_rgf is None else f"/floor_rgf {self.floor_rgf:g}"
+        tail += "" if self.floor_rgf_point is None else f"/floor_rgf_point {self.floor_rgf_point:g}"
         return f"{self.space.value}/q {self.support_quantile:g}/k {self.floor_neighbours}" + tail
 
     def to_dict(self) -> dict[str, Any]:
         d = {**asdict(self), "space": self.space.value}
-        if self.floor_rgf is None:  # rules without it keep the dictionary (and calibration files) they had
-            del d["floor_rgf"]
+        for key in ("floor_rgf", "floor_rgf_point"):  # rules without them keep the dictionary (and files) they had
+            if d[key] is None:
+                del d[key]
         return d
 
 
@@ -100,7 +110,10 @@ class DomainLimit:
                                "limit = lowest P_int of the k nearest fit points (unsupported: upper bound)"
                                + ("" if self.rule.floor_rgf is None else
                                   "; at a supported node no higher than the P_int from which up the model "
-                                  "(upper P_exh bound) reads at most floor_rgf")}
+                                  "(upper P_exh bound) reads at most floor_rgf")
+                               + ("" if self.rule.floor_rgf_point is None else
+                                  "; at run time a P_int below a supported limit is not flagged where the "
+                                  "model's RGF at the point is at most floor_rgf_point")}
 
 
 def domain_limit(rule: DomainRule, gear: ValveGear, fit: FitData, axes: Sequence[Sequence[float]],
@@ -181,14 +194,15 @@ CANDIDATES: tuple[DomainRule, ...] = tuple(
 
 
 def with_limit(model, limit: DomainLimit, rgf_max: float | None = None):
-    """Copy of a table model (rtmodel.model.RtModel) with the limit's per-node lower P_int limit, the
-    output limit ``rgf_max`` (fraction; None: none) and a new calibration id (the id hashes both)."""
+    """Copy of a table model (rtmodel.model.RtModel) with the limit's per-node lower P_int limit, its
+    rule's pointwise floor ``floor_rgf_point``, the output limit ``rgf_max`` (fraction; None: none) and a
+    new calibration id (the id hashes all three)."""
     from .model import RtModel
 
     m = RtModel(form=model.form, rpm=model.rpm, intake_phase_deg=model.intake_phase_deg,
                 exhaust_phase_deg=model.exhaust_phase_deg, coef=model.coef, p_int_range_pa=model.p_int_range_pa,
                 p_exh_range_pa=model.p_exh_range_pa, engine=model.engine, provenance=dict(model.provenance),
-                p_int_min_pa=limit.p_int_min_pa, rgf_max=rgf_max)
+                p_int_min_pa=limit.p_int_min_pa, rgf_max=rgf_max, floor_rgf_point=limit.rule.floor_rgf_point)
     m.calibration_id = f"{model.engine or 'engine'}-{model.form}-{m.content_hash()}"
     m.provenance["domain"] = limit.summary()
     if rgf_max is not None:
@@ -199,6 +213,15 @@ def with_limit(model, limit: DomainLimit, rgf_max: float | None = None):
 
 
 FLOOR_RGF_CANDIDATES: tuple[float | None, ...] = (None, 0.3)  # low-RGF relaxations of the floor ranked by the fit
+# pointwise floors ranked by `fit --floor-rgf-point auto` (session 11; the values session 10's what-if measured)
+FLOOR_RGF_POINT_CANDIDATES: tuple[float | None, ...] = (None, 0.2, 0.25, 0.3)
+
+
+def with_point_floor(limit: DomainLimit, floor_rgf_point: float | None) -> DomainLimit:
+    """The same limit with the pointwise floor ``floor_rgf_point`` in its rule (None: none)."""
+    if floor_rgf_point is not None and not 0.0 < floor_rgf_point < 1.0:
+        raise ValueError(f"domain limit: floor_rgf_point {floor_rgf_point} outside (0, 1)")
+    return replace(limit, rule=replace(limit.rule, floor_rgf_point=floor_rgf_point))
 
 
 def rgf_max_candidates(cutoff: float | None) -> tuple[float | None, ...]:
@@ -223,7 +246,8 @@ def choose_rule(model, gear: ValveGear, fit: FitData, validation: FitData,
                 candidates: Sequence[DomainRule] = CANDIDATES,
                 limits: Sequence[DomainLimit] | None = None,
                 rgf_maxes: Sequence[float | None] = (None,),
-                floor_rgfs: Sequence[float | None] = (None,)) -> tuple[Any, dict[str, Any]]:
+                floor_rgfs: Sequence[float | None] = (None,),
+                floor_rgf_points: Sequence[float | None] = (None,)) -> tuple[Any, dict[str, Any]]:
     """The candidate (rule, output limit) with the smallest ``flagged_loss`` on the validation set
     (ties: more validation points in range, then more fit points in range, then candidate order, so
     an output limit that flags nothing loses to none); returns the model with that rule's limit and
@@ -231,7 +255,8 @@ def choose_rule(model, gear: ValveGear, fit: FitData, validation: FitData,
     precomputed by ``candidate_limits`` on the same fit points and axes; ``rgf_maxes``: the output
     limits tried with every rule (``rgf_max_candidates``); ``floor_rgfs``: the low-RGF relaxations of the
     MAP floor tried with every rule (``relax_floor``; None first, so a relaxation that changes nothing
-    loses the tie)."""
+    loses the tie); ``floor_rgf_points``: the pointwise floors tried with every rule (``with_point_floor``;
+    None first, the same tie rule)."""
     from .fit import error_stats, evaluate_on
 
     if limits is None:
@@ -240,8 +265,8 @@ def choose_rule(model, gear: ValveGear, fit: FitData, validation: FitData,
         raise ValueError("choose_rule: the precomputed limits are not those of the candidate rules")
     results: dict[str, dict[str, Any]] = {}
     best = None
-    pairs = [(lim, rmax) for tau in floor_rgfs for lim in (relax_floor(x, model, tau) for x in limits)
-             for rmax in rgf_maxes]
+    relaxed = [relax_floor(x, model, tau) for tau in floor_rgfs for x in limits]
+    pairs = [(with_point_floor(lim, tp), rmax) for tp in floor_rgf_points for lim in relaxed for rmax in rgf_maxes]
     for n, (lim, rmax) in enumerate(pairs):
         rule = lim.rule
         m = with_limit(model, lim, rmax)

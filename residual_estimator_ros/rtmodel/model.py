@@ -11,7 +11,12 @@ the value is the model at the clamped inputs, never an extrapolation. The
 mapped domain is not a box: at large valve overlap a low manifold pressure
 gives no usable (firing, converged) point, so each node stores the lowest
 P_int it was mapped at (``p_int_min_pa``, interpolated like the coefficients);
-a lower P_int is raised to it and flagged the same way.
+a lower P_int is raised to it and flagged the same way. Optionally
+(``floor_rgf_point``, issue 11 session 11) that floor flags only where the model reads high:
+a P_int below it is kept, and not flagged, when the model's own RGF at the point (tables at
+the box-clamped inputs, the P_int not raised) is at most ``floor_rgf_point``; above it, and
+wherever the limit is the upper P_int bound (no fit point near the speed and phasers), the
+floor acts as before.
 A calibration may also carry an output limit (``rgf_max``, the highest true RGF
 it was fitted to): a model RGF above it is the regression extrapolated, so it is
 flagged too (``in_range`` False). The value is then the model's own, not the
@@ -93,6 +98,9 @@ RT_INPUTS = ("engine_speed_rpm", "intake_cam_phase_deg", "exhaust_cam_phase_deg"
 
 # Clamp reason where the limit is the upper P_int bound: the speed and phasers are outside the mapped domain
 OUTSIDE_MAPPED = "speed and phasers outside the mapped domain (P_int limit at its upper bound)"
+# A P_int limit this close to the upper bound is "unsupported": the pointwise floor never lifts it (the same
+# relative tolerance, applied as p_hi * (1 - UNSUPPORTED_REL), in the Python path, the kernels and the C export)
+UNSUPPORTED_REL = 1e-9
 # Name and reason of the output-limit entry of RtModel.clamps (the RGF itself, not an input)
 RGF_LIMITED = "rgf"
 ABOVE_RGF_MAX = "model RGF above the calibration's output limit (published unclamped)"
@@ -135,6 +143,7 @@ class RtModel:
     provenance: dict[str, Any] = field(default_factory=dict)
     p_int_min_pa: np.ndarray | None = None  # (n_rpm, n_ip, n_ep): lowest mapped P_int per node, Pa
     rgf_max: float | None = None            # output limit: highest RGF the calibration answers for, fraction
+    floor_rgf_point: float | None = None    # the P_int floor flags only where the model's RGF exceeds this, fraction
 
     def __post_init__(self) -> None:
         self._form: Form = get_form(self.form)
@@ -168,6 +177,10 @@ class RtModel:
             self.rgf_max = float(self.rgf_max)
             if not 0.0 < self.rgf_max <= 1.0:
                 raise ValueError(f"rgf_max must be a fraction in (0, 1], got {self.rgf_max!r}")
+        if self.floor_rgf_point is not None:
+            self.floor_rgf_point = float(self.floor_rgf_point)
+            if not 0.0 < self.floor_rgf_point < 1.0:
+                raise ValueError(f"floor_rgf_point must be a fraction in (0, 1), got {self.floor_rgf_point!r}")
         if not self.calibration_id:
             self.calibration_id = self.content_hash()
         # Precomputed Python lists for the scalar path (list indexing beats numpy scalar access).
@@ -178,13 +191,17 @@ class RtModel:
         self._plo_l = self.p_int_min_pa.ravel().tolist()
         self._lim = np.array([lo_i, hi_i, lo_e, hi_e])
         self._rmax = math.inf if self.rgf_max is None else self.rgf_max  # the one "above the limit" test: out > _rmax
+        # pointwise floor: -inf = none (the kernels' and the C export's convention too); lifted when rgf <= _tau
+        self._tau = -math.inf if self.floor_rgf_point is None else self.floor_rgf_point
+        self._p_sup = hi_i * (1.0 - UNSUPPORTED_REL)  # a P_int limit at or above it: unsupported, never lifted
         self._fid = self._form.basis_id
         self._link = LINK_CODE[self._form.link]
 
     # ------------------------------------------------------------------ evaluation
     def evaluate(self, rpm: float, intake_phase_deg: float, exhaust_phase_deg: float,
-                 p_int_pa: float, p_exh_pa: float) -> tuple[float, bool]:
-        """RGF (fraction) and in_range at one operating point (pure Python, a few microseconds)."""
+                 p_int_pa: float, p_exh_pa: float, _floor: bool = True) -> tuple[float, bool]:
+        """RGF (fraction) and in_range at one operating point (pure Python, a few microseconds).
+        (``_floor`` False, internal: no P_int floor at all, the pointwise floor's raw value.)"""
         rpm, ip, ep = float(rpm), float(intake_phase_deg), float(exhaust_phase_deg)
         pi, pe = float(p_int_pa), float(p_exh_pa)
         if not (math.isfinite(rpm) and math.isfinite(ip) and math.isfinite(ep)
@@ -219,7 +236,12 @@ class RtModel:
         m0, m1 = (k1 * ni + i) * nj, (k1 * ni + i1) * nj
         plo = ((1.0 - tk) * (w00 * q[n0 + j] + w01 * q[n0 + j1] + w10 * q[n1 + j] + w11 * q[n1 + j1])
                + tk * (w00 * q[m0 + j] + w01 * q[m0 + j1] + w10 * q[m1 + j] + w11 * q[m1 + j1]))
-        if pi < plo:
+        if _floor and pi < plo:
+            if self._tau > -math.inf and plo < self._p_sup:
+                # pointwise floor: the model's own RGF at the unraised P_int decides (inputs already in the box)
+                r, _ok = self.evaluate(rpm, ip, ep, pi, pe, False)
+                if r <= self._tau:
+                    return r, ok and not r > self._rmax
             pi = plo
             ok = False
         if self._fid == 1:
@@ -272,7 +294,7 @@ class RtModel:
                 used[n] = hi
                 out.append(Clamp(RT_INPUTS[n], x[n], hi, "above range"))
         plo = self._p_int_min_at(used[0], used[1], used[2])
-        if used[3] < plo:
+        if used[3] < plo and not self._floor_lifted(used, plo):
             out = [c for c in out if c.name != "intake_pressure_pa"]
             # a limit at the upper bound: no mapped point near these speed and phasers at all
             why = (OUTSIDE_MAPPED if plo >= self.p_int_range_pa[1] * (1.0 - 1e-9)  # interpolation round-off
@@ -284,6 +306,14 @@ class RtModel:
             if rgf > self._rmax:
                 out.append(Clamp(RGF_LIMITED, rgf, self.rgf_max, ABOVE_RGF_MAX))
         return out, tuple(used)
+
+    def _floor_lifted(self, used: list[float], plo: float) -> bool:
+        """Pointwise floor: True when a P_int below the limit ``plo`` is kept (not flagged) at the box-clamped
+        inputs ``used``, i.e. the limit is supported and the model's own RGF there is at most floor_rgf_point."""
+        if self.floor_rgf_point is None or not plo < self._p_sup:
+            return False
+        r, _ok = self.evaluate(*used, False)
+        return r <= self._tau
 
     def _p_int_min_at(self, rpm: float, ip: float, ep: float) -> float:
         """Lowest mapped P_int at clamped (rpm, phases), interpolated like the coefficients, Pa."""
@@ -305,7 +335,7 @@ class RtModel:
         from .kernels import eval_one
 
         r, ok = eval_one(self._fid, self._link, self.rpm, self.intake_phase_deg, self.exhaust_phase_deg,
-                         self._coef_flat(), self.p_int_min_pa.reshape(-1), self._lim, self._rmax, float(rpm),
+                         self._coef_flat(), self.p_int_min_pa.reshape(-1), self._lim, self._rmax, self._tau, float(rpm),
                          float(intake_phase_deg), float(exhaust_phase_deg), float(p_int_pa), float(p_exh_pa))
         return float(r), bool(ok)
 
@@ -324,7 +354,8 @@ class RtModel:
         out = np.empty(flat[0].size)
         ok = np.empty(flat[0].size, dtype=np.bool_)
         eval_many(self._fid, self._link, self.rpm, self.intake_phase_deg, self.exhaust_phase_deg,
-                  self._coef_flat(), self.p_int_min_pa.reshape(-1), self._lim, self._rmax, *flat, out, ok)
+                  self._coef_flat(), self.p_int_min_pa.reshape(-1), self._lim, self._rmax, self._tau, *flat,
+                  out, ok)
         return out.reshape(shape), ok.reshape(shape)
 
     # ------------------------------------------------------------------ persistence
@@ -336,13 +367,15 @@ class RtModel:
 
     def content_hash(self) -> str:
         """Short hash of what determines the model's output (form, grids, tables, limits). The output
-        limit enters only when set, so a calibration without one keeps the id it always had."""
+        limit and the pointwise floor enter only when set, so a calibration without them keeps its id."""
         h = hashlib.sha256()
         h.update(self.form.encode())
         arrays = [self.rpm, self.intake_phase_deg, self.exhaust_phase_deg, self.coef,
                   np.array([*self.p_int_range_pa, *self.p_exh_range_pa]), self.p_int_min_pa]
         if self.rgf_max is not None:
             arrays.append(np.array([self.rgf_max]))
+        if self.floor_rgf_point is not None:  # a marker first, so it can never alias an rgf_max
+            arrays.append(np.array([-1.0, self.floor_rgf_point]))
         for a in arrays:
             h.update(np.ascontiguousarray(a, dtype="<f8").tobytes())
         return h.hexdigest()[:12]
@@ -371,6 +404,11 @@ class RtModel:
                 "rgf_max": self.rgf_max,
                 "rgf_max_note": "output limit, fraction: a model RGF above it is flagged (in_range false), "
                                 "the value published unclamped"}),
+            **({} if self.floor_rgf_point is None else {
+                "floor_rgf_point": self.floor_rgf_point,
+                "floor_rgf_point_note": "pointwise P_int floor, fraction: a P_int below p_int_min_pa is kept and "
+                                        "not flagged where the model's RGF at it is at most this (not where the "
+                                        "limit is the upper P_int bound)"}),
             "provenance": self.provenance,
         }
 
@@ -394,7 +432,7 @@ class RtModel:
                 engine=d.get("engine", ""), calibration_id=d.get("calibration_id", ""),
                 provenance=d.get("provenance", {}),
                 p_int_min_pa=np.array(d["p_int_min_pa"]) if "p_int_min_pa" in d else None,
-                rgf_max=d.get("rgf_max"))
+                rgf_max=d.get("rgf_max"), floor_rgf_point=d.get("floor_rgf_point"))
         if not m.calibration_id.endswith(m.content_hash()):
             raise ValueError(f"calibration id {m.calibration_id!r} does not match the table content "
                              f"(hash {m.content_hash()}): file edited or corrupted")
