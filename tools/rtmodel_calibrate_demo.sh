@@ -14,7 +14,7 @@
 #                grids/gm42_l6_low_speed_high_map.yaml, session 9c)
 #   validation   gm42_l6_tc_validation_b.jsonl (seed 1501): every choice (term set, ridge, cutoff, speed
 #                bandwidth of the local fit, correction table, domain rule, output limit: none or the
-#                cutoff; MAP floor everywhere or only where the model reads above 0.3);
+#                cutoff; MAP floor everywhere or only where the model reads above 0.3; the pointwise floor tau);
 #                gm42_l6_tc_validation.jsonl
 #                (seed 1202, the earlier validation set): a second validation figure, reported;
 #                gm42_l6_tc_validation_c.jsonl (seed 1805, grids/gm42_l6_low_speed_high_map.yaml, session 9c):
@@ -68,14 +68,15 @@ if [ "${NO_TEST:-0}" = 1 ]; then TEST_ARGS=""; else TEST_ARGS="--test $TEST"; fi
 # SEARCH=s9: the session-9 search (the shipped correction list). CORR_CUT (default 0.5 = session 9c's
 # bd549e497675; 0.6 session 10's candidate, not shipped): the correction table and the domain limit fitted to the points with true RGF up to it
 # (the smooth stage keeps its own cutoff, 0.5), output limit ranked among none / 0.5 / CORR_CUT. FLOOR_POINT
-# (default none): the pointwise P_int floor, `rgf rtmodel fit --floor-rgf-point` (auto: ranked on seed 1501 among
-# none / 0.2 / 0.25 / 0.3 at the final domain step; session 11)
+# (default auto, session 11, `gm42_l6-flow-342cdf858f2d`): the pointwise P_int floor, `rgf rtmodel fit
+# --floor-rgf-point`, ranked on seed 1501 among none / 0.2 / 0.25 / 0.3 at the final domain step; none gives
+# session 10's `gm42_l6-flow-bf2f2cc55536`
 if [ "${SEARCH:-s9c}" = s9c ]; then
   if [ "${NO_TEST:-0}" = 1 ]; then RT=""; else RT="--report-test"; fi
   if [ "${FIXED_SMOOTH:-0}" = 1 ]; then FS="--fixed-smooth"; else FS=""; fi
   # shellcheck disable=SC2086
   $PY tools/rtmodel_highmap_study.py --full-fit "$OUT" $FS $RT --correction-max-rgf "${CORR_CUT:-0.5}" \
-    --floor-rgf-point "${FLOOR_POINT:-none}"
+    --floor-rgf-point "${FLOOR_POINT:-auto}"
 else
   # shellcheck disable=SC2086
   $R fit --data $FIT --grid $G --smooth auto --form flow --validation $M/gm42_l6_tc_validation_b.jsonl \
