@@ -15,6 +15,8 @@ import time
 from dataclasses import dataclass, field
 from typing import Any, Protocol, runtime_checkable
 
+import numpy as np
+
 from .grid import MapPoint
 
 
@@ -151,6 +153,21 @@ class SingleCylinderSource:
 
 
 # --------------------------------------------------------------------------- multi-cylinder test cell
+def flow_event_shares(last: Any) -> dict[str, float]:
+    """The gas-exchange flows of a test-cell cycle relative to the trapped mass (engine means):
+    ``exh_backflow_rel`` exhaust -> cylinder (re-breathing), ``int_backflow_rel`` cylinder ->
+    intake (push-back into the port), ``fresh_rel`` = 1 - RGF (fresh charge at IVC). Where the
+    re-breathing reaches the trapped mass the fresh charge is a small difference of large flows
+    and the truth's RGF moves by ~5 % per kPa of MAP or P_exh (docs/findings/testcell_corner.md);
+    recorded per map point so that a study can see that, nothing reads it in the fit."""
+    m_trap = float(np.sum(last.m_trap_kg))
+    if not m_trap > 0.0:
+        return {"exh_backflow_rel": math.nan, "int_backflow_rel": math.nan, "fresh_rel": math.nan}
+    return {"exh_backflow_rel": float(np.sum(last.exh_backflow_kg)) / m_trap,
+            "int_backflow_rel": float(np.sum(last.int_backflow_kg)) / m_trap,
+            "fresh_rel": 1.0 - float(np.sum(last.m_resid_kg)) / m_trap}
+
+
 @dataclass
 class TestCellSource:
     """RGF from the simulated multi-cylinder test cell (1-D wave action) run to cyclic convergence.
@@ -199,7 +216,7 @@ class TestCellSource:
         meta = {"converged": bool(run.converged), "cycles": int(run.cycles),
                 "nmep_pa": float(last.nmep_pa.mean()), "airflow_kg_s": float(last.airflow_kg_s),
                 "rgf_per_cyl": [float(v) for v in last.rgf], "message": run.message,
-                "wall_s": time.perf_counter() - t0}
+                **flow_event_shares(last), "wall_s": time.perf_counter() - t0}
         return SourceResult(rgf, float(last.map_pa), float(last.pexh_pa), ok, meta)
 
     def describe(self) -> dict[str, Any]:

@@ -44,3 +44,15 @@ def test_make_source_names():
 def test_synthetic_noise_is_reproducible_and_seeded():
     a = SyntheticSource(noise_std=0.01, seed=3)(P).rgf
     assert a == SyntheticSource(noise_std=0.01, seed=3)(P).rgf != SyntheticSource(noise_std=0.01, seed=4)(P).rgf
+
+
+def test_testcell_meta_carries_the_flow_events_of_the_corner():
+    # 2750 rpm, largest overlaps, MAP 0.85 bar (docs/findings/testcell_corner.md): the exhaust
+    # re-breathed into the cylinder exceeds the fresh charge, and some cylinder gas is pushed
+    # back into the intake port; fresh_rel is 1 - RGF by the definition of the truth
+    r = TestCellSource()(MapPoint(2750.0, 73.0, 76.0, 0.85e5, 1.02e5))
+    m = r.meta
+    assert r.ok and m["converged"]
+    assert m["fresh_rel"] == pytest.approx(1.0 - r.rgf, abs=1e-12)
+    assert m["exh_backflow_rel"] > m["fresh_rel"] > 0.0
+    assert 0.0 < m["int_backflow_rel"] < m["exh_backflow_rel"]
