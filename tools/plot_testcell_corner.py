@@ -22,7 +22,8 @@ STYLE = {"cold": ("k", "o", "-", "fresh start (mapping sweep)"),
          "long": ("tab:green", "s", "", "80 cycles, no stop test"),
          "cfl04": ("tab:red", "x", "", "CFL 0.4 (default 0.8)"),
          "refine2": ("tab:purple", "+", "", "pipe cells and crank cap / 2"),
-         "core": ("tab:gray", "D", "--", "physics core (constant boundaries)")}
+         "refine4": ("tab:brown", "*", "", "pipe cells and crank cap / 4"),
+         "core": ("tab:gray", "D", "--", "physics core (constant boundaries; not converged at 15 of 16)")}
 
 
 def load(path: Path) -> list[dict]:
@@ -67,6 +68,7 @@ def fig_lines(d: Path, out: Path) -> None:
     for st, recs in (("cold", list(seen.values())), ("up", load(d / "rpmfine_up.jsonl")),
                      ("down", load(d / "rpmfine_down.jsonl")), ("long", load(d / "rpm_long.jsonl")),
                      ("cfl04", load(d / "rpm_cfl04.jsonl")), ("refine2", load(d / "rpm_refine2.jsonl")),
+                     ("refine4", load(d / "rpm_refine4.jsonl")),
                      ("core", load(d / "rpmline_core.jsonl"))):
         _series(ax, recs, "rpm", st)
     ax.axhline(40, color="0.6", lw=0.8, ls=":")
@@ -112,8 +114,9 @@ def fig_other(d: Path, out: Path) -> None:
                    ylabel="true RGF (%)", title="2750 rpm, MAP 0.87, P_exh 1.02 bar")
     recs = sorted(load(d / "pexhline_cold.jsonl"), key=lambda r: r["point"]["p_exh_pa"])
     if recs:
-        axs[1].plot([r["point"]["p_exh_pa"] * 1e-5 for r in recs], [100 * r["rgf"] for r in recs], "k-o")
-        axs[1].set(xlabel="P_exh (bar)", ylabel="true RGF (%)", title="2750 rpm, ip 73, ep 76, MAP 0.87")
+        axs[1].plot([r["pexh_pa"] * 1e-5 for r in recs], [100 * r["rgf"] for r in recs], "k-o")
+        axs[1].set(xlabel="achieved P_exh (bar; targets 1.00 and 1.01 end at the open exhaust's 1.013)",
+                   ylabel="true RGF (%)", title="2750 rpm, ip 73, ep 76, MAP 0.87")
     for ax in axs:
         ax.axhline(40, color="0.6", lw=0.8, ls=":")
         ax.grid(alpha=0.3)
@@ -159,6 +162,54 @@ def fig_traces(d: Path, out: Path) -> None:
     plt.close(fig)
 
 
+def fig_model(d: Path, out: Path) -> None:
+    """Truth and the shipped real-time model (tools/rtmodel_corner_flag_check.py) along three lines."""
+    recs = load(d / "model_on_lines.jsonl")
+    if not recs:
+        return
+    panels = (("mapline_cold", lambda r: r["map_pa"] * 1e-5, "MAP (bar)", "2750 rpm, ip 73, ep 76, P_exh 1.02"),
+              ("phaseline_cold", lambda r: r["point"]["intake_phase_deg"] + r["point"]["exhaust_phase_deg"],
+               "intake advance + exhaust retard (deg)", "2750 rpm, MAP 0.87, P_exh 1.02"),
+              ("rpmfine_cold", lambda r: r["point"]["rpm"], "speed (rpm)", "MAP 0.87, ip 73, ep 76"))
+    fig, axs = plt.subplots(1, 3, figsize=(15, 4.4))
+    for ax, (line, fx, xl, title) in zip(axs, panels):
+        rs = sorted([r for r in recs if r["line"] == line] + ([r for r in recs if r["line"] == "rpmline_cold"]
+                    if line == "rpmfine_cold" else []), key=fx)
+        xs = [fx(r) for r in rs]
+        ax.plot(xs, [100 * r["true_rgf"] for r in rs], "k-o", label="test cell (truth)")
+        inr = [(fx(r), 100 * r["model_rgf"]) for r in rs if r["model_ok"]]
+        fl = [(fx(r), 100 * r["model_rgf"]) for r in rs if not r["model_ok"]]
+        if inr:
+            ax.plot(*zip(*inr), "bs", label="real-time model, in range")
+        if fl:
+            ax.plot(*zip(*fl), "s", color="0.6", mfc="none", label="real-time model, flagged")
+        ax.set(xlabel=xl, ylabel="RGF (%)", title=title)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+
+
+def fig_collapse(d: Path, out: Path) -> None:
+    """True RGF against the re-breathed exhaust mass over the trapped mass, every fresh-start line."""
+    fig, ax = plt.subplots(figsize=(6.5, 4.8))
+    for fn, c, lab in (("mapline_cold", "k", "MAP line"), ("phaseline_cold", "tab:blue", "phaser line"),
+                       ("pexhline_cold", "tab:orange", "P_exh line"), ("rpmline_cold", "tab:green", "speed line"),
+                       ("rpmfine_cold", "tab:green", None)):
+        recs = load(d / f"{fn}.jsonl")
+        if recs:
+            ax.plot([r["exh_backflow_kg"] / r["m_trap_kg"] for r in recs], [100 * r["rgf"] for r in recs], "o",
+                    color=c, label=lab, mfc="none" if fn == "rpmfine_cold" else c, ms=5)
+    ax.set(xlabel="exhaust -> cylinder re-breathing / trapped mass", ylabel="true RGF (%)",
+           title="the corner's lines against their re-breathing")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+
+
 def main(argv: list[str]) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--dir", default="docs/results/testcell_corner")
@@ -168,6 +219,8 @@ def main(argv: list[str]) -> int:
     fig_flows(d, d / "corner_flows.png")
     fig_other(d, d / "corner_other_lines.png")
     fig_traces(d, d / "corner_traces.png")
+    fig_model(d, d / "corner_model.png")
+    fig_collapse(d, d / "corner_collapse.png")
     return 0
 
 

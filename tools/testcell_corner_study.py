@@ -178,7 +178,7 @@ def run_traces(args: argparse.Namespace) -> int:
         run = eng.run_to_convergence(src.operating_point(p))
         arrays[f"theta_deg_{i}"] = np.asarray(run.theta_deg)
         for n in ("p_pa", "mdot_int_kg_s", "mdot_exh_kg_s", "p_int_port_pa", "p_exh_port_pa", "t_exh_tc_gas_k"):
-            arrays[f"{n}_{i}"] = run.traces[n][0]
+            arrays[f"{n}_{i}"] = run.traces[n][0].astype(np.float32)
         arrays[f"point_{i}"] = np.array([p.rpm, p.intake_phase_deg, p.exhaust_phase_deg, p.p_int_pa, p.p_exh_pa,
                                          run.rgf_true, run.controls["ivo_deg"], run.controls["evc_deg"]])
         print(f"traces rpm {p.rpm:.0f} MAP {p.p_int_pa / 1e5:.3f} -> RGF {run.rgf_true:.4f}", file=sys.stderr,
