@@ -10,7 +10,9 @@ the mapping sweep does (``TestCellSource``: a fresh start per point, the cell's 
 test); ``long`` = a fresh start run 80 cycles with the stop test off (is the accepted state
 steady?); ``up`` / ``down`` = one engine walked along the line in that order, each point
 started from the previous point's converged state (``warm=True``; hysteresis = more than one
-periodic state). ``traces`` saves cylinder 1's crank traces of fresh-start runs (npz).
+periodic state); ``from`` = each point started from the converged state of ``--anchor`` (a far
+start: a state of another branch, if there is one). ``traces`` saves cylinder 1's crank
+traces of fresh-start runs (npz).
 ``core`` runs the same line through the physics core's single-cylinder simulation (constant
 boundary pressures, no 1-D pipes). One JSON line per point (resumable by key); progress on
 stderr. Pure physics.
@@ -115,6 +117,14 @@ def summarise(run, point: MapPoint, extra: dict) -> dict:
     return rec
 
 
+def _anchor(args: argparse.Namespace) -> MapPoint | None:
+    """Mode ``from``: the point (rpm,ip,ep,map_bar,pexh_bar) every line point is started from."""
+    if args.mode != "from":
+        return None
+    rpm, ip, ep, mp, pe = (float(x) for x in args.anchor.split(","))
+    return MapPoint(rpm, ip, ep, mp * 1e5, pe * 1e5)
+
+
 def run_line(args: argparse.Namespace) -> int:
     """Run the line in the chosen mode, appending records to args.out."""
     pts = line_points(args)
@@ -129,14 +139,19 @@ def run_line(args: argparse.Namespace) -> int:
         no_stop(eng, N_LONG)
     src = TestCellSource()
     warm = False
+    anchor = _anchor(args)
     for p in pts:
         if p.key() in done and args.mode not in ("up", "down"):
             continue
         t0 = time.process_time()
+        if anchor is not None:
+            eng.run_to_convergence(src.operating_point(anchor))
+            warm = True
         run = eng.run_to_convergence(src.operating_point(p), warm=warm)
         if args.mode in ("up", "down"):
             warm = True
-        rec = summarise(run, p, {"mode": args.mode, "cfl": args.cfl, "refine": args.refine,
+        rec = summarise(run, p, {"mode": args.mode, "anchor": args.anchor if anchor else None,
+                                 "cfl": args.cfl, "refine": args.refine,
                                  "cpu_s": time.process_time() - t0})
         if p.key() not in done:
             with out.open("a") as f:
@@ -191,7 +206,9 @@ def main(argv: list[str]) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("cmd", choices=["line", "core", "traces"])
     ap.add_argument("--out", required=True)
-    ap.add_argument("--mode", choices=["cold", "long", "up", "down"], default="cold")
+    ap.add_argument("--mode", choices=["cold", "long", "up", "down", "from"], default="cold")
+    ap.add_argument("--anchor", default="2750,73,76,0.95,1.02",
+                    help="mode from: rpm,ip,ep,MAP bar,P_exh bar of the converged state each point starts from")
     ap.add_argument("--rpm", default="2750")
     ap.add_argument("--ip", default="73")
     ap.add_argument("--ep", default="76")
