@@ -349,13 +349,17 @@ def _intake_backflow(ev: dict, ivc: float, th_tc: np.ndarray, tr: dict, th_c: np
 
 def _states(ev: dict, ivc: float, th_tc: np.ndarray, tr: dict, th_c: np.ndarray, tc: dict) -> dict:
     """p, T, m of the test cell and the core at the gas-exchange events and TDC (the NVO
-    recompression: EVC, gas-exchange TDC, IVO), angles in the trace frame [-360, 360)."""
+    recompression: EVC, gas-exchange TDC, IVO), in combustion and expansion (firing TDC -30 /
+    +30 / +60 deg, EVO - 2, EVO + 30: where a residual-temperature difference is born), angles in
+    the trace frame [-360, 360)."""
     def frame(x: float) -> float:
         return (x + 360.0) % 720.0 - 360.0
 
     out = {}
     for name, a in (("evc+2", frame(ev["evc"] + 2.0)), ("tdc_gx", -360.0 + 0.5), ("ivo-2", frame(ev["ivo"] - 2.0)),
-                    ("ivo+30", frame(ev["ivo"] + 30.0)), ("ivo+60", frame(ev["ivo"] + 60.0)), ("ivc", ivc)):
+                    ("ivo+30", frame(ev["ivo"] + 30.0)), ("ivo+60", frame(ev["ivo"] + 60.0)), ("ivc", ivc),
+                    ("tdc_firing-30", -30.0), ("tdc_firing+30", 30.0), ("tdc_firing+60", 60.0),
+                    ("evo-2", frame(ev["evo"] - 2.0)), ("evo+30", frame(ev["evo"] + 30.0))):
         j_tc, j_c = int(np.argmin(abs(th_tc - a))), int(np.argmin(abs(th_c - a)))
         out[name] = {"deg": a, "p_kpa": [tr["p_pa"][j_tc] / 1e3, tc["p_pa"][j_c] / 1e3],
                      "t_k": [tr["t_k"][j_tc], tc["t_k"][j_c]], "m_mg": [1e6 * tr["m_kg"][j_tc], 1e6 * tc["m_kg"][j_c]]}
