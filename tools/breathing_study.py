@@ -142,9 +142,18 @@ def apply_variant(name: str, eng_raw: dict, cell: dict) -> None:
             cell["intake"]["plenum"]["volume_m3"] = v
         elif key == "eta":
             eng_raw["combustion_defaults"]["combustion_efficiency"] = v
+        elif key == "teta":     # the independent truth's own combustion efficiency (truth only)
+            cell["independent_truth"]["combustion_efficiency"] = v
+        elif key in ("ibhi", "ebhi"):   # the truth's flow-bench Cd factor at L/D >= 0.2 scaled by v
+            fb = cell["independent_truth"]["flow_bench_cd"]
+            col = "intake_factor" if key == "ibhi" else "exhaust_factor"
+            fb[col] = [round(f * (v if ld >= 0.2 else 1.0), 4) for ld, f in zip(fb["l_over_d"], fb[col])]
         elif key == "iramp":    # ramp length of both intake cams, crank deg
             for c in eng_raw["intake"]["cams"].values():
                 c["ramp_deg"] = v
+        elif key in ("irampH", "erampH"):   # ramp height of every intake / exhaust cam, m
+            for c in eng_raw["intake" if key == "irampH" else "exhaust"]["cams"].values():
+                c["ramp_height_m"] = v
         elif key == "eramp":
             for c in eng_raw["exhaust"]["cams"].values():
                 c["ramp_deg"] = v

@@ -218,6 +218,9 @@ class IndependentTruthConfig:
     flow_bench_cd: FlowBenchCd
     heat_transfer: str = "hohenberg"        # in-cylinder correlation (only Hohenberg so far)
     ht_multiplier: float = 1.0
+    # the engine's own combustion efficiency (fraction of the charge the Wiebe burn converts);
+    # None = the engine file's combustion_defaults.combustion_efficiency (the analyst's value)
+    combustion_efficiency: float | None = None
     # sub-models switched back to the shared ones (a study of which one moves the error);
     # () = every sub-model the test cell's own, the published independent truth
     shared_sub_models: tuple[TruthSubModel, ...] = ()

@@ -666,7 +666,7 @@ class MultiCylinderEngine:
         self.cpar[:, L.C_BB] = comb.blowby_fraction
         if self.indep is not None and self.indep.own(TruthSubModel.BLOWBY):
             self.cpar[:, L.C_BB] = 0.0     # blowby through the ring-pack orifice instead
-        self.cpar[:, L.C_ETA] = self.eng.combustion_efficiency
+        self.cpar[:, L.C_ETA] = self._combustion_efficiency()
         self.controls_ip, self.controls_ep = self._valve_tables(op)
         sig50 = comb.ccv_sigma_ca50_deg if ccv else 0.0
         sigd = comb.ccv_sigma_duration_deg if ccv else 0.0
@@ -679,6 +679,13 @@ class MultiCylinderEngine:
         else:
             self.cpar[:, L.C_INJ_MODE] = L.InjectionMode.DIRECT
         return sig50, sigd
+
+    def _combustion_efficiency(self) -> float:
+        """The burn's combustion efficiency: the independent truth's own when its section states
+        one (independent_truth.combustion_efficiency), else the engine file's."""
+        if self.indep is not None and self.indep.combustion_efficiency is not None:
+            return float(self.indep.combustion_efficiency)
+        return float(self.eng.combustion_efficiency)
 
     def _set_port_fuel(self, fi: Any) -> None:
         """The port-fuel energy model's columns of cpar (config.FuelInjection, gasmix.LIQUID_FUEL)."""
@@ -899,6 +906,7 @@ class IndependentTruth:
     cd_factor_intake: tuple[float, ...]
     cd_factor_exhaust: tuple[float, ...]
     shared: frozenset[TruthSubModel] = frozenset()   # sub-models running the shared version
+    combustion_efficiency: float | None = None       # None: the engine file's
 
     CHOICES = ("shared", "independent")
 
@@ -927,7 +935,7 @@ class IndependentTruth:
                              f"{[m.value for m in TruthSubModel]}") from None
         out = cls(d.t_wall_liner_k, d.t_wall_head_k, d.t_wall_piston_k, d.ht_multiplier,
                   d.crevice_fraction_of_clearance, d.blowby_area_m2, cd.l_over_d, cd.intake_factor,
-                  cd.exhaust_factor, shared_set)
+                  cd.exhaust_factor, shared_set, d.combustion_efficiency)
         n = len(out.cd_l_over_d)
         if n < 1 or len(out.cd_factor_intake) != n or len(out.cd_factor_exhaust) != n:
             raise ValueError("independent_truth.flow_bench_cd: l_over_d and the factors need equal lengths")
@@ -935,6 +943,9 @@ class IndependentTruth:
             raise ValueError("independent_truth.flow_bench_cd: factors outside 0.8-1.2 are not a flow-bench difference")
         if not (0.0 <= out.crevice_fraction_of_clearance < 0.2 and out.blowby_area_m2 >= 0.0):
             raise ValueError("independent_truth: crevice fraction must be in [0, 0.2), blowby area >= 0")
+        eta = out.combustion_efficiency
+        if eta is not None and not 0.9 <= eta <= 1.0:
+            raise ValueError(f"independent_truth.combustion_efficiency must be in [0.9, 1] (a warm engine), got {eta}")
         return out
 
     def own(self, m: TruthSubModel) -> bool:
