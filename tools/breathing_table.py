@@ -28,6 +28,19 @@ def load(path: Path) -> dict[str, dict[str, dict]]:
     return out
 
 
+def fill_nvo_only(res: dict) -> dict:
+    """Rows that ran only the NVO cases (a variant of the NVO lobe, nvo* keys: the other cases'
+    engine and inputs are the same) get the other cases from the variant without the nvo* keys,
+    when it ran; the 'cases' column still counts the points that ran."""
+    out = {}
+    for v, cs in res.items():
+        rest = "+".join(p for p in v.split("+") if not p.startswith("nvo")) or "base"
+        if rest != v and rest in res:
+            cs = {**{c: d for c, d in res[rest].items() if c not in cs}, **cs}
+        out[v] = cs
+    return out
+
+
 def ratios(cases: dict[str, dict]) -> dict[str, float]:
     """NMEP / paper NMEP of the points that ran."""
     return {c: d["nmep_bar"] / d["nmep_spec_bar"] for c, d in cases.items() if "nmep_bar" in d}
@@ -46,9 +59,11 @@ def figures(r: dict[str, float]) -> tuple[int, float, float, str]:
 def summary(res: dict, ref: str, focus: list[str]) -> str:
     """One row per variant."""
     rref = ratios(res[ref]) if ref in res else {}
-    head = ["variant", "cases", "in +/-10 %", "RMS %", "bias %", "worst % (case)", *focus, "outside", "failed"]
+    head = ["variant", "cases run", "in +/-10 % (of 26)", "RMS %", "bias %", "worst % (case)", *focus,
+            "outside", "failed"]
     rows = ["| " + " | ".join(head) + " |", "|" + " --- |" * len(head)]
-    for v, cs in res.items():
+    ran = {v: len(cs) for v, cs in res.items()}
+    for v, cs in fill_nvo_only(res).items():
         r = ratios(cs)
         if not r:
             continue
@@ -56,7 +71,7 @@ def summary(res: dict, ref: str, focus: list[str]) -> str:
         out = [c for c in r if abs(r[c] - 1.0) > BAND]
         new = [f"**{c}**" if rref and abs(rref.get(c, 1.0) - 1.0) <= BAND else c for c in out]
         failed = [c for c, d in cs.items() if "error" in d or not d.get("converged", True)]
-        rows.append("| " + " | ".join([f"`{v}`", str(len(r)), str(inside), f"{rms:.2f}", f"{bias:+.2f}", worst,
+        rows.append("| " + " | ".join([f"`{v}`", str(ran[v]), str(inside), f"{rms:.2f}", f"{bias:+.2f}", worst,
                                       *(f"{r[c]:.3f}" if c in r else "-" for c in focus),
                                       ", ".join(new) or "-", ", ".join(failed) or "-"]) + " |")
     return "\n".join(rows)
