@@ -27,7 +27,8 @@ def ratios(path: str, variant: str) -> dict[int, float]:
     return out
 
 
-def main(src: str, out: str, variants: str) -> int:
+def main(src: str, out: str, variants: str,
+         title: str = "GM 4.2 L test cell: exhaust manifold variants (independent truth)") -> int:
     fig, ax = plt.subplots(figsize=(10, 4))
     ax.axhspan(0.9, 1.1, color="0.9", label="+/-10 %")
     for j, v in enumerate(variants.split(",")):
@@ -40,7 +41,7 @@ def main(src: str, out: str, variants: str) -> int:
     ax.set_xticks(range(1, 27))
     ax.set_xlabel("paper case")
     ax.set_ylabel("test-cell NMEP / paper NMEP at paper's MAP")
-    ax.set_title("GM 4.2 L test cell: exhaust manifold variants (independent truth)")
+    ax.set_title(title)
     ax.legend(ncol=3, fontsize=8)
     fig.tight_layout()
     fig.savefig(out, dpi=110)
@@ -52,8 +53,9 @@ def _cli(argv: list[str] | None = None) -> int:
     ap.add_argument("src", help="breathing-study results (JSON lines)")
     ap.add_argument("out", help="PNG to write")
     ap.add_argument("variants", help="comma-separated variant names, e.g. base,egroups=1")
+    ap.add_argument("--title", default="GM 4.2 L test cell: exhaust manifold variants (independent truth)")
     a = ap.parse_args(argv)
-    return main(a.src, a.out, a.variants)
+    return main(a.src, a.out, a.variants, a.title)
 
 
 if __name__ == "__main__":
