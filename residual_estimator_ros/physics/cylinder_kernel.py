@@ -5,7 +5,8 @@ m_fresh, U or H]: the cylinder (CYL, U), the intake and exhaust imaginary pipes
 ("slugs", INT / EXH, H), the intake upstream store (UPS, H), the intake runner
 cells (RUN + NB k, k = 0 at the valve .. Q_NCELL - 1; H, except cell 0 with
 column inertia: U, the port at its own pressure), the runner column's mass flow
-(COL, kg/s), then flow/energy accumulators (integrated with the same Heun weights,
+(COL, kg/s), the exhaust runner cells 1 .. Q_NECELL - 1 (EXR, H; cell 0 is EXH), then
+flow/energy accumulators (integrated with the same Heun weights,
 so every balance closes to round-off by construction of the scheme, and the tests
 check the balances against independently computed traces). m_fresh tags gas that
 came from the intake boundary in the current cycle (reset at firing TDC);
@@ -13,6 +14,11 @@ residual = trapped - fresh. Intake side: Q_NCELL > 0 the runner cells
 (``_intake_runner``: plug-flow column, wall heat all cycle, optional column
 inertia), Q_NCELL = 0 the mixed pipe (supply order on forward flow: pipe store,
 upstream store, boundary; the last two pass the port wall, ``_port_effectiveness``).
+Exhaust side: Q_NECELL <= 1 the mixed exhaust pipe (backflow from its store, then from the
+far field); Q_NECELL > 1 the exhaust runner, Q_NECELL stores of Q_VEXH / Q_NECELL in flow
+order (valve flow enters cell 0, each cell's overflow the next, the last one's the far field;
+backflow returns cell 0 first, then cell 1, ...: last out, first back), every stored parcel
+cooling to the exhaust port wall (``_exhaust_runner_backflow``, ``_exhaust_runner_wall_heat``).
 See single_cylinder.py for the model.
 
 Building blocks of this kernel (all rates per second): ``cylinder_thermo`` (T, p, R,
@@ -42,7 +48,10 @@ RUN = 20          # intake runner cells, RUN + NB * k, k = 0 (valve end) .. Q_NC
 NB = 5            # size of a gas block
 NCELL_MAX = 8     # most runner cells the layout holds
 COL = RUN + NB * NCELL_MAX   # runner column mass flow into cell 0, kg/s (inertia on; + towards the valve)
-NSTATE = COL + 1
+# exhaust runner cells k = 1 .. Q_NECELL - 1 at EXR + NB * (k - 1) (cell 0 is the EXH block), H
+EXR = COL + 1
+NECELL_MAX = 8    # most exhaust runner cells the layout holds (EXH included)
+NSTATE = EXR + NB * (NECELL_MAX - 1)
 A_W, A_QC, A_QI, A_QE = NSTATE, NSTATE + 1, NSTATE + 2, NSTATE + 3
 A_QP = NSTATE + 4   # port wall heat to the gas flowing through the intake pipe (mixed-pipe model only)
 A_IB = NSTATE + 5   # 5: drawn from intake boundary into the system (a, f, b, fresh, H)
@@ -71,8 +80,8 @@ NINC = 3
  Q_HMIN, Q_KBB, Q_PCC, Q_AFR, Q_ETA, Q_MFUEL_REF, Q_MINJ, Q_HFUEL, Q_SRCMODE, Q_SRCKG, Q_YE0, Q_YE1,
  Q_YE2, Q_ZE, Q_TE, Q_IDX_IVC, Q_IDX_TDC, Q_DI, Q_STEP, Q_NSTEP, Q_HFRESH, Q_RFRESH, Q_GFRESH,
  Q_HE, Q_CPFRESH, Q_APORT_I, Q_RE, Q_GE, Q_CPE, Q_KPORT, Q_CBORE, Q_NCELL, Q_TW_FAR, Q_HMIN_RUN,
- Q_KCOL, Q_UPS_AT_TINT, Q_UPS_MIX_KG) = range(61)
-NPAR = 61
+ Q_KCOL, Q_UPS_AT_TINT, Q_UPS_MIX_KG, Q_NECELL) = range(62)
+NPAR = 62
 # Q_TINT: temperature of the fresh charge at the intake boundary (K; with port fuel the mix of the
 # air at the measured t_int with the evaporated fuel, physics.port_fuel); Q_HFRESH / Q_RFRESH /
 # Q_GFRESH / Q_CPFRESH: its h (J/kg), R, gamma and cp (J/kg/K) there; Q_APORT_I: wall area of the intake pipe,
@@ -86,7 +95,9 @@ NPAR = 61
 # whose temperature is measured; the enthalpy difference is booked as A_QP), else at its own;
 # Q_UPS_MIX_KG > 0 (and Q_UPS_AT_TINT = 0): the mixing plenum, gas drawn back from the store
 # enters at the temperature of its mix with Q_UPS_MIX_KG of manifold gas at Q_TINT (the
-# heat it leaves with that gas booked as A_QP); 0 = the adiabatic store, -> infinity = Q_UPS_AT_TINT
+# heat it leaves with that gas booked as A_QP); 0 = the adiabatic store, -> infinity = Q_UPS_AT_TINT;
+# Q_NECELL: exhaust runner cells (stores of Q_VEXH / Q_NECELL each, in flow order; 1 = the mixed
+# exhaust pipe, the model before 2026-12-18; see _exhaust_side)
 
 SRC_NONE, SRC_INT_BACKFLOW, SRC_NVO, SRC_LATE_EVC = 0, 1, 2, 3
 EPS_M = 1e-13  # kg: a slug lighter than this is empty
@@ -95,7 +106,9 @@ TAU_RUN_STEPS = 4.0  # runner cells relax to their volume within this many crank
 # ---- runner-cell scratch (cs[NCS * k + ...], one rhs evaluation)
 CS_M, CS_T, CS_R, CS_G, CS_CP, CS_V, CS_H, CS_Z = range(8)
 NCS = 8   # CS_V: specific volume R T / p (m^3/kg); CS_H: specific enthalpy (J/kg)
-NTG = 4 + NCELL_MAX   # temperature guesses: cylinder, intake pipe, exhaust pipe, upstream store, cells
+NTG = 4 + NCELL_MAX + NECELL_MAX - 1   # temperature guesses: cylinder, intake pipe, exhaust pipe, upstream
+# store, intake runner cells, exhaust runner cells 1.. (TG_EXR + k - 1)
+TG_EXR = 4 + NCELL_MAX
 
 # ---- traces
 (T_P, T_T, T_M, T_MDI, T_MDE, T_TEP, T_RHOEP, T_CPEP, T_TIP, T_MSI, T_MSE, T_YB, T_Q, T_P0, T_M0) = range(15)
@@ -506,6 +519,86 @@ def _intake_runner(X, D, pc, p_c, T_c, R_c, g_c, h_c, y_c, z_c, C, par, tg, cs, 
     return md, cs[CS_T], m_burned
 
 
+@njit(cache=True, _nrt=False)   # no allocation (see _rhs)
+def _exhaust_runner_backflow(X, D, pc, p_c, T_c, R_c, g_c, md_e, ms_e, T_se, R_se, g_se, h_se, z_se, y_e, yb_e,
+                             C, par, tg, cs, y):
+    """Exhaust backflow into the cylinder (md_e >= 0 kg/s, the valve flow at the state of cell 0 or
+    of the far field) drawn from the exhaust runner's Q_NECELL cells in flow order: cell 0 (the
+    gas that left last, EXH) first, then cell 1, ..., then the far field (Q_TE); each store blends
+    smoothly into the next as it runs empty (_store_share on the flow still to be supplied). The
+    valve flow is re-evaluated at the blend's T, R, gamma unless cell 0 supplies it all. Cell 0's
+    state (ms_e kg, T_se, R_se, g_se, h_se, z_se, composition y_e) is the caller's; y: scratch (3).
+    Adds the fluxes to D; returns the valve flow (kg/s)."""
+    ne = int(par[Q_NECELL])
+    dt = par[Q_STEP] / par[Q_OMEGA]
+    o0 = NCS * NCELL_MAX
+    r = 1.0
+    tb = 0.0
+    rb = 0.0
+    gb = 0.0
+    for k in range(ne):
+        if k == 0:
+            m, T, R, g, h = ms_e, T_se, R_se, g_se, h_se
+        else:
+            m, T, h, z, R, g, cp = _slug_state(X, EXR + NB * (k - 1), C, tg, TG_EXR + k - 1, y)
+        f = r * _store_share(m, r * md_e, dt) if m > 0.0 else 0.0
+        o = o0 + NCS * k
+        cs[o + CS_Z] = f      # share of the valve flow from cell k
+        cs[o + CS_M] = m
+        cs[o + CS_H] = h
+        tb += f * T
+        rb += f * R
+        gb += f * g
+        r -= f
+    if r < 1e-15:
+        r = 0.0
+    if cs[o0 + CS_Z] < 1.0:
+        tb += r * par[Q_TE]
+        rb += r * par[Q_RE]
+        gb += r * par[Q_GE]
+        md_e = valve_mdot(pc[P_PEXH], tb, rb, gb, p_c, T_c, R_c, g_c, pc[P_AEF], pc[P_AER], False)
+    hsum = 0.0
+    for k in range(ne):
+        o = o0 + NCS * k
+        f = cs[o + CS_Z]
+        if f <= 0.0:
+            continue
+        if k == 0:
+            add_stream_flux(D, EXH, CYL, f * md_e, y_e, z_se, h_se)
+        else:
+            _cell_flux(D, EXR + NB * (k - 1), CYL, f * md_e, X, cs[o + CS_M])
+        hsum += f * cs[o + CS_H]
+    if r > 0.0:
+        q = r * md_e
+        add_stream_flux(D, -1, CYL, q, yb_e, par[Q_ZE], par[Q_HE])
+        add_stream_flux(D, -1, A_EB, q, yb_e, par[Q_ZE], par[Q_HE])
+        hsum += r * par[Q_HE]
+    D[A_EVR] += md_e
+    D[A_EVR + 1] += md_e * hsum
+    return md_e
+
+
+@njit(cache=True, _nrt=False)   # no allocation (see _rhs)
+def _exhaust_runner_wall_heat(X, D, pc, md_e, C, par, tg, y):
+    """Wall heat of the exhaust runner cells 1 .. Q_NECELL - 1 (cell 0's, the EXH block, is the
+    mixed pipe's): each stored parcel exchanges heat with the exhaust port wall (Q_TWE) over its
+    lateral area 4 V / D (V its volume at P_exh, D = Q_DE_PORT), h = pipe correlation at the valve
+    flow (the runner column moves with it; >= h_min) x the exhaust HT multiplier, and gets V dp for
+    a boundary-pressure change (dH = dQ + V dp). y: scratch (3)."""
+    p = pc[P_PEXH]
+    dpdt = pc[P_DPEXH] * par[Q_OMEGA]
+    for k in range(1, int(par[Q_NECELL])):
+        i0 = EXR + NB * (k - 1)
+        m, T, h, z, R, g, cp = _slug_state(X, i0, C, tg, TG_EXR + k - 1, y)
+        if m <= 0.0:
+            continue
+        vs = m * R * T / p
+        hp = par[Q_HTE] * pipe_h(abs(md_e), par[Q_DE_PORT], T, cp, par[Q_HMIN])
+        qe = hp * 4.0 * vs / par[Q_DE_PORT] * (par[Q_TWE] - T)
+        D[i0 + 4] += qe + vs * dpdt
+        D[A_QE] += qe
+
+
 # _nrt=False: the rhs allocates nothing, so it is compiled without the runtime's
 # reference counting (its 15 array arguments cost a call each way per evaluation
 # otherwise); inline="always" would do the same but triples run_cycle's compile time
@@ -584,7 +677,11 @@ def _rhs(X, pc, conv_deg, inj_deg, src_deg, C, par, ref, tg, D, aux, y_c, y_i, y
     else:
         T_ue, R_ue, g_ue = par[Q_TE], par[Q_RE], par[Q_GE]
     md_e = valve_mdot(pc[P_PEXH], T_ue, R_ue, g_ue, p_c, T_c, R_c, g_c, pc[P_AEF], pc[P_AER], False)
-    if md_e >= 0.0:
+    if md_e >= 0.0 and par[Q_NECELL] > 1.0:
+        # the exhaust runner: last out, first back
+        md_e = _exhaust_runner_backflow(X, D, pc, p_c, T_c, R_c, g_c, md_e, ms_e, T_se, R_se, g_se, h_se, z_se,
+                                        y_e, yb_e, C, par, tg, cs, y_p)
+    elif md_e >= 0.0:
         w = _store_share(ms_e, md_e, par[Q_STEP] / om)
         if 0.0 < w < 1.0:
             md_e = valve_mdot(pc[P_PEXH], w * T_se + (1.0 - w) * par[Q_TE], w * R_se + (1.0 - w) * par[Q_RE],
@@ -675,6 +772,8 @@ def _rhs(X, pc, conv_deg, inj_deg, src_deg, C, par, ref, tg, D, aux, y_c, y_i, y
         qe = hp * 4.0 * vs / par[Q_DE_PORT] * (par[Q_TWE] - T_se)
         D[EXH + 4] += qe + vs * pc[P_DPEXH] * om
         D[A_QE] += qe
+    if par[Q_NECELL] > 1.0:
+        _exhaust_runner_wall_heat(X, D, pc, md_e, C, par, tg, y_p)
     aux[T_P] = p_c
     aux[T_T] = T_c
     aux[T_M] = m
@@ -812,7 +911,7 @@ def run_cycle(X, prof, inc, C, par, tr, ivc_out, ovf_int, ovf_exh, nsub_arr):
     # (not reference-counted) views of it and of the arguments (see _borrow)
     o_tg = 3 * NX + 2 * NTRACE + 2 * NPROF
     o_cs = o_tg + NTG + 4 + 24
-    work = np.zeros(o_cs + NCS * NCELL_MAX)
+    work = np.zeros(o_cs + NCS * (NCELL_MAX + NECELL_MAX) + 5)
     wb = _borrow(work)
     D1 = wb[0:NX]
     D2 = wb[NX:2 * NX]
@@ -825,13 +924,14 @@ def run_cycle(X, prof, inc, C, par, tr, ivc_out, ovf_int, ovf_exh, nsub_arr):
     c1 = wb[o + NPROF:o + 2 * NPROF]
     tg = wb[o_tg:o_tg + NTG]
     ref = wb[o_tg + NTG:o_tg + NTG + 4]
-    cs = wb[o_cs:o_cs + NCS * NCELL_MAX]
+    cs = wb[o_cs:o_cs + NCS * (NCELL_MAX + NECELL_MAX)]
+    ovf_run = wb[o_cs + NCS * (NCELL_MAX + NECELL_MAX):o_cs + NCS * (NCELL_MAX + NECELL_MAX) + 5]  # sink
     o = o_tg + NTG + 4
     y_c, y_i, y_e, y_u = wb[o:o + 3], wb[o + 3:o + 6], wb[o + 6:o + 9], wb[o + 9:o + 12]
     y_p, y, yb_i, yb_e = wb[o + 12:o + 15], wb[o + 15:o + 18], wb[o + 18:o + 21], wb[o + 21:o + 24]
     tg[0], tg[1], tg[2], tg[3] = 800.0, 350.0, 800.0, 400.0
     for k in range(4, NTG):
-        tg[k] = 350.0
+        tg[k] = 350.0 if k < TG_EXR else 800.0
     ref[0], ref[1], ref[2], ref[3] = 1e5, 1e-4, 300.0, 1.35
     yb_i[0], yb_i[1], yb_i[2] = par[Q_YF0], par[Q_YF1], par[Q_YF2]
     yb_e[0], yb_e[1], yb_e[2] = par[Q_YE0], par[Q_YE1], par[Q_YE2]
@@ -848,6 +948,8 @@ def run_cycle(X, prof, inc, C, par, tr, ivc_out, ovf_int, ovf_exh, nsub_arr):
     idx_ivc = int(par[Q_IDX_IVC])
     idx_tdc = int(par[Q_IDX_TDC])
     nc = int(par[Q_NCELL])
+    ne = int(par[Q_NECELL])
+    v_ecell = par[Q_VEXH] / ne if ne > 1 else par[Q_VEXH]
     m_fuel_ref = par[Q_MFUEL_REF]
     for i in range(n):
         if i == idx_ivc:
@@ -896,7 +998,17 @@ def run_cycle(X, prof, inc, C, par, tr, ivc_out, ovf_int, ovf_exh, nsub_arr):
                 for k in range(nc):
                     _clip_negative(X, RUN + NB * k, A_IB)
             _clip_negative(X, UPS, A_IB)
-            _project_slug(X, EXH, A_EB, ovf_exh, -1, c1[P_PEXH], par[Q_VEXH], C, tg, 2, y)
+            if ne <= 1:
+                _project_slug(X, EXH, A_EB, ovf_exh, -1, c1[P_PEXH], par[Q_VEXH], C, tg, 2, y)
+            else:
+                # exhaust runner: each cell's overflow moves on to the next, the last one's to the far field
+                _project_slug(X, EXH, A_EB, ovf_run, EXR, c1[P_PEXH], v_ecell, C, tg, 2, y)
+                for k in range(1, ne):
+                    i0 = EXR + NB * (k - 1)
+                    if k + 1 < ne:
+                        _project_slug(X, i0, A_EB, ovf_run, i0 + NB, c1[P_PEXH], v_ecell, C, tg, TG_EXR + k - 1, y)
+                    else:
+                        _project_slug(X, i0, A_EB, ovf_exh, -1, c1[P_PEXH], v_ecell, C, tg, TG_EXR + k - 1, y)
             for k in range(NPROF):
                 c0[k] = c1[k]
     for k in range(NPROF):

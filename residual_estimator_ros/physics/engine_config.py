@@ -74,6 +74,10 @@ class EngineConfig:
     # with intake_pipe_volume_m3 it gives the runner's length V / (pi D^2 / 4), which sets the
     # column inertia and the wall area 4 V / D; None = the intake port_diameter_m
     intake_pipe_diameter_m: float | None = None
+    # the core's exhaust side: 1 = the mixed exhaust imaginary pipe; N > 1 = the exhaust runner, the
+    # exhaust-pipe volume as N stores in flow order (last out, first back), each parcel cooling to
+    # the exhaust port wall (imaginary_pipes.exhaust_runner_cells; SimInputs.exh_runner_cells)
+    exhaust_runner_cells: int = 1
     # 1-sigma input uncertainties stated for this engine (parameter name -> own unit); inputs
     # not named here take estimate.uncertainty's defaults
     input_sigmas: dict[str, float] = field(default_factory=dict)
@@ -197,6 +201,14 @@ def _positive_or_none(v: Any, key: str, path: Path) -> float | None:
     return x
 
 
+def _exhaust_cells(v: Any, path: Path) -> int:
+    """imaginary_pipes.exhaust_runner_cells of an engine file, checked: an integer 1..8 (1 = the
+    mixed exhaust pipe; cylinder_kernel.NECELL_MAX)."""
+    if isinstance(v, bool) or not isinstance(v, int) or not 1 <= v <= 8:
+        raise ValueError(f"engine file {path}: imaginary_pipes.exhaust_runner_cells must be an integer 1..8, got {v!r}")
+    return int(v)
+
+
 def _port_fuel(sec: Any, injection: str, path: Path) -> tuple[str, float | None]:
     """(model, wall-film fraction) of an engine file's ``port_fuel`` section, checked: port
     injection only; absent: the fuel as vapour at the intake temperature (manifold_vapour), the
@@ -264,6 +276,7 @@ def load_engine(name_or_path: str | Path) -> EngineConfig:
                                                       "imaginary_pipes.intake_plenum_mix_volume_m3", p),
             intake_pipe_diameter_m=_positive_or_none(pipes.get("intake_diameter_m"),
                                                      "imaginary_pipes.intake_diameter_m", p),
+            exhaust_runner_cells=_exhaust_cells(pipes.get("exhaust_runner_cells", 1), p),
             crankcase_pressure_pa=float(d.get("blowby", {}).get("crankcase_pressure_pa", 1e5)),
             blowby_fraction=float(d.get("blowby", {}).get("nominal_fraction", 0.0)),
             input_sigmas={str(k): float(v) for k, v in (d.get("input_uncertainty") or {}).items()},

@@ -221,6 +221,13 @@ class SimInputs:
     # ignored with int_store_at_manifold_temperature; None = the engine file's
     # imaginary_pipes.intake_plenum_mix_volume_m3 (absent: 0)
     int_plenum_mix_volume_m3: float | None = None
+    # exhaust side: 1 = the mixed exhaust imaginary pipe; N = 2..cylinder_kernel.NECELL_MAX the
+    # exhaust runner, the exhaust-pipe volume as N stores in flow order: the valve flow enters
+    # cell 0, each cell's overflow the next, the last one's the far field; backflow returns cell 0
+    # first, then cell 1, ... (last out, first back), each stored parcel cooling to the exhaust port
+    # wall (t_wall_exh_port_k) as the mixed pipe's store does; None = the engine file's
+    # imaginary_pipes.exhaust_runner_cells (absent: 1)
+    exh_runner_cells: int | None = None
 
 
 @dataclass
@@ -336,6 +343,8 @@ class SingleCylinderSim:
               if getattr(inp, f.name) is None and getattr(d, f.name) is not None}
         if inp.int_runner_cells is None:
             kw["int_runner_cells"] = INT_RUNNER_CELLS
+        if inp.exh_runner_cells is None:
+            kw["exh_runner_cells"] = self.engine.exhaust_runner_cells
         if inp.int_runner_inertia is None:
             # the default applies to a runner of >= 2 cells (cell 0 is the port, cell 1 on the column)
             cells = kw.get("int_runner_cells", inp.int_runner_cells)
@@ -500,6 +509,7 @@ class SingleCylinderSim:
         par[K.Q_STEP] = self.step_deg
         par[K.Q_NSTEP] = self.n
         par[K.Q_NCELL] = inp.int_runner_cells
+        par[K.Q_NECELL] = inp.exh_runner_cells
         par[K.Q_TW_FAR] = inp.t_int_k if inp.t_wall_int_runner_far_k is None else inp.t_wall_int_runner_far_k
         par[K.Q_HMIN_RUN] = e.pipe_h_min_w_m2k
         # column A/L = A^2 / V of a runner of the port diameter and the intake-pipe volume
@@ -552,7 +562,7 @@ class SingleCylinderSim:
         nc = inp.int_runner_cells or 0
         yf = _fresh_y(inp)
         v_int = inp.int_pipe_volume_m3 or self.engine.intake_pipe_volume_m3
-        x[K.RUN:K.NSTATE] = 0.0
+        x[K.RUN:K.COL + 1] = 0.0
         if nc == 0:
             return
         fc = self._fresh_charge(inp, C) if fc is None else fc
@@ -582,6 +592,10 @@ class SingleCylinderSim:
             st = self._cold_state(inp, g, info, fc)
         else:
             st = dataclasses.replace(st, x=st.x.copy(), far_exh=st.far_exh.copy())
+            x_e = st.x[K.EXR + K.NB * max(inp.exh_runner_cells - 1, 0):K.NSTATE]
+            if x_e.any():
+                # a warm state of a longer exhaust runner: cells beyond this one's are empty
+                x_e[:] = 0.0
             if st.intake_model != _intake_model(inp):
                 # a warm state of another intake model: start the runner full of fresh charge
                 self._fill_runner(st.x, inp, g.C, fc)
@@ -610,7 +624,7 @@ class SingleCylinderSim:
                                          f"check inputs: {inp}")
             m_trap = ivc[0] + ivc[1] + ivc[2]
             cur = np.array([m_trap, m_trap - ivc[3], ivc[5], X[K.INT:K.INT + 3].sum() + _runner_burned(X),
-                            X[K.EXH:K.EXH + 3].sum(), X[K.UPS:K.UPS + 3].sum()])
+                            sum(X[b:b + 3].sum() for b in _exhaust_blocks(inp)), X[K.UPS:K.UPS + 3].sum()])
             # update the cycle-to-cycle carried quantities
             new_k = st.k_blowby
             if inp.blowby_fraction > 0 and X[K.A_BBI] > 0:
@@ -698,7 +712,7 @@ class SingleCylinderSim:
         rho_ref = inp.p_int_pa / (R_mass(yf, C) * inp.t_int_k)
         ve = (air_in / yf[AIR] if yf[AIR] > 0 else 0.0) / (rho_ref * geo.displacement_m3)
         # balances over the last cycle
-        blocks = (K.CYL, K.INT, K.EXH, K.UPS, *_runner_blocks(inp))
+        blocks = (K.CYL, K.INT, K.UPS, *_exhaust_blocks(inp), *_runner_blocks(inp))
         m0_sys = sum(x0[b:b + 3].sum() for b in blocks)
         m1_sys = sum(X[b:b + 3].sum() for b in blocks)
         m_in = X[K.A_IB:K.A_IB + 3].sum() + X[K.A_EB:K.A_EB + 3].sum() + X[K.A_INJ] + X[K.A_SRC]
@@ -732,6 +746,12 @@ class SingleCylinderSim:
             dh_int_stores_j=dh_int, m_int_valve_fwd_kg=X[K.A_IVF], m_int_valve_rev_kg=X[K.A_IVR],
             m_int_overflow_kg=ovf_i[:3].sum(), m_int_upstream_store_kg=X[K.UPS:K.UPS + 3].sum(),
             m_int_runner_burned_kg=_runner_burned(X),
+            # exhaust side (pipe / runner stores): enthalpy in from the valve and the far field, out to
+            # the cylinder and the far field; with a constant P_exh dH of the stores = in - out + q_exh_pipe_j
+            dh_exh_stores_j=sum(X[b + 4] - x0[b + 4] for b in _exhaust_blocks(inp)),
+            h_exh_valve_fwd_j=X[K.A_EVF + 4], h_exh_valve_rev_j=X[K.A_EVR + 1], h_exh_far_in_j=X[K.A_EB + 4],
+            h_exh_far_out_j=ovf_e[4],
+            m_exh_valve_rev_kg=X[K.A_EVR],
             # the intake port wall's heat to the port fuel's wall film (inside h_int_boundary_in_j)
             q_port_film_j=X[K.A_IB:K.A_IB + 3].sum() * fc.q_film_j_kg,
             **species, h_cyl_in_j=h_cyl_in, h_cyl_out_j=h_cyl_out,
@@ -784,6 +804,11 @@ def _intake_model(inp: SimInputs) -> tuple[int, bool]:
 def _runner_blocks(inp: SimInputs) -> tuple[int, ...]:
     """State indices of the intake runner cells in use."""
     return tuple(K.RUN + K.NB * k for k in range(inp.int_runner_cells or 0))
+
+
+def _exhaust_blocks(inp: SimInputs) -> tuple[int, ...]:
+    """State indices of the exhaust pipe / runner cells in use (cell 0 = EXH)."""
+    return (K.EXH, *(K.EXR + K.NB * (k - 1) for k in range(1, inp.exh_runner_cells or 1)))
 
 
 def _runner_burned(X: np.ndarray) -> float:
@@ -867,6 +892,9 @@ def _validate(inp: SimInputs) -> None:
     v = inp.int_plenum_mix_volume_m3
     if v is not None and not (np.isfinite(v) and v >= 0):
         raise ValueError(f"int_plenum_mix_volume_m3 must be >= 0 (m^3) when given, got {v!r}")
+    ne = inp.exh_runner_cells
+    if not (isinstance(ne, (int, np.integer)) and not isinstance(ne, bool) and 1 <= ne <= K.NECELL_MAX):
+        raise ValueError(f"exh_runner_cells must be an integer 1..{K.NECELL_MAX}, got {ne!r}")
     nc = inp.int_runner_cells
     if not (isinstance(nc, (int, np.integer)) and 0 <= nc <= K.NCELL_MAX):
         raise ValueError(f"int_runner_cells must be an integer 0..{K.NCELL_MAX}, got {nc!r}")

@@ -1,0 +1,111 @@
+"""The core's plug-flow exhaust runner (SimInputs.exh_runner_cells > 1).
+
+References independent of the code under test: the mixed exhaust pipe of the code before the
+runner (pinned values of a run of that code), the cycle's mass and first-law balances of the
+exhaust stores from the flow accumulators, and the wall-temperature limit of strong cooling.
+"""
+
+import dataclasses
+
+import pytest
+import yaml
+
+from residual_estimator_ros.physics import cylinder_kernel as K
+from residual_estimator_ros.physics.engine_config import load_engine
+from residual_estimator_ros.physics.single_cylinder import SimInputs, SingleCylinderSim
+
+# the GM's exhaust runner, valve to collector (0.45 m, 36 -> 40 mm), m^3
+V_RUNNER_M3 = 0.511e-3
+# an overlap point with exhaust re-breathing (EIVC + DICP-like phasing, part load)
+OVERLAP = dict(p_int_pa=0.6e5, intake_phase_deg=20.0, exhaust_phase_deg=30.0)
+
+
+@pytest.fixture(scope="module")
+def runner_sim(engine):
+    return SingleCylinderSim(dataclasses.replace(engine, exhaust_pipe_volume_m3=V_RUNNER_M3), step_deg=0.5)
+
+
+@pytest.fixture(scope="module")
+def runner6(runner_sim):
+    inp = SimInputs(exh_runner_cells=6, **OVERLAP)
+    return inp, runner_sim.run(inp, tol=1e-8, max_cycles=80)
+
+
+def _h_rebreathed_j_kg(r) -> float:
+    """Mean specific enthalpy of the exhaust backflow into the cylinder over the cycle, J/kg."""
+    b = r.balance
+    assert b["m_exh_valve_rev_kg"] > 0.0
+    return b["h_exh_valve_rev_j"] / b["m_exh_valve_rev_kg"]
+
+
+def test_one_cell_is_the_mixed_exhaust_pipe():
+    """exh_runner_cells = 1 is the mixed exhaust pipe: the same numbers as the code before the
+    runner (main at 388b127, same inputs, 1 deg grid)."""
+    recorded = {  # rgf, t_ivc_k, q_exh_pipe_j of main's code
+        "gm42_l6": (0.09147747004443897, 365.05947325722343, -10.166668675155838),
+    }
+    sim = SingleCylinderSim(load_engine("gm42_l6"))
+    r = sim.run(SimInputs(exh_runner_cells=1, **OVERLAP))
+    rgf, t_ivc, q_exh = recorded["gm42_l6"]
+    assert r.rgf == pytest.approx(rgf, rel=1e-10, abs=0.0)
+    assert r.t_ivc_k == pytest.approx(t_ivc, rel=1e-10)
+    assert r.balance["q_exh_pipe_j"] == pytest.approx(q_exh, rel=1e-8)
+
+
+def test_runner_conserves_mass_and_energy_over_a_cycle(runner6):
+    inp, r = runner6
+    assert r.converged
+    b = r.balance
+    m = r.m_trap_kg
+    assert abs(b["mass_residual_rel"]) < 1e-12
+    assert abs(b["mass_in_out_rel"]) < 1e-6
+    for sp in ("air", "fuel", "burned"):
+        res = b[f"{sp}_in_kg"] + b[f"{sp}_formed_kg"] - b[f"{sp}_out_kg"] - b[f"{sp}_change_kg"]
+        assert abs(res) < 1e-12 * m, sp
+    # first law of the exhaust stores at constant P_exh: dH = H in - H out + wall heat
+    dh = (b["h_exh_valve_fwd_j"] - b["h_exh_valve_rev_j"] + b["h_exh_far_in_j"] - b["h_exh_far_out_j"]
+          + b["q_exh_pipe_j"])
+    assert abs(b["dh_exh_stores_j"] - dh) < 1e-10 * b["fuel_energy_j"]
+    assert abs(b["energy_residual_rel"]) < 1e-10
+    assert b["q_exh_pipe_j"] < 0.0            # the runner's gas loses heat to the 673 K port wall
+
+
+def test_strong_cooling_brings_the_runner_gas_to_the_wall(runner_sim, engine):
+    """Limit: as the port-wall cooling grows against the gas's stay in the runner, what leaves the
+    runner to the far field tends to the wall temperature (its excess over the wall falls
+    monotonically, by more than 10 x from no cooling to 30 x the correlation)."""
+    t_wall = engine.thermal["t_wall_exh_port_k"]
+    excess = []
+    for mult in (1e-6, 1.0, 30.0):
+        r = runner_sim.run(SimInputs(exh_runner_cells=6, ht_mult_exh_pipe=mult, **OVERLAP), tol=1e-7,
+                           max_cycles=80)
+        assert r.converged
+        excess.append(r.t_exh_gas_k - t_wall)
+    assert excess[0] > 100.0                   # uncooled: far above the wall
+    assert excess[0] > excess[1] > excess[2] > 0.0
+    assert excess[2] < 0.1 * excess[0]
+    assert excess[2] < 15.0
+
+
+def test_last_out_first_back(runner_sim):
+    """Without wall heat the runner returns the gas that left last (the displacement stroke's,
+    cooler than the blowdown's) where the mixed store of the same volume returns its mixing cup:
+    the re-breathed gas carries less enthalpy per kg with the runner's cells."""
+    h = [_h_rebreathed_j_kg(runner_sim.run(SimInputs(exh_runner_cells=n, ht_mult_exh_pipe=1e-6, **OVERLAP),
+                                           tol=1e-7, max_cycles=80)) for n in (1, 6)]
+    assert h[1] < h[0] - 5e3
+
+
+def test_runner_cells_checked(engine, tmp_path):
+    sim = SingleCylinderSim(engine)
+    for bad in (0, K.NECELL_MAX + 1, 2.5):
+        with pytest.raises(ValueError, match="exh_runner_cells"):
+            sim.run(SimInputs(exh_runner_cells=bad))
+    for name in ("gm42_l6", "diesel05_sc", "gdi16_i4"):
+        assert load_engine(name).exhaust_runner_cells == 1      # shipped files: the mixed pipe
+    bad_file = tmp_path / "e.yaml"
+    txt = (load_engine("gm42_l6").raw)
+    txt["imaginary_pipes"]["exhaust_runner_cells"] = 9
+    bad_file.write_text(yaml.safe_dump(txt))
+    with pytest.raises(ValueError, match="exhaust_runner_cells"):
+        load_engine(bad_file)
