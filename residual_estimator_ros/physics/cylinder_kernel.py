@@ -80,8 +80,8 @@ NINC = 3
  Q_HMIN, Q_KBB, Q_PCC, Q_AFR, Q_ETA, Q_MFUEL_REF, Q_MINJ, Q_HFUEL, Q_SRCMODE, Q_SRCKG, Q_YE0, Q_YE1,
  Q_YE2, Q_ZE, Q_TE, Q_IDX_IVC, Q_IDX_TDC, Q_DI, Q_STEP, Q_NSTEP, Q_HFRESH, Q_RFRESH, Q_GFRESH,
  Q_HE, Q_CPFRESH, Q_APORT_I, Q_RE, Q_GE, Q_CPE, Q_KPORT, Q_CBORE, Q_NCELL, Q_TW_FAR, Q_HMIN_RUN,
- Q_KCOL, Q_UPS_AT_TINT, Q_UPS_MIX_KG, Q_NECELL) = range(62)
-NPAR = 62
+ Q_KCOL, Q_UPS_AT_TINT, Q_UPS_MIX_KG, Q_NECELL, Q_TC_CELL) = range(63)
+NPAR = 63
 # Q_TINT: temperature of the fresh charge at the intake boundary (K; with port fuel the mix of the
 # air at the measured t_int with the evaporated fuel, physics.port_fuel); Q_HFRESH / Q_RFRESH /
 # Q_GFRESH / Q_CPFRESH: its h (J/kg), R, gamma and cp (J/kg/K) there; Q_APORT_I: wall area of the intake pipe,
@@ -97,7 +97,8 @@ NPAR = 62
 # enters at the temperature of its mix with Q_UPS_MIX_KG of manifold gas at Q_TINT (the
 # heat it leaves with that gas booked as A_QP); 0 = the adiabatic store, -> infinity = Q_UPS_AT_TINT;
 # Q_NECELL: exhaust runner cells (stores of Q_VEXH / Q_NECELL each, in flow order; 1 = the mixed
-# exhaust pipe, the model before 2026-12-18; see _exhaust_side)
+# exhaust pipe, the model before 2026-12-18; see _exhaust_runner_backflow); Q_TC_CELL: the exhaust
+# runner cell whose gas the thermocouple traces (T_TEP, T_RHOEP, T_CPEP, T_MSE) show (0 = cell 0)
 
 SRC_NONE, SRC_INT_BACKFLOW, SRC_NVO, SRC_LATE_EVC = 0, 1, 2, 3
 EPS_M = 1e-13  # kg: a slug lighter than this is empty
@@ -584,19 +585,25 @@ def _exhaust_runner_wall_heat(X, D, pc, md_e, C, par, tg, y):
     mixed pipe's): each stored parcel exchanges heat with the exhaust port wall (Q_TWE) over its
     lateral area 4 V / D (V its volume at P_exh, D = Q_DE_PORT), h = pipe correlation at the valve
     flow (the runner column moves with it; >= h_min) x the exhaust HT multiplier, and gets V dp for
-    a boundary-pressure change (dH = dQ + V dp). y: scratch (3)."""
+    a boundary-pressure change (dH = dQ + V dp). y: scratch (3). Returns (m kg, T K, R, cp) of
+    cell Q_TC_CELL (m = 0: empty or cell 0)."""
     p = pc[P_PEXH]
+    ktc = int(par[Q_TC_CELL])
+    m_tc, t_tc, r_tc, cp_tc = 0.0, 0.0, 0.0, 0.0
     dpdt = pc[P_DPEXH] * par[Q_OMEGA]
     for k in range(1, int(par[Q_NECELL])):
         i0 = EXR + NB * (k - 1)
         m, T, h, z, R, g, cp = _slug_state(X, i0, C, tg, TG_EXR + k - 1, y)
         if m <= 0.0:
             continue
+        if k == ktc:
+            m_tc, t_tc, r_tc, cp_tc = m, T, R, cp
         vs = m * R * T / p
         hp = par[Q_HTE] * pipe_h(abs(md_e), par[Q_DE_PORT], T, cp, par[Q_HMIN])
         qe = hp * 4.0 * vs / par[Q_DE_PORT] * (par[Q_TWE] - T)
         D[i0 + 4] += qe + vs * dpdt
         D[A_QE] += qe
+    return m_tc, t_tc, r_tc, cp_tc
 
 
 # _nrt=False: the rhs allocates nothing, so it is compiled without the runtime's
@@ -772,8 +779,9 @@ def _rhs(X, pc, conv_deg, inj_deg, src_deg, C, par, ref, tg, D, aux, y_c, y_i, y
         qe = hp * 4.0 * vs / par[Q_DE_PORT] * (par[Q_TWE] - T_se)
         D[EXH + 4] += qe + vs * pc[P_DPEXH] * om
         D[A_QE] += qe
+    m_tc = 0.0
     if par[Q_NECELL] > 1.0:
-        _exhaust_runner_wall_heat(X, D, pc, md_e, C, par, tg, y_p)
+        m_tc, t_tc, r_tc, cp_tc = _exhaust_runner_wall_heat(X, D, pc, md_e, C, par, tg, y_p)
     aux[T_P] = p_c
     aux[T_T] = T_c
     aux[T_M] = m
@@ -785,6 +793,12 @@ def _rhs(X, pc, conv_deg, inj_deg, src_deg, C, par, ref, tg, D, aux, y_c, y_i, y
     aux[T_TIP] = T_ui
     aux[T_MSI] = ms_i
     aux[T_MSE] = ms_e
+    if m_tc > 0.0:
+        # the thermocouple's cell of the exhaust runner
+        aux[T_TEP] = t_tc
+        aux[T_RHOEP] = pc[P_PEXH] / (r_tc * t_tc)
+        aux[T_CPEP] = cp_tc
+        aux[T_MSE] = m_tc
     aux[T_YB] = y_c[2]
     aux[T_Q] = q
 

@@ -510,6 +510,7 @@ class SingleCylinderSim:
         par[K.Q_NSTEP] = self.n
         par[K.Q_NCELL] = inp.int_runner_cells
         par[K.Q_NECELL] = inp.exh_runner_cells
+        par[K.Q_TC_CELL] = _tc_cell(e, inp, par[K.Q_VEXH], par[K.Q_DE_PORT])
         par[K.Q_TW_FAR] = inp.t_int_k if inp.t_wall_int_runner_far_k is None else inp.t_wall_int_runner_far_k
         par[K.Q_HMIN_RUN] = e.pipe_h_min_w_m2k
         # column A/L = A^2 / V of a runner of the port diameter and the intake-pipe volume
@@ -697,7 +698,7 @@ class SingleCylinderSim:
         a_port = 0.25 * np.pi * e.exhaust.port_diameter_m ** 2
         u = np.abs(tr[K.T_MDE]) / (tr[K.T_RHOEP] * a_port)
         dt = self.step_deg / (6.0 * inp.rpm)
-        if e.thermocouple.from_valve_m is not None:     # the bead downstream, in flow order
+        if e.thermocouple.from_valve_m is not None and inp.exh_runner_cells <= 1:   # downstream, in flow order
             t_tc_gas, u_tc, rho_tc = self._tc_probe_gas(inp, tr, par, dt, a_port)
         else:
             # between pulses (pipe store empty) the gas at the bead is runner gas at rest, not the
@@ -804,6 +805,18 @@ def _intake_model(inp: SimInputs) -> tuple[int, bool]:
 def _runner_blocks(inp: SimInputs) -> tuple[int, ...]:
     """State indices of the intake runner cells in use."""
     return tuple(K.RUN + K.NB * k for k in range(inp.int_runner_cells or 0))
+
+
+def _tc_cell(e: EngineConfig, inp: SimInputs, v_exh_m3: float, d_exh_m: float) -> int:
+    """The exhaust runner cell the thermocouple sits in: with the engine file's
+    thermocouple.from_valve_m, the cell at that distance along a runner of the exhaust-pipe
+    volume and diameter (the last one beyond its end); else, and for the mixed pipe, cell 0."""
+    x = e.thermocouple.from_valve_m
+    n = inp.exh_runner_cells or 1
+    if x is None or n <= 1:
+        return 0
+    length = v_exh_m3 / (0.25 * np.pi * d_exh_m ** 2)
+    return int(min(n - 1, np.floor(x / (length / n))))
 
 
 def _exhaust_blocks(inp: SimInputs) -> tuple[int, ...]:

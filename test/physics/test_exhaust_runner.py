@@ -109,3 +109,19 @@ def test_runner_cells_checked(engine, tmp_path):
     bad_file.write_text(yaml.safe_dump(txt))
     with pytest.raises(ValueError, match="exhaust_runner_cells"):
         load_engine(bad_file)
+
+
+def test_thermocouple_cell_along_the_runner(engine):
+    """The bead at the engine file's from_valve_m sits in the runner cell at that distance: a
+    0.45 m runner of 6 cells (75 mm each) puts 0.10 m in cell 1, a 75 mm pipe in its last cell;
+    without the distance, and for the mixed pipe, cell 0."""
+    from residual_estimator_ros.physics.single_cylinder import _tc_cell
+
+    d = 0.040
+    a = 0.25 * 3.141592653589793 * d * d
+    tc = dataclasses.replace(engine.thermocouple, from_valve_m=0.10)
+    e = dataclasses.replace(engine, thermocouple=tc)
+    assert _tc_cell(e, SimInputs(exh_runner_cells=6), 0.45 * a, d) == 1
+    assert _tc_cell(e, SimInputs(exh_runner_cells=6), 0.075 * a, d) == 5
+    assert _tc_cell(e, SimInputs(exh_runner_cells=1), 0.45 * a, d) == 0
+    assert _tc_cell(engine, SimInputs(exh_runner_cells=6), 0.45 * a, d) == 0
