@@ -593,6 +593,9 @@ class SingleCylinderSim:
             st = self._cold_state(inp, g, info, fc)
         else:
             st = dataclasses.replace(st, x=st.x.copy(), far_exh=st.far_exh.copy())
+            if st.x.size < K.NSTATE:
+                # a state of the layout before the exhaust runner cells (saved warm states): they are empty
+                st.x = np.concatenate([st.x, np.zeros(K.NSTATE - st.x.size)])
             x_e = st.x[K.EXR + K.NB * max(inp.exh_runner_cells - 1, 0):K.NSTATE]
             if x_e.any():
                 # a warm state of a longer exhaust runner: cells beyond this one's are empty

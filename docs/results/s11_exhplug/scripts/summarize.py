@@ -13,7 +13,8 @@ SETS = [("GM 26 independent", "intrinsic_gm26_independent.json", "gm_ind"),
         ("G01-G10 independent", "intrinsic_g_independent.json", "g_ind"),
         ("DD1-DD8 shared", "intrinsic_dd_shared.json", "dd_shared"),
         ("G01-G10 shared", "intrinsic_g_shared.json", "g_shared")]
-VARIANTS = [("plug 6 cells, runner volume", ""), ("plug 6 cells, engine file's volume", "_filevol")]
+VARIANTS = [("A: runner volume, bead cell 0", ""), ("B: file volume, bead cell 0", "_filevol"),
+            ("C: runner volume, bead at 0.10 m (cell 1)", "_tc"), ("D: file volume, bead at 0.10 m (last cell)", "_filevol_tc")]
 
 
 def figures(rows):
@@ -27,7 +28,7 @@ def figures(rows):
 
 def main_rows(f):
     return [{"case": d["case"], "err": 100 * d["error"], "ok": bool(d["converged"]),
-             "suspect": "suspect" in d["status"]} for d in json.load(open(MAIN / f))]
+             "suspect": d["status"].startswith("suspect")} for d in json.load(open(MAIN / f))]
 
 
 def trial_rows(f):
@@ -35,7 +36,7 @@ def trial_rows(f):
     if not p.exists():
         return []
     return [{"case": d["case"], "err": d["error_pct"], "ok": bool(d["converged"]),
-             "suspect": "suspect" in d["status"]} for d in map(json.loads, p.read_text().splitlines())]
+             "suspect": d["status"].startswith("suspect")} for d in map(json.loads, p.read_text().splitlines())]
 
 
 out = {}
