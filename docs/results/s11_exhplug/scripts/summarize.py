@@ -14,7 +14,8 @@ SETS = [("GM 26 independent", "intrinsic_gm26_independent.json", "gm_ind"),
         ("DD1-DD8 shared", "intrinsic_dd_shared.json", "dd_shared"),
         ("G01-G10 shared", "intrinsic_g_shared.json", "g_shared")]
 VARIANTS = [("A: runner volume, bead cell 0", ""), ("B: file volume, bead cell 0", "_filevol"),
-            ("C: runner volume, bead at 0.10 m (cell 1)", "_tc"), ("D: file volume, bead at 0.10 m (last cell)", "_filevol_tc")]
+            ("C: runner volume, bead at 0.10 m (cell 1)", "_tc"),
+            ("D: file volume, bead at 0.10 m (last cell)", "_filevol_tc")]
 
 
 def figures(rows):
