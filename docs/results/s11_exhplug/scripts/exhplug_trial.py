@@ -3,8 +3,9 @@ runner (engine option exhaust_runner_cells) of the engine's exhaust runner volum
 collector), without editing the engine file (whose edit would re-key every record). Prints one
 JSON line per record: error (% RGF), status, fitted unknowns.
 
-usage: exhplug_trial.py ENGINE TRUTH GLOB VOLUME_M3|file CELLS [TC_FROM_VALVE_M]
-(TC_FROM_VALVE_M: the engine's thermocouple.from_valve_m, the bead seeing the gas in flow order)"""
+usage: exhplug_trial.py ENGINE TRUTH GLOB VOLUME_M3|file CELLS [TC_FROM_VALVE_M|none [noht]]
+(TC_FROM_VALVE_M: the engine's thermocouple.from_valve_m, the bead seeing the gas in flow order;
+noht: the exhaust HT multiplier not fitted, held at 1, a diagnostic)"""
 import dataclasses
 import glob
 import json
@@ -21,17 +22,20 @@ eng = load_engine(engine)
 if vol != "file":
     eng = dataclasses.replace(eng, exhaust_pipe_volume_m3=float(vol))
 eng = dataclasses.replace(eng, exhaust_runner_cells=cells)
-if len(sys.argv) > 6:
+if len(sys.argv) > 6 and sys.argv[6] != "none":
     eng = dataclasses.replace(eng, thermocouple=dataclasses.replace(eng.thermocouple, from_valve_m=float(sys.argv[6])))
 site = truth_intake_temperature_site(truth, None)
+fit_ht = not (len(sys.argv) > 7 and sys.argv[7] == "noht")
 for path in sorted(glob.glob(pattern)):
     rec = load_record(path)
     w, t = window_from_record(rec, cylinder=0)
     t0 = time.perf_counter()
-    e = ResidualEstimator(eng, EstimatorConfig(compute_sigma=False, intake_temperature_site=site)).estimate(w)
+    e = ResidualEstimator(eng, EstimatorConfig(compute_sigma=False, intake_temperature_site=site,
+                                                fit_exhaust_ht=fit_ht)).estimate(w)
     print(json.dumps({"case": str(rec.case), "truth": truth, "exhaust_volume_m3": eng.exhaust_pipe_volume_m3,
                       "exhaust_runner_cells": cells,
-                      "tc_from_valve_m": eng.thermocouple.from_valve_m, "rgf_true": t.rgf, "rgf_est": e.rgf,
+                      "tc_from_valve_m": eng.thermocouple.from_valve_m, "fit_exhaust_ht": fit_ht,
+                      "rgf_true": t.rgf, "rgf_est": e.rgf,
                       "error_pct": 100 * (e.rgf - t.rgf), "converged": bool(e.converged), "status": e.status,
                       "t_ivc_k": e.temperature_ivc_k, "ht_mult_exh": e.exhaust_ht_multiplier,
                       "p_int_fit_pa": e.fitted_intake_pressure_pa, "p_exh_fit_pa": e.fitted_exhaust_pressure_pa,
