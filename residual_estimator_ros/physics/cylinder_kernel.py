@@ -80,8 +80,8 @@ NINC = 3
  Q_HMIN, Q_KBB, Q_PCC, Q_AFR, Q_ETA, Q_MFUEL_REF, Q_MINJ, Q_HFUEL, Q_SRCMODE, Q_SRCKG, Q_YE0, Q_YE1,
  Q_YE2, Q_ZE, Q_TE, Q_IDX_IVC, Q_IDX_TDC, Q_DI, Q_STEP, Q_NSTEP, Q_HFRESH, Q_RFRESH, Q_GFRESH,
  Q_HE, Q_CPFRESH, Q_APORT_I, Q_RE, Q_GE, Q_CPE, Q_KPORT, Q_CBORE, Q_NCELL, Q_TW_FAR, Q_HMIN_RUN,
- Q_KCOL, Q_UPS_AT_TINT, Q_UPS_MIX_KG, Q_NECELL, Q_TC_CELL) = range(63)
-NPAR = 63
+ Q_KCOL, Q_UPS_AT_TINT, Q_UPS_MIX_KG, Q_NECELL, Q_TC_CELL, Q_HTE_FAR) = range(64)
+NPAR = 64
 # Q_TINT: temperature of the fresh charge at the intake boundary (K; with port fuel the mix of the
 # air at the measured t_int with the evaporated fuel, physics.port_fuel); Q_HFRESH / Q_RFRESH /
 # Q_GFRESH / Q_CPFRESH: its h (J/kg), R, gamma and cp (J/kg/K) there; Q_APORT_I: wall area of the intake pipe,
@@ -98,7 +98,8 @@ NPAR = 63
 # heat it leaves with that gas booked as A_QP); 0 = the adiabatic store, -> infinity = Q_UPS_AT_TINT;
 # Q_NECELL: exhaust runner cells (stores of Q_VEXH / Q_NECELL each, in flow order; 1 = the mixed
 # exhaust pipe, the model before 2026-12-18; see _exhaust_runner_backflow); Q_TC_CELL: the exhaust
-# runner cell whose gas the thermocouple traces (T_TEP, T_RHOEP, T_CPEP, T_MSE) show (0 = cell 0)
+# runner cell whose gas the thermocouple traces (T_TEP, T_RHOEP, T_CPEP, T_MSE) show (0 = cell 0);
+# Q_HTE_FAR: HT multiplier of the exhaust runner cells beyond the thermocouple's cell (Q_HTE up to it)
 
 SRC_NONE, SRC_INT_BACKFLOW, SRC_NVO, SRC_LATE_EVC = 0, 1, 2, 3
 EPS_M = 1e-13  # kg: a slug lighter than this is empty
@@ -584,7 +585,8 @@ def _exhaust_runner_wall_heat(X, D, pc, md_e, C, par, tg, y):
     """Wall heat of the exhaust runner cells 1 .. Q_NECELL - 1 (cell 0's, the EXH block, is the
     mixed pipe's): each stored parcel exchanges heat with the exhaust port wall (Q_TWE) over its
     lateral area 4 V / D (V its volume at P_exh, D = Q_DE_PORT), h = pipe correlation at the valve
-    flow (the runner column moves with it; >= h_min) x the exhaust HT multiplier, and gets V dp for
+    flow (the runner column moves with it; >= h_min) x the exhaust HT multiplier (Q_HTE up to the
+    thermocouple's cell Q_TC_CELL, Q_HTE_FAR beyond it), and gets V dp for
     a boundary-pressure change (dH = dQ + V dp). y: scratch (3). Returns (m kg, T K, R, cp) of
     cell Q_TC_CELL (m = 0: empty or cell 0)."""
     p = pc[P_PEXH]
@@ -599,7 +601,8 @@ def _exhaust_runner_wall_heat(X, D, pc, md_e, C, par, tg, y):
         if k == ktc:
             m_tc, t_tc, r_tc, cp_tc = m, T, R, cp
         vs = m * R * T / p
-        hp = par[Q_HTE] * pipe_h(abs(md_e), par[Q_DE_PORT], T, cp, par[Q_HMIN])
+        mult = par[Q_HTE] if k <= ktc else par[Q_HTE_FAR]
+        hp = mult * pipe_h(abs(md_e), par[Q_DE_PORT], T, cp, par[Q_HMIN])
         qe = hp * 4.0 * vs / par[Q_DE_PORT] * (par[Q_TWE] - T)
         D[i0 + 4] += qe + vs * dpdt
         D[A_QE] += qe

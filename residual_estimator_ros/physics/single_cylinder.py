@@ -228,6 +228,9 @@ class SimInputs:
     # wall (t_wall_exh_port_k) as the mixed pipe's store does; None = the engine file's
     # imaginary_pipes.exhaust_runner_cells (absent: 1)
     exh_runner_cells: int | None = None
+    # exhaust runner: HT multiplier of the cells beyond the thermocouple's (the gas no measurement
+    # sees); None = ht_mult_exh_pipe (the whole runner at the fitted multiplier)
+    ht_mult_exh_runner_far: float | None = None
 
 
 @dataclass
@@ -511,6 +514,7 @@ class SingleCylinderSim:
         par[K.Q_NCELL] = inp.int_runner_cells
         par[K.Q_NECELL] = inp.exh_runner_cells
         par[K.Q_TC_CELL] = _tc_cell(e, inp, par[K.Q_VEXH], par[K.Q_DE_PORT])
+        par[K.Q_HTE_FAR] = inp.ht_mult_exh_pipe if inp.ht_mult_exh_runner_far is None else inp.ht_mult_exh_runner_far
         par[K.Q_TW_FAR] = inp.t_int_k if inp.t_wall_int_runner_far_k is None else inp.t_wall_int_runner_far_k
         par[K.Q_HMIN_RUN] = e.pipe_h_min_w_m2k
         # column A/L = A^2 / V of a runner of the port diameter and the intake-pipe volume
@@ -900,6 +904,9 @@ def _validate(inp: SimInputs) -> None:
         v = getattr(inp, nm)
         if not (np.isfinite(v) and v >= 0):
             raise ValueError(f"{nm} must be >= 0, got {v!r}")
+    v = inp.ht_mult_exh_runner_far
+    if v is not None and not (np.isfinite(v) and v >= 0):
+        raise ValueError(f"ht_mult_exh_runner_far must be >= 0 when given, got {v!r}")
     for nm in ("int_pipe_volume_m3", "exh_pipe_volume_m3", "int_port_diameter_m", "exh_port_diameter_m",
                "t_wall_int_runner_far_k"):
         v = getattr(inp, nm)

@@ -125,3 +125,19 @@ def test_thermocouple_cell_along_the_runner(engine):
     assert _tc_cell(e, SimInputs(exh_runner_cells=6), 0.075 * a, d) == 5
     assert _tc_cell(e, SimInputs(exh_runner_cells=1), 0.45 * a, d) == 0
     assert _tc_cell(engine, SimInputs(exh_runner_cells=6), 0.45 * a, d) == 0
+
+
+def test_runner_far_multiplier(runner_sim):
+    """ht_mult_exh_runner_far: equal to ht_mult_exh_pipe it is the whole runner at that multiplier
+    (None); a lower one cools the cells beyond the bead less (smaller heat loss), balances closed."""
+    tc = dataclasses.replace(runner_sim.engine.thermocouple, from_valve_m=0.10)
+    sim = SingleCylinderSim(dataclasses.replace(runner_sim.engine, thermocouple=tc), step_deg=0.5)
+    base = dict(exh_runner_cells=6, ht_mult_exh_pipe=3.0, **OVERLAP)
+    r0 = sim.run(SimInputs(**base), tol=1e-8, max_cycles=80)
+    r1 = sim.run(SimInputs(ht_mult_exh_runner_far=3.0, **base), tol=1e-8, max_cycles=80)
+    r2 = sim.run(SimInputs(ht_mult_exh_runner_far=1.0, **base), tol=1e-8, max_cycles=80)
+    assert r1.rgf == r0.rgf and r1.balance["q_exh_pipe_j"] == r0.balance["q_exh_pipe_j"]
+    assert -r2.balance["q_exh_pipe_j"] < -r0.balance["q_exh_pipe_j"]
+    assert abs(r2.balance["mass_residual_rel"]) < 1e-12
+    with pytest.raises(ValueError, match="ht_mult_exh_runner_far"):
+        sim.run(SimInputs(ht_mult_exh_runner_far=-1.0, **base))

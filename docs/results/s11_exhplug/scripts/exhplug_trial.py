@@ -5,7 +5,10 @@ JSON line per record: error (% RGF), status, fitted unknowns.
 
 usage: exhplug_trial.py ENGINE TRUTH GLOB VOLUME_M3|file CELLS [TC_FROM_VALVE_M|none [noht]]
 (TC_FROM_VALVE_M: the engine's thermocouple.from_valve_m, the bead seeing the gas in flow order;
-noht: the exhaust HT multiplier not fitted, held at 1, a diagnostic)"""
+noht: the exhaust HT multiplier not fitted, held at 1, a diagnostic; fit: fitted (default);
+FAR: with "far1" the runner cells beyond the bead's keep the correlation's h (multiplier 1), the
+fitted multiplier acting up to the bead only (SimInputs.ht_mult_exh_runner_far, set for the trial
+by wrapping the simulation's input resolution))"""
 import dataclasses
 import glob
 import json
@@ -26,6 +29,16 @@ if len(sys.argv) > 6 and sys.argv[6] != "none":
     eng = dataclasses.replace(eng, thermocouple=dataclasses.replace(eng.thermocouple, from_valve_m=float(sys.argv[6])))
 site = truth_intake_temperature_site(truth, None)
 fit_ht = not (len(sys.argv) > 7 and sys.argv[7] == "noht")
+far1 = len(sys.argv) > 8 and sys.argv[8] == "far1"
+if far1:
+    from residual_estimator_ros.physics import single_cylinder as _sc
+
+    _orig = _sc.SingleCylinderSim._resolve
+
+    def _resolve_far1(self, inp):
+        return _orig(self, dataclasses.replace(inp, ht_mult_exh_runner_far=1.0))
+
+    _sc.SingleCylinderSim._resolve = _resolve_far1
 for path in sorted(glob.glob(pattern)):
     rec = load_record(path)
     w, t = window_from_record(rec, cylinder=0)
@@ -35,6 +48,7 @@ for path in sorted(glob.glob(pattern)):
     print(json.dumps({"case": str(rec.case), "truth": truth, "exhaust_volume_m3": eng.exhaust_pipe_volume_m3,
                       "exhaust_runner_cells": cells,
                       "tc_from_valve_m": eng.thermocouple.from_valve_m, "fit_exhaust_ht": fit_ht,
+                      "runner_far_ht_1": far1,
                       "rgf_true": t.rgf, "rgf_est": e.rgf,
                       "error_pct": 100 * (e.rgf - t.rgf), "converged": bool(e.converged), "status": e.status,
                       "t_ivc_k": e.temperature_ivc_k, "ht_mult_exh": e.exhaust_ht_multiplier,

@@ -15,7 +15,8 @@ SETS = [("GM 26 independent", "intrinsic_gm26_independent.json", "gm_ind"),
         ("G01-G10 shared", "intrinsic_g_shared.json", "g_shared")]
 VARIANTS = [("A: runner volume, bead cell 0", ""), ("B: file volume, bead cell 0", "_filevol"),
             ("C: runner volume, bead at 0.10 m (cell 1)", "_tc"),
-            ("D: file volume, bead at 0.10 m (last cell)", "_filevol_tc")]
+            ("D: file volume, bead at 0.10 m (last cell)", "_filevol_tc"),
+            ("F: as C, cells beyond the bead at HT x 1", "_tc_far1")]
 
 
 def figures(rows):
