@@ -30,6 +30,14 @@ class NmepControl(enum.Enum):
     AFR = "afr"     # fuel follows the trapped air at the requested AFR; the load is a result
 
 
+class BurnDilutionModel(enum.Enum):
+    """Whether the test cell's burn feels the trapped charge's dilution (combustion.burn_dilution)."""
+
+    NONE = "none"                        # the configured Wiebe duration at any dilution: never misfires
+    METGHALCHI_KECK = "metghalchi_keck"  # duration / (S_L(x_b) / S_L(x_ref)), S_L ~ 1 - 2.06 x_b^0.77;
+    # start of combustion held; the burn ends at EVO, complete or not (partial burn, misfire)
+
+
 @dataclass(frozen=True)
 class Ambient:
     p_pa: float
@@ -155,6 +163,10 @@ class Combustion:
     ccv_sigma_duration_deg: float = 0.0
     blowby_fraction: float = 0.02       # of the trapped mass per cycle
     afr: float = 14.5
+    # dilution-limited burn (off by default): the configured duration holds at the burned-gas
+    # fraction dilution_reference_xb; docs/findings/testcell_combustion_dilution.md
+    burn_dilution: BurnDilutionModel = BurnDilutionModel.NONE
+    dilution_reference_xb: float = 0.2
 
 
 @dataclass(frozen=True)

@@ -30,7 +30,7 @@ from ..physics.engine_config import EngineConfig, load_engine
 from . import kernel as K
 from . import layout as L
 from .cases import OperatingPoint
-from .config import NmepControl, TestCellConfig, TruthSubModel
+from .config import BurnDilutionModel, NmepControl, TestCellConfig, TruthSubModel
 from .controllers import (Actuators, BackPressureController, BoostController, CycleObservation,
                           FuelController, LoadByMapController, MapRamp, MapSetpoint, ThrottleController,
                           A_THROTTLE_MIN_M2, air_orifice_flux)
@@ -42,6 +42,16 @@ TABLE_STEP_DEG = 0.1   # crank resolution of valve-area and volume tables
 N_STUCK_STOP = 12      # cycles at a throttle stop short of the MAP target (or without work) that end a run
 TRACE_NAMES = ("p_pa", "t_k", "m_kg", "mdot_int_kg_s", "mdot_exh_kg_s", "p_int_port_pa", "p_exh_port_pa",
                "t_exh_tc_gas_k", "u_exh_tc_m_s", "xb", "rho_exh_tc_kg_m3", "cp_exh_tc_j_kgk")
+
+
+XB_FLAME_LIMIT = (1.0 / 2.06) ** (1.0 / 0.77)   # burned-gas fraction where 1 - 2.06 x^0.77 = 0 (0.391)
+
+
+def burn_dilution_factor(x_b: float) -> float:
+    """Metghalchi-Keck dilution factor of the laminar flame speed, S_L(x_b) / S_L(0) =
+    1 - 2.06 x_b^0.77 (Rhodes and Keck 1985; Heywood 1988, ch. 9), x_b the burned-gas mass
+    fraction of the unburned charge; negative beyond XB_FLAME_LIMIT (no flame)."""
+    return 1.0 - 2.06 * max(float(x_b), 0.0) ** 0.77
 
 
 @dataclass
@@ -87,6 +97,9 @@ class CycleResult:
     # enthalpy the injected fuel brings (J, liquid at t_fuel_k with the film model)
     film_heat_j: float = math.nan
     fuel_energy_in_j: float = math.nan
+    # Wiebe mass fraction burned when the cylinder opened (EVO), per cylinder: 1 for a complete
+    # burn, < 1 for a partial burn, 0 at a misfire (the dilution-limited burn; ~0.999 otherwise)
+    burn_fraction: np.ndarray | None = None
 
     @property
     def energy_balance_error_j(self) -> float:
@@ -467,6 +480,20 @@ class MultiCylinderEngine:
             self.cpar[k, L.C_DTH] = w.dtheta_deg
             self.cpar[k, L.C_WM] = w.m
             self.cpar[k, L.C_WA] = w.a
+        self._set_burn_dilution(comb)
+
+    def _set_burn_dilution(self, comb: Any) -> None:
+        """The burn's dilution model into cpar: off (the configured duration at every dilution) or
+        Metghalchi-Keck, the duration holding at comb.dilution_reference_xb (kernel._burn)."""
+        if comb.burn_dilution is BurnDilutionModel.NONE:
+            self.cpar[:, L.C_DIL_MODEL] = L.BurnDilution.NONE
+            return
+        f_ref = burn_dilution_factor(comb.dilution_reference_xb)
+        if not f_ref > 0.0:
+            raise ValueError(f"combustion.dilution_reference_xb {comb.dilution_reference_xb} must be below "
+                             f"{XB_FLAME_LIMIT:.3f}, where the laminar flame speed reaches zero")
+        self.cpar[:, L.C_DIL_MODEL] = L.BurnDilution.METGHALCHI_KECK
+        self.cpar[:, L.C_SL_REF] = f_ref
 
     def storage_energy(self) -> float:
         """Energy held in all pipes and non-reservoir volumes, crevices included (J; absolute
@@ -544,7 +571,8 @@ class MultiCylinderEngine:
             work_j=self.eacc[L.E_WORK], heat_to_gas_j=self.eacc[L.E_QW],
             film_heat_j=self.eacc[L.E_QFILM], fuel_energy_in_j=self.eacc[L.E_FUEL_E],
             storage_energy_change_j=self.storage_energy() - e0,
-            exhaust_y=snk / max(snk.sum(), 1e-30), cycle_time_s=t, steps=int(steps))
+            exhaust_y=snk / max(snk.sum(), 1e-30), cycle_time_s=t, steps=int(steps),
+            burn_fraction=d[:, L.XB].copy())
 
     # ------------------------------------------------------------------ controllers
     def _psi(self, p0: float, pd: float) -> float:
@@ -840,9 +868,15 @@ class MultiCylinderEngine:
         if nm <= 0.0:
             diag.append(f"NMEP {nm / 1e5:.2f} bar <= 0: the engine does not produce work")
         rg = float(last.m_resid_kg.sum() / last.m_trap_kg.sum())
-        if self.eng.fuel == "gasoline" and rg > 0.4:
+        dil = self.cell.combustion.burn_dilution is not BurnDilutionModel.NONE
+        if self.eng.fuel == "gasoline" and rg > 0.4 and not dil:
             diag.append(f"RGF {rg:.2f} beyond the stable-combustion limit of an SI engine (~0.3-0.4); "
                         "the Wiebe burn does not misfire, so this state has no real-engine counterpart")
+        if dil and last.burn_fraction is not None:
+            xb = float(np.min(last.burn_fraction))
+            if xb < 0.9:
+                diag.append(f"dilution-limited burn: {'misfire' if xb <= 0.0 else 'partial burn'} "
+                            f"(mass fraction burned at EVO {xb:.2f} in the worst cylinder)")
         return diag
 
     def continue_cycles(self, n: int, ccv: bool = False,

@@ -57,10 +57,10 @@ from .cylinder_models import blowby_orifice_mdot, crevice_mass_kg, hohenberg_h
 from .gasmix import mix_e_cv, mix_r
 from .layout import (C_BB_AREA, C_V_CREV, CREV_H, CREV_MA, CREV_MB, CREV_MF,
                      BB_M, C_AFR_TAB, C_AHEAD, C_APIST, C_BB, C_BB_MODEL, C_BORE, C_DTH, C_ETA,
-                     C_EXH_END, C_HFUEL, C_HT_MODEL, C_HTM, C_INJ_DUR, C_INJ_MODE, C_INJ_START,
+                     C_DIL_MODEL, C_EXH_END, C_HFUEL, C_HT_MODEL, C_HTM, C_INJ_DUR, C_INJ_MODE, C_INJ_START,
                      C_INT_END, C_MFUEL, C_OFF, C_PCRANK, C_PEXH_CELL, C_PF_MODEL, C_PF_WALL, C_HFG, C_TBOIL,
                      C_PINT_CELL, C_PORT_CELL,
-                     C_PSI_EVO, C_PSI_IVC, C_SP, C_TC_CELL, C_TH0, C_THEAD, C_TLINER, C_TPIST, C_VD,
+                     C_PSI_EVO, C_PSI_IVC, C_SL_REF, C_SP, C_TC_CELL, C_TH0, C_THEAD, C_TLINER, C_TPIST, C_VD,
                      C_WA, C_WM, CH_CPEXH, CH_M, CH_MDE, CH_MDI, CH_P, CH_PEP, CH_PIP, CH_REXH, CH_T,
                      CH_TEXH, CH_UEXH, CH_XB, CYCLE_ACCUMULATORS, E_BB, E_BB_E, E_FUEL, E_FUEL_E, E_PCOLL,
                      E_PPLEN, E_QFILM, E_QW, E_WORK,
@@ -69,7 +69,7 @@ from .layout import (C_BB_AREA, C_V_CREV, CREV_H, CREV_MA, CREV_MB, CREV_MF,
                      EXH_IN_B, EXH_OUT, FUEL_IN, G_IVC, INT_IN, INT_IN_B, INT_OUT, INT_OUT_B,
                      IVC_DONE, M_EVO, META_INIT, META_PHI_ENG, META_PHI_FAIL, META_PHI_PREV, MA_C0, MA_IVC,
                      MB_IVC, MF_C0, MF_IVC, MIN_P, MTRAP_PREV, NCH, NCS, NECH, P_IVC, PDT,
-                     PDT_PREV, PSI_PREV, QCOMB_FUEL, QWALL, T_IVC, V_IVC, VS_CP, VS_GAMMA, VS_H,
+                     PDT_PREV, PSI_PREV, QCOMB_FUEL, QWALL, SL_RATIO, T_IVC, V_IVC, VS_CP, VS_GAMMA, VS_H,
                      VS_P, VS_R, VS_T, VS_YA, VS_YF, WORK, WORK_GROSS, XB, CylBlowby,
                      CylHeatTransfer, InjectionMode, PortFuelModel)
 from .pipe1d import compute_primitives, pipes_step, stable_dt_pipes
@@ -619,10 +619,25 @@ def _crevice_exchange(k, cp_k, cs_k, vm, vU, vol_st, eacc):
 
 
 @njit(cache=True, _nrt=False)
+def _flame_speed_ratio(x_b, f_ref):
+    """Laminar flame speed at burned-gas mass fraction x_b over that at the reference dilution
+    (f_ref = 1 - 2.06 x_ref^0.77): the Metghalchi-Keck dilution factor (Rhodes and Keck 1985,
+    Heywood 1988 ch. 9), measured to x_b ~ 0.3 and here extrapolated to its zero at x_b = 0.391,
+    beyond which the flame does not propagate (ratio <= 0: misfire)."""
+    return (1.0 - 2.06 * max(x_b, 0.0) ** 0.77) / f_ref
+
+
+@njit(cache=True, _nrt=False)
 def _burn(k, th_new, cpar, cs, vm, vU, eacc):
     """Wiebe conversion of air + fuel to burned gas in theta after firing TDC (at constant U:
-    the heats of formation release the heating value); DI fuel enters as it burns."""
-    z = (((th_new + 360.0) % 720.0) - 360.0 - cpar[k, C_TH0]) / cpar[k, C_DTH]
+    the heats of formation release the heating value); DI fuel enters as it burns. With a
+    dilution model the duration is stretched by the cycle's flame-speed ratio (no burn at <= 0)."""
+    dth = cpar[k, C_DTH]
+    if cpar[k, C_DIL_MODEL] != 0.0:
+        if cs[k, SL_RATIO] <= 0.0:
+            return
+        dth = dth / cs[k, SL_RATIO]
+    z = (((th_new + 360.0) % 720.0) - 360.0 - cpar[k, C_TH0]) / dth
     xb = 0.0
     if z > 0.0:
         xb = 1.0 - math.exp(-cpar[k, C_WA] * z ** (cpar[k, C_WM] + 1.0))
@@ -694,6 +709,8 @@ def _cylinders_step(phi, phi_new, dt, tstep, cpar, cs, vtab, altab, vm, vU, vV, 
             cs_k[MA_IVC] = vm[k, 0]
             cs_k[MF_IVC] = vm[k, 1]
             cs_k[MB_IVC] = vm[k, 2]
+            if cp_k[C_DIL_MODEL] != 0.0:
+                cs_k[SL_RATIO] = _flame_speed_ratio(vm[k, 2] / m, cp_k[C_SL_REF])
         if (not closed) and cs_k[IVC_DONE] == 1.0:
             cs_k[IVC_DONE] = 2.0
             cs_k[M_EVO] = m

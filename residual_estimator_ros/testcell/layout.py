@@ -28,6 +28,13 @@ class CylBlowby(IntEnum):
     ORIFICE = 1                 # compressible flow through the ring-pack leak area C_BB_AREA
 
 
+class BurnDilution(IntEnum):
+    """How the burn duration depends on the trapped charge's dilution (cpar[:, C_DIL_MODEL])."""
+
+    NONE = 0             # the configured Wiebe duration at every dilution (never misfires)
+    METGHALCHI_KECK = 1  # duration x S_L(x_ref) / S_L(x_b), S_L ~ 1 - 2.06 x_b^0.77 (Heywood 1988, ch. 9)
+
+
 class InjectionMode(IntEnum):
     """Fuel path (cpar[:, C_INJ_MODE])."""
 
@@ -52,7 +59,10 @@ INT_IN, INT_OUT, EXH_OUT, EXH_IN, QWALL = 19, 20, 21, 22, 23
 INT_IN_B, EXH_IN_B, INT_OUT_B, IVC_DONE, PSI_PREV = 24, 25, 26, 27, 28
 WORK_GROSS, M_EVO, QCOMB_FUEL, MIN_P = 29, 30, 31, 32
 CREV_MA, CREV_MF, CREV_MB, CREV_H = 33, 34, 35, 36   # crevice species masses (kg), enthalpy (J)
-NCS = CREV_H + 1
+# dilution-limited burn (BurnDilution.METGHALCHI_KECK): laminar flame speed of this cycle's trapped
+# charge over that of the reference dilution (set at IVC; <= 0: the flame does not propagate)
+SL_RATIO = 37
+NCS = SL_RATIO + 1
 # per-cycle accumulators, zeroed when a cylinder's cycle completes
 CYCLE_ACCUMULATORS = (WORK, WORK_GROSS, FUEL_IN, BB_M, PDT, INT_IN, INT_OUT, EXH_OUT, EXH_IN,
                       QWALL, INT_IN_B, EXH_IN_B, INT_OUT_B, IVC_DONE, XB, M_EVO, QCOMB_FUEL)
@@ -67,7 +77,10 @@ C_BB_AREA, C_V_CREV = 33, 34         # ring-pack leak area (m^2, CylBlowby.ORIFI
 # port fuel (PortFuelModel): model, wall-film fraction of the injected mass, latent heat of the
 # liquid at t_fuel_k (J/kg), the fuel's normal boiling point (K, the film's Clausius-Clapeyron anchor)
 C_PF_MODEL, C_PF_WALL, C_HFG, C_TBOIL = 35, 36, 37, 38
-NCPAR = C_TBOIL + 1
+# burn duration's dilution model (BurnDilution) and the Metghalchi-Keck dilution factor
+# 1 - 2.06 x_ref^0.77 of the reference burned-gas fraction at which the configured duration holds
+C_DIL_MODEL, C_SL_REF = 39, 40
+NCPAR = C_SL_REF + 1
 
 # ---- engine accumulators over one call (eacc)
 E_SRC_M, E_SRC_MA, E_SRC_MB, E_SNK_M, E_SNK_MA, E_SNK_MF, E_SNK_MB = range(7)

@@ -12,7 +12,8 @@ from residual_estimator_ros.testcell import layout as L
 _CS = ["MA", "MF", "MB", "P_IVC", "V_IVC", "T_IVC", "G_IVC", "MA_IVC", "MF_IVC", "MB_IVC", "WORK", "XB",
        "MA_C0", "MF_C0", "FUEL_IN", "BB_M", "PDT", "PDT_PREV", "MTRAP_PREV", "INT_IN", "INT_OUT",
        "EXH_OUT", "EXH_IN", "QWALL", "INT_IN_B", "EXH_IN_B", "INT_OUT_B", "IVC_DONE", "PSI_PREV",
-       "WORK_GROSS", "M_EVO", "QCOMB_FUEL", "MIN_P", "CREV_MA", "CREV_MF", "CREV_MB", "CREV_H"]
+       "WORK_GROSS", "M_EVO", "QCOMB_FUEL", "MIN_P", "CREV_MA", "CREV_MF", "CREV_MB", "CREV_H",
+       "SL_RATIO"]
 
 
 def _prefixed(prefix: str) -> list[str]:
