@@ -88,6 +88,9 @@ combustion:                   # test-cell burn defaults (a case may override)
   ccv_sigma_duration_deg: 0.0
   blowby_fraction: 0.01       # EC
   afr: 14.6                   # EC: stoichiometric
+  burn_dilution: none         # EC: "metghalchi_keck" = burn duration by the trapped charge's dilution,
+                              # partial burn / misfire at EVO (docs/findings/testcell_combustion_dilution.md)
+  dilution_reference_xb: 0.2  # EC: burned-gas fraction at which burn_10_90_deg holds (with metghalchi_keck)
 controllers:
   map_tol_pa: 500.0           # issue: MAP within 0.5 kPa
   nmep_tol_rel: 0.01          # issue: NMEP within 1 %

@@ -488,6 +488,9 @@ class MultiCylinderEngine:
         if comb.burn_dilution is BurnDilutionModel.NONE:
             self.cpar[:, L.C_DIL_MODEL] = L.BurnDilution.NONE
             return
+        if self.eng.fuel != "gasoline":
+            raise ValueError(f"combustion.burn_dilution {comb.burn_dilution.value}: a premixed-flame (SI) model, "
+                             f"not for fuel {self.eng.fuel!r}")
         f_ref = burn_dilution_factor(comb.dilution_reference_xb)
         if not f_ref > 0.0:
             raise ValueError(f"combustion.dilution_reference_xb {comb.dilution_reference_xb} must be below "

@@ -15,6 +15,7 @@ import math
 import numpy as np
 import pytest
 
+from residual_estimator_ros.paths import config_dir
 from residual_estimator_ros.physics.combustion import Wiebe
 from residual_estimator_ros.testcell import kernel as K
 from residual_estimator_ros.testcell import layout as L
@@ -112,3 +113,14 @@ def test_partial_burn_closes_the_energy_balance():
     assert np.all(c.burn_fraction < base.burn_fraction) and np.all(c.burn_fraction > 0.5)
     assert np.mean(c.burn_fraction) < 0.995
     assert np.mean(c.gimep_pa) < np.mean(base.gimep_pa)
+
+
+def test_flame_model_is_refused_for_a_diesel():
+    from residual_estimator_ros.physics.engine_config import load_engine
+    cfg = TestCellConfig.load(TESTCELL_DIR / "diesel05_sc.yaml")
+    cfg = dataclasses.replace(cfg, combustion=dataclasses.replace(
+        cfg.combustion, burn_dilution=BurnDilutionModel.METGHALCHI_KECK))
+    eng = MultiCylinderEngine(load_engine("diesel05_sc"), cfg)
+    with pytest.raises(ValueError, match="premixed"):
+        eng.run_to_convergence(load_cases("diesel05_sc", config_dir() / "devsets" / "diesel05_sc.yaml")["DD1"],
+                               max_cycles=1)
