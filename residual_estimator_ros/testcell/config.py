@@ -36,6 +36,7 @@ class BurnDilutionModel(enum.Enum):
     NONE = "none"                        # the configured Wiebe duration at any dilution: never misfires
     METGHALCHI_KECK = "metghalchi_keck"  # duration / (S_L(x_b) / S_L(x_ref)), S_L ~ 1 - 2.06 x_b^0.77;
     # start of combustion held; the burn ends at EVO, complete or not (partial burn, misfire)
+    METGHALCHI_KECK_CA50 = "metghalchi_keck_ca50"  # the same, CA50 held instead of the start
 
 
 @dataclass(frozen=True)

@@ -495,7 +495,9 @@ class MultiCylinderEngine:
         if not f_ref > 0.0:
             raise ValueError(f"combustion.dilution_reference_xb {comb.dilution_reference_xb} must be below "
                              f"{XB_FLAME_LIMIT:.3f}, where the laminar flame speed reaches zero")
-        self.cpar[:, L.C_DIL_MODEL] = L.BurnDilution.METGHALCHI_KECK
+        self.cpar[:, L.C_DIL_MODEL] = (L.BurnDilution.METGHALCHI_KECK_CA50
+                                       if comb.burn_dilution is BurnDilutionModel.METGHALCHI_KECK_CA50
+                                       else L.BurnDilution.METGHALCHI_KECK)
         self.cpar[:, L.C_SL_REF] = f_ref
 
     def storage_energy(self) -> float:

@@ -633,11 +633,16 @@ def _burn(k, th_new, cpar, cs, vm, vU, eacc):
     the heats of formation release the heating value); DI fuel enters as it burns. With a
     dilution model the duration is stretched by the cycle's flame-speed ratio (no burn at <= 0)."""
     dth = cpar[k, C_DTH]
+    th0 = cpar[k, C_TH0]
     if cpar[k, C_DIL_MODEL] != 0.0:
         if cs[k, SL_RATIO] <= 0.0:
             return
         dth = dth / cs[k, SL_RATIO]
-    z = (((th_new + 360.0) % 720.0) - 360.0 - cpar[k, C_TH0]) / dth
+        if cpar[k, C_DIL_MODEL] == 2.0:
+            # CA50 held: the start moves by the change of the 0-50 % angle
+            z50 = (math.log(2.0) / cpar[k, C_WA]) ** (1.0 / (cpar[k, C_WM] + 1.0))
+            th0 = th0 + z50 * (cpar[k, C_DTH] - dth)
+    z = (((th_new + 360.0) % 720.0) - 360.0 - th0) / dth
     xb = 0.0
     if z > 0.0:
         xb = 1.0 - math.exp(-cpar[k, C_WA] * z ** (cpar[k, C_WM] + 1.0))

@@ -32,7 +32,9 @@ class BurnDilution(IntEnum):
     """How the burn duration depends on the trapped charge's dilution (cpar[:, C_DIL_MODEL])."""
 
     NONE = 0             # the configured Wiebe duration at every dilution (never misfires)
-    METGHALCHI_KECK = 1  # duration x S_L(x_ref) / S_L(x_b), S_L ~ 1 - 2.06 x_b^0.77 (Heywood 1988, ch. 9)
+    METGHALCHI_KECK = 1  # duration x S_L(x_ref) / S_L(x_b), S_L ~ 1 - 2.06 x_b^0.77 (Heywood 1988, ch. 9),
+                         # start of combustion held (spark timing of the reference burn)
+    METGHALCHI_KECK_CA50 = 2  # the same duration, CA50 held (spark advanced with dilution, MBT-like)
 
 
 class InjectionMode(IntEnum):

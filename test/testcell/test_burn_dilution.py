@@ -124,3 +124,18 @@ def test_flame_model_is_refused_for_a_diesel():
     with pytest.raises(ValueError, match="premixed"):
         eng.run_to_convergence(load_cases("diesel05_sc", config_dir() / "devsets" / "diesel05_sc.yaml")["DD1"],
                                max_cycles=1)
+
+
+def test_ca50_held_variant_keeps_the_half_burned_angle():
+    """METGHALCHI_KECK_CA50: the stretched burn is half burned at the configured CA50."""
+    w = Wiebe.from_ca50(9.0, 30.0, 2.0)
+    for s in (1.5, 0.5, 0.2):
+        cpar = np.zeros((1, L.NCPAR))
+        cpar[0, [L.C_TH0, L.C_DTH, L.C_WM, L.C_WA, L.C_ETA]] = [w.theta0_deg, w.dtheta_deg, w.m, w.a, 1.0]
+        cpar[0, L.C_INJ_MODE] = L.InjectionMode.PORT
+        cpar[0, L.C_DIL_MODEL] = L.BurnDilution.METGHALCHI_KECK_CA50
+        cs = np.zeros((1, L.NCS))
+        cs[0, L.SL_RATIO] = s
+        vm = np.array([[4e-4, 2.7e-5, 1e-4]])
+        K._burn.py_func(0, 9.0, cpar, cs, vm, np.zeros(1), np.zeros(L.NEACC))
+        assert cs[0, L.XB] == pytest.approx(0.5, abs=1e-12)
