@@ -2,10 +2,10 @@ rosbag2_bagfile_information:
   version: 9
   storage_identifier: mcap
   duration:
-    nanoseconds: 9986824567
+    nanoseconds: 16994483393
   starting_time:
-    nanoseconds_since_epoch: 1797610377795037986
-  message_count: 388
+    nanoseconds_since_epoch: 1797619415467028183
+  message_count: 423
   topics_with_message_count:
   - topic_metadata:
       name: /rgf/pressure
@@ -198,7 +198,7 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_5a8a36efb05fb25070fa0fb3810290c0e6cd4862b54a8fb975a1ee8dc55a333e
-    message_count: 52
+    message_count: 87
   compression_format: ''
   compression_mode: ''
   relative_file_paths:
@@ -206,10 +206,10 @@ rosbag2_bagfile_information:
   files:
   - path: case8_steady_0.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797610377795037986
+      nanoseconds_since_epoch: 1797619415467028183
     duration:
-      nanoseconds: 9986824567
-    message_count: 388
+      nanoseconds: 16994483393
+    message_count: 423
   custom_data:
     rgf.namespace: /
   ros_distro: jazzy

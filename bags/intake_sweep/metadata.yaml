@@ -2,9 +2,9 @@ rosbag2_bagfile_information:
   version: 9
   storage_identifier: mcap
   duration:
-    nanoseconds: 7991563208
+    nanoseconds: 7994645718
   starting_time:
-    nanoseconds_since_epoch: 1797610392381956628
+    nanoseconds_since_epoch: 1797619436779122748
   message_count: 502
   topics_with_message_count:
   - topic_metadata:
@@ -206,9 +206,9 @@ rosbag2_bagfile_information:
   files:
   - path: intake_sweep_0.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797610392381956628
+      nanoseconds_since_epoch: 1797619436779122748
     duration:
-      nanoseconds: 7991563208
+      nanoseconds: 7994645718
     message_count: 502
   custom_data:
     rgf.namespace: /
