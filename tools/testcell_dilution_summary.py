@@ -10,9 +10,9 @@ sample: how many of the re-run counted points still count, by true-RGF band.
 
 from __future__ import annotations
 
+import argparse
 import json
 import math
-import sys
 from pathlib import Path
 
 import yaml
@@ -84,9 +84,14 @@ def sample(path: str) -> None:
 
 
 def main() -> int:
-    gm26(sys.argv[1], sys.argv[2])
-    if len(sys.argv) > 3:
-        sample(sys.argv[3])
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("before", help="intrinsic JSON of the GM 26 before (key off)")
+    ap.add_argument("after", help="intrinsic JSON of the GM 26 after (key on)")
+    ap.add_argument("sample", nargs="?", help="re-run validation sample (JSONL)")
+    args = ap.parse_args()
+    gm26(args.before, args.after)
+    if args.sample:
+        sample(args.sample)
     return 0
 
 
