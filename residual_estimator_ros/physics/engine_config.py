@@ -78,6 +78,10 @@ class EngineConfig:
     # exhaust-pipe volume as N stores in flow order (last out, first back), each parcel cooling to
     # the exhaust port wall (imaginary_pipes.exhaust_runner_cells; SimInputs.exh_runner_cells)
     exhaust_runner_cells: int = 1
+    # exhaust runner (exhaust_runner_cells > 1): the fitted exhaust HT multiplier acts on the
+    # near-valve cell only, the gas the thermocouple sees; the runner cells beyond it at the
+    # correlation's h (imaginary_pipes.exhaust_runner_ht_near_cell_only; SimInputs.exh_runner_ht_near_only)
+    exhaust_runner_ht_near_cell_only: bool = False
     # 1-sigma input uncertainties stated for this engine (parameter name -> own unit); inputs
     # not named here take estimate.uncertainty's defaults
     input_sigmas: dict[str, float] = field(default_factory=dict)
@@ -209,6 +213,13 @@ def _exhaust_cells(v: Any, path: Path) -> int:
     return int(v)
 
 
+def _flag(v: Any, key: str, path: Path) -> bool:
+    """A true / false key of an engine file, checked."""
+    if not isinstance(v, bool):
+        raise ValueError(f"engine file {path}: {key} must be true or false, got {v!r}")
+    return v
+
+
 def _port_fuel(sec: Any, injection: str, path: Path) -> tuple[str, float | None]:
     """(model, wall-film fraction) of an engine file's ``port_fuel`` section, checked: port
     injection only; absent: the fuel as vapour at the intake temperature (manifold_vapour), the
@@ -277,6 +288,8 @@ def load_engine(name_or_path: str | Path) -> EngineConfig:
             intake_pipe_diameter_m=_positive_or_none(pipes.get("intake_diameter_m"),
                                                      "imaginary_pipes.intake_diameter_m", p),
             exhaust_runner_cells=_exhaust_cells(pipes.get("exhaust_runner_cells", 1), p),
+            exhaust_runner_ht_near_cell_only=_flag(pipes.get("exhaust_runner_ht_near_cell_only", False),
+                                                   "imaginary_pipes.exhaust_runner_ht_near_cell_only", p),
             crankcase_pressure_pa=float(d.get("blowby", {}).get("crankcase_pressure_pa", 1e5)),
             blowby_fraction=float(d.get("blowby", {}).get("nominal_fraction", 0.0)),
             input_sigmas={str(k): float(v) for k, v in (d.get("input_uncertainty") or {}).items()},

@@ -231,6 +231,12 @@ class SimInputs:
     # exhaust runner: HT multiplier of the cells beyond the thermocouple's (the gas no measurement
     # sees); None = ht_mult_exh_pipe (the whole runner at the fitted multiplier)
     ht_mult_exh_runner_far: float | None = None
+    # exhaust runner: the fitted HT multiplier acts on the near-valve cell only (cell 0, the gas the
+    # thermocouple sees; with thermocouple.from_valve_m the bead's plug-flow probe column as for the
+    # mixed pipe); cells 1 .. N-1 (the re-breathed runner parcels) at the correlation's h (x 1).
+    # N = 1: the mixed pipe of today. None = the engine file's
+    # imaginary_pipes.exhaust_runner_ht_near_cell_only (absent: False)
+    exh_runner_ht_near_only: bool | None = None
 
 
 @dataclass
@@ -348,6 +354,8 @@ class SingleCylinderSim:
             kw["int_runner_cells"] = INT_RUNNER_CELLS
         if inp.exh_runner_cells is None:
             kw["exh_runner_cells"] = self.engine.exhaust_runner_cells
+        if inp.exh_runner_ht_near_only is None:
+            kw["exh_runner_ht_near_only"] = self.engine.exhaust_runner_ht_near_cell_only
         if inp.int_runner_inertia is None:
             # the default applies to a runner of >= 2 cells (cell 0 is the port, cell 1 on the column)
             cells = kw.get("int_runner_cells", inp.int_runner_cells)
@@ -513,8 +521,7 @@ class SingleCylinderSim:
         par[K.Q_NSTEP] = self.n
         par[K.Q_NCELL] = inp.int_runner_cells
         par[K.Q_NECELL] = inp.exh_runner_cells
-        par[K.Q_TC_CELL] = _tc_cell(e, inp, par[K.Q_VEXH], par[K.Q_DE_PORT])
-        par[K.Q_HTE_FAR] = inp.ht_mult_exh_pipe if inp.ht_mult_exh_runner_far is None else inp.ht_mult_exh_runner_far
+        par[K.Q_TC_CELL], par[K.Q_HTE_FAR] = _tc_cell_and_far_mult(e, inp, par[K.Q_VEXH], par[K.Q_DE_PORT])
         par[K.Q_TW_FAR] = inp.t_int_k if inp.t_wall_int_runner_far_k is None else inp.t_wall_int_runner_far_k
         par[K.Q_HMIN_RUN] = e.pipe_h_min_w_m2k
         # column A/L = A^2 / V of a runner of the port diameter and the intake-pipe volume
@@ -705,7 +712,8 @@ class SingleCylinderSim:
         a_port = 0.25 * np.pi * e.exhaust.port_diameter_m ** 2
         u = np.abs(tr[K.T_MDE]) / (tr[K.T_RHOEP] * a_port)
         dt = self.step_deg / (6.0 * inp.rpm)
-        if e.thermocouple.from_valve_m is not None and inp.exh_runner_cells <= 1:   # downstream, in flow order
+        if e.thermocouple.from_valve_m is not None and (inp.exh_runner_cells <= 1 or inp.exh_runner_ht_near_only):
+            # downstream, in flow order (the bead's own column from the near-valve gas)
             t_tc_gas, u_tc, rho_tc = self._tc_probe_gas(inp, tr, par, dt, a_port)
         else:
             # between pulses (pipe store empty) the gas at the bead is runner gas at rest, not the
@@ -826,6 +834,17 @@ def _tc_cell(e: EngineConfig, inp: SimInputs, v_exh_m3: float, d_exh_m: float) -
     return int(min(n - 1, np.floor(x / (length / n))))
 
 
+def _tc_cell_and_far_mult(e: EngineConfig, inp: SimInputs, v_exh_m3: float, d_exh_m: float) -> tuple[int, float]:
+    """(the thermocouple's runner cell, the HT multiplier of the runner cells beyond it). With
+    exh_runner_ht_near_only: cell 0 (the near-valve cell) and the correlation's own h (1.0), so
+    that the fitted ht_mult_exh_pipe acts on the near-valve cell alone; else _tc_cell and
+    ht_mult_exh_runner_far (None: ht_mult_exh_pipe)."""
+    if inp.exh_runner_ht_near_only:
+        return 0, 1.0
+    far = inp.ht_mult_exh_pipe if inp.ht_mult_exh_runner_far is None else inp.ht_mult_exh_runner_far
+    return _tc_cell(e, inp, v_exh_m3, d_exh_m), far
+
+
 def _exhaust_blocks(inp: SimInputs) -> tuple[int, ...]:
     """State indices of the exhaust pipe / runner cells in use (cell 0 = EXH)."""
     return (K.EXH, *(K.EXR + K.NB * (k - 1) for k in range(1, inp.exh_runner_cells or 1)))
@@ -907,6 +926,9 @@ def _validate(inp: SimInputs) -> None:
     v = inp.ht_mult_exh_runner_far
     if v is not None and not (np.isfinite(v) and v >= 0):
         raise ValueError(f"ht_mult_exh_runner_far must be >= 0 when given, got {v!r}")
+    if inp.exh_runner_ht_near_only and v is not None:
+        raise ValueError("exh_runner_ht_near_only sets the runner's far cells to the correlation's h: "
+                         "ht_mult_exh_runner_far must be None with it")
     for nm in ("int_pipe_volume_m3", "exh_pipe_volume_m3", "int_port_diameter_m", "exh_port_diameter_m",
                "t_wall_int_runner_far_k"):
         v = getattr(inp, nm)

@@ -141,3 +141,57 @@ def test_runner_far_multiplier(runner_sim):
     assert abs(r2.balance["mass_residual_rel"]) < 1e-12
     with pytest.raises(ValueError, match="ht_mult_exh_runner_far"):
         sim.run(SimInputs(ht_mult_exh_runner_far=-1.0, **base))
+
+
+def test_near_cell_only_one_cell_is_today(engine):
+    """exh_runner_ht_near_only with one cell is the mixed exhaust pipe of today (the near-valve
+    cell is the whole pipe): bit-identical results, with and without the bead's from_valve_m."""
+    for e in (engine, dataclasses.replace(engine, thermocouple=dataclasses.replace(engine.thermocouple,
+                                                                                   from_valve_m=0.10))):
+        sim = SingleCylinderSim(e)
+        base = dict(exh_runner_cells=1, ht_mult_exh_pipe=3.0, **OVERLAP)
+        r0 = sim.run(SimInputs(**base))
+        r1 = sim.run(SimInputs(exh_runner_ht_near_only=True, **base))
+        assert r1.rgf == r0.rgf and r1.t_ivc_k == r0.t_ivc_k
+        assert r1.t_exh_tc_k == r0.t_exh_tc_k
+        assert r1.balance["q_exh_pipe_j"] == r0.balance["q_exh_pipe_j"]
+
+
+def test_near_cell_only_structure_and_balances(runner_sim):
+    """With 6 cells the fitted multiplier acts on cell 0 only: the same run as the cells beyond
+    cell 0 at multiplier 1 with the bead on cell 0 (ht_mult_exh_runner_far = 1, no from_valve_m);
+    less wall heat than the whole runner at the multiplier; mass and the exhaust stores' first
+    law closed."""
+    base = dict(exh_runner_cells=6, ht_mult_exh_pipe=3.0, **OVERLAP)
+    r_near = runner_sim.run(SimInputs(exh_runner_ht_near_only=True, **base), tol=1e-8, max_cycles=80)
+    r_far1 = runner_sim.run(SimInputs(ht_mult_exh_runner_far=1.0, **base), tol=1e-8, max_cycles=80)
+    r_all = runner_sim.run(SimInputs(**base), tol=1e-8, max_cycles=80)
+    assert r_near.converged
+    assert r_near.rgf == r_far1.rgf and r_near.t_exh_tc_k == r_far1.t_exh_tc_k
+    assert -r_near.balance["q_exh_pipe_j"] < -r_all.balance["q_exh_pipe_j"]
+    # the re-breathed gas is never cooled more than with the whole runner at x 3 (at this point the
+    # backflow does not reach past cell 0, so it is the same gas)
+    assert _h_rebreathed_j_kg(r_near) >= _h_rebreathed_j_kg(r_all)
+    b = r_near.balance
+    assert abs(b["mass_residual_rel"]) < 1e-12
+    dh = (b["h_exh_valve_fwd_j"] - b["h_exh_valve_rev_j"] + b["h_exh_far_in_j"] - b["h_exh_far_out_j"]
+          + b["q_exh_pipe_j"])
+    assert abs(b["dh_exh_stores_j"] - dh) < 1e-10 * b["fuel_energy_j"]
+    assert abs(b["energy_residual_rel"]) < 1e-10
+    with pytest.raises(ValueError, match="ht_mult_exh_runner_far"):
+        runner_sim.run(SimInputs(exh_runner_ht_near_only=True, ht_mult_exh_runner_far=1.0, **base))
+
+
+def test_near_cell_only_engine_key(tmp_path):
+    for name in ("gm42_l6", "diesel05_sc", "gdi16_i4"):
+        assert load_engine(name).exhaust_runner_ht_near_cell_only is False    # shipped: off
+    txt = load_engine("gm42_l6").raw
+    for v, ok in ((True, True), ("yes", False)):
+        txt["imaginary_pipes"]["exhaust_runner_ht_near_cell_only"] = v
+        f = tmp_path / "e.yaml"
+        f.write_text(yaml.safe_dump(txt))
+        if ok:
+            assert load_engine(f).exhaust_runner_ht_near_cell_only is True
+        else:
+            with pytest.raises(ValueError, match="exhaust_runner_ht_near_cell_only"):
+                load_engine(f)
