@@ -237,6 +237,11 @@ class SimInputs:
     # N = 1: the mixed pipe of today. None = the engine file's
     # imaginary_pipes.exhaust_runner_ht_near_cell_only (absent: False)
     exh_runner_ht_near_only: bool | None = None
+    # the fitted exhaust HT multiplier acts on the thermocouple's gas only (the bead's plug-flow probe
+    # column with thermocouple.from_valve_m, else the near-valve gas between pulses): every exhaust
+    # store the cylinder re-breathes (the mixed pipe or all runner cells) at the correlation's h.
+    # A diagnostic structure: the multiplier then moves no cylinder state
+    exh_ht_mult_bead_only: bool = False
 
 
 @dataclass
@@ -362,6 +367,9 @@ class SingleCylinderSim:
             kw["int_runner_inertia"] = INT_RUNNER_INERTIA and cells >= 2
         r = dataclasses.replace(inp, **kw)
         _validate(r)
+        if r.exh_ht_mult_bead_only and self.engine.thermocouple.from_valve_m is None:
+            raise ValueError("exh_ht_mult_bead_only needs the engine's thermocouple.from_valve_m "
+                             "(the bead's gas column)")
         return r
 
     def _setup(self, inp: SimInputs):
@@ -484,7 +492,8 @@ class SingleCylinderSim:
         par[K.Q_CPFRESH] = cpf
         par[K.Q_TLINER], par[K.Q_THEAD], par[K.Q_TPISTON] = inp.t_wall_cyl_k, inp.t_wall_head_k, inp.t_wall_piston_k
         par[K.Q_TWI], par[K.Q_TWE] = inp.t_wall_int_port_k, inp.t_wall_exh_port_k
-        par[K.Q_HTC], par[K.Q_HTI], par[K.Q_HTE] = inp.ht_mult_cyl, inp.ht_mult_int_pipe, inp.ht_mult_exh_pipe
+        par[K.Q_HTC], par[K.Q_HTI] = inp.ht_mult_cyl, inp.ht_mult_int_pipe
+        par[K.Q_HTE] = 1.0 if inp.exh_ht_mult_bead_only else inp.ht_mult_exh_pipe
         par[K.Q_BORE] = geo.bore_m
         par[K.Q_CBORE] = woschni_bore_factor(geo.bore_m)
         par[K.Q_SP] = 2.0 * geo.stroke_m * inp.rpm / 60.0
@@ -712,7 +721,8 @@ class SingleCylinderSim:
         a_port = 0.25 * np.pi * e.exhaust.port_diameter_m ** 2
         u = np.abs(tr[K.T_MDE]) / (tr[K.T_RHOEP] * a_port)
         dt = self.step_deg / (6.0 * inp.rpm)
-        if e.thermocouple.from_valve_m is not None and (inp.exh_runner_cells <= 1 or inp.exh_runner_ht_near_only):
+        if e.thermocouple.from_valve_m is not None and (inp.exh_runner_cells <= 1 or inp.exh_runner_ht_near_only
+                                                      or inp.exh_ht_mult_bead_only):
             # downstream, in flow order (the bead's own column from the near-valve gas)
             t_tc_gas, u_tc, rho_tc = self._tc_probe_gas(inp, tr, par, dt, a_port)
         else:
@@ -839,7 +849,7 @@ def _tc_cell_and_far_mult(e: EngineConfig, inp: SimInputs, v_exh_m3: float, d_ex
     exh_runner_ht_near_only: cell 0 (the near-valve cell) and the correlation's own h (1.0), so
     that the fitted ht_mult_exh_pipe acts on the near-valve cell alone; else _tc_cell and
     ht_mult_exh_runner_far (None: ht_mult_exh_pipe)."""
-    if inp.exh_runner_ht_near_only:
+    if inp.exh_runner_ht_near_only or inp.exh_ht_mult_bead_only:
         return 0, 1.0
     far = inp.ht_mult_exh_pipe if inp.ht_mult_exh_runner_far is None else inp.ht_mult_exh_runner_far
     return _tc_cell(e, inp, v_exh_m3, d_exh_m), far
@@ -926,7 +936,7 @@ def _validate(inp: SimInputs) -> None:
     v = inp.ht_mult_exh_runner_far
     if v is not None and not (np.isfinite(v) and v >= 0):
         raise ValueError(f"ht_mult_exh_runner_far must be >= 0 when given, got {v!r}")
-    if inp.exh_runner_ht_near_only and v is not None:
+    if (inp.exh_runner_ht_near_only or inp.exh_ht_mult_bead_only) and v is not None:
         raise ValueError("exh_runner_ht_near_only sets the runner's far cells to the correlation's h: "
                          "ht_mult_exh_runner_far must be None with it")
     for nm in ("int_pipe_volume_m3", "exh_pipe_volume_m3", "int_port_diameter_m", "exh_port_diameter_m",

@@ -195,3 +195,24 @@ def test_near_cell_only_engine_key(tmp_path):
         else:
             with pytest.raises(ValueError, match="exhaust_runner_ht_near_cell_only"):
                 load_engine(f)
+
+
+def test_bead_only_multiplier_moves_the_bead_alone(runner_sim, engine):
+    """exh_ht_mult_bead_only: the multiplier changes the thermocouple's reading and nothing of the
+    cylinder (the same rgf and T_IVC at x 1 and x 3); at x 1 the run is the plain one (mixed pipe);
+    balances closed; it needs the bead's distance from the valve (its gas column)."""
+    tc = dataclasses.replace(engine.thermocouple, from_valve_m=0.10)
+    with pytest.raises(ValueError, match="from_valve_m"):
+        SingleCylinderSim(engine).run(SimInputs(exh_ht_mult_bead_only=True, **OVERLAP))
+    for sim, cells in ((SingleCylinderSim(dataclasses.replace(engine, thermocouple=tc)), 1), (SingleCylinderSim(
+            dataclasses.replace(runner_sim.engine, thermocouple=tc), step_deg=0.5), 6)):
+        base = dict(exh_runner_cells=cells, **OVERLAP)
+        r1 = sim.run(SimInputs(exh_ht_mult_bead_only=True, ht_mult_exh_pipe=1.0, **base), tol=1e-8, max_cycles=80)
+        r3 = sim.run(SimInputs(exh_ht_mult_bead_only=True, ht_mult_exh_pipe=3.0, **base), tol=1e-8, max_cycles=80)
+        assert r1.rgf == r3.rgf and r1.t_ivc_k == r3.t_ivc_k
+        assert r3.t_exh_tc_k < r1.t_exh_tc_k - 1.0          # the bead's gas is cooled more
+        assert abs(r3.balance["mass_residual_rel"]) < 1e-12
+        assert abs(r3.balance["energy_residual_rel"]) < 1e-10
+        if cells == 1:
+            r0 = sim.run(SimInputs(ht_mult_exh_pipe=1.0, **base), tol=1e-8, max_cycles=80)
+            assert r0.rgf == r1.rgf and r0.t_exh_tc_k == r1.t_exh_tc_k

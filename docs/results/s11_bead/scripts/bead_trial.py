@@ -5,7 +5,9 @@ at the correlation's h. Same method as docs/results/s11_exhplug/scripts/exhplug_
 engine object is changed in memory (an edit of the engine file would re-key every record).
 Prints one JSON line per record: error (% RGF), status, fitted unknowns.
 
-usage: bead_trial.py ENGINE TRUTH GLOB VOLUME_M3|file CELLS near|all"""
+usage: bead_trial.py ENGINE TRUTH GLOB VOLUME_M3|file CELLS near|all|bead
+(bead: the multiplier on the thermocouple's gas column only, SimInputs.exh_ht_mult_bead_only, the
+bead at the test cell's 0.10 m from the valve; set by wrapping the simulation's input resolution)"""
 import dataclasses
 import glob
 import json
@@ -23,6 +25,16 @@ eng = load_engine(engine)
 if vol != "file":
     eng = dataclasses.replace(eng, exhaust_pipe_volume_m3=float(vol))
 eng = dataclasses.replace(eng, exhaust_runner_cells=cells, exhaust_runner_ht_near_cell_only=(mode == "near"))
+if mode == "bead":
+    from residual_estimator_ros.physics import single_cylinder as _sc
+
+    eng = dataclasses.replace(eng, thermocouple=dataclasses.replace(eng.thermocouple, from_valve_m=0.10))
+    _orig = _sc.SingleCylinderSim._resolve
+
+    def _resolve_bead(self, inp):
+        return _orig(self, dataclasses.replace(inp, exh_ht_mult_bead_only=True))
+
+    _sc.SingleCylinderSim._resolve = _resolve_bead
 site = truth_intake_temperature_site(truth, None)
 for path in sorted(glob.glob(pattern)):
     rec = load_record(path)
@@ -30,7 +42,7 @@ for path in sorted(glob.glob(pattern)):
     t0 = time.perf_counter()
     e = ResidualEstimator(eng, EstimatorConfig(compute_sigma=False, intake_temperature_site=site)).estimate(w)
     print(json.dumps({"case": str(rec.case), "truth": truth, "exhaust_volume_m3": eng.exhaust_pipe_volume_m3,
-                      "exhaust_runner_cells": cells, "ht_near_cell_only": mode == "near",
+                      "exhaust_runner_cells": cells, "ht_near_cell_only": mode == "near", "ht_bead_only": mode == "bead",
                       "tc_from_valve_m": eng.thermocouple.from_valve_m,
                       "rgf_true": t.rgf, "rgf_est": e.rgf,
                       "error_pct": 100 * (e.rgf - t.rgf), "converged": bool(e.converged), "status": e.status,
