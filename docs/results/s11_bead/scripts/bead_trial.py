@@ -42,7 +42,8 @@ for path in sorted(glob.glob(pattern)):
     t0 = time.perf_counter()
     e = ResidualEstimator(eng, EstimatorConfig(compute_sigma=False, intake_temperature_site=site)).estimate(w)
     print(json.dumps({"case": str(rec.case), "truth": truth, "exhaust_volume_m3": eng.exhaust_pipe_volume_m3,
-                      "exhaust_runner_cells": cells, "ht_near_cell_only": mode == "near", "ht_bead_only": mode == "bead",
+                      "exhaust_runner_cells": cells, "ht_near_cell_only": mode == "near",
+                      "ht_bead_only": mode == "bead",
                       "tc_from_valve_m": eng.thermocouple.from_valve_m,
                       "rgf_true": t.rgf, "rgf_est": e.rgf,
                       "error_pct": 100 * (e.rgf - t.rgf), "converged": bool(e.converged), "status": e.status,
