@@ -1,7 +1,8 @@
 """Six decision figures (RMS / bias % RGF over converged points, failed / suspect points) of main
 (docs/results/s11_shared/intrinsic_*.json), of the s11-exhplug variants A (runner volume, 6 cells,
 the whole runner at the fitted multiplier, bead cell 0), E (the runner at HT x 1, multiplier not
-fitted) and F, and of this branch's near-valve-cell-only variant (trial_*_near.jsonl here).
+fitted) and F, and of this branch's variants N (near-valve cell only, trial_*_near.jsonl) and P (the bead's gas
+column only, trial_*_bead.jsonl).
 Writes summary.json next to the trials and prints a table and the rule's four figures."""
 import json
 import math
@@ -19,7 +20,8 @@ SETS = [("GM 26 independent", "intrinsic_gm26_independent.json", "gm_ind"),
 VARIANTS = [("A: runner, whole runner at the multiplier", PLUG, "trial_{}.jsonl"),
             ("E: runner, HT x 1 not fitted", PLUG, "diag_{}_tc_noht.jsonl"),
             ("F: runner, bead cell 1, cells beyond at x 1", PLUG, "trial_{}_tc_far1.jsonl"),
-            ("N: runner, multiplier on the near-valve cell only", HERE, "trial_{}_near.jsonl")]
+            ("N: runner, multiplier on the near-valve cell only", HERE, "trial_{}_near.jsonl"),
+            ("P: runner, multiplier on the bead's gas column only", HERE, "trial_{}_bead.jsonl")]
 
 
 def figures(rows):
@@ -28,7 +30,8 @@ def figures(rows):
     if not e:
         return None
     return {"rms": math.sqrt(sum(x * x for x in e) / len(e)), "bias": sum(e) / len(e), "n": len(e),
-            "of": len(rows), "failed_or_suspect": bad, "worst": max(rows, key=lambda r: abs(r["err"]))["case"]}
+            "of": len(rows), "failed_or_suspect": bad,
+            "worst": max((r for r in rows if r["ok"]), key=lambda r: abs(r["err"]))["case"]}
 
 
 def main_rows(f):
