@@ -173,8 +173,10 @@ def relax_floor(limit: DomainLimit, model, floor_rgf: float | None) -> DomainLim
         return limit
     if not 0.0 < floor_rgf < 1.0:
         raise ValueError(f"domain limit: floor_rgf {floor_rgf} outside (0, 1)")
+    from .model import UNSUPPORTED_REL
+
     q = limit.p_int_min_pa
-    supported = q < float(model.p_int_range_pa[1]) * (1.0 - 1e-9)
+    supported = q < float(model.p_int_range_pa[1]) * (1.0 - UNSUPPORTED_REL)
     out = np.where(supported, np.minimum(q, low_rgf_floor(model, floor_rgf)), q)
     return DomainLimit(replace(limit.rule, floor_rgf=float(floor_rgf)), out, limit.support_radius, limit.n_nodes,
                        limit.n_unsupported)

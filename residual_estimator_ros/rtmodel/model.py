@@ -297,7 +297,7 @@ class RtModel:
         if used[3] < plo and not self._floor_lifted(used, plo):
             out = [c for c in out if c.name != "intake_pressure_pa"]
             # a limit at the upper bound: no mapped point near these speed and phasers at all
-            why = (OUTSIDE_MAPPED if plo >= self.p_int_range_pa[1] * (1.0 - 1e-9)  # interpolation round-off
+            why = (OUTSIDE_MAPPED if plo >= self._p_sup  # unsupported (UNSUPPORTED_REL: interpolation round-off)
                    else "below the mapped P_int limit")
             out.append(Clamp("intake_pressure_pa", x[3], plo, why))
             used[3] = plo
